@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.25)
+project(vvc VERSION 0.1.0 LANGUAGES C CXX)
+
+# Reproduction and extension of "Reducing Action Space: Reference-Model-Assisted
+# Deep Reinforcement Learning for Inverter-based Volt-Var Control".
+# All dependencies come from Debian packages (scripts/setup.sh); nothing is
+# downloaded at configure or build time, and a missing dependency is an error.
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(VVC_BUILD_TESTS "Build the unit tests" ON)
+option(VVC_BUILD_BENCH "Build the bench app (Google Benchmark)" ON)
+option(VVC_WITH_TORCH "Build the LibTorch learners and the trainer" ON)
+set(VVC_SANITIZER "" CACHE STRING "Sanitizer build: '', address, thread")
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(VvcHelpers)
+include(VvcDependencies)
+
+add_subdirectory(core)
+add_subdirectory(grid)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/opf/CMakeLists.txt)
+  add_subdirectory(opf)
+endif()
+if(VVC_WITH_TORCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/agents/CMakeLists.txt)
+  add_subdirectory(agents)
+endif()
+add_subdirectory(apps)
+
+if(VVC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,11 @@
+# Command-line apps; executables land in <build>/bin.
+add_subdirectory(powerflow)
+if(VVC_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/opf/CMakeLists.txt AND TARGET vvc_opf)
+  add_subdirectory(opf)
+endif()
+if(VVC_WITH_TORCH AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/trainer/CMakeLists.txt AND TARGET vvc_agents)
+  add_subdirectory(trainer)
+endif()

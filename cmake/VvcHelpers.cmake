@@ -1,0 +1,43 @@
+# Helpers shared by every library, app and test of the project.
+
+# Warnings for project targets (not for third-party headers).
+function(vvc_set_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow
+                                           -Wnon-virtual-dtor -Wno-unused-parameter)
+endfunction()
+
+# vvc_add_library(<name> SOURCES ... DEPS ...): builds library vvc_<name>,
+# aliased vvc::<name>, with public headers in <dir>/include.
+function(vvc_add_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(vvc_${name} ${ARG_SOURCES})
+  add_library(vvc::${name} ALIAS vvc_${name})
+  target_include_directories(vvc_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                         PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(vvc_${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  set_target_properties(vvc_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  vvc_set_warnings(vvc_${name})
+endfunction()
+
+# vvc_add_app(<name> SOURCES ... DEPS ...): an executable in build/bin.
+function(vvc_add_app name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  vvc_set_warnings(${name})
+endfunction()
+
+# vvc_add_test(<name> SOURCES ... DEPS ... [LABELS ...]): a GoogleTest binary
+# registered with CTest. Tests run from the source tree's tests/ folder so they
+# can reach ../shared/data as ${VVC_SHARED_DATA}.
+function(vvc_add_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    VVC_SHARED_DATA="${VVC_SHARED_DATA}" VVC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    VVC_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  vvc_set_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120
+                       PROPERTIES LABELS "${ARG_LABELS}")
+endfunction()

@@ -1,0 +1,73 @@
+#include "vvc/grid/sparse_lu.h"
+
+#include <klu.h>
+
+#include <cmath>
+
+namespace vvc::grid {
+
+struct SparseLu::Impl {
+  int n = 0;
+  std::vector<int> col_ptr;
+  std::vector<int> row_idx;
+  klu_symbolic* symbolic = nullptr;
+  klu_numeric* numeric = nullptr;
+  klu_common common;
+
+  Impl() { klu_defaults(&common); }
+  ~Impl() {
+    FreeNumeric();
+    if (symbolic != nullptr) klu_free_symbolic(&symbolic, &common);
+  }
+  void FreeNumeric() {
+    if (numeric != nullptr) klu_free_numeric(&numeric, &common);
+    numeric = nullptr;
+  }
+};
+
+SparseLu::SparseLu() : impl_(std::make_unique<Impl>()) {}
+SparseLu::~SparseLu() = default;
+
+bool SparseLu::analysed() const { return impl_->symbolic != nullptr; }
+
+LuStatus SparseLu::Analyze(int n, const std::vector<int>& col_ptr, const std::vector<int>& row_idx) {
+  Impl& m = *impl_;
+  m.FreeNumeric();
+  if (m.symbolic != nullptr) klu_free_symbolic(&m.symbolic, &m.common);
+  m.n = n;
+  m.col_ptr = col_ptr;
+  m.row_idx = row_idx;
+  m.symbolic = klu_analyze(m.n, m.col_ptr.data(), m.row_idx.data(), &m.common);
+  return m.symbolic != nullptr ? LuStatus::kOk : LuStatus::kFailed;
+}
+
+LuStatus SparseLu::Factor(const double* values) {
+  Impl& m = *impl_;
+  if (m.symbolic == nullptr) return LuStatus::kFailed;
+  // KLU's interface is not const-correct; it does not modify the values.
+  double* ax = const_cast<double*>(values);
+  if (m.numeric != nullptr) {
+    const int ok = klu_refactor(m.col_ptr.data(), m.row_idx.data(), ax, m.symbolic, m.numeric, &m.common);
+    if (ok && m.common.status == KLU_OK) {
+      // Refactor reuses the old pivot order; accept it while it stays well
+      // conditioned, otherwise pivot afresh.
+      klu_rcond(m.symbolic, m.numeric, &m.common);
+      if (std::isfinite(m.common.rcond) && m.common.rcond > 1e-12) return LuStatus::kOk;
+    }
+    m.FreeNumeric();
+  }
+  m.numeric = klu_factor(m.col_ptr.data(), m.row_idx.data(), ax, m.symbolic, &m.common);
+  if (m.numeric == nullptr) {
+    return m.common.status == KLU_SINGULAR ? LuStatus::kSingular : LuStatus::kFailed;
+  }
+  return LuStatus::kOk;
+}
+
+LuStatus SparseLu::Solve(double* rhs) {
+  Impl& m = *impl_;
+  if (m.numeric == nullptr) return LuStatus::kFailed;
+  const int ok = klu_solve(m.symbolic, m.numeric, m.n, 1, rhs, &m.common);
+  return ok ? LuStatus::kOk : LuStatus::kFailed;
+}
+
+}  // namespace vvc::grid

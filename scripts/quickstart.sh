@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# The README's main job: install the dependencies, build, and run a short
+# demonstration on the built-in 33-bus feeder.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+bash scripts/build.sh
+if [ -x build/bin/trainer ] && [ -f configs/quickstart.yaml ]; then
+  build/bin/trainer --config configs/quickstart.yaml --out runs/quickstart
+else
+  build/bin/powerflow --builtin ieee33 --verbose
+fi

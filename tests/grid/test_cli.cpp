@@ -1,0 +1,70 @@
+// End-to-end checks of the powerflow command-line interface.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+
+#include "test_util.h"
+
+namespace {
+
+struct CommandRun {
+  int exit_code;
+  std::string output;
+};
+
+CommandRun RunCommand(const std::string& command) {
+  std::array<char, 4096> buffer;
+  std::string output;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return {-1, ""};
+  while (fgets(buffer.data(), buffer.size(), pipe) != nullptr) output += buffer.data();
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+}
+
+const std::string kPowerflow = std::string(VVC_BIN_DIR) + "/powerflow";
+
+TEST(PowerflowCli, BuiltinSummaryLine) {
+  const CommandRun r = RunCommand(kPowerflow + " --builtin ieee33");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("converged=1"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("loss_mw=0.2026"), std::string::npos) << r.output;
+}
+
+TEST(PowerflowCli, CsvOfCaseFileMatchesReference) {
+  const std::string csv = "/tmp/vvc_pf_cli_test.csv";
+  const CommandRun r = RunCommand(kPowerflow + " --case " + vvc::test::SharedData("cases/case69.m") + " --out-csv " + csv);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream in(csv);
+  std::string header;
+  std::getline(in, header);
+  EXPECT_EQ(header, "bus,vm_pu,va_deg");
+  const auto reference = vvc::test::ReadReferenceVoltages("case69");
+  int rows = 0;
+  std::string line;
+  while (std::getline(in, line)) {
+    int bus;
+    double vm, va;
+    ASSERT_EQ(std::sscanf(line.c_str(), "%d,%lf,%lf", &bus, &vm, &va), 3);
+    EXPECT_EQ(bus, reference[rows].bus);
+    EXPECT_NEAR(vm, reference[rows].vm_pu, 1e-8);
+    ++rows;
+  }
+  EXPECT_EQ(rows, 69);
+}
+
+TEST(PowerflowCli, ExitCodes) {
+  EXPECT_EQ(RunCommand(kPowerflow + " --builtin ieee33 --load-scale 6").exit_code, 3);
+  EXPECT_EQ(RunCommand(kPowerflow + " --builtin nope").exit_code, 2);
+  EXPECT_EQ(RunCommand(kPowerflow + " --case /nonexistent.m").exit_code, 2);
+  EXPECT_EQ(RunCommand(kPowerflow).exit_code, 2);
+  const CommandRun bad = RunCommand("printf 'mpc.baseMVA = 10;\\nmpc.bus = [\\n1 3 0\\n' > /tmp/vvc_bad.m && " + kPowerflow +
+                             " --case /tmp/vvc_bad.m");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.output.find("/tmp/vvc_bad.m"), std::string::npos) << bad.output;
+}
+
+}  // namespace
