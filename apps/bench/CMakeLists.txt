@@ -1,5 +1,23 @@
 # bench: speed measurements recorded in docs/BENCHMARKS.md.
-# Each subcommand lives in its own file and registers itself in main.cpp.
+# Each subcommand lives in its own file (bench_<name>.cpp) and is registered in
+# main.cpp when its file and library exist.
 set(VVC_BENCH_SOURCES main.cpp bench_pf.cpp)
 set(VVC_BENCH_DEPS vvc::grid CLI11::CLI11)
+set(VVC_BENCH_DEFS "")
+if(TARGET vvc_opf AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_opf.cpp)
+  list(APPEND VVC_BENCH_SOURCES bench_opf.cpp)
+  list(APPEND VVC_BENCH_DEPS vvc::opf)
+  list(APPEND VVC_BENCH_DEFS VVC_BENCH_OPF)
+endif()
+if(TARGET vvc_env AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_env.cpp)
+  list(APPEND VVC_BENCH_SOURCES bench_env.cpp)
+  list(APPEND VVC_BENCH_DEPS vvc::env)
+  list(APPEND VVC_BENCH_DEFS VVC_BENCH_ENV)
+endif()
+if(TARGET vvc_agents AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_sac.cpp)
+  list(APPEND VVC_BENCH_SOURCES bench_sac.cpp)
+  list(APPEND VVC_BENCH_DEPS vvc::agents)
+  list(APPEND VVC_BENCH_DEFS VVC_BENCH_SAC)
+endif()
 vvc_add_app(bench SOURCES ${VVC_BENCH_SOURCES} DEPS ${VVC_BENCH_DEPS})
+target_compile_definitions(bench PRIVATE ${VVC_BENCH_DEFS})

@@ -1,21 +1,40 @@
 // bench: times the project's hot paths.
 //
 //   bench pf  --builtin ieee33|ieee69|ieee118   -> pf_us=<median>
+//   bench opf --builtin ieee33|ieee69|ieee118   -> opf_ms=<median>
+//   bench env --builtin ieee33 --threads N --steps S -> env_steps_per_s=<value>
+//   bench sac --threads 1                       -> sac_update_ms=, flop_floor_ms=
 //
 // The last line of each subcommand is <name>=<value>; see docs/BENCHMARKS.md.
 #include <CLI/CLI.hpp>
 #include <iostream>
 
-#include "vvc/core/error.h"
-
 namespace vvc::bench {
 void AddPowerFlowBench(CLI::App& app);
-}
+#ifdef VVC_BENCH_OPF
+void AddOpfBench(CLI::App& app);
+#endif
+#ifdef VVC_BENCH_ENV
+void AddEnvBench(CLI::App& app);
+#endif
+#ifdef VVC_BENCH_SAC
+void AddSacBench(CLI::App& app);
+#endif
+}  // namespace vvc::bench
 
 int main(int argc, char** argv) {
   CLI::App app{"vvc benchmarks"};
   app.require_subcommand(1);
   vvc::bench::AddPowerFlowBench(app);
+#ifdef VVC_BENCH_OPF
+  vvc::bench::AddOpfBench(app);
+#endif
+#ifdef VVC_BENCH_ENV
+  vvc::bench::AddEnvBench(app);
+#endif
+#ifdef VVC_BENCH_SAC
+  vvc::bench::AddSacBench(app);
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
