@@ -29,7 +29,7 @@ include(VvcDependencies)
 
 add_subdirectory(core)
 add_subdirectory(grid)
-foreach(lib opf env)
+foreach(lib opf)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${lib}/CMakeLists.txt)
     add_subdirectory(${lib})
   endif()
