@@ -65,10 +65,11 @@ struct PowerFlow::Impl {
   Eigen::VectorXd vm_set;       // slack / PV set-points, 1.0 for PQ buses
   double va_slack = 0.0;
 
-  // Ybus in CSC form (views into adm.ybus).
-  const int* y_col = nullptr;
-  const int* y_row = nullptr;
-  const Complex* y_val = nullptr;
+  // Ybus in CSC form, real and imaginary parts split for the hot loops
+  // (std::complex multiplication without -ffast-math goes through NaN-safe
+  // library calls).
+  std::vector<int> y_col, y_row;
+  std::vector<double> y_g, y_b;
   int y_nnz = 0;
   std::vector<int> y_col_of;  // column of each nonzero
 
@@ -79,9 +80,10 @@ struct PowerFlow::Impl {
   std::vector<double> j_val;
   SparseLu lu;
 
-  // Work arrays.
+  // Work arrays: state (vm, va), complex voltage v = vr + j vi, current
+  // i = ir + j ii, power s = sr + j si (all per bus, pu).
   Eigen::VectorXd vm, va;
-  Eigen::VectorXcd v, s;
+  std::vector<double> vr, vi, ir, ii, sr, si, inv_vm;
   Eigen::VectorXd f;
   bool have_start = false;
   PowerFlowResult result;
@@ -92,10 +94,15 @@ struct PowerFlow::Impl {
     n = net.BusCount();
     slack = net.SlackBus();
     adm = BuildAdmittance(net);
-    y_col = adm.ybus.outerIndexPtr();
-    y_row = adm.ybus.innerIndexPtr();
-    y_val = adm.ybus.valuePtr();
     y_nnz = static_cast<int>(adm.ybus.nonZeros());
+    y_col.assign(adm.ybus.outerIndexPtr(), adm.ybus.outerIndexPtr() + n + 1);
+    y_row.assign(adm.ybus.innerIndexPtr(), adm.ybus.innerIndexPtr() + y_nnz);
+    y_g.resize(y_nnz);
+    y_b.resize(y_nnz);
+    for (int e = 0; e < y_nnz; ++e) {
+      y_g[e] = adm.ybus.valuePtr()[e].real();
+      y_b[e] = adm.ybus.valuePtr()[e].imag();
+    }
     y_col_of.assign(y_nnz, 0);
     for (int k = 0; k < n; ++k) {
       for (int e = y_col[k]; e < y_col[k + 1]; ++e) y_col_of[e] = k;
@@ -157,8 +164,7 @@ struct PowerFlow::Impl {
 
     vm.resize(n);
     va.resize(n);
-    v.resize(n);
-    s.resize(n);
+    for (auto* w : {&vr, &vi, &ir, &ii, &sr, &si, &inv_vm}) w->assign(n, 0.0);
     f.resize(n_unknown);
     result.branch_flows.assign(net.branches.size(), BranchFlow{});
     FlatStart();
@@ -172,20 +178,34 @@ struct PowerFlow::Impl {
 
   // v = vm e^{j va}, s = v conj(Ybus v).
   void ComputeInjections() {
-    for (int i = 0; i < n; ++i) v[i] = std::polar(vm[i], va[i]);
-    s.setZero();
-    for (int k = 0; k < n; ++k) {
-      const Complex vk = v[k];
-      for (int e = y_col[k]; e < y_col[k + 1]; ++e) s[y_row[e]] += y_val[e] * vk;  // s holds I
+    for (int i = 0; i < n; ++i) {
+      double sin_a, cos_a;
+      sincos(va[i], &sin_a, &cos_a);
+      vr[i] = vm[i] * cos_a;
+      vi[i] = vm[i] * sin_a;
+      inv_vm[i] = 1.0 / vm[i];
+      ir[i] = 0.0;
+      ii[i] = 0.0;
     }
-    for (int i = 0; i < n; ++i) s[i] = v[i] * std::conj(s[i]);
+    for (int k = 0; k < n; ++k) {
+      const double vkr = vr[k], vki = vi[k];
+      for (int e = y_col[k]; e < y_col[k + 1]; ++e) {
+        const int i = y_row[e];
+        ir[i] += y_g[e] * vkr - y_b[e] * vki;
+        ii[i] += y_g[e] * vki + y_b[e] * vkr;
+      }
+    }
+    for (int i = 0; i < n; ++i) {
+      sr[i] = vr[i] * ir[i] + vi[i] * ii[i];
+      si[i] = vi[i] * ir[i] - vr[i] * ii[i];
+    }
   }
 
   double ComputeMismatch(const Eigen::VectorXd& p_spec, const Eigen::VectorXd& q_spec) {
     double worst = 0.0;
     for (int r = 0; r < n_unknown; ++r) {
       const int i = newton_bus[r];
-      const double value = r < n_ang ? s[i].real() - p_spec[i] : s[i].imag() - q_spec[i];
+      const double value = r < n_ang ? sr[i] - p_spec[i] : si[i] - q_spec[i];
       f[r] = value;
       worst = std::max(worst, std::fabs(value));
       if (!std::isfinite(value)) return value;
@@ -193,25 +213,34 @@ struct PowerFlow::Impl {
     return worst;
   }
 
-  // Fills j_val from v and s (ComputeInjections must have run).
+  // Fills j_val from v and s (ComputeInjections must have run). With
+  // a = V_i conj(Y_ik V_k):
+  //   i != k: dS_i/dth_k = -j a,        dS_i/dVm_k = a / Vm_k
+  //   i == k: dS_i/dth_i = j (S_i - a), dS_i/dVm_i = (S_i + a) / Vm_i
   void FillJacobian() {
     for (int e = 0; e < y_nnz; ++e) {
       const int i = y_row[e], k = y_col_of[e];
-      const Complex a = v[i] * std::conj(y_val[e] * v[k]);
-      Complex d_ang, d_mag;
+      const double wr = y_g[e] * vr[k] - y_b[e] * vi[k];  // w = Y_ik V_k
+      const double wi = y_g[e] * vi[k] + y_b[e] * vr[k];
+      const double ar = vr[i] * wr + vi[i] * wi;  // a = V_i conj(w)
+      const double ai = vi[i] * wr - vr[i] * wi;
+      double ang_r, ang_i, mag_r, mag_i;
       if (i != k) {
-        d_ang = Complex(a.imag(), -a.real());  // -j a
-        d_mag = a / vm[k];
+        ang_r = ai;
+        ang_i = -ar;
+        mag_r = ar * inv_vm[k];
+        mag_i = ai * inv_vm[k];
       } else {
-        const Complex t = s[i] - a;
-        d_ang = Complex(-t.imag(), t.real());  // j (s - a)
-        d_mag = (a + s[i]) / vm[i];
+        ang_r = -(si[i] - ai);
+        ang_i = sr[i] - ar;
+        mag_r = (sr[i] + ar) * inv_vm[i];
+        mag_i = (si[i] + ai) * inv_vm[i];
       }
       const std::array<int, 4>& pos = j_pos[e];
-      if (pos[0] >= 0) j_val[pos[0]] = d_ang.real();
-      if (pos[1] >= 0) j_val[pos[1]] = d_mag.real();
-      if (pos[2] >= 0) j_val[pos[2]] = d_ang.imag();
-      if (pos[3] >= 0) j_val[pos[3]] = d_mag.imag();
+      if (pos[0] >= 0) j_val[pos[0]] = ang_r;
+      if (pos[1] >= 0) j_val[pos[1]] = mag_r;
+      if (pos[2] >= 0) j_val[pos[2]] = ang_i;
+      if (pos[3] >= 0) j_val[pos[3]] = mag_i;
     }
   }
 
@@ -221,8 +250,8 @@ struct PowerFlow::Impl {
     result.max_mismatch_pu = mismatch;
     result.vm_pu = vm;
     result.va_rad = va;
-    result.p_mw = s.real() * net.base_mva;
-    result.q_mvar = s.imag() * net.base_mva;
+    result.p_mw = Eigen::Map<const Eigen::VectorXd>(sr.data(), n) * net.base_mva;
+    result.q_mvar = Eigen::Map<const Eigen::VectorXd>(si.data(), n) * net.base_mva;
     double loss = result.p_mw.sum();
     for (int i = 0; i < n; ++i) loss -= net.buses[i].gs_mw * vm[i] * vm[i];  // shunts are load
     result.loss_mw = loss;
@@ -231,7 +260,7 @@ struct PowerFlow::Impl {
     if (options.compute_branch_flows) {
       for (BranchFlow& bf : result.branch_flows) bf = BranchFlow{};
       for (const BranchAdmittance& y : adm.branches) {
-        const Complex vf = v[y.from], vt = v[y.to];
+        const Complex vf(vr[y.from], vi[y.from]), vt(vr[y.to], vi[y.to]);
         const Complex sf = vf * std::conj(y.yff * vf + y.yft * vt) * net.base_mva;
         const Complex st = vt * std::conj(y.ytf * vf + y.ytt * vt) * net.base_mva;
         BranchFlow& bf = result.branch_flows[y.branch];

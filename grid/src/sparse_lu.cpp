@@ -14,7 +14,13 @@ struct SparseLu::Impl {
   klu_numeric* numeric = nullptr;
   klu_common common;
 
-  Impl() { klu_defaults(&common); }
+  Impl() {
+    klu_defaults(&common);
+    // The Newton Jacobians of power flow are well scaled (per unit); KLU's row
+    // scaling and BTF pre-ordering cost more than they return here.
+    common.scale = -1;
+    common.btf = 0;
+  }
   ~Impl() {
     FreeNumeric();
     if (symbolic != nullptr) klu_free_symbolic(&symbolic, &common);
