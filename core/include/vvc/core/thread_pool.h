@@ -1,0 +1,92 @@
+// A fixed pool of worker threads running one job at a time on every thread.
+//
+// A job is a task `void(int thread_index)` that every thread runs once
+// (fork-join): Launch starts it, Wait joins it, Run does both. Long-running
+// jobs (an asynchronous rollout loop) are jobs whose task returns when its
+// owner tells it to; the pool never interrupts a task.
+//
+// Contracts:
+//  - Threads are created in the constructor and joined by Close() or the
+//    destructor; their count never changes.
+//  - Every blocking call takes a timeout. Close() wakes every waiter (they
+//    return kClosed), lets running tasks finish, then joins the threads.
+//  - An exception thrown by a task never escapes its thread: it is caught,
+//    counted, and its message reported in the job's JobResult.
+//  - Optional pinning: thread i is pinned to CPU (first_cpu + i) modulo the
+//    number of CPUs (Linux; elsewhere, or when the system refuses,
+//    pinning_ok() is false and the threads run unpinned).
+// Thread-safety: Launch/Wait/Run/Close may be called from any thread, but one
+// job runs at a time (Launch refuses while a job is running).
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "vvc/core/wait_status.h"
+
+namespace vvc::core {
+
+struct ThreadPoolOptions {
+  int num_threads = 1;
+  bool pin_threads = false;
+  int first_cpu = 0;
+
+  // Throws InputError naming the bad field.
+  void Validate() const;
+};
+
+struct JobResult {
+  int failed_threads = 0;  // threads whose task threw
+  std::string error;       // the first exception's message ("" when none)
+  bool ok() const { return failed_threads == 0; }
+};
+
+class ThreadPool {
+ public:
+  using Task = std::function<void(int thread_index)>;
+
+  explicit ThreadPool(const ThreadPoolOptions& options);
+  ~ThreadPool();
+  ThreadPool(const ThreadPool&) = delete;
+  ThreadPool& operator=(const ThreadPool&) = delete;
+
+  int size() const { return static_cast<int>(threads_.size()); }
+  bool pinning_ok() const { return pinning_ok_; }
+
+  // Starts `task` on every thread. kTimeout: the previous job did not finish
+  // within `timeout` (nothing started); kClosed: the pool is closed.
+  WaitStatus Launch(Task task, std::chrono::nanoseconds timeout);
+  // Waits for the current job to finish on every thread and, on kOk, fills
+  // *result (may be null). kOk at once when no job is running.
+  WaitStatus Wait(std::chrono::nanoseconds timeout, JobResult* result = nullptr);
+  // Launch + Wait with one timeout each.
+  WaitStatus Run(Task task, std::chrono::nanoseconds timeout, JobResult* result = nullptr);
+
+  // Refuses further jobs, wakes every waiter, waits for running tasks to
+  // return and joins the threads. Idempotent.
+  void Close();
+  bool closed() const;
+
+ private:
+  void ThreadMain(int index);
+
+  mutable std::mutex mutex_;
+  std::condition_variable work_cv_;  // threads wait for a new job or Close
+  std::condition_variable done_cv_;  // callers wait for the job to finish
+  Task task_;
+  std::uint64_t generation_ = 0;  // incremented by each Launch
+  int remaining_ = 0;             // threads still running the current job
+  bool closed_ = false;
+  JobResult current_;
+  std::vector<std::thread> threads_;
+  bool pinning_ok_ = true;
+  std::mutex join_mutex_;
+};
+
+}  // namespace vvc::core
