@@ -1,0 +1,4 @@
+vvc_add_test(opf_tests
+  SOURCES test_reference_points.cpp
+  DEPS vvc::opf
+  LABELS opf)
