@@ -1,0 +1,194 @@
+// The Volt-Var control environment: the paper's Markov decision process on a
+// feeder driven by a scenario (section II-C of the paper).
+//
+// State s_t (StateDim() = 3 n + m values, n buses, m devices), in this fixed
+// order (StateNames() gives the labels):
+//   [0, n)        P_i   net active injection of bus i, MW (power-flow result; the slack's
+//                       value includes the total loss)
+//   [n, 2n)       Q_i   net reactive injection of bus i, MVAr
+//   [2n, 3n)      V_i   voltage magnitude of bus i, pu
+//   [3n, 3n + m)  Qc_d  reactive set-point applied to device d, MVAr (IB-ERs, then SVCs)
+// With normalize_state: P_i and Q_i are divided by state_power_scale_mva,
+// V_i becomes (V_i - 1) / 0.05 and Qc_d is divided by max(|q_min|, |q_max|) of
+// device d (1 when both are 0).
+//
+// Action: device reactive set-points a (MVAr, device order). Step() takes a
+// pre-action a_p in (-1, 1) and maps it with the paper's eq. (linear_map),
+// a = k a_p + b, k = (a_max - a_min) / 2, b = (a_max + a_min) / 2, then clips
+// to [a_min, a_max]; StepMvar() takes a in MVAr and clips. A non-finite action
+// is a core::InputError (a broken policy), thrown before anything changes.
+//
+// Reward: r = r_p + c_v r_v, r_p = -(total active loss, MW),
+// r_v = -sum over all buses of (max(V_i - v_max, 0) + max(v_min - V_i, 0)), pu.
+//
+// Time (the authors' convention): the state s_t holds step t's loads solved
+// with the previous action a_{t-1} applied (after Reset: the initial action).
+// Step(a_t) solves step t's loads with a_t (this gives r_t and the info),
+// then moves to t + 1 and solves step t+1's loads with a_t still applied:
+// that is s_{t+1}. So a step costs two warm-started power flows. At the last
+// step of the scenario there is no t + 1: the next state is the post-action
+// state of step t, the step is `done`, and further Steps need a Reset.
+// An episode is `episode_steps` steps from Reset (a day by default); the step
+// that completes it has done = true. Stepping on without a Reset continues
+// from the current state and starts the next episode there.
+//
+// A power flow that does not converge (any PowerFlowStatus but kConverged) is
+// flagged, never an exception or a NaN:
+//  - for the reward solve: info.pf_status says how it ended, the reward is
+//    -c_v * failure_violation_pu_per_bus * n (every bus 0.1 pu out of band by
+//    default: worse than any plausible converged outcome), info.violation_pu
+//    is failure_violation_pu_per_bus * n, violated = true, loss_mw = 0, and
+//    vmin/vmax are those of the last converged solve;
+//  - for a state solve (next state, Reset): next_pf_status says so, and the
+//    state holds the specified injections (non-slack buses), the slack
+//    injection and every voltage of the last converged solve (flat 1 pu
+//    before any), and the applied set-points.
+// Either way every number returned is finite. The next solve starts flat.
+//
+// Reference actions: the environment knows nothing of the OPF; it can hold a
+// per-step table of reference actions a_m (MVAr), computed elsewhere (the opf
+// library's cache), and returns row t on request. Steps the table marks as
+// failed fall back to the last good row before them, or to the initial
+// action when there is none; rows are clipped to the device bounds.
+//
+// Evaluate(a) solves the current state's loads with another action and
+// returns the reward and info without advancing or changing anything Step
+// sees (it uses a second power-flow instance, so it does not even move the
+// warm start): the paper's testing of the deterministic action every step.
+//
+// Cost: Step and Evaluate allocate no memory.
+// Thread-safety: one thread per Environment; Clone() one per worker (the
+// scenario and the reference table are shared, immutable).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "vvc/grid/network.h"
+#include "vvc/grid/powerflow.h"
+#include "vvc/grid/scenario.h"
+
+namespace vvc::grid {
+
+// The paper's linear map between pre-actions in (-1, 1) and set-points in
+// [lo, hi] (eq. linear_map), per device.
+class ActionMap {
+ public:
+  ActionMap() = default;
+  // Throws core::InputError unless lo and hi have the same size and lo <= hi.
+  ActionMap(std::vector<double> lo, std::vector<double> hi);
+  // [q_min_mvar, q_max_mvar] of every device of the network.
+  static ActionMap FromDevices(const Network& network);
+
+  int size() const { return static_cast<int>(lo_.size()); }
+  const std::vector<double>& lo() const { return lo_; }
+  const std::vector<double>& hi() const { return hi_; }
+  double k(int i) const { return 0.5 * (hi_[i] - lo_[i]); }
+  double b(int i) const { return 0.5 * (hi_[i] + lo_[i]); }
+
+  // mvar = clip(k * pre + b, lo, hi).
+  void PreToMvar(const double* pre, double* mvar) const;
+  // pre = (clip(mvar) - b) / k (0 for a device with lo == hi).
+  void MvarToPre(const double* mvar, double* pre) const;
+  void Clip(const double* in, double* out) const;
+
+ private:
+  std::vector<double> lo_, hi_;
+};
+
+// Reference actions for every step of a scenario (plain data).
+struct ReferenceActions {
+  int num_steps = 0;
+  int num_devices = 0;
+  std::vector<double> q_mvar;    // [t * num_devices + d]
+  std::vector<std::uint8_t> ok;  // per step, 1 = solved; empty means all solved
+};
+
+struct EnvironmentOptions {
+  double cv = 50.0;  // c_v, weight of the voltage violation
+  double v_min_pu = 0.95;
+  double v_max_pu = 1.05;
+  bool normalize_state = false;
+  double state_power_scale_mva = 1.0;  // divisor of P and Q when normalising
+  int episode_steps = kStepsPerDay;
+  double failure_violation_pu_per_bus = 0.1;
+  // Device set-points after Reset (MVAr, clipped); empty: 0 for every device.
+  std::vector<double> initial_action_mvar;
+  // Power flow settings; compute_branch_flows is always off in the environment.
+  PowerFlowOptions power_flow = DefaultPowerFlowOptions();
+
+  static PowerFlowOptions DefaultPowerFlowOptions();  // tolerance 1e-8 pu, warm start
+  // Throws core::InputError naming the bad field.
+  void Validate() const;
+};
+
+// What a step (or an evaluation) produced.
+struct StepInfo {
+  int step = 0;  // scenario step t whose loads met the action
+  double reward = 0.0;
+  double loss_mw = 0.0;
+  double violation_pu = 0.0;  // sum over buses of the out-of-band voltage
+  bool violated = false;      // some bus outside [v_min, v_max]
+  double vmin_pu = 0.0, vmax_pu = 0.0;
+  PowerFlowStatus pf_status = PowerFlowStatus::kConverged;       // the reward solve
+  int pf_iterations = 0;
+  PowerFlowStatus next_pf_status = PowerFlowStatus::kConverged;  // the next-state solve
+  bool done = false;
+
+  bool pf_ok() const { return pf_status == PowerFlowStatus::kConverged; }
+};
+
+class Environment {
+ public:
+  // `network` must have its devices placed; `scenario` must fit it. Throws
+  // core::InputError for a bad network, scenario or options. Starts Reset(0).
+  Environment(const Network& network, std::shared_ptr<const Scenario> scenario,
+              const EnvironmentOptions& options = {});
+  ~Environment();
+  Environment(Environment&&) noexcept;
+  Environment& operator=(Environment&&) noexcept;
+
+  // An independent copy in the same position (step, state, applied action),
+  // sharing the scenario and the reference table; its power flows start flat.
+  Environment Clone() const;
+
+  int BusCount() const;
+  int ActionDim() const;
+  int StateDim() const;
+  std::vector<std::string> StateNames() const;
+  const ActionMap& action_map() const;
+
+  // Starts an episode at scenario step `start_step` with the initial action.
+  void Reset(int start_step);
+  int step() const;          // t of the current state
+  int episode_step() const;  // steps taken since the episode started
+  const std::vector<double>& state() const;
+  const std::vector<double>& applied_action() const;  // MVAr
+  PowerFlowStatus state_status() const;               // of the solve behind state()
+
+  StepInfo Step(const double* pre_action);
+  StepInfo StepMvar(const double* action_mvar);
+  StepInfo Evaluate(const double* action_mvar);
+
+  // Throws core::InputError if the table does not match (steps, devices) or
+  // holds a non-finite value on a solved step. nullptr removes the table.
+  void SetReferenceActions(std::shared_ptr<const ReferenceActions> table);
+  bool has_reference_actions() const;
+  // Row t of the table (MVAr, ActionDim() values) or nullptr without a table.
+  const double* ReferenceAction(int t) const;
+  bool ReferenceFallback(int t) const;  // row t was not solved and fell back
+  int ReferenceFallbackSteps() const;
+
+  const Network& network() const;
+  const Scenario& scenario() const;
+  const EnvironmentOptions& options() const;
+
+ private:
+  struct Impl;
+  explicit Environment(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace vvc::grid

@@ -1,0 +1,448 @@
+#include "vvc/grid/environment.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "vvc/core/error.h"
+#include "vvc/grid/profiles.h"
+
+namespace vvc::grid {
+namespace {
+
+using core::InputError;
+
+// The reference table resolved for fast lookup: fallbacks filled in, clipped.
+struct ResolvedReference {
+  int num_devices = 0;
+  std::vector<double> q_mvar;
+  std::vector<std::uint8_t> fallback;
+  int fallback_steps = 0;
+};
+
+}  // namespace
+
+ActionMap::ActionMap(std::vector<double> lo, std::vector<double> hi) : lo_(std::move(lo)), hi_(std::move(hi)) {
+  if (lo_.size() != hi_.size()) throw InputError("action map: lo and hi differ in size");
+  for (size_t i = 0; i < lo_.size(); ++i) {
+    if (!std::isfinite(lo_[i]) || !std::isfinite(hi_[i]) || lo_[i] > hi_[i]) {
+      throw InputError("action map: device " + std::to_string(i) + " has bounds [" + std::to_string(lo_[i]) + ", " +
+                       std::to_string(hi_[i]) + "]");
+    }
+  }
+}
+
+ActionMap ActionMap::FromDevices(const Network& network) {
+  std::vector<double> lo, hi;
+  for (const Device& d : network.devices) {
+    lo.push_back(d.q_min_mvar);
+    hi.push_back(d.q_max_mvar);
+  }
+  return ActionMap(std::move(lo), std::move(hi));
+}
+
+void ActionMap::PreToMvar(const double* pre, double* mvar) const {
+  for (int i = 0; i < size(); ++i) mvar[i] = std::clamp(k(i) * pre[i] + b(i), lo_[i], hi_[i]);
+}
+
+void ActionMap::MvarToPre(const double* mvar, double* pre) const {
+  for (int i = 0; i < size(); ++i) {
+    const double kk = k(i);
+    pre[i] = kk > 0.0 ? (std::clamp(mvar[i], lo_[i], hi_[i]) - b(i)) / kk : 0.0;
+  }
+}
+
+void ActionMap::Clip(const double* in, double* out) const {
+  for (int i = 0; i < size(); ++i) out[i] = std::clamp(in[i], lo_[i], hi_[i]);
+}
+
+PowerFlowOptions EnvironmentOptions::DefaultPowerFlowOptions() {
+  PowerFlowOptions o;
+  o.tolerance_pu = 1e-8;
+  o.warm_start = true;
+  o.compute_branch_flows = false;
+  return o;
+}
+
+void EnvironmentOptions::Validate() const {
+  if (!(cv >= 0.0) || !std::isfinite(cv)) throw InputError("environment cv must be >= 0, got " + std::to_string(cv));
+  if (!(v_min_pu > 0.0 && v_min_pu < v_max_pu) || !std::isfinite(v_max_pu)) {
+    throw InputError("environment needs 0 < v_min_pu < v_max_pu, got " + std::to_string(v_min_pu) + ", " +
+                     std::to_string(v_max_pu));
+  }
+  if (!(state_power_scale_mva > 0.0) || !std::isfinite(state_power_scale_mva)) {
+    throw InputError("environment state_power_scale_mva must be > 0, got " + std::to_string(state_power_scale_mva));
+  }
+  if (episode_steps < 1) {
+    throw InputError("environment episode_steps must be >= 1, got " + std::to_string(episode_steps));
+  }
+  if (!(failure_violation_pu_per_bus >= 0.0) || !std::isfinite(failure_violation_pu_per_bus)) {
+    throw InputError("environment failure_violation_pu_per_bus must be >= 0, got " +
+                     std::to_string(failure_violation_pu_per_bus));
+  }
+  for (double v : initial_action_mvar) {
+    if (!std::isfinite(v)) throw InputError("environment initial_action_mvar holds a non-finite value");
+  }
+  power_flow.Validate();
+}
+
+struct Environment::Impl {
+  Network net;
+  std::shared_ptr<const Scenario> scenario;
+  EnvironmentOptions options;
+  ActionMap map;
+  std::shared_ptr<const ResolvedReference> reference;
+  PowerFlow pf;       // the trajectory (reward and state solves)
+  PowerFlow eval_pf;  // Evaluate only
+
+  int n = 0, m = 0, slack = 0;
+  double base_mva = 1.0;
+  std::vector<double> load_p_pu, load_q_pu;  // nominal loads, pu
+  std::vector<double> fixed_p_pu, fixed_q_pu;  // non-slack generators, pu
+  std::vector<int> device_bus;
+  std::vector<int> device_iber;  // IB-ER column of device d, -1 for an SVC
+  std::vector<double> qc_scale;   // normalisation of Qc
+  std::vector<double> initial_action;
+
+  // Dynamic state.
+  int t = 0;
+  int episode_step = 0;
+  bool scenario_ended = false;  // the last step of the scenario was taken
+  std::vector<double> action;
+  std::vector<double> state;
+  PowerFlowStatus state_status = PowerFlowStatus::kConverged;
+  Eigen::VectorXd p_spec, q_spec;
+  Eigen::VectorXd eval_p_spec, eval_q_spec;
+  Eigen::VectorXd good_vm;  // last converged voltages
+  double good_slack_p_mw = 0.0, good_slack_q_mvar = 0.0;
+  double good_vmin = 1.0, good_vmax = 1.0;
+  std::vector<double> scratch_action;
+
+  Impl(const Network& network, std::shared_ptr<const Scenario> sc, const EnvironmentOptions& opts)
+      : net(network), scenario(std::move(sc)), options(opts), map(ActionMap::FromDevices(network)),
+        pf(network, WithoutBranchFlows(opts.power_flow)), eval_pf(network, WithoutBranchFlows(opts.power_flow)) {
+    options.Validate();
+    options.power_flow.compute_branch_flows = false;
+    if (!scenario) throw InputError("environment: no scenario");
+    ValidateScenario(*scenario, net, "environment scenario");
+    n = net.BusCount();
+    m = net.DeviceCount();
+    if (m == 0) throw InputError("environment: network '" + net.name + "' has no controllable devices");
+    slack = net.SlackBus();
+    base_mva = net.base_mva;
+    load_p_pu.resize(n);
+    load_q_pu.resize(n);
+    fixed_p_pu.assign(n, 0.0);
+    fixed_q_pu.assign(n, 0.0);
+    for (int i = 0; i < n; ++i) {
+      load_p_pu[i] = net.buses[i].pd_mw / base_mva;
+      load_q_pu[i] = net.buses[i].qd_mvar / base_mva;
+    }
+    for (const Generator& g : net.generators) {
+      if (!g.in_service || net.buses[g.bus].type == BusType::kSlack) continue;
+      fixed_p_pu[g.bus] += g.pg_mw / base_mva;
+      fixed_q_pu[g.bus] += g.qg_mvar / base_mva;
+    }
+    int k = 0;
+    for (const Device& d : net.devices) {
+      device_bus.push_back(d.bus);
+      device_iber.push_back(d.kind == DeviceKind::kIber ? k++ : -1);
+      const double s = std::max(std::fabs(d.q_min_mvar), std::fabs(d.q_max_mvar));
+      qc_scale.push_back(s > 0.0 ? s : 1.0);
+    }
+    if (!options.initial_action_mvar.empty() && static_cast<int>(options.initial_action_mvar.size()) != m) {
+      throw InputError("environment initial_action_mvar has " + std::to_string(options.initial_action_mvar.size()) +
+                       " values, the network has " + std::to_string(m) + " devices");
+    }
+    initial_action.assign(m, 0.0);
+    if (!options.initial_action_mvar.empty()) initial_action = options.initial_action_mvar;
+    map.Clip(initial_action.data(), initial_action.data());
+    action = initial_action;
+    scratch_action.assign(m, 0.0);
+    state.assign(3 * n + m, 0.0);
+    p_spec.resize(n);
+    q_spec.resize(n);
+    eval_p_spec.resize(n);
+    eval_q_spec.resize(n);
+    good_vm.resize(n);
+    for (int i = 0; i < n; ++i) good_vm[i] = net.buses[i].type == BusType::kPQ ? 1.0 : net.buses[i].vm_pu;
+  }
+
+  static PowerFlowOptions WithoutBranchFlows(PowerFlowOptions o) {
+    o.compute_branch_flows = false;
+    return o;
+  }
+
+  // Specified injections of step `step` with device set-points `a`.
+  void Specify(int step, const double* a, Eigen::VectorXd& p, Eigen::VectorXd& q) const {
+    const Scenario& sc = *scenario;
+    const double* mult = &sc.load_multiplier[static_cast<size_t>(step) * sc.num_buses];
+    for (int i = 0; i < n; ++i) {
+      p[i] = fixed_p_pu[i] - load_p_pu[i] * mult[i];
+      q[i] = fixed_q_pu[i] - load_q_pu[i] * mult[i];
+    }
+    const double* iber_p = sc.num_ibers > 0 ? &sc.iber_p_mw[static_cast<size_t>(step) * sc.num_ibers] : nullptr;
+    for (int d = 0; d < m; ++d) {
+      const int bus = device_bus[d];
+      if (device_iber[d] >= 0) p[bus] += iber_p[device_iber[d]] / base_mva;
+      q[bus] += a[d] / base_mva;
+    }
+  }
+
+  void RememberGood(const PowerFlowResult& r) {
+    good_vm = r.vm_pu;
+    good_slack_p_mw = r.p_mw[slack];
+    good_slack_q_mvar = r.q_mvar[slack];
+    good_vmin = r.vmin_pu;
+    good_vmax = r.vmax_pu;
+  }
+
+  // Fills the state from a solve of (p, q) with set-points `a`.
+  void FillState(const PowerFlowResult& r, const Eigen::VectorXd& p, const Eigen::VectorXd& q, const double* a) {
+    double* s = state.data();
+    if (r.converged()) {
+      for (int i = 0; i < n; ++i) {
+        s[i] = r.p_mw[i];
+        s[n + i] = r.q_mvar[i];
+        s[2 * n + i] = r.vm_pu[i];
+      }
+    } else {
+      for (int i = 0; i < n; ++i) {
+        s[i] = p[i] * base_mva;
+        s[n + i] = q[i] * base_mva;
+        s[2 * n + i] = good_vm[i];
+      }
+      s[slack] = good_slack_p_mw;
+      s[n + slack] = good_slack_q_mvar;
+    }
+    for (int d = 0; d < m; ++d) s[3 * n + d] = a[d];
+    if (options.normalize_state) {
+      const double inv = 1.0 / options.state_power_scale_mva;
+      for (int i = 0; i < 2 * n; ++i) s[i] *= inv;
+      for (int i = 0; i < n; ++i) s[2 * n + i] = (s[2 * n + i] - 1.0) / 0.05;
+      for (int d = 0; d < m; ++d) s[3 * n + d] /= qc_scale[d];
+    }
+  }
+
+  // Reward and info of a solve at step `step`.
+  StepInfo Outcome(const PowerFlowResult& r, int step) const {
+    StepInfo info;
+    info.step = step;
+    info.pf_status = r.status;
+    info.pf_iterations = r.iterations;
+    if (!r.converged()) {
+      info.violation_pu = options.failure_violation_pu_per_bus * n;
+      info.violated = true;
+      info.loss_mw = 0.0;
+      info.reward = -options.cv * info.violation_pu;
+      info.vmin_pu = good_vmin;
+      info.vmax_pu = good_vmax;
+      return info;
+    }
+    double violation = 0.0;
+    bool violated = false;
+    for (int i = 0; i < n; ++i) {
+      const double v = r.vm_pu[i];
+      const double over = std::max(v - options.v_max_pu, 0.0) + std::max(options.v_min_pu - v, 0.0);
+      violation += over;
+      violated = violated || v > options.v_max_pu || v < options.v_min_pu;
+    }
+    info.loss_mw = r.loss_mw;
+    info.violation_pu = violation;
+    info.violated = violated;
+    info.vmin_pu = r.vmin_pu;
+    info.vmax_pu = r.vmax_pu;
+    info.reward = -r.loss_mw - options.cv * violation;
+    return info;
+  }
+
+  void SolveState() {
+    Specify(t, action.data(), p_spec, q_spec);
+    const PowerFlowResult& r = pf.Solve(p_spec, q_spec);
+    state_status = r.status;
+    if (r.converged()) RememberGood(r);
+    FillState(r, p_spec, q_spec, action.data());
+  }
+
+  void Reset(int start_step) {
+    if (start_step < 0 || start_step >= scenario->num_steps) {
+      throw InputError("environment Reset: step " + std::to_string(start_step) + " is outside the scenario [0, " +
+                       std::to_string(scenario->num_steps) + ")");
+    }
+    t = start_step;
+    episode_step = 0;
+    scenario_ended = false;
+    action = initial_action;
+    SolveState();
+  }
+
+  StepInfo StepMvar(const double* a_in) {
+    for (int d = 0; d < m; ++d) {
+      if (!std::isfinite(a_in[d])) throw InputError("environment: non-finite action for device " + std::to_string(d));
+    }
+    if (scenario_ended) {
+      throw InputError("environment: the scenario ended at step " + std::to_string(t) + "; call Reset");
+    }
+    map.Clip(a_in, action.data());
+    // Reward: step t's loads with the new action.
+    Specify(t, action.data(), p_spec, q_spec);
+    const PowerFlowResult& r = pf.Solve(p_spec, q_spec);
+    if (r.converged()) RememberGood(r);
+    StepInfo info = Outcome(r, t);
+    if (episode_step >= options.episode_steps) episode_step = 0;  // continuing past an episode's end
+    ++episode_step;
+    info.done = episode_step >= options.episode_steps;
+    if (t + 1 < scenario->num_steps) {
+      ++t;
+      SolveState();
+      info.next_pf_status = state_status;
+    } else {
+      state_status = r.status;
+      FillState(r, p_spec, q_spec, action.data());
+      info.next_pf_status = r.status;
+      info.done = true;
+      scenario_ended = true;
+    }
+    return info;
+  }
+
+  StepInfo Evaluate(const double* a_in) {
+    for (int d = 0; d < m; ++d) {
+      if (!std::isfinite(a_in[d])) throw InputError("environment: non-finite action for device " + std::to_string(d));
+    }
+    map.Clip(a_in, scratch_action.data());
+    Specify(t, scratch_action.data(), eval_p_spec, eval_q_spec);
+    const PowerFlowResult& r = eval_pf.Solve(eval_p_spec, eval_q_spec);
+    return Outcome(r, t);
+  }
+};
+
+Environment::Environment(const Network& network, std::shared_ptr<const Scenario> scenario,
+                         const EnvironmentOptions& options)
+    : impl_(std::make_unique<Impl>(network, std::move(scenario), options)) {
+  impl_->Reset(0);
+}
+
+Environment::Environment(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Environment::~Environment() = default;
+Environment::Environment(Environment&&) noexcept = default;
+Environment& Environment::operator=(Environment&&) noexcept = default;
+
+Environment Environment::Clone() const {
+  const Impl& a = *impl_;
+  auto copy = std::make_unique<Impl>(a.net, a.scenario, a.options);
+  copy->reference = a.reference;
+  copy->t = a.t;
+  copy->episode_step = a.episode_step;
+  copy->scenario_ended = a.scenario_ended;
+  copy->action = a.action;
+  copy->state = a.state;
+  copy->state_status = a.state_status;
+  copy->good_vm = a.good_vm;
+  copy->good_slack_p_mw = a.good_slack_p_mw;
+  copy->good_slack_q_mvar = a.good_slack_q_mvar;
+  copy->good_vmin = a.good_vmin;
+  copy->good_vmax = a.good_vmax;
+  return Environment(std::move(copy));
+}
+
+int Environment::BusCount() const { return impl_->n; }
+int Environment::ActionDim() const { return impl_->m; }
+int Environment::StateDim() const { return 3 * impl_->n + impl_->m; }
+
+std::vector<std::string> Environment::StateNames() const {
+  std::vector<std::string> names;
+  const int n = impl_->n, m = impl_->m;
+  for (const char* prefix : {"p_mw", "q_mvar", "vm_pu"}) {
+    for (int i = 0; i < n; ++i) names.push_back(std::string(prefix) + "[" + std::to_string(i) + "]");
+  }
+  for (int d = 0; d < m; ++d) names.push_back("qc_mvar[" + std::to_string(d) + "]");
+  return names;
+}
+
+const ActionMap& Environment::action_map() const { return impl_->map; }
+void Environment::Reset(int start_step) { impl_->Reset(start_step); }
+int Environment::step() const { return impl_->t; }
+int Environment::episode_step() const { return impl_->episode_step; }
+const std::vector<double>& Environment::state() const { return impl_->state; }
+const std::vector<double>& Environment::applied_action() const { return impl_->action; }
+PowerFlowStatus Environment::state_status() const { return impl_->state_status; }
+
+StepInfo Environment::Step(const double* pre_action) {
+  Impl& s = *impl_;
+  for (int d = 0; d < s.m; ++d) {
+    if (!std::isfinite(pre_action[d])) {
+      throw InputError("environment: non-finite pre-action for device " + std::to_string(d));
+    }
+  }
+  s.map.PreToMvar(pre_action, s.scratch_action.data());
+  return s.StepMvar(s.scratch_action.data());
+}
+
+StepInfo Environment::StepMvar(const double* action_mvar) { return impl_->StepMvar(action_mvar); }
+StepInfo Environment::Evaluate(const double* action_mvar) { return impl_->Evaluate(action_mvar); }
+
+void Environment::SetReferenceActions(std::shared_ptr<const ReferenceActions> table) {
+  Impl& s = *impl_;
+  if (!table) {
+    s.reference.reset();
+    return;
+  }
+  const ReferenceActions& ref = *table;
+  if (ref.num_steps != s.scenario->num_steps || ref.num_devices != s.m ||
+      ref.q_mvar.size() != static_cast<size_t>(ref.num_steps) * ref.num_devices ||
+      (!ref.ok.empty() && ref.ok.size() != static_cast<size_t>(ref.num_steps))) {
+    throw InputError("reference actions: table of " + std::to_string(ref.num_steps) + " steps x " +
+                     std::to_string(ref.num_devices) + " devices does not match the environment's " +
+                     std::to_string(s.scenario->num_steps) + " steps x " + std::to_string(s.m) + " devices");
+  }
+  auto resolved = std::make_shared<ResolvedReference>();
+  resolved->num_devices = s.m;
+  resolved->q_mvar.resize(ref.q_mvar.size());
+  resolved->fallback.assign(ref.num_steps, 0);
+  const double* last = s.initial_action.data();
+  for (int t = 0; t < ref.num_steps; ++t) {
+    const bool ok = ref.ok.empty() || ref.ok[t] != 0;
+    const double* row = &ref.q_mvar[static_cast<size_t>(t) * s.m];
+    double* out = &resolved->q_mvar[static_cast<size_t>(t) * s.m];
+    if (ok) {
+      for (int d = 0; d < s.m; ++d) {
+        if (!std::isfinite(row[d])) {
+          throw InputError("reference actions: non-finite value at step " + std::to_string(t) + ", device " +
+                           std::to_string(d));
+        }
+      }
+      s.map.Clip(row, out);
+      last = out;
+    } else {
+      std::copy(last, last + s.m, out);
+      resolved->fallback[t] = 1;
+      ++resolved->fallback_steps;
+    }
+  }
+  s.reference = std::move(resolved);
+}
+
+bool Environment::has_reference_actions() const { return impl_->reference != nullptr; }
+
+const double* Environment::ReferenceAction(int t) const {
+  const Impl& s = *impl_;
+  if (!s.reference) return nullptr;
+  if (t < 0 || t >= s.scenario->num_steps) {
+    throw InputError("reference action: step " + std::to_string(t) + " is outside the scenario");
+  }
+  return &s.reference->q_mvar[static_cast<size_t>(t) * s.m];
+}
+
+bool Environment::ReferenceFallback(int t) const {
+  const Impl& s = *impl_;
+  return s.reference && t >= 0 && t < s.scenario->num_steps && s.reference->fallback[t] != 0;
+}
+
+int Environment::ReferenceFallbackSteps() const { return impl_->reference ? impl_->reference->fallback_steps : 0; }
+
+const Network& Environment::network() const { return impl_->net; }
+const Scenario& Environment::scenario() const { return *impl_->scenario; }
+const EnvironmentOptions& Environment::options() const { return impl_->options; }
+
+}  // namespace vvc::grid
