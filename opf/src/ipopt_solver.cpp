@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <mutex>
 #include <random>
 #include <sstream>
@@ -227,11 +228,12 @@ class OpfTnlp : public Ipopt::TNLP {
   int iterations_ = 0;
 };
 
-// Warm-start settings: the previous optimum is already nearly
-// complementary, so push it only slightly into the interior and start the
-// barrier parameter low.
-constexpr double kWarmBoundPush = 1e-6;
-constexpr double kWarmMuInit = 1e-5;
+// Warm ("hot") start: the previous optimum is nearly complementary, so it is
+// pushed only slightly into the interior and the barrier parameter starts at
+// its final value for this tolerance (Ipopt's monotone rule never takes mu
+// below tol / 10), which saves the barrier updates: about 3 iterations a step.
+constexpr double kWarmBoundPush = 1e-9;
+double WarmMuInit(double tolerance) { return std::max(tolerance / 10.0, 1e-11); }
 
 // Creates an application with the fixed options. Caller holds the lock.
 Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeApplication(const OpfOptions& options) {
@@ -245,6 +247,12 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeApplication(const OpfOptions& optio
   o.SetNumericValue("nlp_upper_bound_inf", 0.5 * LossMinOpf::kInfinity);
   if (options.mode == VoltageMode::kSoft) o.SetStringValue("jac_d_constant", "yes");
   o.SetStringValue("hessian_constant", "no");
+  // Speed on these small KKT systems, where MUMPS's fixed cost per call
+  // dominates (see docs/BENCHMARKS.md): no MC64 permutation in the analysis
+  // (done once per solve) and no iterative-refinement solve unless the
+  // residual asks for one.
+  o.SetIntegerValue("mumps_permuting_scaling", 0);
+  o.SetIntegerValue("min_refinement_steps", 0);
   // Initialize("") reads no options file (Initialize() would read ./ipopt.opt).
   if (app->Initialize("") != Ipopt::Solve_Succeeded) return nullptr;
   return app;
@@ -264,7 +272,7 @@ void RunIpopt(Ipopt::IpoptApplication& app, OpfTnlp& tnlp, Ipopt::SmartPtr<Ipopt
     o.SetNumericValue("warm_start_slack_bound_push", kWarmBoundPush);
     o.SetNumericValue("warm_start_slack_bound_frac", kWarmBoundPush);
     o.SetNumericValue("warm_start_mult_bound_push", kWarmBoundPush);
-    o.SetNumericValue("mu_init", kWarmMuInit);
+    o.SetNumericValue("mu_init", WarmMuInit(opf.options().tolerance));
   } else {
     o.SetStringValue("warm_start_init_point", "no");
     o.SetNumericValue("mu_init", 0.1);

@@ -1,0 +1,129 @@
+// bench opf:       one warm-started OPF per 15-minute step of a synthetic day
+//                  (loads and PV following daily curves with +-20 % noise per
+//                  load and per IB-ER, as the authors' scenarios), median time.
+// bench opf-cache: time to build the reference-action cache (reference model,
+//                  soft mode) for N such days with J worker processes.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "vvc/grid/builtin.h"
+#include "vvc/grid/scenario.h"
+#include "vvc/opf/ipopt_solver.h"
+#include "vvc/opf/reference_cache.h"
+
+namespace vvc::bench {
+namespace {
+
+// Daily shapes, hour h in [0, 24): load multiplier in about [0.55, 1.05],
+// PV per unit of capacity (zero at night).
+double LoadShape(double h) {
+  return 0.55 + 0.3 * std::exp(-std::pow((h - 11.5) / 3.5, 2)) +
+         0.45 * std::exp(-std::pow((h - 19.5) / 2.5, 2));
+}
+double PvShape(double h) { return h <= 6.0 || h >= 18.0 ? 0.0 : std::sin(M_PI * (h - 6.0) / 12.0); }
+
+grid::Scenario SyntheticScenario(const grid::Network& net, int days, unsigned seed) {
+  grid::Scenario s;
+  s.num_steps = days * grid::kStepsPerDay;
+  s.num_buses = net.BusCount();
+  std::vector<int> ibers;
+  for (int d = 0; d < net.DeviceCount(); ++d) {
+    if (net.devices[d].kind == grid::DeviceKind::kIber) ibers.push_back(d);
+  }
+  s.num_ibers = static_cast<int>(ibers.size());
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> noise(0.8, 1.2);
+  for (int t = 0; t < s.num_steps; ++t) {
+    const double h = 24.0 * (t % grid::kStepsPerDay) / grid::kStepsPerDay;
+    for (int i = 0; i < s.num_buses; ++i) s.load_multiplier.push_back(LoadShape(h) * noise(rng));
+    for (int d : ibers) s.iber_p_mw.push_back(net.devices[d].p_max_mw * PvShape(h) * noise(rng));
+  }
+  return s;
+}
+
+double Median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+void AddOpfBench(CLI::App& app) {
+  {
+    auto* cmd = app.add_subcommand("opf", "time one warm-started OPF (median over a day of 15-minute steps)");
+    auto feeder = std::make_shared<std::string>("ieee33");
+    auto mode = std::make_shared<std::string>("soft");
+    auto days = std::make_shared<int>(3);
+    auto rx = std::make_shared<double>(1.0);
+    cmd->add_option("--builtin", *feeder, "ieee33, ieee69 or ieee118");
+    cmd->add_option("--mode", *mode, "voltage limits: soft (reference actions) or hard");
+    cmd->add_option("--days", *days, "timed days (after one warm-up day)")->check(CLI::PositiveNumber);
+    cmd->add_option("--rx-scale", *rx, "solve on the model with R and X scaled by this factor");
+    cmd->callback([feeder, mode, days, rx]() {
+      const grid::Network accurate = grid::BuiltinFeeder(*feeder);
+      const grid::Network model = grid::WithScaledImpedance(accurate, *rx);
+      const grid::Scenario scenario = SyntheticScenario(accurate, *days + 1, /*seed=*/7);
+      opf::OpfOptions options;
+      options.mode = opf::ParseVoltageMode(*mode, "--mode");
+      opf::OpfSolver solver(options);
+      grid::Network step = model;
+      std::vector<double> warm_ms, cold_ms;
+      int iterations = 0, failures = 0, solves = 0;
+      for (int t = 0; t < scenario.num_steps; ++t) {
+        grid::ApplyScenarioStep(model, scenario, t, step);
+        const auto t0 = std::chrono::steady_clock::now();
+        const opf::OpfSummary& s = solver.Solve(step);
+        const double ms = 1e3 * Seconds(t0);
+        if (t < grid::kStepsPerDay) continue;  // warm-up day
+        warm_ms.push_back(ms);
+        iterations += s.iterations;
+        failures += s.optimal() ? 0 : 1;
+        ++solves;
+      }
+      for (int t = 0; t < grid::kStepsPerDay; t += 4) {  // cold solves, for comparison
+        grid::ApplyScenarioStep(model, scenario, t, step);
+        const auto t0 = std::chrono::steady_clock::now();
+        opf::SolveOpf(step, options);
+        cold_ms.push_back(1e3 * Seconds(t0));
+      }
+      std::printf(
+          "feeder=%s buses=%d mode=%s rx_scale=%g steps=%d mean_iterations=%.2f failures=%d cold_ms=%.3f\n",
+          feeder->c_str(), accurate.BusCount(), mode->c_str(), *rx, solves,
+          static_cast<double>(iterations) / solves, failures, Median(cold_ms));
+      std::printf("opf_ms=%.3f\n", Median(warm_ms));
+    });
+  }
+  {
+    auto* cmd = app.add_subcommand("opf-cache", "time building the reference-action cache of N days");
+    auto feeder = std::make_shared<std::string>("ieee33");
+    auto days = std::make_shared<int>(300);
+    auto jobs = std::make_shared<int>(1);
+    cmd->add_option("--builtin", *feeder, "ieee33, ieee69 or ieee118");
+    cmd->add_option("--days", *days, "days of 96 steps")->check(CLI::PositiveNumber);
+    cmd->add_option("--jobs", *jobs, "worker processes")->check(CLI::PositiveNumber);
+    cmd->callback([feeder, days, jobs]() {
+      const grid::Network net = grid::BuiltinFeeder(*feeder);
+      const grid::Scenario scenario = SyntheticScenario(net, *days, /*seed=*/11);
+      opf::ReferenceCacheOptions options;
+      options.rx_scale = opf::DefaultRxScale(*feeder);
+      options.jobs = *jobs;
+      const auto t0 = std::chrono::steady_clock::now();
+      const opf::ReferenceActions actions = opf::ComputeReferenceActions(net, scenario, options);
+      const double seconds = Seconds(t0);
+      std::printf("feeder=%s days=%d steps=%d jobs=%d rx_scale=%g failed_steps=%d ms_per_step=%.3f\n",
+                  feeder->c_str(), *days, actions.num_steps, *jobs, options.rx_scale, actions.failed_steps,
+                  1e3 * seconds / actions.num_steps);
+      std::printf("cache_s=%.2f\n", seconds);
+    });
+  }
+}
+
+}  // namespace vvc::bench
