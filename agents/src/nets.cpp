@@ -1,0 +1,294 @@
+// LibTorch building blocks (torch_nets.h) and the process-wide thread setting.
+#include <ATen/ATen.h>
+#include <ATen/Parallel.h>
+#include <dlfcn.h>
+#include <malloc.h>
+#include <torch/serialize/archive.h>
+
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "vvc/agents/learner.h"
+#include "vvc/agents/torch_nets.h"
+#include "vvc/core/error.h"
+
+namespace vvc::agents {
+
+namespace {
+// OpenBLAS entry points, looked up in the process (LibTorch links the system
+// BLAS; on Debian libblas.so.3 is OpenBLAS when libopenblas0 is installed).
+// A lookup rather than a link-time reference: with the reference BLAS there
+// is nothing to set and the program still runs.
+using SetThreadsFn = void (*)(int);
+using GetConfigFn = char* (*)();
+SetThreadsFn OpenBlasSetThreads() {
+  return reinterpret_cast<SetThreadsFn>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
+}
+}  // namespace
+
+void SetComputeThreads(int threads) {
+  if (threads < 1) throw core::InputError("compute threads must be >= 1, got " + std::to_string(threads));
+  at::set_num_threads(threads);
+  if (SetThreadsFn set = OpenBlasSetThreads()) set(1);
+  // glibc serves blocks above M_MMAP_THRESHOLD (128 KiB at first) with fresh
+  // mmaps and returns heap tops above M_TRIM_THRESHOLD to the kernel, so every
+  // 256 KiB activation of an update page-faulted on first touch: twice the
+  // update's time. Keep such blocks in the heap and the heap in the process.
+  static const bool malloc_tuned = [] {
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+    return true;
+  }();
+  (void)malloc_tuned;
+}
+
+std::string BlasDescription() {
+  auto get_config = reinterpret_cast<GetConfigFn>(dlsym(RTLD_DEFAULT, "openblas_get_config"));
+  auto get_core = reinterpret_cast<GetConfigFn>(dlsym(RTLD_DEFAULT, "openblas_get_corename"));
+  if (!get_config) return "unknown";
+  std::string s = std::string("openblas ") + get_config();
+  if (get_core) s += std::string(" core=") + get_core();
+  return s;
+}
+
+namespace nets {
+
+Mlp Mlp::Create(int in, const std::vector<int>& hidden, int out, at::ScalarType dtype, at::Generator& gen) {
+  Mlp mlp;
+  std::vector<int> sizes;
+  sizes.push_back(in);
+  sizes.insert(sizes.end(), hidden.begin(), hidden.end());
+  sizes.push_back(out);
+  const auto options = at::TensorOptions().dtype(dtype);
+  for (size_t i = 0; i + 1 < sizes.size(); ++i) {
+    const double bound = 1.0 / std::sqrt(static_cast<double>(sizes[i]));
+    at::Tensor w = at::empty({sizes[i + 1], sizes[i]}, options);
+    at::Tensor b = at::empty({sizes[i + 1]}, options);
+    w.uniform_(-bound, bound, gen);
+    b.uniform_(-bound, bound, gen);
+    mlp.weights.push_back(w.requires_grad_(true));
+    mlp.biases.push_back(b.requires_grad_(true));
+  }
+  return mlp;
+}
+
+at::Tensor Mlp::Forward(const at::Tensor& x) const {
+  at::Tensor h = x;
+  const size_t n = weights.size();
+  for (size_t i = 0; i < n; ++i) {
+    h = at::addmm(biases[i], h, weights[i].t());
+    if (i + 1 < n) h = at::relu_(h);
+  }
+  return h;
+}
+
+std::vector<at::Tensor> Mlp::Parameters() const {
+  std::vector<at::Tensor> p;
+  for (size_t i = 0; i < weights.size(); ++i) {
+    p.push_back(weights[i]);
+    p.push_back(biases[i]);
+  }
+  return p;
+}
+
+Mlp Mlp::Clone() const {
+  Mlp c;
+  for (size_t i = 0; i < weights.size(); ++i) {
+    c.weights.push_back(weights[i].detach().clone().requires_grad_(weights[i].requires_grad()));
+    c.biases.push_back(biases[i].detach().clone().requires_grad_(biases[i].requires_grad()));
+  }
+  return c;
+}
+
+void Mlp::PolyakFrom(const Mlp& source, double tau) {
+  at::NoGradGuard no_grad;
+  const std::vector<at::Tensor> dst = Parameters(), src = source.Parameters();
+  for (size_t i = 0; i < dst.size(); ++i) dst[i].mul_(1.0 - tau).add_(src[i], tau);
+}
+
+void Mlp::CopyFrom(const Mlp& source) {
+  at::NoGradGuard no_grad;
+  const std::vector<at::Tensor> dst = Parameters(), src = source.Parameters();
+  for (size_t i = 0; i < dst.size(); ++i) dst[i].copy_(src[i]);
+}
+
+at::Tensor LogOneMinusTanhSquared(const at::Tensor& u) {
+  return 2.0 * (std::log(2.0) - u - at::softplus(-2.0 * u));
+}
+
+namespace {
+const double kHalfLog2Pi = 0.5 * std::log(2.0 * M_PI);
+}  // namespace
+
+at::Tensor TanhGaussianLogProb(const at::Tensor& u, const at::Tensor& mean, const at::Tensor& log_std) {
+  const at::Tensor z = (u - mean) * at::exp(-log_std);
+  const at::Tensor log_normal = -0.5 * z * z - log_std - kHalfLog2Pi;
+  return (log_normal - LogOneMinusTanhSquared(u)).sum(-1);
+}
+
+GaussianHead SplitGaussian(const at::Tensor& actor_out, double log_std_min, double log_std_max) {
+  const int64_t a = actor_out.size(1) / 2;
+  GaussianHead h;
+  h.mean = actor_out.narrow(1, 0, a);
+  h.log_std = at::clamp(actor_out.narrow(1, a, a), log_std_min, log_std_max);
+  return h;
+}
+
+SquashedSample SampleSquashed(const GaussianHead& head, const at::Tensor& eps) {
+  // u = mean + std * eps; log N(u; mean, std) = -eps^2/2 - log std - log(2 pi)/2
+  // (eps is the standardised u, a constant of the parameters).
+  const at::Tensor u = head.mean + at::exp(head.log_std) * eps;
+  SquashedSample s;
+  s.action = at::tanh(u);
+  s.log_prob = (-0.5 * eps * eps - head.log_std - kHalfLog2Pi - LogOneMinusTanhSquared(u)).sum(-1);
+  return s;
+}
+
+at::Tensor CriticInput(const at::Tensor& states, const at::Tensor& pre_actions) {
+  return at::cat({states, pre_actions}, 1);
+}
+
+at::Tensor CriticLoss(const at::Tensor& q, const at::Tensor& y) { return (q - y).pow(2).mean(); }
+
+at::Tensor SacActorLoss(const Mlp& actor, const Mlp& q1, const Mlp& q2, const at::Tensor& states,
+                        const at::Tensor& eps, double alpha, double log_std_min, double log_std_max,
+                        at::Tensor* log_prob_out) {
+  const GaussianHead head = SplitGaussian(actor.Forward(states), log_std_min, log_std_max);
+  const SquashedSample sample = SampleSquashed(head, eps);
+  const at::Tensor sa = CriticInput(states, sample.action);
+  const at::Tensor q = at::minimum(q1.Forward(sa), q2.Forward(sa)).squeeze(1);
+  if (log_prob_out) *log_prob_out = sample.log_prob;
+  return (alpha * sample.log_prob - q).mean();
+}
+
+at::Tensor TemperatureLoss(const at::Tensor& log_alpha, const at::Tensor& log_prob, double target_entropy) {
+  return (-at::exp(log_alpha) * (log_prob.detach() + target_entropy)).mean();
+}
+
+at::Tensor Td3ActorLoss(const Mlp& actor, const Mlp& q1, const at::Tensor& states) {
+  const at::Tensor a = at::tanh(actor.Forward(states));
+  return -q1.Forward(CriticInput(states, a)).mean();
+}
+
+namespace {
+
+template <typename T>
+bool FiniteData(const T* x, int64_t n) {
+  const T max = std::numeric_limits<T>::max();
+  int bad = 0;
+  for (int64_t i = 0; i < n; ++i) bad |= !(std::fabs(x[i]) <= max);
+  return bad == 0;
+}
+
+bool FiniteTensor(const at::Tensor& t) {
+  const at::Tensor c = t.contiguous();
+  if (c.scalar_type() == at::kFloat) return FiniteData(c.data_ptr<float>(), c.numel());
+  if (c.scalar_type() == at::kDouble) return FiniteData(c.data_ptr<double>(), c.numel());
+  return at::isfinite(c).all().item<bool>();
+}
+
+// One Adam step on contiguous arrays; returns false when a new value is not finite.
+template <typename T>
+bool AdamKernel(T* p, const T* g, T* m, T* v, int64_t n, const AdamOptions& o, std::int64_t step) {
+  const double bc1 = 1.0 - std::pow(o.beta1, static_cast<double>(step));
+  const double bc2 = 1.0 - std::pow(o.beta2, static_cast<double>(step));
+  const T b1 = static_cast<T>(o.beta1), b2 = static_cast<T>(o.beta2);
+  const T c1 = static_cast<T>(1.0 - o.beta1), c2 = static_cast<T>(1.0 - o.beta2);
+  const T step_size = static_cast<T>(o.lr / bc1);
+  const T sqrt_bc2 = static_cast<T>(std::sqrt(bc2));
+  const T eps = static_cast<T>(o.eps);
+  const T max = std::numeric_limits<T>::max();
+  int bad = 0;
+  for (int64_t i = 0; i < n; ++i) {
+    const T gi = g[i];
+    const T mi = b1 * m[i] + c1 * gi;
+    const T vi = b2 * v[i] + c2 * (gi * gi);
+    const T pi = p[i] - step_size * (mi / (std::sqrt(vi) / sqrt_bc2 + eps));
+    m[i] = mi;
+    v[i] = vi;
+    p[i] = pi;
+    bad |= !(std::fabs(pi) <= max);
+  }
+  return bad == 0;
+}
+
+}  // namespace
+
+bool AllFinite(const std::vector<at::Tensor>& tensors) {
+  for (const at::Tensor& t : tensors) {
+    if (!FiniteTensor(t)) return false;
+  }
+  return true;
+}
+
+Adam::Adam(std::vector<at::Tensor> params, AdamOptions options)
+    : params_(std::move(params)), options_(options) {
+  for (const at::Tensor& p : params_) {
+    m_.push_back(at::zeros_like(p, at::MemoryFormat::Contiguous).detach());
+    v_.push_back(at::zeros_like(p, at::MemoryFormat::Contiguous).detach());
+  }
+}
+
+StepResult Adam::Step(const std::vector<at::Tensor>& grads) {
+  if (grads.size() != params_.size()) {
+    throw core::InputError("Adam: " + std::to_string(grads.size()) + " gradients for " +
+                           std::to_string(params_.size()) + " parameters");
+  }
+  std::vector<at::Tensor> g(grads.size());
+  for (size_t i = 0; i < grads.size(); ++i) g[i] = grads[i].contiguous();
+  if (!AllFinite(g)) return StepResult::kNonFiniteGradient;
+  ++step_;
+  bool finite = true;
+  at::NoGradGuard no_grad;
+  for (size_t i = 0; i < params_.size(); ++i) {
+    at::Tensor& p = params_[i];
+    const int64_t n = p.numel();
+    if (p.scalar_type() == at::kFloat) {
+      finite &= AdamKernel(p.data_ptr<float>(), g[i].data_ptr<float>(), m_[i].data_ptr<float>(),
+                           v_[i].data_ptr<float>(), n, options_, step_);
+    } else {
+      finite &= AdamKernel(p.data_ptr<double>(), g[i].data_ptr<double>(), m_[i].data_ptr<double>(),
+                           v_[i].data_ptr<double>(), n, options_, step_);
+    }
+  }
+  return finite ? StepResult::kOk : StepResult::kNonFiniteParameter;
+}
+
+void Adam::Save(torch::serialize::OutputArchive& archive, const std::string& prefix) const {
+  SaveTensors(archive, prefix + "m", m_);
+  SaveTensors(archive, prefix + "v", v_);
+  archive.write(prefix + "step", at::full({1}, step_, at::kLong));
+}
+
+void Adam::Load(torch::serialize::InputArchive& archive, const std::string& prefix) {
+  LoadTensors(archive, prefix + "m", m_);
+  LoadTensors(archive, prefix + "v", v_);
+  at::Tensor step;
+  archive.read(prefix + "step", step);
+  step_ = step.item<int64_t>();
+}
+
+void SaveTensors(torch::serialize::OutputArchive& archive, const std::string& prefix,
+                 const std::vector<at::Tensor>& tensors) {
+  for (size_t i = 0; i < tensors.size(); ++i) archive.write(prefix + std::to_string(i), tensors[i].detach());
+}
+
+void LoadTensors(torch::serialize::InputArchive& archive, const std::string& prefix,
+                 const std::vector<at::Tensor>& into) {
+  at::NoGradGuard no_grad;
+  for (size_t i = 0; i < into.size(); ++i) {
+    const std::string key = prefix + std::to_string(i);
+    at::Tensor t;
+    if (!archive.try_read(key, t)) throw core::InputError("learner state: missing tensor '" + key + "'");
+    if (t.sizes() != into[i].sizes() || t.scalar_type() != into[i].scalar_type()) {
+      throw core::InputError("learner state: tensor '" + key + "' has shape " + c10::str(t.sizes()) + " " +
+                             c10::toString(t.scalar_type()) + ", expected " + c10::str(into[i].sizes()) +
+                             " " + c10::toString(into[i].scalar_type()));
+    }
+    into[i].detach().copy_(t);
+  }
+}
+
+}  // namespace nets
+}  // namespace vvc::agents

@@ -1,0 +1,261 @@
+// Soft actor-critic learner (learner.h).
+#include <ATen/ATen.h>
+#include <ATen/CPUGeneratorImpl.h>
+#include <c10/util/Exception.h>
+#include <torch/csrc/autograd/autograd.h>
+#include <torch/serialize/archive.h>
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+
+#include "learner_common.h"
+#include "vvc/agents/learner.h"
+#include "vvc/agents/torch_nets.h"
+#include "vvc/core/error.h"
+
+namespace vvc::agents {
+namespace {
+
+using nets::Mlp;
+
+class Sac final : public Learner {
+ public:
+  explicit Sac(const SacOptions& options) : o_(options), gen_(at::detail::createCPUGenerator(options.seed)) {
+    o_.Validate();
+    SetComputeThreads(o_.threads);
+    dtype_ = detail::ToScalarType(o_.precision);
+    target_entropy_ = o_.target_entropy ? *o_.target_entropy : -static_cast<double>(o_.action_dim);
+    const int critic_in = o_.state_dim + o_.action_dim;
+    actor_ = Mlp::Create(o_.state_dim, o_.actor_hidden, 2 * o_.action_dim, dtype_, gen_);
+    q1_ = Mlp::Create(critic_in, o_.critic_hidden, 1, dtype_, gen_);
+    q2_ = Mlp::Create(critic_in, o_.critic_hidden, 1, dtype_, gen_);
+    if (o_.gamma > 0.0) {
+      q1_targ_ = q1_.Clone();
+      q2_targ_ = q2_.Clone();
+    }
+    log_alpha_ = at::full({1}, std::log(o_.initial_alpha), at::TensorOptions().dtype(at::kDouble))
+                     .requires_grad_(true);
+    actor_opt_ = std::make_unique<nets::Adam>(actor_.Parameters(), Adam(o_.actor_lr));
+    critic_params_ = q1_.Parameters();
+    for (const at::Tensor& p : q2_.Parameters()) critic_params_.push_back(p);
+    critic_opt_ = std::make_unique<nets::Adam>(critic_params_, Adam(o_.critic_lr));
+    alpha_opt_ = std::make_unique<nets::Adam>(std::vector<at::Tensor>{log_alpha_}, Adam(o_.alpha_lr));
+  }
+
+  const char* name() const override { return "sac"; }
+  int state_dim() const override { return o_.state_dim; }
+  int action_dim() const override { return o_.action_dim; }
+  int batch_size() const override { return o_.batch_size; }
+  std::int64_t update_count() const override { return updates_; }
+
+  void Act(int n, const float* states, bool deterministic, float* pre_actions) override {
+    ActImpl(n, states, deterministic, pre_actions);
+  }
+  void Act(int n, const double* states, bool deterministic, double* pre_actions) override {
+    ActImpl(n, states, deterministic, pre_actions);
+  }
+  UpdateStats Update(const TransitionBatch<float>& batch) override { return UpdateImpl(batch); }
+  UpdateStats Update(const TransitionBatch<double>& batch) override { return UpdateImpl(batch); }
+
+  std::string SaveState() const override {
+    torch::serialize::OutputArchive archive;
+    detail::WriteSignature(archive, Signature());
+    nets::SaveTensors(archive, "actor/", actor_.Parameters());
+    nets::SaveTensors(archive, "q1/", q1_.Parameters());
+    nets::SaveTensors(archive, "q2/", q2_.Parameters());
+    if (o_.gamma > 0.0) {
+      nets::SaveTensors(archive, "q1_targ/", q1_targ_.Parameters());
+      nets::SaveTensors(archive, "q2_targ/", q2_targ_.Parameters());
+    }
+    nets::SaveTensors(archive, "log_alpha/", {log_alpha_});
+    actor_opt_->Save(archive, "adam_actor/");
+    critic_opt_->Save(archive, "adam_critic/");
+    alpha_opt_->Save(archive, "adam_alpha/");
+    detail::SaveGenerator(archive, "generator", gen_);
+    detail::SaveInt(archive, "updates", updates_);
+    return detail::ArchiveToBytes(archive);
+  }
+
+  void LoadState(const std::string& bytes) override {
+    torch::serialize::InputArchive archive;
+    detail::ArchiveFromBytes(bytes, &archive);
+    detail::CheckSignature(archive, Signature());
+    try {
+      nets::LoadTensors(archive, "actor/", actor_.Parameters());
+      nets::LoadTensors(archive, "q1/", q1_.Parameters());
+      nets::LoadTensors(archive, "q2/", q2_.Parameters());
+      if (o_.gamma > 0.0) {
+        nets::LoadTensors(archive, "q1_targ/", q1_targ_.Parameters());
+        nets::LoadTensors(archive, "q2_targ/", q2_targ_.Parameters());
+      }
+      nets::LoadTensors(archive, "log_alpha/", {log_alpha_});
+      actor_opt_->Load(archive, "adam_actor/");
+      critic_opt_->Load(archive, "adam_critic/");
+      alpha_opt_->Load(archive, "adam_alpha/");
+      detail::LoadGenerator(archive, "generator", gen_);
+      updates_ = detail::LoadInt(archive, "updates");
+    } catch (const c10::Error& e) {
+      throw core::InputError(std::string("learner state: ") + e.what_without_backtrace());
+    }
+  }
+
+  void ExportPolicy(const std::string& path, const ActionMap& map,
+                    const StateTransform& transform) const override {
+    detail::ExportTanhPolicy(path, actor_, o_.action_dim, map, transform, "sac");
+  }
+
+ private:
+  nets::AdamOptions Adam(double lr) const { return {lr, o_.adam_beta1, o_.adam_beta2, o_.adam_eps}; }
+
+  std::string Signature() const {
+    return std::string("sac state_dim=") + std::to_string(o_.state_dim) +
+           " action_dim=" + std::to_string(o_.action_dim) +
+           " actor_hidden=" + detail::HiddenString(o_.actor_hidden) +
+           " critic_hidden=" + detail::HiddenString(o_.critic_hidden) +
+           " precision=" + detail::PrecisionName(o_.precision) +
+           " targets=" + (o_.gamma > 0.0 ? "yes" : "no");
+  }
+
+  double Alpha() const { return std::exp(log_alpha_.item<double>()); }
+
+  template <typename T>
+  void ActImpl(int n, const T* states, bool deterministic, T* pre_actions) {
+    if (n <= 0) return;
+    at::NoGradGuard no_grad;
+    const at::Tensor s = detail::RowsToTensor(states, n, o_.state_dim, dtype_);
+    const nets::GaussianHead head = nets::SplitGaussian(actor_.Forward(s), o_.log_std_min, o_.log_std_max);
+    at::Tensor a;
+    if (deterministic) {
+      a = at::tanh(head.mean);
+    } else {
+      const at::Tensor eps = at::randn({n, o_.action_dim}, gen_, at::TensorOptions().dtype(dtype_));
+      a = nets::SampleSquashed(head, eps).action;
+    }
+    detail::TensorToRows(a, pre_actions);
+  }
+
+  UpdateStats Fail(UpdateStats stats, UpdateStatus status, const std::string& message,
+                   std::chrono::steady_clock::time_point t0) {
+    stats.status = status;
+    stats.message = message;
+    stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return stats;
+  }
+
+  template <typename T>
+  UpdateStats UpdateImpl(const TransitionBatch<T>& batch) {
+    const auto t0 = std::chrono::steady_clock::now();
+    UpdateStats stats;
+    detail::BatchTensors b;
+    std::string message;
+    const bool multi_period = o_.gamma > 0.0;
+    if (!detail::MakeBatchTensors(batch, o_.batch_size, o_.state_dim, o_.action_dim, multi_period, dtype_, &b,
+                                  &message)) {
+      return Fail(stats, UpdateStatus::kNonFiniteInput, message, t0);
+    }
+    ++updates_;
+    const double alpha = Alpha();
+    const auto topt = at::TensorOptions().dtype(dtype_);
+    const int64_t n = o_.batch_size;
+
+    // Critic target: r (single period) or the clipped double-Q soft target.
+    at::Tensor y;
+    if (!multi_period) {
+      y = b.rewards;
+    } else {
+      at::NoGradGuard no_grad;
+      const nets::GaussianHead head =
+          nets::SplitGaussian(actor_.Forward(b.next_states), o_.log_std_min, o_.log_std_max);
+      const nets::SquashedSample next = nets::SampleSquashed(head, at::randn({n, o_.action_dim}, gen_, topt));
+      const at::Tensor sa = nets::CriticInput(b.next_states, next.action);
+      const at::Tensor q_targ = at::minimum(q1_targ_.Forward(sa), q2_targ_.Forward(sa));
+      y = b.rewards + o_.gamma * (1.0 - b.dones) * (q_targ - alpha * next.log_prob.unsqueeze(1));
+    }
+
+    // Critics.
+    const at::Tensor sa = nets::CriticInput(b.states, b.pre_actions);
+    const at::Tensor q1 = q1_.Forward(sa);
+    const at::Tensor q2 = q2_.Forward(sa);
+    const at::Tensor loss1 = nets::CriticLoss(q1, y);
+    const at::Tensor loss2 = nets::CriticLoss(q2, y);
+    const at::Tensor critic_loss = loss1 + loss2;
+    stats.critic_loss = 0.5 * critic_loss.item<double>();
+    stats.q_mean = q1.mean().item<double>();
+    if (!std::isfinite(stats.critic_loss)) {
+      return Fail(stats, UpdateStatus::kNonFiniteLoss, "critic loss is " + std::to_string(stats.critic_loss),
+                  t0);
+    }
+    const std::vector<at::Tensor> critic_grads = torch::autograd::grad({critic_loss}, critic_params_);
+    if (!StepOrFail(*critic_opt_, critic_grads, "critic", &stats)) {
+      return Fail(stats, stats.status, stats.message, t0);
+    }
+
+    // Actor (gradients reach the actor only; the critics are not changed).
+    at::Tensor log_prob;
+    const at::Tensor eps = at::randn({n, o_.action_dim}, gen_, topt);
+    const at::Tensor actor_loss =
+        nets::SacActorLoss(actor_, q1_, q2_, b.states, eps, alpha, o_.log_std_min, o_.log_std_max, &log_prob);
+    stats.actor_loss = actor_loss.item<double>();
+    stats.entropy = -log_prob.mean().item<double>();
+    if (!std::isfinite(stats.actor_loss)) {
+      return Fail(stats, UpdateStatus::kNonFiniteLoss, "actor loss is " + std::to_string(stats.actor_loss),
+                  t0);
+    }
+    const std::vector<at::Tensor> actor_grads = torch::autograd::grad({actor_loss}, actor_.Parameters());
+    if (!StepOrFail(*actor_opt_, actor_grads, "actor", &stats))
+      return Fail(stats, stats.status, stats.message, t0);
+    stats.actor_updated = true;
+
+    // Temperature.
+    if (o_.learn_alpha) {
+      const at::Tensor alpha_loss =
+          nets::TemperatureLoss(log_alpha_, log_prob.to(at::kDouble), target_entropy_);
+      const std::vector<at::Tensor> alpha_grads = torch::autograd::grad({alpha_loss}, {log_alpha_});
+      if (!StepOrFail(*alpha_opt_, alpha_grads, "temperature", &stats)) {
+        return Fail(stats, stats.status, stats.message, t0);
+      }
+    }
+    stats.alpha = Alpha();
+
+    if (multi_period) {
+      q1_targ_.PolyakFrom(q1_, o_.tau);
+      q2_targ_.PolyakFrom(q2_, o_.tau);
+    }
+    stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return stats;
+  }
+
+  static bool StepOrFail(nets::Adam& opt, const std::vector<at::Tensor>& grads, const char* what,
+                         UpdateStats* stats) {
+    switch (opt.Step(grads)) {
+      case nets::StepResult::kOk:
+        return true;
+      case nets::StepResult::kNonFiniteGradient:
+        stats->status = UpdateStatus::kNonFiniteGradient;
+        stats->message = std::string("NaN or Inf in the ") + what + " gradient; step not applied";
+        return false;
+      case nets::StepResult::kNonFiniteParameter:
+        stats->status = UpdateStatus::kNonFiniteParameter;
+        stats->message = std::string("a ") + what + " parameter became NaN or Inf";
+        return false;
+    }
+    return false;
+  }
+
+  SacOptions o_;
+  at::Generator gen_;
+  at::ScalarType dtype_ = at::kFloat;
+  double target_entropy_ = 0.0;
+  Mlp actor_, q1_, q2_, q1_targ_, q2_targ_;
+  std::vector<at::Tensor> critic_params_;
+  at::Tensor log_alpha_;
+  std::unique_ptr<nets::Adam> actor_opt_, critic_opt_, alpha_opt_;
+  std::int64_t updates_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<Learner> MakeSac(const SacOptions& options) { return std::make_unique<Sac>(options); }
+
+}  // namespace vvc::agents
