@@ -191,7 +191,7 @@ bool ParseChunk(std::string_view bytes, std::uint64_t key, const Chunk& expect, 
   out->status.resize(count);
   for (double& q : out->q_mvar) r.F64(q);
   for (OpfStatus& s : out->status) {
-    std::uint8_t v;
+    std::uint8_t v = 0;
     r.U8(v);
     if (v > static_cast<std::uint8_t>(OpfStatus::kFailed)) return false;
     s = static_cast<OpfStatus>(v);
@@ -549,7 +549,7 @@ bool ParseReferenceActions(std::string_view bytes, std::uint64_t expected_key, i
   for (double& q : a.q_mvar) r.F64(q);
   int counted = 0;
   for (OpfStatus& s : a.status) {
-    std::uint8_t v;
+    std::uint8_t v = 0;
     r.U8(v);
     if (v > static_cast<std::uint8_t>(OpfStatus::kFailed)) return fail("invalid step status");
     s = static_cast<OpfStatus>(v);

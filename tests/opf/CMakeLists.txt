@@ -1,4 +1,4 @@
 vvc_add_test(opf_tests
-  SOURCES test_formulation.cpp test_reference_points.cpp test_solver.cpp
+  SOURCES test_formulation.cpp test_reference_points.cpp test_solver.cpp test_reference_cache.cpp
   DEPS vvc::opf
   LABELS opf)

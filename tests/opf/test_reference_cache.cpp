@@ -1,0 +1,315 @@
+// Reference actions of a scenario and their on-disk cache.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "test_util.h"
+#include "vvc/core/atomic_file.h"
+#include "vvc/core/error.h"
+#include "vvc/grid/scenario.h"
+#include "vvc/opf/ipopt_solver.h"
+#include "vvc/opf/reference_cache.h"
+
+namespace {
+
+using vvc::opf::OpfStatus;
+using vvc::opf::ReferenceActions;
+using vvc::opf::ReferenceCacheOptions;
+
+// `steps` steps of smoothly varying load and PV with +-20 % noise.
+vvc::grid::Scenario MakeScenario(const vvc::grid::Network& net, int steps, unsigned seed) {
+  vvc::grid::Scenario s;
+  s.num_steps = steps;
+  s.num_buses = net.BusCount();
+  for (const auto& d : net.devices) s.num_ibers += d.kind == vvc::grid::DeviceKind::kIber ? 1 : 0;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> noise(0.8, 1.2);
+  for (int t = 0; t < steps; ++t) {
+    const double load = 0.8 + 0.2 * std::sin(0.3 * t);
+    const double pv = 0.75 + 0.6 * std::sin(0.2 * t);
+    for (int i = 0; i < s.num_buses; ++i) s.load_multiplier.push_back(load * noise(rng));
+    for (int k = 0; k < s.num_ibers; ++k) s.iber_p_mw.push_back(pv * noise(rng));
+  }
+  return s;
+}
+
+// A fresh, empty directory under the system temp dir, removed at the end.
+class TempDir {
+ public:
+  TempDir() {
+    path_ = (std::filesystem::temp_directory_path() /
+             ("vvc_refcache_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter_++)))
+                .string();
+    std::filesystem::remove_all(path_);
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() { std::filesystem::remove_all(path_); }
+  const std::string& path() const { return path_; }
+  int FileCount() const {
+    int n = 0;
+    for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(path_)) ++n;
+    return n;
+  }
+
+ private:
+  static inline int counter_ = 0;
+  std::string path_;
+};
+
+void ExpectSameActions(const ReferenceActions& a, const ReferenceActions& b, double tol) {
+  ASSERT_EQ(a.num_steps, b.num_steps);
+  ASSERT_EQ(a.num_devices, b.num_devices);
+  EXPECT_EQ(a.key, b.key);
+  EXPECT_EQ(a.failed_steps, b.failed_steps);
+  for (int t = 0; t < a.num_steps; ++t) {
+    EXPECT_EQ(a.status[t], b.status[t]) << "step " << t;
+    for (int d = 0; d < a.num_devices; ++d)
+      EXPECT_NEAR(a.Q(t, d), b.Q(t, d), tol) << "step " << t << " device " << d;
+  }
+}
+
+class ReferenceCache : public testing::Test {
+ protected:
+  vvc::grid::Network net_ = vvc::grid::BuiltinFeeder("ieee33");
+  vvc::grid::Scenario scenario_ = MakeScenario(net_, /*steps=*/30, /*seed=*/5);
+};
+
+TEST_F(ReferenceCache, ActionsAreTheSoftOpfOnTheScaledModel) {
+  ReferenceCacheOptions options;
+  options.rx_scale = vvc::opf::DefaultRxScale("ieee33");
+  const ReferenceActions a = vvc::opf::ComputeReferenceActions(net_, scenario_, options);
+  ASSERT_EQ(a.num_steps, 30);
+  ASSERT_EQ(a.num_devices, net_.DeviceCount());
+  EXPECT_EQ(a.failed_steps, 0);
+  const vvc::grid::Network model = vvc::grid::WithScaledImpedance(net_, 1.5);
+  for (int t : {0, 13, 29}) {
+    vvc::grid::Network step = model;
+    vvc::grid::ApplyScenarioStep(model, scenario_, t, step);
+    const vvc::opf::OpfSummary s = vvc::opf::SolveOpf(step, vvc::opf::OpfOptions{});
+    ASSERT_TRUE(s.optimal());
+    for (int d = 0; d < a.num_devices; ++d) EXPECT_NEAR(a.Q(t, d), s.q_mvar[d], 1e-4) << "step " << t;
+  }
+}
+
+TEST_F(ReferenceCache, MultiProcessBuildEqualsSingleProcessAndReportsProgress) {
+  ReferenceCacheOptions options;
+  std::vector<int> seen;
+  options.progress = [&](int done, int total) {
+    EXPECT_EQ(total, 30);
+    seen.push_back(done);
+  };
+  const ReferenceActions single = vvc::opf::ComputeReferenceActions(net_, scenario_, options);
+  ASSERT_FALSE(seen.empty());
+  EXPECT_EQ(seen.back(), 30);
+  seen.clear();
+  options.jobs = 3;
+  const ReferenceActions multi = vvc::opf::ComputeReferenceActions(net_, scenario_, options);
+  ASSERT_FALSE(seen.empty());
+  EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
+  EXPECT_EQ(seen.back(), 30);
+  // Warm starts differ at the chunk boundaries: equal to the solver's accuracy.
+  ExpectSameActions(single, multi, 1e-5);
+}
+
+TEST_F(ReferenceCache, FailedWorkerIsAnError) {
+  ReferenceCacheOptions options;
+  options.jobs = 2;
+  options.cache_dir = "/nonexistent_vvc_dir/sub";  // workers cannot write their parts
+  EXPECT_THROW(vvc::opf::ComputeReferenceActions(net_, scenario_, options), vvc::core::IoError);
+}
+
+TEST_F(ReferenceCache, KeyChangesWithEveryInput) {
+  const ReferenceCacheOptions base;
+  const std::uint64_t k0 = vvc::opf::ReferenceCacheKey(net_, scenario_, base);
+  EXPECT_EQ(k0, vvc::opf::ReferenceCacheKey(net_, scenario_, base));
+  std::vector<std::uint64_t> keys;
+  auto with_net = [&](auto change) {
+    vvc::grid::Network n = net_;
+    change(n);
+    keys.push_back(vvc::opf::ReferenceCacheKey(n, scenario_, base));
+  };
+  with_net([](vvc::grid::Network& n) { n.buses[4].pd_mw += 1e-9; });
+  with_net([](vvc::grid::Network& n) { n.branches[7].r_pu *= 1.0001; });
+  with_net([](vvc::grid::Network& n) { n.branches[3].in_service = !n.branches[3].in_service; });
+  with_net([](vvc::grid::Network& n) { n.devices[1].q_max_mvar = 1.9; });
+  with_net([](vvc::grid::Network& n) { n.devices[0].bus = 18; });
+  auto with_options = [&](auto change) {
+    ReferenceCacheOptions o;
+    change(o);
+    keys.push_back(vvc::opf::ReferenceCacheKey(net_, scenario_, o));
+  };
+  with_options([](ReferenceCacheOptions& o) { o.rx_scale = 1.3; });
+  with_options([](ReferenceCacheOptions& o) { o.opf.mode = vvc::opf::VoltageMode::kHard; });
+  with_options([](ReferenceCacheOptions& o) { o.opf.cv = 49.0; });
+  with_options([](ReferenceCacheOptions& o) { o.opf.vmin_pu = 0.94; });
+  with_options([](ReferenceCacheOptions& o) { o.opf.vmax_pu = 1.06; });
+  with_options([](ReferenceCacheOptions& o) { o.opf.tolerance = 1e-7; });
+  with_options([](ReferenceCacheOptions& o) { o.opf.max_iterations = 100; });
+  with_options([](ReferenceCacheOptions& o) { o.opf.warm_start = false; });
+  auto with_scenario = [&](auto change) {
+    vvc::grid::Scenario s = scenario_;
+    change(s);
+    keys.push_back(vvc::opf::ReferenceCacheKey(net_, s, base));
+  };
+  with_scenario([](vvc::grid::Scenario& s) { s.load_multiplier[100] += 1e-12; });
+  with_scenario([](vvc::grid::Scenario& s) { s.iber_p_mw.back() *= 0.5; });
+  with_scenario([](vvc::grid::Scenario& s) {
+    s.num_steps -= 1;
+    s.load_multiplier.resize(s.load_multiplier.size() - s.num_buses);
+    s.iber_p_mw.resize(s.iber_p_mw.size() - s.num_ibers);
+  });
+  for (size_t i = 0; i < keys.size(); ++i) {
+    EXPECT_NE(keys[i], k0) << "change " << i << " did not change the key";
+    for (size_t j = 0; j < i; ++j) EXPECT_NE(keys[i], keys[j]) << "changes " << i << " and " << j;
+  }
+  // What does not change the actions does not change the key.
+  ReferenceCacheOptions same = base;
+  same.jobs = 4;
+  same.cache_dir = "/somewhere";
+  same.opf.print_level = 5;
+  same.progress = [](int, int) {};
+  EXPECT_EQ(vvc::opf::ReferenceCacheKey(net_, scenario_, same), k0);
+}
+
+TEST_F(ReferenceCache, DiskRoundTripAndReuse) {
+  TempDir dir;
+  ReferenceCacheOptions options;
+  options.cache_dir = dir.path() + "/nested";  // created on demand
+  const ReferenceActions first = vvc::opf::LoadOrComputeReferenceActions(net_, scenario_, options);
+  EXPECT_FALSE(first.loaded_from_disk);
+  const std::string path = vvc::opf::ReferenceCachePath(options.cache_dir, first.key);
+  ASSERT_TRUE(std::filesystem::exists(path)) << first.cache_note;
+  const ReferenceActions second = vvc::opf::LoadOrComputeReferenceActions(net_, scenario_, options);
+  EXPECT_TRUE(second.loaded_from_disk) << second.cache_note;
+  ExpectSameActions(first, second, 0.0);
+  // Serialisation is exact.
+  ReferenceActions parsed;
+  std::string reason;
+  ASSERT_TRUE(vvc::opf::ParseReferenceActions(vvc::opf::SerializeReferenceActions(first), first.key,
+                                              first.num_steps, first.num_devices, &parsed, &reason))
+      << reason;
+  ExpectSameActions(first, parsed, 0.0);
+  // Another scenario gets its own file.
+  const auto other = MakeScenario(net_, 30, /*seed=*/6);
+  const ReferenceActions third = vvc::opf::LoadOrComputeReferenceActions(net_, other, options);
+  EXPECT_FALSE(third.loaded_from_disk);
+  EXPECT_NE(third.key, first.key);
+}
+
+TEST_F(ReferenceCache, TruncatedOrCorruptedFileIsDetectedAndRecomputed) {
+  TempDir dir;
+  ReferenceCacheOptions options;
+  options.cache_dir = dir.path();
+  const ReferenceActions good = vvc::opf::LoadOrComputeReferenceActions(net_, scenario_, options);
+  const std::string path = vvc::opf::ReferenceCachePath(dir.path(), good.key);
+  const std::string bytes = vvc::core::ReadFile(path);
+
+  struct Damage {
+    std::string name;
+    std::string bytes;
+    std::string reason_part;
+  };
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x01;
+  std::string wrong_header = bytes;
+  wrong_header[0] = 'X';
+  std::vector<Damage> damages = {
+      {"truncated", bytes.substr(0, bytes.size() - 9), "truncated"},
+      {"cut to the header", bytes.substr(0, 30), "too short"},
+      {"bit flip", flipped, "checksum"},
+      {"bad magic", wrong_header, "magic"},
+      {"padded", bytes + "x", "size"},
+      {"empty", "", "too short"},
+  };
+  for (const Damage& d : damages) {
+    SCOPED_TRACE(d.name);
+    vvc::core::WriteFileAtomically(path, d.bytes);
+    ReferenceActions parsed;
+    std::string reason;
+    EXPECT_FALSE(vvc::opf::ParseReferenceActions(d.bytes, good.key, good.num_steps, good.num_devices, &parsed,
+                                                 &reason));
+    EXPECT_NE(reason.find(d.reason_part), std::string::npos) << reason;
+    const ReferenceActions again = vvc::opf::LoadOrComputeReferenceActions(net_, scenario_, options);
+    EXPECT_FALSE(again.loaded_from_disk);
+    EXPECT_NE(again.cache_note.find("invalid cache file"), std::string::npos) << again.cache_note;
+    ExpectSameActions(good, again, 0.0);
+    EXPECT_EQ(vvc::core::ReadFile(path), bytes) << "the file was not rewritten whole";
+  }
+  // A valid file of other dimensions or another key is not taken either.
+  ReferenceActions parsed;
+  std::string reason;
+  EXPECT_FALSE(vvc::opf::ParseReferenceActions(bytes, good.key + 1, good.num_steps, good.num_devices, &parsed,
+                                               &reason));
+  EXPECT_NE(reason.find("key"), std::string::npos);
+  EXPECT_FALSE(vvc::opf::ParseReferenceActions(bytes, good.key, good.num_steps + 1, good.num_devices, &parsed,
+                                               &reason));
+  EXPECT_NE(reason.find("dimensions"), std::string::npos);
+  EXPECT_EQ(dir.FileCount(), 1) << "temporary files left behind";
+}
+
+// Steps alternate between feasible and (hard-mode) infeasible operating points.
+TEST(ReferenceCacheFallback, FailedStepsTakeTheLastGoodActionOrZero) {
+  const vvc::grid::Network net = vvc::grid::BuiltinFeeder("ieee69");
+  vvc::grid::Scenario s;
+  s.num_buses = net.BusCount();
+  s.num_ibers = 4;
+  // (load, pv): 1.2/0.0 is infeasible under hard limits (opf_points.csv).
+  const std::vector<std::pair<double, double>> points = {{1.2, 0.0}, {1.0, 0.75}, {1.0, 1.5}, {1.2, 0.0},
+                                                         {1.2, 0.0}, {0.6, 0.75}, {1.2, 0.0}, {1.0, 0.75}};
+  s.num_steps = static_cast<int>(points.size());
+  for (const auto& [load, pv] : points) {
+    for (int i = 0; i < s.num_buses; ++i) s.load_multiplier.push_back(load);
+    for (int k = 0; k < s.num_ibers; ++k) s.iber_p_mw.push_back(pv);
+  }
+  ReferenceCacheOptions options;
+  options.rx_scale = 1.0;
+  options.opf.mode = vvc::opf::VoltageMode::kHard;
+  const ReferenceActions a = vvc::opf::ComputeReferenceActions(net, s, options);
+  EXPECT_EQ(a.failed_steps, 4);
+  const std::vector<OpfStatus> expected = {
+      OpfStatus::kInfeasible, OpfStatus::kOptimal, OpfStatus::kOptimal,    OpfStatus::kInfeasible,
+      OpfStatus::kInfeasible, OpfStatus::kOptimal, OpfStatus::kInfeasible, OpfStatus::kOptimal};
+  for (int t = 0; t < a.num_steps; ++t) EXPECT_EQ(a.status[t], expected[t]) << "step " << t;
+  for (int d = 0; d < a.num_devices; ++d) {
+    EXPECT_EQ(a.Q(0, d), 0.0);  // no good action yet: zero (inside every device's range here)
+    EXPECT_EQ(a.Q(3, d), a.Q(2, d));
+    EXPECT_EQ(a.Q(4, d), a.Q(2, d));
+    EXPECT_EQ(a.Q(6, d), a.Q(5, d));
+  }
+  // The optimal steps match MATPOWER's optima (same rows as opf_points.csv).
+  EXPECT_NEAR(a.Q(1, 0), 0.483918, 1e-4);
+  EXPECT_NEAR(a.Q(7, 4), 0.227548, 1e-4);
+  // Chunks starting at a failed step take the fallback from the previous chunk.
+  options.jobs = 4;
+  ExpectSameActions(a, vvc::opf::ComputeReferenceActions(net, s, options), 1e-5);
+}
+
+TEST(ReferenceCacheInput, BadInputsAreRejected) {
+  const vvc::grid::Network net = vvc::grid::BuiltinFeeder("ieee33");
+  EXPECT_DOUBLE_EQ(vvc::opf::DefaultRxScale("ieee33"), 1.5);
+  EXPECT_DOUBLE_EQ(vvc::opf::DefaultRxScale("ieee69"), 1.5);
+  EXPECT_DOUBLE_EQ(vvc::opf::DefaultRxScale("ieee118"), 1.3);
+  EXPECT_DOUBLE_EQ(vvc::opf::DefaultRxScale("case118zh"), 1.3);
+  EXPECT_THROW(vvc::opf::DefaultRxScale("mycase"), vvc::core::InputError);
+  vvc::grid::Scenario s = MakeScenario(net, 4, 1);
+  ReferenceCacheOptions options;
+  options.rx_scale = 0.0;
+  EXPECT_THROW(vvc::opf::ComputeReferenceActions(net, s, options), vvc::core::InputError);
+  options = ReferenceCacheOptions{};
+  options.jobs = 0;
+  EXPECT_THROW(vvc::opf::ComputeReferenceActions(net, s, options), vvc::core::InputError);
+  options = ReferenceCacheOptions{};
+  s.num_ibers = 2;
+  EXPECT_THROW(vvc::opf::ComputeReferenceActions(net, s, options), vvc::core::InputError);
+  s = MakeScenario(net, 4, 1);
+  s.load_multiplier.pop_back();
+  EXPECT_THROW(vvc::opf::ComputeReferenceActions(net, s, options), vvc::core::InputError);
+  s = MakeScenario(net, 4, 1);
+  EXPECT_THROW(vvc::opf::LoadOrComputeReferenceActions(net, s, options), vvc::core::InputError);  // no dir
+}
+
+}  // namespace
