@@ -1,5 +1,7 @@
 #include "vvc/grid/environment.h"
 
+#include "state_io.h"
+
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -444,5 +446,60 @@ int Environment::ReferenceFallbackSteps() const { return impl_->reference ? impl
 const Network& Environment::network() const { return impl_->net; }
 const Scenario& Environment::scenario() const { return *impl_->scenario; }
 const EnvironmentOptions& Environment::options() const { return impl_->options; }
+
+std::string Environment::SaveState() const {
+  const Impl& a = *impl_;
+  detail::StateWriter w;
+  w.Pod(static_cast<std::int32_t>(a.n));
+  w.Pod(static_cast<std::int32_t>(a.m));
+  w.Pod(static_cast<std::int32_t>(a.t));
+  w.Pod(static_cast<std::int32_t>(a.episode_step));
+  w.Pod(static_cast<std::uint8_t>(a.scenario_ended));
+  w.Pod(static_cast<std::int32_t>(a.state_status));
+  w.Doubles(a.action);
+  w.Doubles(a.state);
+  w.Doubles(a.good_vm);
+  w.Pod(a.good_slack_p_mw);
+  w.Pod(a.good_slack_q_mvar);
+  w.Pod(a.good_vmin);
+  w.Pod(a.good_vmax);
+  for (const PowerFlow* pf : {&a.pf, &a.eval_pf}) {
+    const PowerFlow::WarmStart ws = pf->GetWarmStart();
+    w.Pod(static_cast<std::uint8_t>(ws.valid));
+    w.Doubles(ws.vm_pu);
+    w.Doubles(ws.va_rad);
+  }
+  return w.Take();
+}
+
+void Environment::LoadState(const std::string& bytes) {
+  Impl& a = *impl_;
+  detail::StateReader r(bytes, "environment");
+  if (r.Pod<std::int32_t>() != a.n || r.Pod<std::int32_t>() != a.m) r.Fail();
+  const int t = r.Pod<std::int32_t>();
+  if (t < 0 || t >= a.scenario->num_steps) r.Fail();
+  a.t = t;
+  a.episode_step = r.Pod<std::int32_t>();
+  a.scenario_ended = r.Pod<std::uint8_t>() != 0;
+  a.state_status = static_cast<PowerFlowStatus>(r.Pod<std::int32_t>());
+  std::vector<double> action = r.Doubles(), state = r.Doubles();
+  Eigen::VectorXd good_vm = r.Vector();
+  if (static_cast<int>(action.size()) != a.m || state.size() != a.state.size() || good_vm.size() != a.n) r.Fail();
+  a.action = std::move(action);
+  a.state = std::move(state);
+  a.good_vm = std::move(good_vm);
+  a.good_slack_p_mw = r.Pod<double>();
+  a.good_slack_q_mvar = r.Pod<double>();
+  a.good_vmin = r.Pod<double>();
+  a.good_vmax = r.Pod<double>();
+  for (PowerFlow* pf : {&a.pf, &a.eval_pf}) {
+    PowerFlow::WarmStart ws;
+    ws.valid = r.Pod<std::uint8_t>() != 0;
+    ws.vm_pu = r.Vector();
+    ws.va_rad = r.Vector();
+    pf->SetWarmStart(ws);
+  }
+  r.ExpectEnd();
+}
 
 }  // namespace vvc::grid

@@ -355,6 +355,29 @@ const PowerFlowResult& PowerFlow::Solve(const Eigen::VectorXd& p_spec_pu,
 
 void PowerFlow::ResetToFlatStart() { impl_->FlatStart(); }
 
+PowerFlow::WarmStart PowerFlow::GetWarmStart() const {
+  WarmStart w;
+  w.valid = impl_->have_start;
+  if (w.valid) {
+    w.vm_pu = impl_->vm;
+    w.va_rad = impl_->va;
+  }
+  return w;
+}
+
+void PowerFlow::SetWarmStart(const WarmStart& start) {
+  if (!start.valid) {
+    impl_->FlatStart();
+    return;
+  }
+  if (start.vm_pu.size() != impl_->n || start.va_rad.size() != impl_->n) {
+    throw core::InputError("power flow warm start must have one voltage per bus (" + std::to_string(impl_->n) + ")");
+  }
+  impl_->vm = start.vm_pu;
+  impl_->va = start.va_rad;
+  impl_->have_start = true;
+}
+
 Eigen::VectorXd PowerFlow::Mismatch(const Eigen::VectorXd& vm_pu, const Eigen::VectorXd& va_rad,
                                     const Eigen::VectorXd& p_spec_pu,
                                     const Eigen::VectorXd& q_spec_pu) {

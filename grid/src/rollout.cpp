@@ -1,5 +1,7 @@
 #include "vvc/grid/rollout.h"
 
+#include "state_io.h"
+
 #include <algorithm>
 #include <cmath>
 #include <exception>
@@ -321,6 +323,46 @@ void RolloutPool::Close() {
   impl_->stop.store(true);
   impl_->threads.Close();
   impl_->async_running = false;
+}
+
+std::string RolloutPool::SaveState() const {
+  detail::StateWriter w;
+  w.Pod(static_cast<std::int32_t>(impl_->slots.size()));
+  for (const auto& slot : impl_->slots) {
+    w.Bytes(slot->env.SaveState());
+    for (const core::Rng* rng : {&slot->policy_rng, &slot->schedule_rng}) {
+      for (std::uint64_t word : rng->GetState()) w.Pod(word);
+    }
+    w.Pod(slot->episode);
+    w.Pod(slot->steps.load());
+    w.Pod(slot->pf_failures.load());
+    w.Pod(slot->violated.load());
+    w.Pod(slot->reward_sum.load());
+    w.Pod(slot->loss_sum.load());
+  }
+  w.Pod(impl_->reserved_steps.load());
+  return w.Take();
+}
+
+void RolloutPool::LoadState(const std::string& bytes) {
+  detail::StateReader r(bytes, "rollout pool");
+  if (r.Pod<std::int32_t>() != static_cast<std::int32_t>(impl_->slots.size())) r.Fail();
+  for (auto& slot : impl_->slots) {
+    slot->env.LoadState(r.Bytes());
+    for (core::Rng* rng : {&slot->policy_rng, &slot->schedule_rng}) {
+      core::Rng::State state;
+      for (std::uint64_t& word : state) word = r.Pod<std::uint64_t>();
+      rng->SetState(state);
+    }
+    slot->episode = r.Pod<std::int64_t>();
+    slot->steps = r.Pod<std::int64_t>();
+    slot->pf_failures = r.Pod<std::int64_t>();
+    slot->violated = r.Pod<std::int64_t>();
+    slot->reward_sum = r.Pod<double>();
+    slot->loss_sum = r.Pod<double>();
+  }
+  impl_->reserved_steps = r.Pod<std::int64_t>();
+  r.ExpectEnd();
 }
 
 }  // namespace vvc::grid

@@ -185,6 +185,14 @@ class Environment {
   const Scenario& scenario() const;
   const EnvironmentOptions& options() const;
 
+  // The dynamic state (position, applied action, state vector, the power
+  // flows' warm starts) as bytes, for checkpoints: LoadState on an
+  // environment built from the same network, scenario and options continues
+  // bit for bit as this one would. Throws core::InputError on a state that
+  // does not fit.
+  std::string SaveState() const;
+  void LoadState(const std::string& bytes);
+
  private:
   struct Impl;
   explicit Environment(std::unique_ptr<Impl> impl);

@@ -91,6 +91,16 @@ class PowerFlow {
   // The next Solve starts from a flat profile.
   void ResetToFlatStart();
 
+  // The point the next Solve starts from (for checkpoints): the last
+  // converged voltages, or valid = false when the next Solve starts flat.
+  struct WarmStart {
+    bool valid = false;
+    Eigen::VectorXd vm_pu, va_rad;
+  };
+  WarmStart GetWarmStart() const;
+  // Throws core::InputError if the vectors do not have one entry per bus.
+  void SetWarmStart(const WarmStart& start);
+
   // For tests and diagnostics: the mismatch F(x) = S_calc - S_spec restricted
   // to the Newton rows ([P at PV and PQ buses; Q at PQ buses]) and its
   // Jacobian dF/dx, x = [angles of PV and PQ buses; magnitudes of PQ buses],

@@ -165,6 +165,13 @@ class RolloutPool {
 
   RolloutCounters counters() const;
 
+  // Every environment's state, random streams, episode counters and step
+  // counters as bytes, for checkpoints (synchronous mode, between rounds).
+  // LoadState on a pool built from the same prototype and options continues
+  // bit for bit. Throws core::InputError on a state that does not fit.
+  std::string SaveState() const;
+  void LoadState(const std::string& bytes);
+
   // Stops everything and joins the threads. Idempotent.
   void Close();
 

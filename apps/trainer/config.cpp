@@ -1,0 +1,222 @@
+#include "config.h"
+
+#include <sstream>
+
+#include "vvc/core/error.h"
+
+namespace vvc::apps {
+namespace {
+
+const std::vector<std::string> kAlgorithmNames = {"mbo", "wmbo", "sac", "wm_sac", "wm_sac_w", "td3", "wm_td3"};
+
+Algorithm ParseAlgorithm(const std::string& name) {
+  for (size_t i = 0; i < kAlgorithmNames.size(); ++i) {
+    if (kAlgorithmNames[i] == name) return static_cast<Algorithm>(i);
+  }
+  throw core::InputError("unknown algorithm " + name);
+}
+
+}  // namespace
+
+const char* ToString(Algorithm algorithm) { return kAlgorithmNames[static_cast<int>(algorithm)].c_str(); }
+
+bool UsesLearner(Algorithm a) { return a != Algorithm::kMbo && a != Algorithm::kWmbo; }
+bool UsesReference(Algorithm a) { return a != Algorithm::kSac && a != Algorithm::kTd3; }
+bool IsTd3(Algorithm a) { return a == Algorithm::kTd3 || a == Algorithm::kWmTd3; }
+
+int TrainerConfig::TotalSteps() const {
+  const int full = scenario.train_days * 96;
+  return run.max_steps > 0 && run.max_steps < full ? run.max_steps : full;
+}
+
+TrainerConfig LoadTrainerConfig(YamlReader& r) {
+  TrainerConfig c;
+  c.source = r.source();
+
+  c.run.name = r.GetString("run.name", c.run.name);
+  const int seed = r.GetInt("run.seed", 0);
+  if (seed < 0) r.Fail("run.seed", "must be >= 0");
+  c.run.seed = static_cast<std::uint64_t>(seed);
+  c.run.checkpoint_every_days = r.GetInt("run.checkpoint_every_days", c.run.checkpoint_every_days);
+  r.RequireRange("run.checkpoint_every_days", c.run.checkpoint_every_days, 0, 1e6);
+  c.run.export_policy = r.GetBool("run.export_policy", c.run.export_policy);
+  c.run.log_every_steps = r.GetInt("run.log_every_steps", c.run.log_every_steps);
+  r.RequireRange("run.log_every_steps", c.run.log_every_steps, 1, 1e9);
+  c.run.max_steps = r.GetInt("run.max_steps", c.run.max_steps);
+  r.RequireRange("run.max_steps", c.run.max_steps, 0, 1e9);
+
+  NetworkConfig& n = c.network;
+  n.case_file = r.GetString("network.case_file", n.case_file);
+  n.feeder = r.GetChoice("network.feeder", n.case_file.empty() ? n.feeder : "",
+                         {"ieee33", "ieee69", "ieee118", ""});
+  if (n.feeder.empty() == n.case_file.empty()) {
+    r.Fail("network", "give exactly one of network.feeder (ieee33, ieee69, ieee118) or network.case_file");
+  }
+  n.iber_buses = r.GetIntList("network.iber_buses", {});
+  n.svc_buses = r.GetIntList("network.svc_buses", {});
+  if (!n.case_file.empty() && n.iber_buses.empty() && n.svc_buses.empty()) {
+    r.Fail("network.iber_buses", "a case_file needs device buses (network.iber_buses / network.svc_buses)");
+  }
+  n.iber_p_max_mw = r.GetDouble("network.iber_p_max_mw", n.iber_p_max_mw);
+  r.RequireRange("network.iber_p_max_mw", n.iber_p_max_mw, 0, 1e4);
+  n.iber_q_max_mvar = r.GetDouble("network.iber_q_max_mvar", n.iber_q_max_mvar);
+  r.RequireRange("network.iber_q_max_mvar", n.iber_q_max_mvar, 0, 1e4);
+  n.svc_q_min_mvar = r.GetDouble("network.svc_q_min_mvar", n.svc_q_min_mvar);
+  n.svc_q_max_mvar = r.GetDouble("network.svc_q_max_mvar", n.svc_q_max_mvar);
+  if (n.svc_q_min_mvar > n.svc_q_max_mvar) r.Fail("network.svc_q_min_mvar", "must be <= network.svc_q_max_mvar");
+  n.q_limit = r.GetChoice("network.q_limit", n.q_limit, {"box", "capability"});
+  n.iber_s_rating_mva = r.GetDouble("network.iber_s_rating_mva", n.iber_s_rating_mva);
+  r.RequireAbove("network.iber_s_rating_mva", n.iber_s_rating_mva, 0);
+
+  ScenarioConfig& s = c.scenario;
+  s.source = r.GetChoice("scenario.source", s.source, {"builtin", "npy", "csv"});
+  s.load_file = r.GetString("scenario.load_file", s.load_file);
+  s.gen_file = r.GetString("scenario.gen_file", s.gen_file);
+  if (s.source == "npy" && (s.load_file.empty() || s.gen_file.empty())) {
+    r.Fail("scenario.load_file", "scenario.source npy needs scenario.load_file and scenario.gen_file");
+  }
+  if (s.source == "csv" && s.load_file.empty()) {
+    r.Fail("scenario.load_file", "scenario.source csv needs scenario.load_file (the CSV file)");
+  }
+  s.csv_load_columns = {r.GetString("scenario.csv_load_column", s.csv_load_columns.at(0))};
+  s.csv_gen_columns = {r.GetString("scenario.csv_gen_column", s.csv_gen_columns.at(0))};
+  s.train_days = r.GetInt("scenario.train_days", s.train_days);
+  r.RequireRange("scenario.train_days", s.train_days, 1, 100000);
+  s.test_days = r.GetInt("scenario.test_days", s.test_days);
+  r.RequireRange("scenario.test_days", s.test_days, 0, 100000);
+  s.noise = r.GetDouble("scenario.noise", s.noise);
+  r.RequireRange("scenario.noise", s.noise, 0, 0.99);
+  const int scenario_seed = r.GetInt("scenario.seed", 0);
+  if (scenario_seed < 0) r.Fail("scenario.seed", "must be >= 0");
+  s.seed = static_cast<std::uint64_t>(scenario_seed);
+  s.seasonal_amplitude = r.GetDouble("scenario.seasonal_amplitude", s.seasonal_amplitude);
+  r.RequireRange("scenario.seasonal_amplitude", s.seasonal_amplitude, 0, 0.99);
+  s.cloudiness = r.GetDouble("scenario.cloudiness", s.cloudiness);
+  r.RequireRange("scenario.cloudiness", s.cloudiness, 0, 1);
+
+  EnvConfig& e = c.env;
+  e.cv = r.GetDouble("env.cv", e.cv);
+  r.RequireRange("env.cv", e.cv, 0, 1e6);
+  e.v_min_pu = r.GetDouble("env.v_min_pu", e.v_min_pu);
+  e.v_max_pu = r.GetDouble("env.v_max_pu", e.v_max_pu);
+  r.RequireRange("env.v_min_pu", e.v_min_pu, 0.5, 1.0);
+  r.RequireRange("env.v_max_pu", e.v_max_pu, 1.0, 1.5);
+  e.normalize_state = r.GetBool("env.normalize_state", e.normalize_state);
+  e.state_power_scale_mva = r.GetDouble("env.state_power_scale_mva", e.state_power_scale_mva);
+  r.RequireAbove("env.state_power_scale_mva", e.state_power_scale_mva, 0);
+
+  AlgorithmConfig& a = c.algorithm;
+  a.name = ParseAlgorithm(r.GetChoice("algorithm.name", "wm_sac", kAlgorithmNames));
+  a.lambda = r.GetDouble("algorithm.lambda", a.lambda);
+  r.RequireRange("algorithm.lambda", a.lambda, 0, 1);
+  a.rx_scale = r.GetDouble("algorithm.rx_scale", a.rx_scale);
+  r.RequireRange("algorithm.rx_scale", a.rx_scale, 0, 100);
+  a.opf_mode = r.GetChoice("algorithm.opf_mode", a.opf_mode, {"soft", "hard"});
+  a.cache_dir = r.GetString("algorithm.cache_dir", a.cache_dir);
+  a.cache_jobs = r.GetInt("algorithm.cache_jobs", a.cache_jobs);
+  r.RequireRange("algorithm.cache_jobs", a.cache_jobs, 1, 256);
+
+  AgentConfig& g = c.agent;
+  g.hidden = r.GetIntList("agent.hidden", g.hidden);
+  if (g.hidden.empty()) r.Fail("agent.hidden", "needs at least one layer size");
+  for (int h : g.hidden) {
+    if (h < 1 || h > 65536) r.Fail("agent.hidden", "layer sizes must be in [1, 65536]");
+  }
+  g.batch_size = r.GetInt("agent.batch_size", g.batch_size);
+  r.RequireRange("agent.batch_size", g.batch_size, 1, 1 << 20);
+  g.buffer_size = r.GetInt("agent.buffer_size", g.buffer_size);
+  if (g.buffer_size < g.batch_size) {
+    r.Fail("agent.buffer_size", "= " + std::to_string(g.buffer_size) + ": must be >= agent.batch_size (" +
+                                    std::to_string(g.batch_size) + ")");
+  }
+  g.actor_lr = r.GetDouble("agent.actor_lr", g.actor_lr);
+  r.RequireRange("agent.actor_lr", g.actor_lr, 0, 1);
+  g.critic_lr = r.GetDouble("agent.critic_lr", g.critic_lr);
+  r.RequireRange("agent.critic_lr", g.critic_lr, 0, 1);
+  g.alpha_lr = r.GetDouble("agent.alpha_lr", g.alpha_lr);
+  r.RequireRange("agent.alpha_lr", g.alpha_lr, 0, 1);
+  g.gamma = r.GetDouble("agent.gamma", g.gamma);
+  r.RequireRange("agent.gamma", g.gamma, 0, 0.9999);
+  g.tau = r.GetDouble("agent.tau", g.tau);
+  r.RequireRange("agent.tau", g.tau, 0, 1);
+  g.initial_alpha = r.GetDouble("agent.initial_alpha", g.initial_alpha);
+  r.RequireAbove("agent.initial_alpha", g.initial_alpha, 0);
+  g.initial_random_steps = r.GetInt("agent.initial_random_steps", g.initial_random_steps);
+  r.RequireRange("agent.initial_random_steps", g.initial_random_steps, 0, 1e9);
+  g.updates_per_step = r.GetInt("agent.updates_per_step", g.updates_per_step);
+  r.RequireRange("agent.updates_per_step", g.updates_per_step, 0, 1000);
+  g.threads = r.GetInt("agent.threads", g.threads);
+  r.RequireRange("agent.threads", g.threads, 1, 256);
+  g.td3_exploration_noise = r.GetDouble("agent.td3_exploration_noise", g.td3_exploration_noise);
+  r.RequireRange("agent.td3_exploration_noise", g.td3_exploration_noise, 0, 10);
+  g.td3_policy_delay = r.GetInt("agent.td3_policy_delay", g.td3_policy_delay);
+  r.RequireRange("agent.td3_policy_delay", g.td3_policy_delay, 1, 1000);
+
+  WorkersConfig& w = c.workers;
+  w.count = r.GetInt("workers.count", w.count);
+  r.RequireRange("workers.count", w.count, 1, 1024);
+  w.threads = r.GetInt("workers.threads", w.threads);
+  r.RequireRange("workers.threads", w.threads, 1, 1024);
+  if (w.threads > w.count) r.Fail("workers.threads", "must be <= workers.count");
+  w.mode = r.GetChoice("workers.mode", w.mode, {"sync", "async"});
+  w.samples_per_insert = r.GetDouble("workers.samples_per_insert", w.samples_per_insert);
+  r.RequireRange("workers.samples_per_insert", w.samples_per_insert, 0, 1e6);
+
+  r.RejectUnknown();
+  return c;
+}
+
+std::string ToYaml(const TrainerConfig& c) {
+  std::ostringstream y;
+  y.precision(17);
+  auto list = [](const auto& v) {
+    std::ostringstream s;
+    s.precision(17);
+    s << "[";
+    for (size_t i = 0; i < v.size(); ++i) s << (i ? ", " : "") << v[i];
+    s << "]";
+    return s.str();
+  };
+  auto quoted = [](const std::string& s) { return "\"" + s + "\""; };
+  y << "# Resolved configuration (every key, defaults included). Source: " << c.source << "\n";
+  y << "run:\n  name: " << quoted(c.run.name) << "\n  seed: " << c.run.seed
+    << "\n  checkpoint_every_days: " << c.run.checkpoint_every_days
+    << "\n  export_policy: " << (c.run.export_policy ? "true" : "false")
+    << "\n  log_every_steps: " << c.run.log_every_steps << "\n  max_steps: " << c.run.max_steps << "\n";
+  const NetworkConfig& n = c.network;
+  y << "network:\n";
+  if (!n.feeder.empty()) y << "  feeder: " << n.feeder << "\n";
+  if (!n.case_file.empty()) y << "  case_file: " << quoted(n.case_file) << "\n";
+  y << "  iber_buses: " << list(n.iber_buses) << "\n  svc_buses: " << list(n.svc_buses)
+    << "\n  iber_p_max_mw: " << n.iber_p_max_mw << "\n  iber_q_max_mvar: " << n.iber_q_max_mvar
+    << "\n  svc_q_min_mvar: " << n.svc_q_min_mvar << "\n  svc_q_max_mvar: " << n.svc_q_max_mvar
+    << "\n  q_limit: " << n.q_limit << "\n  iber_s_rating_mva: " << n.iber_s_rating_mva << "\n";
+  const ScenarioConfig& s = c.scenario;
+  y << "scenario:\n  source: " << s.source << "\n  load_file: " << quoted(s.load_file)
+    << "\n  gen_file: " << quoted(s.gen_file) << "\n  csv_load_column: " << quoted(s.csv_load_columns.at(0))
+    << "\n  csv_gen_column: " << quoted(s.csv_gen_columns.at(0)) << "\n  train_days: " << s.train_days
+    << "\n  test_days: " << s.test_days << "\n  noise: " << s.noise << "\n  seed: " << s.seed
+    << "\n  seasonal_amplitude: " << s.seasonal_amplitude << "\n  cloudiness: " << s.cloudiness << "\n";
+  const EnvConfig& e = c.env;
+  y << "env:\n  cv: " << e.cv << "\n  v_min_pu: " << e.v_min_pu << "\n  v_max_pu: " << e.v_max_pu
+    << "\n  normalize_state: " << (e.normalize_state ? "true" : "false")
+    << "\n  state_power_scale_mva: " << e.state_power_scale_mva << "\n";
+  const AlgorithmConfig& a = c.algorithm;
+  y << "algorithm:\n  name: " << ToString(a.name) << "\n  lambda: " << a.lambda << "\n  rx_scale: " << a.rx_scale
+    << "\n  opf_mode: " << a.opf_mode << "\n  cache_dir: " << quoted(a.cache_dir)
+    << "\n  cache_jobs: " << a.cache_jobs << "\n";
+  const AgentConfig& g = c.agent;
+  y << "agent:\n  hidden: " << list(g.hidden) << "\n  batch_size: " << g.batch_size
+    << "\n  buffer_size: " << g.buffer_size << "\n  actor_lr: " << g.actor_lr << "\n  critic_lr: " << g.critic_lr
+    << "\n  alpha_lr: " << g.alpha_lr << "\n  gamma: " << g.gamma << "\n  tau: " << g.tau
+    << "\n  initial_alpha: " << g.initial_alpha << "\n  initial_random_steps: " << g.initial_random_steps
+    << "\n  updates_per_step: " << g.updates_per_step << "\n  threads: " << g.threads
+    << "\n  td3_exploration_noise: " << g.td3_exploration_noise << "\n  td3_policy_delay: " << g.td3_policy_delay
+    << "\n";
+  const WorkersConfig& w = c.workers;
+  y << "workers:\n  count: " << w.count << "\n  threads: " << w.threads << "\n  mode: " << w.mode
+    << "\n  samples_per_insert: " << w.samples_per_insert << "\n";
+  return y.str();
+}
+
+}  // namespace vvc::apps

@@ -1,0 +1,101 @@
+// trainer: runs one experiment from a YAML configuration, or a sweep of them.
+//
+//   trainer --config configs/<name>.yaml [--set key=value ...] [--out <dir>]
+//   trainer --resume <run dir>
+//   trainer --sweep <spec.yaml> --jobs N --out <dir>
+//
+// Exit codes: 0 done, 1 the run failed (NaN in training, rollout error),
+// 2 bad input (configuration, files, command line).
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <iostream>
+
+#include "run.h"
+#include "vvc/core/error.h"
+#ifdef VVC_TRAINER_HAS_SWEEP
+#include "sweep.h"
+#endif
+
+namespace {
+constexpr int kExitFailed = 1;
+constexpr int kExitBadInput = 2;
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Train Volt-Var control policies (SAC, WM-SAC, ...) on distribution feeders"};
+  std::string config_path, out_dir, resume_dir, sweep_path;
+  std::vector<std::string> overrides;
+  int jobs = 1;
+  bool quiet = false;
+  app.add_option("--config", config_path, "YAML configuration (see configs/README.md)");
+  app.add_option("--set", overrides, "override a key, e.g. --set agent.batch_size=64 (repeatable)");
+  app.add_option("--out", out_dir, "run directory (default runs/<run.name>)");
+  app.add_option("--resume", resume_dir, "continue a run from its last checkpoint");
+  app.add_option("--sweep", sweep_path, "run a sweep spec (see docs/SWEEPS.md)");
+  app.add_option("--jobs", jobs, "trials run at once by a sweep")->check(CLI::Range(1, 1024));
+  app.add_flag("--quiet,-q", quiet, "no progress output");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : kExitBadInput;
+  }
+  try {
+    if (!sweep_path.empty()) {
+#ifdef VVC_TRAINER_HAS_SWEEP
+      vvc::apps::SweepArgs args;
+      args.spec_path = sweep_path;
+      args.jobs = jobs;
+      args.out_dir = out_dir;
+      args.trainer_exe = "/proc/self/exe";
+      return vvc::apps::RunSweep(args);
+#else
+      std::cerr << "error: this build has no sweep support\n";
+      return kExitBadInput;
+#endif
+    }
+    vvc::apps::RunRequest request;
+    request.quiet = quiet;
+    if (!resume_dir.empty()) {
+      if (!config_path.empty()) {
+        std::cerr << "error: --resume takes the run's own config.yaml; do not combine it with --config\n";
+        return kExitBadInput;
+      }
+      // Only the run.* keys (length, logging, checkpoints) may change on
+      // resume: anything else would change the experiment mid-way.
+      for (const auto& o : overrides) {
+        if (o.rfind("run.", 0) != 0) {
+          std::cerr << "error: --set " << o << ": with --resume only run.* keys (e.g. run.max_steps) may be set\n";
+          return kExitBadInput;
+        }
+      }
+      request.config = vvc::apps::LoadRunConfig(resume_dir, overrides);
+      request.out_dir = resume_dir;
+      request.resume = true;
+    } else {
+      if (config_path.empty()) {
+        std::cerr << "error: give --config <file.yaml> (or --resume <run dir>, --sweep <spec.yaml>)\n";
+        return kExitBadInput;
+      }
+      vvc::apps::YamlReader reader = vvc::apps::YamlReader::FromFile(config_path);
+      for (const auto& o : overrides) reader.Override(o);
+      request.config = vvc::apps::LoadTrainerConfig(reader);
+      request.out_dir = out_dir.empty() ? "runs/" + request.config.run.name : out_dir;
+    }
+    const vvc::apps::RunOutcome outcome = vvc::apps::RunTraining(request);
+    if (outcome == vvc::apps::RunOutcome::kDone) {
+      std::printf("run finished: %s\n", request.out_dir.c_str());
+      return 0;
+    }
+    return kExitFailed;
+  } catch (const vvc::core::InputError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const vvc::core::IoError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitFailed;
+  }
+}

@@ -1,0 +1,29 @@
+# The paper's experiment "sac" on the ieee33 feeder, full length (300 training days,
+# the paper's hyper-parameters). Run:
+#   build/bin/trainer --config configs/sac_ieee33.yaml --out runs/sac_ieee33
+run:
+  name: sac_ieee33
+  seed: 0
+  checkpoint_every_days: 10
+network:
+  feeder: ieee33          # the paper's IB-ERs and SVCs, 1.5 MW / +-2 MVAr, SVC [0, 2] MVAr
+scenario:
+  source: builtin     # daily shapes with 20 % uniform noise per load and IB-ER
+  train_days: 300
+  test_days: 10
+  noise: 0.2
+env:
+  cv: 50
+algorithm:
+  name: sac
+agent:                # the paper's Table (these are also the defaults)
+  hidden: [512, 512]
+  batch_size: 128
+  buffer_size: 30000
+  actor_lr: 1.0e-4
+  critic_lr: 3.0e-4
+  alpha_lr: 3.0e-4
+  gamma: 0            # single-period SAC
+  initial_random_steps: 960
+  updates_per_step: 4
+  threads: 1
