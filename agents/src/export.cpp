@@ -87,7 +87,7 @@ void ExportTanhPolicy(const std::string& path, const nets::Mlp& actor, int mean_
   src << "def forward(self, state" << (residual ? ", a_m" : "") << "):\n";
   src << "    single = state.dim() == 1\n";
   if (normalise) {
-    src << "    x = ((state.to(torch.float64) - self.state_shift) / self.state_scale).to(self.w0.dtype)\n";
+    src << "    x = ((state.to(self.a_min.dtype) - self.state_shift) / self.state_scale).to(self.w0.dtype)\n";
   } else {
     src << "    x = state.to(self.w0.dtype)\n";
   }
@@ -100,20 +100,20 @@ void ExportTanhPolicy(const std::string& path, const nets::Mlp& actor, int mean_
       src << "    x = torch.addmm(self.b" << n << ", x, self.w" << n << ".t())\n";
     }
   }
-  src << "    p = torch.clamp(torch.tanh(x).to(torch.float64), -1.0, 1.0)\n";
+  src << "    p = torch.clamp(torch.tanh(x).to(self.a_min.dtype), -1.0, 1.0)\n";
   src << "    if single:\n        p = p.squeeze(0)\n";
   switch (map.options().kind) {
     case ActionMapKind::kLinear:
       src << "    a = self.k * p + self.c\n";
       break;
     case ActionMapKind::kResidual:
-      src << "    m = torch.minimum(torch.maximum(a_m.to(torch.float64), self.a_min), self.a_max)\n"
+      src << "    m = torch.minimum(torch.maximum(a_m.to(self.a_min.dtype), self.a_min), self.a_max)\n"
              "    lo = -self.delta - torch.clamp(m - self.delta - self.a_min, max=0.0)\n"
              "    hi = self.delta - torch.clamp(m + self.delta - self.a_max, min=0.0)\n"
              "    a = m + ((hi - lo) / 2.0 * p + (hi + lo) / 2.0)\n";
       break;
     case ActionMapKind::kResidualWide:
-      src << "    m = torch.minimum(torch.maximum(a_m.to(torch.float64), self.a_min), self.a_max)\n"
+      src << "    m = torch.minimum(torch.maximum(a_m.to(self.a_min.dtype), self.a_min), self.a_max)\n"
              "    lo = self.a_min - m\n"
              "    hi = self.a_max - m\n"
              "    a = m + ((hi - lo) / 2.0 * p + (hi + lo) / 2.0)\n";
