@@ -1,7 +1,9 @@
 #include "vvc/opf/reference_cache.h"
 
+#include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -562,6 +564,28 @@ bool ParseReferenceActions(std::string_view bytes, std::uint64_t expected_key, i
   return true;
 }
 
+// Exclusive advisory lock on <cache_dir>/<key>.lock for the life of the
+// object (released by the kernel if the process dies).
+class CacheLock {
+ public:
+  explicit CacheLock(const std::string& path) {
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw core::IoError("cannot open lock file " + path + ": " + std::strerror(errno));
+    while (::flock(fd_, LOCK_EX) != 0) {
+      if (errno == EINTR) continue;
+      const std::string reason = std::strerror(errno);
+      ::close(fd_);
+      throw core::IoError("cannot lock " + path + ": " + reason);
+    }
+  }
+  ~CacheLock() { ::close(fd_); }
+  CacheLock(const CacheLock&) = delete;
+  CacheLock& operator=(const CacheLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
 ReferenceActions LoadOrComputeReferenceActions(const grid::Network& network, const grid::Scenario& scenario,
                                                const ReferenceCacheOptions& options) {
   if (options.cache_dir.empty()) {
@@ -571,12 +595,15 @@ ReferenceActions LoadOrComputeReferenceActions(const grid::Network& network, con
   CheckScenario(network, scenario);
   const std::uint64_t key = ReferenceCacheKey(network, scenario, options);
   const std::string path = ReferenceCachePath(options.cache_dir, key);
-  std::string note = "no cache file";
   std::error_code ec;
+  std::filesystem::create_directories(options.cache_dir, ec);
+  if (ec) throw core::IoError("cannot create cache directory " + options.cache_dir + ": " + ec.message());
+  // Runs that start together (a sweep) wait here for the first one's build.
+  const CacheLock lock(path.substr(0, path.size() - std::string(".refcache").size()) + ".lock");
+  std::string note = "no cache file";
   if (std::filesystem::exists(path, ec)) {
-    std::string bytes;
     try {
-      bytes = core::ReadFile(path);
+      const std::string bytes = core::ReadFile(path);
       ReferenceActions cached;
       std::string reason;
       if (ParseReferenceActions(bytes, key, scenario.num_steps, network.DeviceCount(), &cached, &reason)) {
@@ -590,8 +617,6 @@ ReferenceActions LoadOrComputeReferenceActions(const grid::Network& network, con
       note = std::string("unreadable cache file (") + e.what() + ")";
     }
   }
-  std::filesystem::create_directories(options.cache_dir, ec);
-  if (ec) throw core::IoError("cannot create cache directory " + options.cache_dir + ": " + ec.message());
   ReferenceActions a = ComputeReferenceActions(network, scenario, options);
   core::WriteFileAtomically(path, SerializeReferenceActions(a));
   a.cache_note = note + ": computed and wrote " + path;

@@ -1,7 +1,9 @@
 // Reference actions of a scenario and their on-disk cache.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -51,7 +53,8 @@ class TempDir {
   const std::string& path() const { return path_; }
   int FileCount() const {
     int n = 0;
-    for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(path_)) ++n;
+    for (const auto& e : std::filesystem::directory_iterator(path_))
+      n += e.path().extension() == ".lock" ? 0 : 1;
     return n;
   }
 
@@ -249,6 +252,37 @@ TEST_F(ReferenceCache, TruncatedOrCorruptedFileIsDetectedAndRecomputed) {
                                                &reason));
   EXPECT_NE(reason.find("dimensions"), std::string::npos);
   EXPECT_EQ(dir.FileCount(), 1) << "temporary files left behind";
+}
+
+TEST_F(ReferenceCache, ProcessesSharingACacheBuildItOnce) {
+  TempDir dir;
+  ReferenceCacheOptions options;
+  options.cache_dir = dir.path();
+  std::vector<pid_t> children;
+  for (int k = 0; k < 2; ++k) {
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      int code = 1;
+      try {
+        const ReferenceActions a = vvc::opf::LoadOrComputeReferenceActions(net_, scenario_, options);
+        code = a.loaded_from_disk ? 10 : 20;
+      } catch (...) {
+      }
+      ::_exit(code);
+    }
+    children.push_back(pid);
+  }
+  std::vector<int> codes;
+  for (pid_t pid : children) {
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFEXITED(status));
+    codes.push_back(WEXITSTATUS(status));
+  }
+  std::sort(codes.begin(), codes.end());
+  EXPECT_EQ(codes, (std::vector<int>{10, 20})) << "expected one build and one load";
+  EXPECT_TRUE(vvc::opf::LoadOrComputeReferenceActions(net_, scenario_, options).loaded_from_disk);
 }
 
 // Steps alternate between feasible and (hard-mode) infeasible operating points.

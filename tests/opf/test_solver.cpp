@@ -158,6 +158,35 @@ TEST(OpfSolver, WarmStartedSequenceEqualsColdSolvesWithFewerIterations) {
   }
 }
 
+TEST(OpfSolver, SolveOpfWarmStartsFromAPreviousSummary) {
+  const auto a = vvc::test::OperatingPoint("ieee33", 1.0, 0.75);
+  const auto b = vvc::test::OperatingPoint("ieee33", 1.05, 0.7);
+  const OpfSummary first = vvc::opf::SolveOpf(a, OpfOptions{});
+  const OpfSummary cold = vvc::opf::SolveOpf(b, OpfOptions{});
+  const OpfSummary warm = vvc::opf::SolveOpf(b, OpfOptions{}, &first.point);
+  ASSERT_TRUE(first.optimal() && cold.optimal() && warm.optimal());
+  EXPECT_FALSE(cold.warm_started);
+  EXPECT_TRUE(warm.warm_started);
+  EXPECT_LT(warm.iterations, cold.iterations);
+  EXPECT_NEAR(warm.objective, cold.objective, 1e-7);
+  // A point of another structure is ignored (cold start).
+  const OpfSummary other =
+      vvc::opf::SolveOpf(vvc::test::OperatingPoint("ieee69", 1.0, 0.75), OpfOptions{}, &first.point);
+  EXPECT_TRUE(other.optimal());
+  EXPECT_FALSE(other.warm_started);
+}
+
+TEST(OpfSolver, ChangingNetworkStructureRebuildsTheProblem) {
+  vvc::opf::OpfSolver solver(WithMode(VoltageMode::kHard));
+  for (const auto& [feeder, loss] : std::vector<std::pair<std::string, double>>{
+           {"ieee33", 0.068691206}, {"ieee69", 0.049839161}, {"ieee33", 0.068691206}}) {
+    const OpfSummary& s = solver.Solve(vvc::test::OperatingPoint(feeder, 1.0, 0.75));
+    ASSERT_TRUE(s.optimal()) << feeder << " " << s.message;
+    EXPECT_FALSE(s.warm_started);
+    EXPECT_NEAR(s.loss_mw, loss, 1e-6) << feeder;
+  }
+}
+
 TEST(OpfSolver, HardInfeasibleStepIsAStatusAndTheNextStepRecovers) {
   vvc::opf::OpfSolver solver(WithMode(VoltageMode::kHard));
   EXPECT_TRUE(solver.Solve(vvc::test::OperatingPoint("ieee69", 1.0, 0.75)).optimal());

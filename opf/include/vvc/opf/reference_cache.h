@@ -84,7 +84,9 @@ ReferenceActions ComputeReferenceActions(const grid::Network& network, const gri
                                          const ReferenceCacheOptions& options);
 
 // Returns the cached actions if <cache_dir>/<key>.refcache is valid, otherwise
-// computes them and writes the file. Requires a non-empty cache_dir.
+// computes them and writes the file. Requires a non-empty cache_dir. Holds an
+// exclusive flock on <cache_dir>/<key>.lock meanwhile, so processes sharing a
+// cache (the runs of a sweep) build it once: the others wait, then load it.
 ReferenceActions LoadOrComputeReferenceActions(const grid::Network& network, const grid::Scenario& scenario,
                                                const ReferenceCacheOptions& options);
 
