@@ -1,5 +1,6 @@
 #include "config.h"
 
+#include <charconv>
 #include <sstream>
 
 #include "vvc/core/error.h"
@@ -14,6 +15,13 @@ Algorithm ParseAlgorithm(const std::string& name) {
     if (kAlgorithmNames[i] == name) return static_cast<Algorithm>(i);
   }
   throw core::InputError("unknown algorithm " + name);
+}
+
+// Shortest text that reads back as the same double.
+std::string Fmt(double v) {
+  char buffer[32];
+  const auto result = std::to_chars(buffer, buffer + sizeof(buffer), v);
+  return std::string(buffer, result.ptr);
 }
 
 }  // namespace
@@ -44,6 +52,8 @@ TrainerConfig LoadTrainerConfig(YamlReader& r) {
   r.RequireRange("run.log_every_steps", c.run.log_every_steps, 1, 1e9);
   c.run.max_steps = r.GetInt("run.max_steps", c.run.max_steps);
   r.RequireRange("run.max_steps", c.run.max_steps, 0, 1e9);
+  c.run.fault_nan_at_update = r.GetInt("run.fault_nan_at_update", 0);
+  r.RequireRange("run.fault_nan_at_update", c.run.fault_nan_at_update, 0, 1e9);
 
   NetworkConfig& n = c.network;
   n.case_file = r.GetString("network.case_file", n.case_file);
@@ -182,40 +192,41 @@ std::string ToYaml(const TrainerConfig& c) {
   y << "run:\n  name: " << quoted(c.run.name) << "\n  seed: " << c.run.seed
     << "\n  checkpoint_every_days: " << c.run.checkpoint_every_days
     << "\n  export_policy: " << (c.run.export_policy ? "true" : "false")
-    << "\n  log_every_steps: " << c.run.log_every_steps << "\n  max_steps: " << c.run.max_steps << "\n";
+    << "\n  log_every_steps: " << c.run.log_every_steps << "\n  max_steps: " << c.run.max_steps
+    << "\n  fault_nan_at_update: " << c.run.fault_nan_at_update << "\n";
   const NetworkConfig& n = c.network;
   y << "network:\n";
   if (!n.feeder.empty()) y << "  feeder: " << n.feeder << "\n";
   if (!n.case_file.empty()) y << "  case_file: " << quoted(n.case_file) << "\n";
   y << "  iber_buses: " << list(n.iber_buses) << "\n  svc_buses: " << list(n.svc_buses)
-    << "\n  iber_p_max_mw: " << n.iber_p_max_mw << "\n  iber_q_max_mvar: " << n.iber_q_max_mvar
-    << "\n  svc_q_min_mvar: " << n.svc_q_min_mvar << "\n  svc_q_max_mvar: " << n.svc_q_max_mvar
-    << "\n  q_limit: " << n.q_limit << "\n  iber_s_rating_mva: " << n.iber_s_rating_mva << "\n";
+    << "\n  iber_p_max_mw: " << Fmt(n.iber_p_max_mw) << "\n  iber_q_max_mvar: " << Fmt(n.iber_q_max_mvar)
+    << "\n  svc_q_min_mvar: " << Fmt(n.svc_q_min_mvar) << "\n  svc_q_max_mvar: " << Fmt(n.svc_q_max_mvar)
+    << "\n  q_limit: " << n.q_limit << "\n  iber_s_rating_mva: " << Fmt(n.iber_s_rating_mva) << "\n";
   const ScenarioConfig& s = c.scenario;
   y << "scenario:\n  source: " << s.source << "\n  load_file: " << quoted(s.load_file)
     << "\n  gen_file: " << quoted(s.gen_file) << "\n  csv_load_column: " << quoted(s.csv_load_columns.at(0))
     << "\n  csv_gen_column: " << quoted(s.csv_gen_columns.at(0)) << "\n  train_days: " << s.train_days
-    << "\n  test_days: " << s.test_days << "\n  noise: " << s.noise << "\n  seed: " << s.seed
-    << "\n  seasonal_amplitude: " << s.seasonal_amplitude << "\n  cloudiness: " << s.cloudiness << "\n";
+    << "\n  test_days: " << s.test_days << "\n  noise: " << Fmt(s.noise) << "\n  seed: " << s.seed
+    << "\n  seasonal_amplitude: " << Fmt(s.seasonal_amplitude) << "\n  cloudiness: " << Fmt(s.cloudiness) << "\n";
   const EnvConfig& e = c.env;
-  y << "env:\n  cv: " << e.cv << "\n  v_min_pu: " << e.v_min_pu << "\n  v_max_pu: " << e.v_max_pu
+  y << "env:\n  cv: " << Fmt(e.cv) << "\n  v_min_pu: " << Fmt(e.v_min_pu) << "\n  v_max_pu: " << Fmt(e.v_max_pu)
     << "\n  normalize_state: " << (e.normalize_state ? "true" : "false")
-    << "\n  state_power_scale_mva: " << e.state_power_scale_mva << "\n";
+    << "\n  state_power_scale_mva: " << Fmt(e.state_power_scale_mva) << "\n";
   const AlgorithmConfig& a = c.algorithm;
-  y << "algorithm:\n  name: " << ToString(a.name) << "\n  lambda: " << a.lambda << "\n  rx_scale: " << a.rx_scale
+  y << "algorithm:\n  name: " << ToString(a.name) << "\n  lambda: " << Fmt(a.lambda) << "\n  rx_scale: " << Fmt(a.rx_scale)
     << "\n  opf_mode: " << a.opf_mode << "\n  cache_dir: " << quoted(a.cache_dir)
     << "\n  cache_jobs: " << a.cache_jobs << "\n";
   const AgentConfig& g = c.agent;
   y << "agent:\n  hidden: " << list(g.hidden) << "\n  batch_size: " << g.batch_size
-    << "\n  buffer_size: " << g.buffer_size << "\n  actor_lr: " << g.actor_lr << "\n  critic_lr: " << g.critic_lr
-    << "\n  alpha_lr: " << g.alpha_lr << "\n  gamma: " << g.gamma << "\n  tau: " << g.tau
-    << "\n  initial_alpha: " << g.initial_alpha << "\n  initial_random_steps: " << g.initial_random_steps
+    << "\n  buffer_size: " << g.buffer_size << "\n  actor_lr: " << Fmt(g.actor_lr) << "\n  critic_lr: " << Fmt(g.critic_lr)
+    << "\n  alpha_lr: " << Fmt(g.alpha_lr) << "\n  gamma: " << Fmt(g.gamma) << "\n  tau: " << Fmt(g.tau)
+    << "\n  initial_alpha: " << Fmt(g.initial_alpha) << "\n  initial_random_steps: " << g.initial_random_steps
     << "\n  updates_per_step: " << g.updates_per_step << "\n  threads: " << g.threads
-    << "\n  td3_exploration_noise: " << g.td3_exploration_noise << "\n  td3_policy_delay: " << g.td3_policy_delay
+    << "\n  td3_exploration_noise: " << Fmt(g.td3_exploration_noise) << "\n  td3_policy_delay: " << g.td3_policy_delay
     << "\n";
   const WorkersConfig& w = c.workers;
   y << "workers:\n  count: " << w.count << "\n  threads: " << w.threads << "\n  mode: " << w.mode
-    << "\n  samples_per_insert: " << w.samples_per_insert << "\n";
+    << "\n  samples_per_insert: " << Fmt(w.samples_per_insert) << "\n";
   return y.str();
 }
 

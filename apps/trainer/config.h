@@ -102,6 +102,9 @@ struct RunConfig {
   bool export_policy = true;
   int log_every_steps = 96;
   int max_steps = 0;  // stop after this many steps (0: train_days * 96), for quick runs
+  // Testing only: poison the batch of this update (1-based) with NaN rewards,
+  // to exercise the NaN handling end to end. 0: off.
+  int fault_nan_at_update = 0;
 };
 
 struct TrainerConfig {

@@ -701,6 +701,9 @@ RunOutcome Run::Train() {
       for (int u = 0; u < c_.agent.updates_per_step * envs; ++u) {
         core::BatchOut out{obs.data(), act.data(), rew.data(), next_obs.data(), done.data(), nullptr};
         buffer_->Sample(batch, sample_rng_, out);
+        if (c_.run.fault_nan_at_update > 0 && counters_.updates + 1 == c_.run.fault_nan_at_update) {
+          std::fill(rew.begin(), rew.end(), std::numeric_limits<float>::quiet_NaN());
+        }
         agents::TransitionBatch<float> b{batch, obs.data(), act.data(), rew.data(), next_obs.data(), done.data()};
         const agents::UpdateStats stats = learner_->Update(b);
         ++counters_.updates;

@@ -1,0 +1,239 @@
+// End-to-end runs of the real trainer binary on small configurations.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kTrainer = std::string(VVC_BIN_DIR) + "/trainer";
+const std::string kConfig = std::string(VVC_SOURCE_DIR) + "/configs/quickstart.yaml";
+// Shared by the tests (and across runs): reference actions are deterministic.
+const std::string kCache = std::string(VVC_BIN_DIR) + "/../test-refcache";
+
+struct CommandRun {
+  int exit_code;
+  std::string output;
+};
+
+CommandRun RunCommand(const std::string& command) {
+  std::array<char, 4096> buffer;
+  std::string output;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (pipe == nullptr) return {-1, ""};
+  while (fgets(buffer.data(), buffer.size(), pipe) != nullptr) output += buffer.data();
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+}
+
+std::string TempDir(const std::string& name) {
+  const std::string dir = "/tmp/vvc_trainer_test_" + std::to_string(getpid()) + "_" + name;
+  fs::remove_all(dir);
+  return dir;
+}
+
+// A small, fast configuration: 33-bus, tiny networks, few days.
+std::string SmallArgs(int train_days, const std::string& algorithm) {
+  return " --config " + kConfig + " -q --set algorithm.cache_dir=" + kCache +
+         " --set scenario.train_days=" + std::to_string(train_days) +
+         " --set scenario.test_days=1 --set agent.hidden=[64,64] --set agent.initial_random_steps=96"
+         " --set run.export_policy=false --set algorithm.name=" + algorithm;
+}
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// metrics.csv without the update_ms column (wall time, the only column that
+// legitimately differs between two runs).
+std::string MetricsWithoutTiming(const std::string& run_dir) {
+  std::istringstream in(ReadAll(run_dir + "/metrics.csv"));
+  std::string line, out;
+  int timing_column = -1;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) cells.push_back(cell);
+    if (timing_column < 0) {
+      for (size_t i = 0; i < cells.size(); ++i)
+        if (cells[i] == "update_ms") timing_column = static_cast<int>(i);
+    }
+    for (size_t i = 0; i < cells.size(); ++i)
+      if (static_cast<int>(i) != timing_column) out += cells[i] + ",";
+    out += "\n";
+  }
+  return out;
+}
+
+// Column `name` of days.csv.
+std::vector<double> DayColumn(const std::string& run_dir, const std::string& name) {
+  std::istringstream in(ReadAll(run_dir + "/days.csv"));
+  std::string line;
+  std::getline(in, line);
+  int column = -1, i = 0;
+  std::stringstream header(line);
+  std::string cell;
+  while (std::getline(header, cell, ',')) {
+    if (cell == name) column = i;
+    ++i;
+  }
+  std::vector<double> values;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    for (int k = 0; std::getline(ss, cell, ','); ++k)
+      if (k == column) values.push_back(std::stod(cell));
+  }
+  return values;
+}
+
+double MeanOfLast(const std::vector<double>& v, size_t n) {
+  double s = 0;
+  for (size_t i = v.size() - n; i < v.size(); ++i) s += v[i];
+  return s / static_cast<double>(n);
+}
+
+TEST(Trainer, ResumeGivesIdenticalMetrics) {
+  const std::string straight = TempDir("straight"), split = TempDir("split");
+  const std::string args = SmallArgs(4, "wm_sac") + " --set run.checkpoint_every_days=1";
+  ASSERT_EQ(RunCommand(kTrainer + args + " --out " + straight).exit_code, 0);
+  ASSERT_EQ(RunCommand(kTrainer + args + " --out " + split + " --set run.max_steps=192").exit_code, 0);
+  const CommandRun resumed = RunCommand(kTrainer + " --resume " + split + " -q --set run.max_steps=384");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  const std::string a = MetricsWithoutTiming(straight), b = MetricsWithoutTiming(split);
+  EXPECT_EQ(std::count(a.begin(), a.end(), '\n'), 385);
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(ReadAll(straight + "/days.csv"), ReadAll(split + "/days.csv"));
+  EXPECT_EQ(ReadAll(split + "/status.txt"), "done\n");
+  fs::remove_all(straight);
+  fs::remove_all(split);
+}
+
+TEST(Trainer, KillNineThenResumeLosesNothing) {
+  const std::string reference = TempDir("ref"), killed = TempDir("killed");
+  const std::string args = SmallArgs(6, "sac") + " --set run.checkpoint_every_days=1";
+  ASSERT_EQ(RunCommand(kTrainer + args + " --out " + reference).exit_code, 0);
+
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    const std::string cmd = kTrainer + args + " --out " + killed + " >/dev/null 2>&1";
+    execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Wait for a checkpoint, then kill the process mid-run.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(3);
+  while (!fs::exists(killed + "/checkpoint.bin") && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  kill(child, SIGKILL);
+  int status = 0;
+  waitpid(child, &status, 0);
+  ASSERT_TRUE(fs::exists(killed + "/checkpoint.bin"));
+  const bool finished_anyway = ReadAll(killed + "/status.txt") == "done\n";
+  if (!finished_anyway) {
+    EXPECT_TRUE(WIFSIGNALED(status));
+    EXPECT_EQ(ReadAll(killed + "/status.txt"), "running\n");
+  }
+  const CommandRun resumed = RunCommand(kTrainer + " --resume " + killed + " -q");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_EQ(MetricsWithoutTiming(killed), MetricsWithoutTiming(reference));
+  EXPECT_EQ(ReadAll(killed + "/days.csv"), ReadAll(reference + "/days.csv"));
+  for (const auto& entry : fs::directory_iterator(killed)) {
+    EXPECT_EQ(entry.path().string().find(".tmp."), std::string::npos) << "left-over " << entry.path();
+  }
+  fs::remove_all(reference);
+  fs::remove_all(killed);
+}
+
+TEST(Trainer, NanInTrainingStopsWithClearMessageAndKeepsCheckpoint) {
+  const std::string dir = TempDir("nan");
+  // Day 1 ends at step 192 (checkpoint); update 400 is during day 2.
+  const CommandRun r = RunCommand(kTrainer + SmallArgs(4, "sac") + " --set run.checkpoint_every_days=1" +
+                                  " --set run.fault_nan_at_update=400 --out " + dir);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("non-finite"), std::string::npos) << r.output;
+  const std::string status = ReadAll(dir + "/status.txt");
+  EXPECT_EQ(status.rfind("failed:", 0), 0u) << status;
+  EXPECT_TRUE(fs::exists(dir + "/checkpoint.bin"));
+  // The kept checkpoint is a good one: the run resumes from it (and, the fault
+  // being configured, fails again at the same update, not earlier).
+  const CommandRun again = RunCommand(kTrainer + " --resume " + dir + " -q");
+  EXPECT_EQ(again.exit_code, 1) << again.output;
+  EXPECT_NE(again.output.find("update 400"), std::string::npos) << again.output;
+  fs::remove_all(dir);
+}
+
+TEST(Trainer, BadInputIsExitTwoAndWritesNothing) {
+  const std::string dir = TempDir("bad");
+  struct Case {
+    std::string args, expected;
+  } cases[] = {
+      {" --config " + kConfig + " --set agent.batchsize=3", "agent.batchsize"},
+      {" --config " + kConfig + " --set algorithm.lambda=-1", "algorithm.lambda"},
+      {" --config " + kConfig + " --set agent.batch_size=0", "agent.batch_size"},
+      {" --config " + kConfig + " --set agent.buffer_size=10", "agent.buffer_size"},
+      {" --config /nonexistent.yaml", "/nonexistent.yaml"},
+      {" --config " + kConfig + " --set network.feeder=ieee5", "network.feeder"},
+      {" --config " + kConfig + " --set scenario.source=npy --set scenario.load_file=/nope.npy"
+       " --set scenario.gen_file=/nope.npy", "/nope.npy"},
+  };
+  for (const Case& c : cases) {
+    const CommandRun r = RunCommand(kTrainer + c.args + " --out " + dir);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.expected), std::string::npos) << c.args << "\n" << r.output;
+    EXPECT_FALSE(fs::exists(dir)) << c.args;
+  }
+  const std::string yaml = dir + ".yaml";
+  std::ofstream(yaml) << "agent: {batch_size: [1,\n";
+  const CommandRun malformed = RunCommand(kTrainer + " --config " + yaml + " --out " + dir);
+  EXPECT_EQ(malformed.exit_code, 2);
+  EXPECT_NE(malformed.output.find("malformed YAML"), std::string::npos) << malformed.output;
+  EXPECT_FALSE(fs::exists(dir));
+  fs::remove(yaml);
+}
+
+// The paper's claims at small scale: SAC learns (its testing reward is far
+// above a random policy's), and WM-SAC, which only corrects the reference
+// OPF, is about as good as the reference OPF from the start.
+TEST(Trainer, ShortRunsLearn) {
+  const std::string sac = TempDir("sac"), random = TempDir("random"), wm = TempDir("wm"), wmbo = TempDir("wmbo");
+  ASSERT_EQ(RunCommand(kTrainer + SmallArgs(6, "sac") + " --out " + sac).exit_code, 0);
+  ASSERT_EQ(RunCommand(kTrainer + SmallArgs(6, "sac") + " --set agent.initial_random_steps=100000 --out " + random)
+                .exit_code,
+            0);
+  ASSERT_EQ(RunCommand(kTrainer + SmallArgs(6, "wm_sac") + " --out " + wm).exit_code, 0);
+  ASSERT_EQ(RunCommand(kTrainer + SmallArgs(6, "wmbo") + " --out " + wmbo).exit_code, 0);
+  // Daily reward sums (96 steps); the same days and noise in every run.
+  const double random_reward = MeanOfLast(DayColumn(random, "train_reward"), 2);
+  const double sac_test = MeanOfLast(DayColumn(sac, "test_reward"), 2);
+  const double wm_test = MeanOfLast(DayColumn(wm, "test_reward"), 2);
+  const double wmbo_reward = MeanOfLast(DayColumn(wmbo, "test_reward"), 2);
+  std::printf("daily reward: random %.3f, SAC %.3f, WM-SAC %.3f, WMBO %.3f\n", random_reward, sac_test, wm_test,
+              wmbo_reward);
+  EXPECT_GT(sac_test, random_reward + 0.5 * std::fabs(random_reward));
+  EXPECT_GE(wm_test, wmbo_reward - 0.05 * std::fabs(wmbo_reward));
+  // The residual method never loses the reference's voltage safety by much.
+  EXPECT_LE(MeanOfLast(DayColumn(wm, "test_violation_rate"), 2), 0.05);
+  for (const auto& d : {sac, random, wm, wmbo}) fs::remove_all(d);
+}
+
+}  // namespace
