@@ -1,0 +1,459 @@
+#include "sweep.h"
+
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <thread>
+
+#include "sweep_index.h"
+#include "sweep_mpi.h"
+#include "sweep_process.h"
+#include "sweep_spec.h"
+#include "vvc/core/atomic_file.h"
+#include "vvc/core/error.h"
+
+extern char** environ;
+
+namespace vvc::apps {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+volatile std::sig_atomic_t g_stop_signal = 0;
+extern "C" void OnStopSignal(int signal) { g_stop_signal = signal; }
+
+// Installs the stop handlers for the lifetime of the object.
+class StopSignals {
+ public:
+  StopSignals() {
+    g_stop_signal = 0;
+    struct sigaction action {};
+    action.sa_handler = OnStopSignal;
+    sigemptyset(&action.sa_mask);
+    for (int i = 0; i < 3; ++i) sigaction(kSignals[i], &action, &old_[i]);
+  }
+  ~StopSignals() {
+    for (int i = 0; i < 3; ++i) sigaction(kSignals[i], &old_[i], nullptr);
+  }
+
+ private:
+  static constexpr int kSignals[3] = {SIGINT, SIGTERM, SIGHUP};
+  struct sigaction old_[3];
+};
+
+std::string FormatDuration(double seconds) {
+  const long s = std::lround(std::max(0.0, seconds));
+  char buf[32];
+  if (s >= 3600) {
+    std::snprintf(buf, sizeof buf, "%ldh%02ldm", s / 3600, (s / 60) % 60);
+  } else if (s >= 60) {
+    std::snprintf(buf, sizeof buf, "%ldm%02lds", s / 60, s % 60);
+  } else {
+    std::snprintf(buf, sizeof buf, "%lds", s);
+  }
+  return buf;
+}
+
+std::string Timestamp() {
+  const std::time_t now = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S", std::localtime(&now));
+  return buf;
+}
+
+std::string ExitDescription(int code) {
+  if (code > 128 && code < 128 + 65) return "killed by signal " + std::to_string(code - 128);
+  return "exit code " + std::to_string(code);
+}
+
+class SweepRunner {
+ public:
+  SweepRunner(const SweepArgs& args, Cluster& cluster) : args_(args), cluster_(cluster) {}
+  ~SweepRunner() {
+    // Only reached with running children after an exception.
+    for (auto& r : running_) r.child.Stop(std::chrono::seconds(15));
+  }
+
+  int Run();
+
+ private:
+  struct Running {
+    int trial;
+    bool resumed;
+    ChildProcess child;
+  };
+
+  void CheckArgs() const;
+  std::vector<std::string> TrialArgs(const Trial& t, const fs::path& out, bool resume) const;
+  std::string CacheDir(const Trial& t) const;
+  void PrintPlan() const;
+  void WarmUpCaches();
+  void Start(int i);
+  void Finish(const Running& run, int exit_code, bool interrupted);
+  void Update(int i) {
+    if (cluster_.rank() == 0) {
+      dirty_ = true;
+    } else {
+      cluster_.SendUpdate(i, states_[i]);
+    }
+  }
+  void WriteIndex();
+  void PrintProgress(bool force);
+  std::string Prefix() const {
+    return cluster_.size() > 1 ? "[sweep rank " + std::to_string(cluster_.rank()) + "] " : "[sweep] ";
+  }
+
+  const SweepArgs& args_;
+  Cluster& cluster_;
+  SweepSpec spec_;
+  std::vector<Trial> trials_;
+  std::vector<TrialState> states_;
+  fs::path out_, trials_dir_, logs_dir_, warmup_dir_, cache_dir_;
+  std::string exe_;
+  std::vector<std::string> env_;
+  std::vector<Running> running_;
+  bool dirty_ = false;
+  Clock::time_point start_ = Clock::now();
+  Clock::time_point last_progress_ = Clock::now();
+  std::string last_counts_;
+};
+
+void SweepRunner::CheckArgs() const {
+  if (args_.jobs < 1 || args_.jobs > 1024) {
+    throw core::InputError("--jobs " + std::to_string(args_.jobs) + ": must be in [1, 1024]");
+  }
+  if (args_.out_dir.empty()) throw core::InputError("--sweep needs --out <sweep directory>");
+  if (args_.trainer_exe.empty() || ::access(args_.trainer_exe.c_str(), X_OK) != 0) {
+    throw core::InputError("trainer executable '" + args_.trainer_exe + "' cannot be executed");
+  }
+}
+
+std::string SweepRunner::CacheDir(const Trial& t) const {
+  const std::string* user = FindOverride(t.overrides, "algorithm.cache_dir");
+  return user && !user->empty() ? *user : cache_dir_.string();
+}
+
+std::vector<std::string> SweepRunner::TrialArgs(const Trial& t, const fs::path& out, bool resume) const {
+  // A resumed run reads its own config.yaml (the trainer takes no --set with --resume).
+  if (resume) return {"--resume", out.string()};
+  // The driver's defaults first, so that the spec's `set` can override them.
+  std::vector<std::string> a = {"--config", spec_.base_config,
+                                "--set",    "agent.threads=1",
+                                "--set",    "algorithm.cache_dir=" + cache_dir_.string()};
+  for (const auto& [key, value] : t.overrides) {
+    a.push_back("--set");
+    a.push_back(key + "=" + value);
+  }
+  a.push_back("--out");
+  a.push_back(out.string());
+  return a;
+}
+
+void SweepRunner::PrintPlan() const {
+  std::cout << "sweep " << spec_.source << ": " << trials_.size() << " trials, base " << spec_.base_config
+            << ", out " << out_.string() << ", " << args_.jobs << " job(s) per rank, " << cluster_.size()
+            << " rank(s)\n";
+  std::map<std::string, bool> groups;
+  for (size_t i = 0; i < trials_.size(); ++i) {
+    const Trial& t = trials_[i];
+    const TrialState& s = states_[i];
+    const char* what = s.status == TrialStatus::kDone ? "done (skip)" : s.resume ? "resume" : "start";
+    std::cout << "  [" << i << "] " << t.name << ": " << what << " on rank " << s.rank << "\n";
+    if (s.status == TrialStatus::kDone) continue;
+    ProcessSpec p{exe_, TrialArgs(t, trials_dir_ / t.name, s.resume), {}, ""};
+    std::cout << "      " << CommandLine(p) << "\n";
+    if (!t.cache_group.empty()) groups.emplace(t.cache_group, false);
+  }
+  for (const auto& [group, unused] : groups) {
+    std::cout << "  cache warm-up (one-step run before the trials): " << group << "\n";
+  }
+}
+
+void SweepRunner::WarmUpCaches() {
+  // One warm-up per cache group with a trial still to run, in trial order.
+  std::map<std::string, bool> seen;
+  for (size_t i = 0; i < trials_.size() && !g_stop_signal; ++i) {
+    const Trial& t = trials_[i];
+    if (t.cache_group.empty() || states_[i].status == TrialStatus::kDone) continue;
+    if (!seen.emplace(t.cache_group, true).second) continue;
+    const fs::path dir = warmup_dir_ / t.name;
+    fs::remove_all(dir);
+    ProcessSpec p{exe_, TrialArgs(t, dir, false), env_, (logs_dir_ / ("warmup-" + t.name + ".txt")).string()};
+    for (const char* extra : {"run.max_steps=1", "run.export_policy=false"}) {
+      p.args.insert(p.args.end() - 2, {"--set", extra});
+    }
+    p.args.insert(p.args.end() - 2, {"--set", "algorithm.cache_jobs=" + std::to_string(args_.jobs)});
+    const std::string cache = CacheDir(t);
+    std::cerr << Prefix() << "building the reference-action cache in " << cache << " (one-step run like "
+              << t.name << ", log " << p.log_path << ")" << std::endl;
+    {
+      std::ofstream(p.log_path, std::ios::app) << "=== " << Timestamp() << " sweep warm-up\n"
+                                               << CommandLine(p) << "\n";
+    }
+    const auto t0 = Clock::now();
+    const int code = RunToCompletion(p, &g_stop_signal);
+    const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+    int cache_files = 0;
+    std::error_code ec;
+    for (fs::directory_iterator it(cache, ec), end; !ec && it != end; it.increment(ec)) {
+      cache_files += it->path().extension() == ".refcache";
+    }
+    if (code != 0) {
+      std::cerr << Prefix() << "warning: the cache warm-up ended with " << ExitDescription(code)
+                << "; the trials will build what they need (see " << p.log_path << ")" << std::endl;
+    } else if (cache_files == 0) {
+      std::cerr << Prefix() << "warning: the warm-up left no *.refcache file in " << cache
+                << "; each trial will build its own" << std::endl;
+    } else {
+      std::cerr << Prefix() << "cache ready in " << FormatDuration(wall) << " (" << cache_files << " file(s))"
+                << std::endl;
+    }
+  }
+}
+
+void SweepRunner::Start(int i) {
+  const Trial& t = trials_[i];
+  TrialState& s = states_[i];
+  const fs::path dir = trials_dir_ / t.name;
+  if (!s.resume) fs::remove_all(dir);  // a stale start without checkpoint
+  ProcessSpec p{exe_, TrialArgs(t, dir, s.resume), env_, (logs_dir_ / (t.name + ".txt")).string()};
+  {
+    std::ofstream log(p.log_path, std::ios::app);
+    log << "=== " << Timestamp() << " sweep: " << (s.resume ? "resume" : "start") << " (rank "
+        << cluster_.rank() << ")\n"
+        << CommandLine(p) << "\n";
+  }
+  running_.push_back({i, s.resume, ChildProcess::Launch(p)});
+  s.status = TrialStatus::kRunning;
+  s.attempts += 1;
+  s.exit_code = -1;
+  s.wall_seconds = -1;
+  s.message = s.resume ? "resumed from checkpoint" : "";
+  std::cerr << Prefix() << (s.resume ? "resume " : "start ") << t.name << " (pid "
+            << running_.back().child.pid() << ", log " << p.log_path << ")" << std::endl;
+  Update(i);
+}
+
+void SweepRunner::Finish(const Running& run, int exit_code, bool interrupted) {
+  const int i = run.trial;
+  const double wall_seconds = run.child.ElapsedSeconds();
+  const Trial& t = trials_[i];
+  TrialState& s = states_[i];
+  const fs::path dir = trials_dir_ / t.name;
+  const std::string status_line = ReadStatusLine(dir.string());
+  s.exit_code = exit_code;
+  s.wall_seconds = wall_seconds;
+  s.resume = InspectRunDir(dir.string()) == RunDirState::kResumable;
+  const std::string log = (logs_dir_ / (t.name + ".txt")).string();
+  if (interrupted) {
+    s.status = TrialStatus::kInterrupted;
+    s.message = "stopped by the sweep";
+    std::cerr << Prefix() << "stopped " << t.name << std::endl;
+  } else if (exit_code == 0 && status_line == "done") {
+    s.status = TrialStatus::kDone;
+    s.message = run.resumed ? "resumed from checkpoint" : "";
+    std::cerr << Prefix() << "done " << t.name << " in " << FormatDuration(wall_seconds) << std::endl;
+  } else {
+    s.status = TrialStatus::kFailed;
+    if (status_line.rfind("failed", 0) == 0) {
+      s.message = status_line + " (" + ExitDescription(exit_code) + ")";
+    } else if (exit_code == 0) {
+      s.message = "exit code 0 but status.txt says '" + status_line + "'";
+    } else {
+      s.message = ExitDescription(exit_code);
+    }
+    std::cerr << Prefix() << "FAILED " << t.name << ": " << s.message << " (log " << log << ")" << std::endl;
+  }
+  Update(i);
+}
+
+void SweepRunner::WriteIndex() {
+  core::WriteFileAtomically((out_ / "index.csv").string(), FormatIndex(spec_, trials_, states_));
+  dirty_ = false;
+}
+
+void SweepRunner::PrintProgress(bool force) {
+  int count[5] = {0, 0, 0, 0, 0};
+  double done_wall = 0;
+  int done_here = 0;
+  for (const auto& s : states_) {
+    count[static_cast<int>(s.status)] += 1;
+    if (s.status == TrialStatus::kDone && s.attempts > 0 && s.wall_seconds > 0) {
+      done_wall += s.wall_seconds;
+      done_here += 1;
+    }
+  }
+  const int pending = count[0], running = count[1], done = count[2], failed = count[3], stopped = count[4];
+  char counts[160];
+  std::snprintf(counts, sizeof counts, "%d/%zu done, %d running, %d failed, %d pending", done, trials_.size(),
+                running, failed, pending + stopped);
+  const auto now = Clock::now();
+  if (!force && counts == last_counts_ && now - last_progress_ < std::chrono::seconds(60)) return;
+  last_counts_ = counts;
+  last_progress_ = now;
+  std::string eta = "ETA after the first trial";
+  if (pending + running == 0) {
+    eta = "";
+  } else if (done_here > 0) {
+    // Mean wall time of a trial, over the parallel slots; a running trial counts as half done.
+    const double slots = static_cast<double>(args_.jobs) * cluster_.size();
+    const double remaining = pending + 0.5 * running;
+    eta = "ETA " + FormatDuration(remaining * (done_wall / done_here) / std::min(slots, remaining + 0.5));
+  }
+  const double elapsed = std::chrono::duration<double>(now - start_).count();
+  std::cerr << "[sweep] " << counts << " | " << FormatDuration(elapsed) << " elapsed"
+            << (eta.empty() ? "" : " | ") << eta << std::endl;
+}
+
+int SweepRunner::Run() {
+  CheckArgs();
+  spec_ = LoadSweepSpec(args_.spec_path);
+  trials_ = ExpandTrials(spec_);
+  out_ = fs::absolute(args_.out_dir).lexically_normal();
+  trials_dir_ = out_ / "trials";
+  logs_dir_ = out_ / "logs";
+  warmup_dir_ = out_ / "warmup";
+  cache_dir_ = out_ / "refcache";
+  char resolved[4096];
+  const ssize_t n = ::readlink(args_.trainer_exe.c_str(), resolved, sizeof resolved - 1);
+  exe_ = n > 0 && args_.trainer_exe.rfind("/proc/", 0) == 0 ? std::string(resolved, static_cast<size_t>(n))
+                                                            : fs::absolute(args_.trainer_exe).string();
+  env_ = TrialEnvironment(environ, /*threads=*/1);
+
+  states_.resize(trials_.size());
+  for (size_t i = 0; i < trials_.size(); ++i) {
+    TrialState& s = states_[i];
+    s.rank = static_cast<int>(i % static_cast<size_t>(cluster_.size()));
+    const std::string dir = (trials_dir_ / trials_[i].name).string();
+    switch (InspectRunDir(dir)) {
+      case RunDirState::kDone:
+        s.status = TrialStatus::kDone;
+        s.message = "found done";
+        s.wall_seconds = ReadSummaryWallSeconds(dir);
+        break;
+      case RunDirState::kResumable:
+        s.resume = true;
+        break;
+      case RunDirState::kFresh:
+        break;
+    }
+  }
+  if (args_.dry_run) {
+    if (cluster_.rank() == 0) PrintPlan();
+    return 0;
+  }
+
+  StopSignals signals;
+  for (const auto& d : {trials_dir_, logs_dir_, warmup_dir_, cache_dir_}) fs::create_directories(d);
+  if (cluster_.rank() == 0) {
+    WriteIndex();
+    std::cerr << "[sweep] " << trials_.size() << " trials in " << out_.string() << ", " << args_.jobs
+              << " at a time"
+              << (cluster_.size() > 1 ? " on each of " + std::to_string(cluster_.size()) + " ranks" : "")
+              << std::endl;
+    PrintProgress(/*force=*/true);
+    WarmUpCaches();
+  }
+  cluster_.Barrier();
+
+  std::deque<int> queue;
+  for (size_t i = 0; i < trials_.size(); ++i) {
+    if (states_[i].rank == cluster_.rank() && states_[i].status != TrialStatus::kDone) {
+      queue.push_back(static_cast<int>(i));
+    }
+  }
+  int finished_ranks = 0;
+  bool sent_finished = false;
+  while (true) {
+    if (g_stop_signal) {
+      for (auto& r : running_) r.child.Signal(SIGTERM);
+      for (auto& r : running_) {
+        const int code = r.child.Stop(std::chrono::seconds(15));
+        Finish(r, code, /*interrupted=*/true);
+      }
+      running_.clear();
+      queue.clear();
+    }
+    while (!g_stop_signal && running_.size() < static_cast<size_t>(args_.jobs) && !queue.empty()) {
+      Start(queue.front());
+      queue.pop_front();
+    }
+    for (size_t k = 0; k < running_.size();) {
+      int code = -1;
+      if (running_[k].child.Poll(&code)) {
+        Finish(running_[k], code, /*interrupted=*/false);
+        running_.erase(running_.begin() + static_cast<std::ptrdiff_t>(k));
+      } else {
+        ++k;
+      }
+    }
+    int trial = -1;
+    TrialState state;
+    while (cluster_.PollMessage(&trial, &state)) {
+      if (trial < 0) {
+        finished_ranks += 1;
+      } else if (trial < static_cast<int>(states_.size())) {
+        states_[trial] = state;
+        dirty_ = true;
+      }
+    }
+    const bool local_done = queue.empty() && running_.empty();
+    if (cluster_.rank() == 0) {
+      if (dirty_) WriteIndex();
+      PrintProgress(/*force=*/false);
+    } else if (local_done && !sent_finished) {
+      cluster_.SendFinished();
+      sent_finished = true;
+    }
+    if (local_done && (cluster_.rank() != 0 || finished_ranks == cluster_.size() - 1)) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+
+  bool any_failed = false;
+  for (size_t i = 0; i < states_.size(); ++i) {
+    const bool mine = cluster_.rank() == 0 || states_[i].rank == cluster_.rank();
+    any_failed = any_failed || (mine && states_[i].status == TrialStatus::kFailed);
+  }
+  if (cluster_.rank() == 0) {
+    WriteIndex();
+    PrintProgress(/*force=*/true);
+    std::cerr << "[sweep] index: " << (out_ / "index.csv").string() << std::endl;
+  }
+  if (g_stop_signal) return 128 + g_stop_signal;
+  return any_failed ? 1 : 0;
+}
+
+}  // namespace
+
+int RunSweep(const SweepArgs& args) {
+  std::unique_ptr<Cluster> cluster;
+  int code = 0;
+  try {
+    cluster = std::make_unique<Cluster>();
+    SweepRunner runner(args, *cluster);
+    return runner.Run();
+  } catch (const core::InputError& e) {
+    std::cerr << "sweep: error: " << e.what() << std::endl;
+    code = 2;
+  } catch (const std::exception& e) {
+    std::cerr << "sweep: " << e.what() << std::endl;
+    code = 1;
+  }
+  // Other ranks may wait for this one: end the whole job.
+  if (cluster && cluster->size() > 1) cluster->Abort(code);
+  return code;
+}
+
+}  // namespace vvc::apps

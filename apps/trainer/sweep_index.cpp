@@ -1,0 +1,137 @@
+#include "sweep_index.h"
+
+#include <cctype>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace vvc::apps {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string CsvField(const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
+std::string FormatSeconds(double s) {
+  if (s < 0) return "";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f", s);
+  return buf;
+}
+
+}  // namespace
+
+const char* ToString(TrialStatus status) {
+  switch (status) {
+    case TrialStatus::kPending:
+      return "pending";
+    case TrialStatus::kRunning:
+      return "running";
+    case TrialStatus::kDone:
+      return "done";
+    case TrialStatus::kFailed:
+      return "failed";
+    case TrialStatus::kInterrupted:
+      return "interrupted";
+  }
+  return "?";
+}
+
+std::string ReadStatusLine(const std::string& run_dir) {
+  std::ifstream in(fs::path(run_dir) / "status.txt");
+  std::string line;
+  if (!in || !std::getline(in, line)) return "";
+  while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
+  return line;
+}
+
+RunDirState InspectRunDir(const std::string& run_dir) {
+  if (ReadStatusLine(run_dir) == "done") return RunDirState::kDone;
+  std::error_code ec;
+  if (fs::is_regular_file(fs::path(run_dir) / "checkpoint.bin", ec)) return RunDirState::kResumable;
+  const fs::path checkpoint = fs::path(run_dir) / "checkpoint";
+  if (fs::is_directory(checkpoint, ec) && !fs::is_empty(checkpoint, ec)) return RunDirState::kResumable;
+  return RunDirState::kFresh;
+}
+
+double ReadSummaryWallSeconds(const std::string& run_dir) {
+  std::ifstream in(fs::path(run_dir) / "summary.yaml");
+  std::string line;
+  const std::string key = "wall_seconds:";
+  while (std::getline(in, line)) {
+    if (line.rfind(key, 0) == 0) {
+      try {
+        return std::stod(line.substr(key.size()));
+      } catch (const std::exception&) {
+        return -1;
+      }
+    }
+  }
+  return -1;
+}
+
+std::string FormatIndex(const SweepSpec& spec, const std::vector<Trial>& trials,
+                        const std::vector<TrialState>& states) {
+  std::ostringstream out;
+  out << "trial,status,run_dir";
+  for (const auto& axis : spec.axes) out << "," << CsvField(axis.column);
+  out << ",exit_code,attempts,wall_seconds,rank,message\n";
+  for (size_t i = 0; i < trials.size(); ++i) {
+    const Trial& t = trials[i];
+    const TrialState& s = states.at(i);
+    out << CsvField(t.name) << "," << ToString(s.status) << "," << CsvField("trials/" + t.name);
+    for (const auto& v : t.axis_values) out << "," << CsvField(v);
+    out << "," << (s.exit_code >= 0 ? std::to_string(s.exit_code) : "") << "," << s.attempts << ","
+        << FormatSeconds(s.wall_seconds) << "," << s.rank << "," << CsvField(s.message) << "\n";
+  }
+  return out.str();
+}
+
+std::vector<std::vector<std::string>> ParseCsv(const std::string& text) {
+  std::vector<std::vector<std::string>> rows;
+  std::vector<std::string> row;
+  std::string field;
+  bool quoted = false, any = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (quoted) {
+      if (c == '"' && i + 1 < text.size() && text[i + 1] == '"') {
+        field += '"';
+        ++i;
+      } else if (c == '"') {
+        quoted = false;
+      } else {
+        field += c;
+      }
+      continue;
+    }
+    any = true;
+    if (c == '"') {
+      quoted = true;
+    } else if (c == ',') {
+      row.push_back(field);
+      field.clear();
+    } else if (c == '\n') {
+      row.push_back(field);
+      rows.push_back(row);
+      row.clear();
+      field.clear();
+      any = false;
+    } else if (c != '\r') {
+      field += c;
+    }
+  }
+  if (any) {
+    row.push_back(field);
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+}  // namespace vvc::apps

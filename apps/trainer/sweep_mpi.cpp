@@ -1,0 +1,126 @@
+#define OMPI_SKIP_MPICXX 1
+#define MPICH_SKIP_MPICXX 1
+#include "sweep_mpi.h"
+
+#include <mpi.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+namespace vvc::apps {
+namespace {
+
+constexpr int kTagUpdate = 1;
+constexpr int kTagFinished = 2;
+constexpr char kSep = '\x1f';
+
+std::string Encode(int trial, const TrialState& s) {
+  std::ostringstream out;
+  out.precision(17);
+  out << trial << kSep << static_cast<int>(s.status) << kSep << s.resume << kSep << s.exit_code << kSep
+      << s.attempts << kSep << s.wall_seconds << kSep << s.rank << kSep << s.message;
+  return out.str();
+}
+
+void Decode(const std::string& text, int* trial, TrialState* s) {
+  std::vector<std::string> f;
+  std::string cur;
+  for (char c : text) {
+    if (c == kSep && f.size() < 7) {
+      f.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  f.push_back(cur);
+  if (f.size() != 8) std::abort();  // our own encoding: cannot happen
+  *trial = std::stoi(f[0]);
+  s->status = static_cast<TrialStatus>(std::stoi(f[1]));
+  s->resume = f[2] == "1";
+  s->exit_code = std::stoi(f[3]);
+  s->attempts = std::stoi(f[4]);
+  s->wall_seconds = std::stod(f[5]);
+  s->rank = std::stoi(f[6]);
+  s->message = f[7];
+}
+
+void Wait(MPI_Request* request) {
+  int done = 0;
+  MPI_Test(request, &done, MPI_STATUS_IGNORE);
+  while (!done) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    MPI_Test(request, &done, MPI_STATUS_IGNORE);
+  }
+}
+
+}  // namespace
+
+bool Cluster::LaunchedUnderMpi() {
+  return std::getenv("OMPI_COMM_WORLD_SIZE") || std::getenv("PMIX_RANK") || std::getenv("PMI_RANK");
+}
+
+Cluster::Cluster() {
+  if (!LaunchedUnderMpi()) return;
+  MPI_Init(nullptr, nullptr);
+  mpi_ = true;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+  MPI_Comm_size(MPI_COMM_WORLD, &size_);
+}
+
+Cluster::~Cluster() {
+  if (!mpi_) return;
+  Barrier();
+  MPI_Finalize();
+}
+
+void Cluster::SendUpdate(int trial, const TrialState& state) {
+  if (!mpi_ || rank_ == 0) return;
+  const std::string msg = Encode(trial, state);
+  MPI_Request request;
+  MPI_Issend(msg.data(), static_cast<int>(msg.size()), MPI_CHAR, 0, kTagUpdate, MPI_COMM_WORLD, &request);
+  Wait(&request);
+}
+
+void Cluster::SendFinished() {
+  if (!mpi_ || rank_ == 0) return;
+  char nothing = 0;
+  MPI_Request request;
+  MPI_Issend(&nothing, 1, MPI_CHAR, 0, kTagFinished, MPI_COMM_WORLD, &request);
+  Wait(&request);
+}
+
+bool Cluster::PollMessage(int* trial, TrialState* state) {
+  if (!mpi_) return false;
+  int flag = 0;
+  MPI_Status status;
+  MPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &status);
+  if (!flag) return false;
+  int count = 0;
+  MPI_Get_count(&status, MPI_CHAR, &count);
+  std::string buf(static_cast<size_t>(count), '\0');
+  MPI_Recv(buf.data(), count, MPI_CHAR, status.MPI_SOURCE, status.MPI_TAG, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+  if (status.MPI_TAG == kTagFinished) {
+    *trial = -1;
+  } else {
+    Decode(buf, trial, state);
+  }
+  return true;
+}
+
+void Cluster::Barrier() {
+  if (!mpi_) return;
+  MPI_Request request;
+  MPI_Ibarrier(MPI_COMM_WORLD, &request);
+  Wait(&request);
+}
+
+void Cluster::Abort(int exit_code) {
+  if (mpi_) MPI_Abort(MPI_COMM_WORLD, exit_code);
+  std::exit(exit_code);
+}
+
+}  // namespace vvc::apps
