@@ -246,7 +246,6 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeApplication(const OpfOptions& optio
   o.SetNumericValue("nlp_lower_bound_inf", -0.5 * LossMinOpf::kInfinity);
   o.SetNumericValue("nlp_upper_bound_inf", 0.5 * LossMinOpf::kInfinity);
   if (options.mode == VoltageMode::kSoft) o.SetStringValue("jac_d_constant", "yes");
-  o.SetStringValue("hessian_constant", "no");
   // Speed on these small KKT systems, where MUMPS's fixed cost per call
   // dominates (see docs/BENCHMARKS.md): no MC64 permutation in the analysis
   // (done once per solve) and no iterative-refinement solve unless the

@@ -34,8 +34,9 @@ OpfSummary SolveOpf(const grid::Network& network, const OpfOptions& options,
 // injections; another structure rebuilds both. With options.warm_start, each
 // solve starts from the previous optimal primal-dual point (Ipopt's
 // warm_start_init_point); a warm-started solve that does not end optimal is
-// repeated once from a cold start, and the cold result is returned. After a
-// non-optimal solve the next one starts cold.
+// repeated once from a cold start, and the cold result is returned (with the
+// iterations and time of both attempts). After a non-optimal solve the next
+// one starts cold.
 class OpfSolver {
  public:
   explicit OpfSolver(const OpfOptions& options = {});
