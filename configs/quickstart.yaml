@@ -11,7 +11,7 @@ network:
   feeder: ieee33
 scenario:
   source: builtin
-  train_days: 12
+  train_days: 30
   test_days: 2
   noise: 0.2
 algorithm:

@@ -168,9 +168,9 @@ TrainerConfig LoadTrainerConfig(YamlReader& r) {
   w.threads = r.GetInt("workers.threads", w.threads);
   r.RequireRange("workers.threads", w.threads, 1, 1024);
   if (w.threads > w.count) r.Fail("workers.threads", "must be <= workers.count");
-  w.mode = r.GetChoice("workers.mode", w.mode, {"sync", "async"});
-  w.samples_per_insert = r.GetDouble("workers.samples_per_insert", w.samples_per_insert);
-  r.RequireRange("workers.samples_per_insert", w.samples_per_insert, 0, 1e6);
+  // The rollout pool also has an asynchronous mode (grid/rollout.h); the
+  // trainer's learner is single-threaded, so runs are synchronous.
+  w.mode = r.GetChoice("workers.mode", w.mode, {"sync"});
 
   r.RejectUnknown();
   return c;
@@ -226,7 +226,7 @@ std::string ToYaml(const TrainerConfig& c) {
     << "\n";
   const WorkersConfig& w = c.workers;
   y << "workers:\n  count: " << w.count << "\n  threads: " << w.threads << "\n  mode: " << w.mode
-    << "\n  samples_per_insert: " << Fmt(w.samples_per_insert) << "\n";
+    << "\n";
   return y.str();
 }
 

@@ -91,8 +91,7 @@ struct AlgorithmConfig {
 struct WorkersConfig {
   int count = 1;               // environments stepped per round
   int threads = 1;             // threads stepping them
-  std::string mode = "sync";  // sync | async
-  double samples_per_insert = 0.0;  // async: 0 = batch * updates_per_step
+  std::string mode = "sync";  // the trainer steps synchronously (reproducible, resumable)
 };
 
 struct RunConfig {
