@@ -1,0 +1,473 @@
+#!/usr/bin/python3
+"""report: the paper's figures and tables from trainer run directories.
+
+    report <sweep or run dirs...> --out <dir> [--final-days 50]
+           [--lambdas 0.2,0.4,0.8] [--wm-lambda [FEEDER=]LAMBDA ...]
+
+Inputs are sweep directories (their index.csv lists the trials), run
+directories (holding days.csv and config.yaml, docs/RUN_DIRECTORY.md) or any
+directory with run directories below it. Runs are grouped by feeder, method
+(algorithm, plus lambda for wm_sac and wm_td3) and seed. Writes into --out, per
+feeder that has the data:
+
+  comparison_<feeder>.png   testing reward, power loss and violation rate per
+                            day of MBO, WMBO, SAC, WM-SAC-W, WM-SAC (one lambda)
+                            and TD3 variants (the paper's comparison figure)
+  lambda_<feeder>.png       critic loss, training reward, testing reward and
+                            training - testing over the final days against lambda
+  lambda_days_<feeder>.png  the day-by-day testing curves of selected lambdas
+  error_<feeder>.png        MBO - method over the final days (reward, loss,
+                            violation rate), seeds as spread
+  summary.md                the numbers behind the figures, as markdown tables
+
+Every number is a mean over the last --final-days days of a run (all its days
+when it has fewer) of days.csv's daily values: rewards and losses are daily
+sums over the day's 96 steps, violation rates the fraction of steps with a bus
+outside [0.95, 1.05] pu (shown in %). Seeds are shown as mean [min, max].
+Uses Debian's python3-matplotlib and python3-yaml (hence /usr/bin/python3).
+"""
+
+import argparse
+import csv
+import math
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import yaml  # noqa: E402
+
+METHOD_ORDER = ["mbo", "wmbo", "sac", "wm_sac_w", "wm_sac", "td3", "wm_td3"]
+DISPLAY = {"mbo": "MBO", "wmbo": "WMBO", "sac": "SAC", "wm_sac_w": "WM-SAC-W", "wm_sac": "WM-SAC",
+           "td3": "TD3", "wm_td3": "WM-TD3"}
+COLORS = {"mbo": "black", "wmbo": "tab:gray", "sac": "tab:blue", "wm_sac_w": "tab:orange", "wm_sac": "tab:red",
+          "td3": "tab:green", "wm_td3": "tab:purple"}
+LAMBDA_METHODS = ("wm_sac", "wm_td3")  # methods whose residual space scales with lambda
+
+REWARD_UNIT = "daily sum, MW-equivalent"
+LOSS_UNIT = "daily sum of per-step loss, MW"
+DAY_METRICS = [  # (days.csv column, axis label, scale)
+    ("test_reward", f"testing reward ({REWARD_UNIT})", 1.0),
+    ("test_loss_mw", f"power loss ({LOSS_UNIT})", 1.0),
+    ("test_violation_rate", "voltage violation rate (% of steps)", 100.0),
+]
+
+
+class InputError(Exception):
+    pass
+
+
+def nan_mean(values):
+    vals = [v for v in values if v is not None and math.isfinite(v)]
+    return sum(vals) / len(vals) if vals else math.nan
+
+
+def fmt(v):
+    return "–" if v is None or not math.isfinite(v) else f"{v:.6g}"
+
+
+def fmt_spread(values):
+    """mean [min, max] over seeds (just the value for one seed)."""
+    vals = [v for v in values if math.isfinite(v)]
+    if not vals:
+        return "–"
+    m = sum(vals) / len(vals)
+    return fmt(m) if len(vals) == 1 else f"{fmt(m)} [{fmt(min(vals))}, {fmt(max(vals))}]"
+
+
+class Run:
+    """One run directory: identity from config.yaml, days from days.csv."""
+
+    def __init__(self, path, name):
+        self.path = path
+        self.name = name
+        config_path = os.path.join(path, "config.yaml")
+        try:
+            with open(config_path) as f:
+                config = yaml.safe_load(f) or {}
+        except (OSError, yaml.YAMLError) as e:
+            raise InputError(f"{config_path}: {e}")
+        algorithm = config.get("algorithm", {}) or {}
+        network = config.get("network", {}) or {}
+        run = config.get("run", {}) or {}
+        self.algorithm = str(algorithm.get("name", "wm_sac"))
+        self.lam = float(algorithm.get("lambda", 0.0))
+        self.feeder = str(network.get("feeder") or os.path.basename(str(network.get("case_file", "case"))))
+        self.seed = int(run.get("seed", 0))
+        try:
+            with open(os.path.join(path, "status.txt")) as f:
+                self.status = f.readline().strip() or "unknown"
+        except OSError:
+            self.status = "unknown"
+        self.days = {}
+        days_path = os.path.join(path, "days.csv")
+        try:
+            with open(days_path, newline="") as f:
+                for row in csv.DictReader(f):
+                    for key, value in row.items():
+                        self.days.setdefault(key, []).append(float(value) if value not in ("", None) else math.nan)
+        except OSError as e:
+            raise InputError(f"{days_path}: {e}")
+        except ValueError as e:
+            raise InputError(f"{days_path}: malformed number: {e}")
+        self.num_days = len(self.days.get("day", []))
+
+    @property
+    def method(self):
+        """(algorithm, lambda or None): lambda only where it changes the method."""
+        return (self.algorithm, self.lam if self.algorithm in LAMBDA_METHODS else None)
+
+    def final(self, column, final_days):
+        values = self.days.get(column, [])
+        return nan_mean(values[-final_days:]) if values else math.nan
+
+    def series(self, column):
+        return self.days.get(column, [])
+
+
+def find_runs(inputs):
+    runs = []
+    for top in inputs:
+        if not os.path.isdir(top):
+            raise InputError(f"{top}: not a directory")
+        index = os.path.join(top, "index.csv")
+        if os.path.isfile(index):
+            with open(index, newline="") as f:
+                for row in csv.DictReader(f):
+                    run_dir = os.path.join(top, row["run_dir"])
+                    if os.path.isfile(os.path.join(run_dir, "days.csv")):
+                        runs.append(Run(run_dir, row["trial"]))
+            continue
+        if os.path.isfile(os.path.join(top, "days.csv")):
+            runs.append(Run(top, os.path.basename(os.path.normpath(top))))
+            continue
+        found = False
+        for root, dirs, files in os.walk(top):
+            dirs[:] = sorted(d for d in dirs if d not in ("checkpoint", "warmup", "refcache", "logs"))
+            if "days.csv" in files and "config.yaml" in files:
+                runs.append(Run(root, os.path.relpath(root, top)))
+                found = True
+                dirs[:] = []
+        if not found:
+            raise InputError(f"{top}: no index.csv, days.csv or run directories below it")
+    return runs
+
+
+def method_label(method):
+    algorithm, lam = method
+    return DISPLAY.get(algorithm, algorithm) + (f" (λ={lam:g})" if lam is not None else "")
+
+
+def method_sort_key(method):
+    algorithm, lam = method
+    rank = METHOD_ORDER.index(algorithm) if algorithm in METHOD_ORDER else len(METHOD_ORDER)
+    return (rank, algorithm, lam if lam is not None else -1.0)
+
+
+def plot_days(ax, runs, column, scale, label, color, linestyle="-"):
+    """Mean over seeds per day (up to the shortest run), min-max band."""
+    n = min(len(r.series(column)) for r in runs)
+    if n == 0:
+        return
+    days = list(range(n))
+    per_day = [[r.series(column)[d] * scale for r in runs] for d in days]
+    mean = [nan_mean(v) for v in per_day]
+    ax.plot(days, mean, color=color, linestyle=linestyle, linewidth=1.2, label=label)
+    if len(runs) > 1:
+        lo = [min((x for x in v if math.isfinite(x)), default=math.nan) for v in per_day]
+        hi = [max((x for x in v if math.isfinite(x)), default=math.nan) for v in per_day]
+        ax.fill_between(days, lo, hi, color=color, alpha=0.2, linewidth=0)
+
+
+def day_figure(path, title, curves):
+    """curves: list of (label, color, linestyle, runs). Three panels side by side."""
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    for ax, (column, ylabel, scale) in zip(axes, DAY_METRICS):
+        for label, color, linestyle, runs in curves:
+            plot_days(ax, runs, column, scale, label, color, linestyle)
+        ax.set_xlabel("training day")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=9, loc="best")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+class FeederReport:
+    def __init__(self, feeder, runs, args):
+        self.feeder = feeder
+        self.runs = runs
+        self.args = args
+        self.by_method = {}
+        for r in runs:
+            self.by_method.setdefault(r.method, []).append(r)
+        self.lambdas = sorted({r.lam for r in runs if r.algorithm == "wm_sac"})
+        self.figures = []  # (file, description)
+        self.notes = []
+        self.wm_lam = self.choose_wm_lambda()
+
+    def final(self, runs, column, scale=1.0):
+        return [r.final(column, self.args.final_days) * scale for r in runs]
+
+    def choose_wm_lambda(self):
+        """The WM-SAC lambda of the comparison: --wm-lambda, else the best final test reward."""
+        if not self.lambdas:
+            return None
+        chosen = self.args.wm_lambda.get(self.feeder, self.args.wm_lambda.get(None))
+        if chosen is not None:
+            match = [lam for lam in self.lambdas if abs(lam - chosen) < 1e-9]
+            if match:
+                self.notes.append(f"WM-SAC is shown at λ = {match[0]:g} (--wm-lambda).")
+                return match[0]
+            self.notes.append(f"--wm-lambda {chosen:g}: no WM-SAC run with it; using the best λ instead.")
+        best = max(self.lambdas,
+                   key=lambda lam: nan_mean(self.final(self.by_method[("wm_sac", lam)], "test_reward")))
+        if len(self.lambdas) > 1:
+            self.notes.append(f"WM-SAC is shown at λ = {best:g}, the best final testing reward of the λ sweep.")
+        return best
+
+    def comparison_methods(self):
+        lam = self.wm_lam
+        methods = [m for m in self.by_method if m[0] != "wm_sac" or m[1] == lam]
+        return sorted(methods, key=method_sort_key)
+
+    def make_figures(self, out):
+        methods = self.comparison_methods()
+        if len(methods) >= 2:
+            f = f"comparison_{self.feeder}.png"
+            day_figure(os.path.join(out, f), f"{self.feeder}: testing results during training",
+                       [(method_label(m), COLORS.get(m[0], None), "-", self.by_method[m]) for m in methods])
+            self.figures.append((f, "testing reward, power loss and violation rate per day, by method"))
+        if len(self.lambdas) >= 2:
+            self.lambda_figure(out)
+            self.lambda_days_figure(out)
+        if ("mbo", None) in self.by_method and any(m[0] != "mbo" for m in methods):
+            self.error_figure(out, [m for m in methods if m[0] != "mbo"])
+
+    def lambda_rows(self):
+        rows = []
+        for lam in self.lambdas:
+            runs = self.by_method[("wm_sac", lam)]
+            train = self.final(runs, "train_reward")
+            test = self.final(runs, "test_reward")
+            rows.append({"lambda": lam, "seeds": len(runs), "critic_loss": self.final(runs, "critic_loss"),
+                         "train_reward": train, "test_reward": test,
+                         "gap": [a - b for a, b in zip(train, test)]})
+        return rows
+
+    def lambda_figure(self, out):
+        rows = self.lambda_rows()
+        panels = [("critic_loss", "critic loss (mean squared TD error, day mean)"),
+                  ("train_reward", f"training reward ({REWARD_UNIT})"),
+                  ("test_reward", f"testing reward ({REWARD_UNIT})"),
+                  ("gap", "training − testing reward (MW-equivalent)")]
+        fig, axes = plt.subplots(2, 2, figsize=(11, 8))
+        axes = axes.ravel()
+        for ax, (key, ylabel) in zip(axes, panels):
+            xs, means, lo, hi = [], [], [], []
+            for row in rows:
+                vals = [v for v in row[key] if math.isfinite(v)]
+                if not vals:
+                    continue
+                m = sum(vals) / len(vals)
+                xs.append(row["lambda"])
+                means.append(m)
+                lo.append(m - min(vals))
+                hi.append(max(vals) - m)
+                ax.scatter([row["lambda"]] * len(vals), vals, color="tab:red", s=10, alpha=0.5, zorder=3)
+            ax.errorbar(xs, means, yerr=[lo, hi], color="tab:red", marker="o", capsize=3,
+                        label="WM-SAC: mean, seeds as dots, min–max bars")
+            ax.set_xlabel("λ (residual action space / full half-range)")
+            ax.set_ylabel(ylabel)
+            ax.grid(True, alpha=0.3)
+        axes[0].legend(fontsize=8, loc="best")
+        fig.suptitle(f"{self.feeder}: WM-SAC over the final {self.args.final_days} days against λ")
+        fig.tight_layout()
+        f = f"lambda_{self.feeder}.png"
+        fig.savefig(os.path.join(out, f), dpi=110)
+        plt.close(fig)
+        self.figures.append((f, "critic loss, training and testing reward and their gap against λ"))
+
+    def selected_lambdas(self):
+        wanted = self.args.lambdas
+        picked = [lam for lam in self.lambdas if any(abs(lam - w) < 1e-9 for w in wanted)]
+        if not picked:  # up to three spread over the sweep
+            n = len(self.lambdas)
+            picked = sorted({self.lambdas[i] for i in (0, n // 2, n - 1)})
+        return picked
+
+    def lambda_days_figure(self, out):
+        picked = self.selected_lambdas()
+        cmap = plt.get_cmap("viridis")
+        curves = [(f"WM-SAC λ={lam:g}", cmap(i / max(1, len(picked) - 1) * 0.85), "-",
+                   self.by_method[("wm_sac", lam)]) for i, lam in enumerate(picked)]
+        for ref in ("mbo", "wmbo"):
+            if (ref, None) in self.by_method:
+                curves.append((DISPLAY[ref], COLORS[ref], "--", self.by_method[(ref, None)]))
+        f = f"lambda_days_{self.feeder}.png"
+        day_figure(os.path.join(out, f), f"{self.feeder}: WM-SAC testing results for selected λ", curves)
+        self.figures.append((f, "day-by-day testing curves for λ = " + ", ".join(f"{lam:g}" for lam in picked)))
+
+    def error_rows(self, methods):
+        """MBO - method over the final days, per seed of the method."""
+        mbo = self.by_method[("mbo", None)]
+        base = {key: nan_mean(self.final(mbo, col, scale)) for key, col, scale in ERROR_METRICS}
+        rows = []
+        for m in methods:
+            runs = self.by_method[m]
+            row = {"method": m, "seeds": len(runs)}
+            for key, col, scale in ERROR_METRICS:
+                row[key] = [base[key] - v for v in self.final(runs, col, scale)]
+            rows.append(row)
+        return rows
+
+    def error_figure(self, out, methods):
+        rows = self.error_rows(methods)
+        fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+        labels = [method_label(r["method"]) for r in rows]
+        for ax, (key, _, _), ylabel in zip(axes, ERROR_METRICS, ERROR_LABELS):
+            for i, row in enumerate(rows):
+                vals = [v for v in row[key] if math.isfinite(v)]
+                if not vals:
+                    continue
+                m = sum(vals) / len(vals)
+                color = COLORS.get(row["method"][0], "tab:gray")
+                ax.bar(i, m, color=color, alpha=0.7, yerr=[[m - min(vals)], [max(vals) - m]], capsize=4)
+                ax.scatter([i] * len(vals), vals, color="black", s=12, zorder=3)
+            ax.axhline(0.0, color="black", linewidth=0.8)
+            ax.set_xticks(range(len(rows)))
+            ax.set_xticklabels(labels, rotation=20, ha="right")
+            ax.set_ylabel(ylabel)
+            ax.grid(True, axis="y", alpha=0.3)
+        fig.suptitle(f"{self.feeder}: error against MBO over the final {self.args.final_days} days "
+                     "(error = MBO − method; bars: mean, dots: seeds)")
+        fig.tight_layout()
+        f = f"error_{self.feeder}.png"
+        fig.savefig(os.path.join(out, f), dpi=110)
+        plt.close(fig)
+        self.figures.append((f, "error against MBO (reward, power loss, violation rate), seeds as spread"))
+
+    def markdown(self):
+        fd = self.args.final_days
+        lines = [f"## {self.feeder}", ""]
+        lines += ["### Runs", "",
+                  f"Means over the final {fd} days of each run (fewer when the run is shorter: see `final days`).", "",
+                  "| run | method | λ | seed | status | days | final days | training reward | testing reward "
+                  "| training − testing | critic loss | testing power loss (MW) | testing violation rate (%) |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for r in sorted(self.runs, key=lambda r: (method_sort_key(r.method), r.lam, r.seed, r.name)):
+            train, test = r.final("train_reward", fd), r.final("test_reward", fd)
+            lam = f"{r.lam:g}" if r.algorithm in LAMBDA_METHODS else "–"
+            lines.append(f"| {r.name} | {DISPLAY.get(r.algorithm, r.algorithm)} | {lam} | {r.seed} | {r.status} "
+                         f"| {r.num_days} | {min(fd, r.num_days)} | {fmt(train)} | {fmt(test)} | {fmt(train - test)} "
+                         f"| {fmt(r.final('critic_loss', fd))} | {fmt(r.final('test_loss_mw', fd))} "
+                         f"| {fmt(100.0 * r.final('test_violation_rate', fd))} |")
+        lines.append("")
+        if len(self.lambdas) >= 2:
+            lines += [f"### λ sweep (WM-SAC, final {fd} days; seeds as mean [min, max])", "",
+                      "| λ | seeds | critic loss | training reward | testing reward | training − testing |",
+                      "|---|---|---|---|---|---|"]
+            for row in self.lambda_rows():
+                lines.append(f"| {row['lambda']:g} | {row['seeds']} | {fmt_spread(row['critic_loss'])} "
+                             f"| {fmt_spread(row['train_reward'])} | {fmt_spread(row['test_reward'])} "
+                             f"| {fmt_spread(row['gap'])} |")
+            lines.append("")
+        methods = [m for m in self.comparison_methods() if m[0] != "mbo"]
+        if ("mbo", None) in self.by_method and methods:
+            rows = self.error_rows(methods)
+            lines += [f"### Error against MBO (final {fd} days; error = MBO − method; seeds as mean [min, max])", "",
+                      "| method | seeds | reward error | power loss error (MW) | violation rate error (%) |",
+                      "|---|---|---|---|---|"]
+            for row in rows:
+                lines.append(f"| {method_label(row['method'])} | {row['seeds']} | {fmt_spread(row['reward'])} "
+                             f"| {fmt_spread(row['loss'])} | {fmt_spread(row['violation'])} |")
+            lines.append("")
+            wm = [row for row in rows if row["method"][0] == "wm_sac"]
+            others = [row for row in rows if row["method"][0] in ("sac", "wm_sac_w")]
+            if wm and others:
+                lines.append("Ratio of mean absolute errors, method / WM-SAC (the paper: at least 3.6 on ieee33):")
+                lines.append("")
+                for row in others:
+                    parts = []
+                    for key, name in (("reward", "reward"), ("loss", "power loss"), ("violation", "violation rate")):
+                        num = abs(nan_mean(row[key]))
+                        den = abs(nan_mean(wm[0][key]))
+                        parts.append(f"{name} {fmt(num / den) if den > 0 else '∞ (WM-SAC error is 0)'}")
+                    lines.append(f"- {method_label(row['method'])}: " + ", ".join(parts))
+                lines.append("")
+        if self.notes:
+            lines += self.notes + [""]
+        if self.figures:
+            lines += ["### Figures", ""] + [f"- [{f}]({f}): {d}" for f, d in self.figures] + [""]
+        return lines
+
+
+ERROR_METRICS = [("reward", "test_reward", 1.0), ("loss", "test_loss_mw", 1.0),
+                 ("violation", "test_violation_rate", 100.0)]
+ERROR_LABELS = [f"reward error ({REWARD_UNIT})", f"power loss error ({LOSS_UNIT})",
+                "violation rate error (percentage points)"]
+
+
+def parse_wm_lambda(items):
+    out = {}
+    for item in items or []:
+        feeder, _, value = item.rpartition("=")
+        try:
+            out[feeder or None] = float(value)
+        except ValueError:
+            raise InputError(f"--wm-lambda {item}: expected LAMBDA or FEEDER=LAMBDA")
+    return out
+
+
+def main(argv):
+    parser = argparse.ArgumentParser(prog="report", description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("inputs", nargs="+", help="sweep directories, run directories or folders of runs")
+    parser.add_argument("--out", required=True, help="output directory (PNG figures and summary.md)")
+    parser.add_argument("--final-days", type=int, default=50, help="days averaged at the end of each run (50)")
+    parser.add_argument("--lambdas", default="0.2,0.4,0.8",
+                        help="λ values of the day-by-day λ figure (default 0.2,0.4,0.8; others if absent)")
+    parser.add_argument("--wm-lambda", action="append",
+                        help="λ of WM-SAC in the comparison, LAMBDA or FEEDER=LAMBDA (default: the best one)")
+    args = parser.parse_args(argv)
+    try:
+        if args.final_days < 1:
+            raise InputError("--final-days must be >= 1")
+        try:
+            args.lambdas = [float(x) for x in args.lambdas.split(",") if x.strip()]
+        except ValueError:
+            raise InputError(f"--lambdas {args.lambdas}: expected numbers separated by commas")
+        args.wm_lambda = parse_wm_lambda(args.wm_lambda)
+        runs = find_runs(args.inputs)
+        if not runs:
+            raise InputError("no run directories with days.csv in " + ", ".join(args.inputs))
+    except InputError as e:
+        print(f"report: error: {e}", file=sys.stderr)
+        return 2
+    os.makedirs(args.out, exist_ok=True)
+    feeders = {}
+    for r in runs:
+        feeders.setdefault(r.feeder, []).append(r)
+    lines = ["# Report", "", "Made by `report` from " + ", ".join(f"`{p}`" for p in args.inputs) + f": {len(runs)} runs.",
+             "Rewards and power losses are daily sums over the day's 96 steps (reward in MW-equivalent: "
+             "−loss − c_v·violation); violation rates are the % of steps with a bus outside [0.95, 1.05] pu; "
+             "testing = the deterministic policy evaluated on the training state at every step.", ""]
+    for feeder in sorted(feeders):
+        report = FeederReport(feeder, feeders[feeder], args)
+        report.make_figures(args.out)
+        lines += report.markdown()
+    summary = os.path.join(args.out, "summary.md")
+    tmp = summary + ".tmp"
+    with open(tmp, "w") as f:
+        f.write("\n".join(lines))
+    os.replace(tmp, summary)
+    print(f"report: {len(runs)} runs -> {summary}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

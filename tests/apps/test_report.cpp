@@ -1,0 +1,319 @@
+// The report script (apps/report/report.py, installed as ${VVC_BIN_DIR}/report)
+// on synthetic run directories: the figures are valid PNG files and every
+// number of summary.md matches final-window means computed here from the
+// same synthetic days.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <functional>
+#include <map>
+#include <optional>
+
+#include "apps_test_util.h"
+
+namespace vvc::apps {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::Lines;
+using testing::ReadText;
+using testing::TempDir;
+using testing::WriteText;
+
+const std::string kReport = std::string(VVC_BIN_DIR) + "/report";
+constexpr int kFinal = 50;
+
+// One synthetic run: daily values are closed-form functions of the day.
+struct SyntheticRun {
+  std::string name, algorithm, feeder = "ieee33";
+  double lambda = 0.0;
+  int seed = 0;
+  int days = 60;
+  double train0 = 0, test0 = 0, loss0 = 0, viol0 = 0, critic0 = 0;
+  bool learner = true;
+
+  double Train(int d) const { return train0 + 0.1 * std::sin(d) + 0.3 * seed; }
+  double Test(int d) const { return test0 + 0.05 * std::cos(d) - 0.2 * seed; }
+  double Loss(int d) const { return loss0 + 0.01 * d + 0.02 * seed; }
+  double Viol(int d) const { return d % 4 == 0 ? viol0 : 0.0; }
+  double Critic(int d) const { return learner ? critic0 / (1.0 + d) : NAN; }
+
+  // Mean of f over the final window of days.
+  double Final(const std::function<double(int)>& f) const {
+    double s = 0;
+    int n = 0;
+    for (int d = std::max(0, days - kFinal); d < days; ++d) s += f(d), ++n;
+    return s / n;
+  }
+  double FinalTrain() const {
+    return Final([this](int d) { return Train(d); });
+  }
+  double FinalTest() const {
+    return Final([this](int d) { return Test(d); });
+  }
+  double FinalLoss() const {
+    return Final([this](int d) { return Loss(d); });
+  }
+  double FinalViolPercent() const {
+    return 100.0 * Final([this](int d) { return Viol(d); });
+  }
+  double FinalCritic() const {
+    return Final([this](int d) { return Critic(d); });
+  }
+
+  void Write(const std::string& dir) const {
+    char buf[512];
+    std::snprintf(buf, sizeof buf,
+                  "# Resolved configuration\nrun:\n  name: \"%s\"\n  seed: %d\nnetwork:\n  feeder: %s\n"
+                  "algorithm:\n  name: %s\n  lambda: %.17g\n",
+                  name.c_str(), seed, feeder.c_str(), algorithm.c_str(), lambda);
+    WriteText(dir + "/config.yaml", buf);
+    WriteText(dir + "/status.txt", "done\n");
+    std::string csv =
+        "day,train_reward,test_reward,loss_mw,test_loss_mw,violation_rate,test_violation_rate,vmin,vmax,"
+        "test_vmin,test_vmax,critic_loss,actor_loss,alpha,pf_failures\n";
+    for (int d = 0; d < days; ++d) {
+      std::string critic = "";
+      if (learner) {
+        std::snprintf(buf, sizeof buf, "%.9g", Critic(d));
+        critic = buf;
+      }
+      std::snprintf(buf, sizeof buf, "%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,0.96,1.04,0.96,1.04,%s,,,0\n", d,
+                    Train(d), Test(d), Loss(d) + 0.5, Loss(d), Viol(d), Viol(d), critic.c_str());
+      csv += buf;
+    }
+    WriteText(dir + "/days.csv", csv);
+  }
+};
+
+// "12.5" or "12.5 [11, 14]" -> (mean, min, max); nullopt for "–".
+struct Cell {
+  double mean, lo, hi;
+};
+std::optional<Cell> ParseCell(const std::string& text) {
+  if (text.find_first_of("0123456789") == std::string::npos) return std::nullopt;
+  Cell c{};
+  c.mean = std::stod(text);
+  c.lo = c.hi = c.mean;
+  const size_t open = text.find('[');
+  if (open != std::string::npos) {
+    c.lo = std::stod(text.substr(open + 1));
+    c.hi = std::stod(text.substr(text.find(',', open) + 1));
+  }
+  return c;
+}
+
+// The cells of the markdown table row whose first cell is `first`, in the
+// section that starts with the heading line beginning with `section`.
+std::vector<std::string> Row(const std::string& md, const std::string& section, const std::string& first) {
+  bool in_section = false;
+  for (const std::string& line : Lines(md)) {
+    if (line.rfind("#", 0) == 0) in_section = line.rfind(section, 0) == 0;
+    if (!in_section || line.rfind("| ", 0) != 0) continue;
+    std::vector<std::string> cells;
+    size_t pos = 1;
+    while (pos < line.size()) {
+      const size_t next = line.find('|', pos);
+      if (next == std::string::npos) break;
+      std::string cell = line.substr(pos, next - pos);
+      cell.erase(0, cell.find_first_not_of(' '));
+      cell.erase(cell.find_last_not_of(' ') + 1);
+      cells.push_back(cell);
+      pos = next + 1;
+    }
+    if (!cells.empty() && cells[0] == first) return cells;
+  }
+  ADD_FAILURE() << "no row '" << first << "' in section '" << section << "'";
+  return {};
+}
+
+// summary.md prints 6 significant digits.
+void ExpectNear6(double expected, const std::string& cell, const std::string& what) {
+  const auto c = ParseCell(cell);
+  ASSERT_TRUE(c.has_value()) << what << ": '" << cell << "'";
+  EXPECT_NEAR(c->mean, expected, 1e-5 * std::max(1.0, std::abs(expected))) << what << ": '" << cell << "'";
+}
+void ExpectSpread(const std::vector<double>& values, const std::string& cell, const std::string& what) {
+  double sum = 0, lo = values[0], hi = values[0];
+  for (double v : values) sum += v, lo = std::min(lo, v), hi = std::max(hi, v);
+  const auto c = ParseCell(cell);
+  ASSERT_TRUE(c.has_value()) << what << ": '" << cell << "'";
+  const double tol = 1e-5 * std::max(1.0, std::abs(sum / values.size()));
+  EXPECT_NEAR(c->mean, sum / values.size(), tol) << what;
+  EXPECT_NEAR(c->lo, lo, tol) << what;
+  EXPECT_NEAR(c->hi, hi, tol) << what;
+}
+
+// A PNG: signature, an IHDR of at least min_w x min_h pixels, and IEND.
+void ExpectPng(const std::string& path, std::uint32_t min_w, std::uint32_t min_h) {
+  const std::string bytes = ReadText(path);
+  ASSERT_GT(bytes.size(), 33u) << path;
+  EXPECT_EQ(bytes.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << path;
+  EXPECT_EQ(bytes.substr(12, 4), "IHDR") << path;
+  auto be32 = [&](size_t at) {
+    std::uint32_t v = 0;
+    for (size_t i = 0; i < 4; ++i) v = (v << 8) | static_cast<unsigned char>(bytes[at + i]);
+    return v;
+  };
+  EXPECT_GE(be32(16), min_w) << path;
+  EXPECT_GE(be32(20), min_h) << path;
+  EXPECT_EQ(bytes.substr(bytes.size() - 8, 4), "IEND") << path;
+}
+
+class ReportTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(kReport)) GTEST_FAIL() << kReport << " missing: build the `report` target";
+    auto add = [&](std::string name, std::string algorithm, double lambda, int seed, double train0,
+                   double test0, double loss0, double viol0, double critic0, bool learner = true,
+                   int days = 60) {
+      SyntheticRun r;
+      r.name = name;
+      r.algorithm = algorithm;
+      r.lambda = lambda;
+      r.seed = seed;
+      r.train0 = train0;
+      r.test0 = test0;
+      r.loss0 = loss0;
+      r.viol0 = viol0;
+      r.critic0 = critic0;
+      r.learner = learner;
+      r.days = days;
+      runs_[name] = r;
+    };
+    add("mbo", "mbo", 0.3, 0, -10, -10, 10, 0.0, 0, false);
+    add("wmbo", "wmbo", 0.3, 0, -12, -12, 11.5, 0.02, 0, false);
+    add("sac-seed0", "sac", 0.3, 0, -20, -18, 14, 0.3, 5);
+    add("sac-seed1", "sac", 0.3, 1, -21, -19, 15, 0.2, 6);
+    add("wm_sac_w", "wm_sac_w", 0.3, 0, -19, -17, 13.5, 0.25, 4, true, 30);  // shorter than the window
+    const double lambdas[] = {0.2, 0.4, 0.8};
+    const double test0[] = {-11.5, -10.5, -13};  // lambda 0.4 is the best
+    for (int i = 0; i < 3; ++i) {
+      for (int seed = 0; seed < 2; ++seed) {
+        char name[64];
+        std::snprintf(name, sizeof name, "wm_sac-lambda%g-seed%d", lambdas[i], seed);
+        add(name, "wm_sac", lambdas[i], seed, test0[i] + 0.5, test0[i], 10.2 + i, 0.01 * i, 1 + i);
+      }
+    }
+    // Half the runs in a sweep directory with an index, the rest loose.
+    std::string index = "trial,status,run_dir,lambda,seed\n";
+    for (const auto& [name, r] : runs_) {
+      if (r.algorithm == "wm_sac") {
+        r.Write(dir_ / ("sweep/trials/" + name));
+        index += name + ",done,trials/" + name + ",0,0\n";
+      } else {
+        r.Write(dir_ / ("runs/" + name));
+      }
+    }
+    WriteText(dir_ / "sweep/index.csv", index);
+    // A trial listed but never started is ignored.
+    WriteText(dir_ / "sweep/index.csv", index + "never,pending,trials/never,1,0\n");
+  }
+  int Report(const std::string& extra = "") {
+    const std::string cmd = kReport + " " + (dir_ / "sweep") + " " + (dir_ / "runs") + " --out " +
+                            (dir_ / "out") + " " + extra + " > " + (dir_ / "report.log") + " 2>&1";
+    const int status = std::system(cmd.c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  }
+  TempDir dir_;
+  std::map<std::string, SyntheticRun> runs_;
+};
+
+TEST_F(ReportTest, FiguresArePngs) {
+  ASSERT_EQ(Report(), 0) << ReadText(dir_ / "report.log");
+  for (const char* f :
+       {"comparison_ieee33.png", "lambda_ieee33.png", "lambda_days_ieee33.png", "error_ieee33.png"}) {
+    ExpectPng(dir_ / ("out/" + std::string(f)), 1000, 400);
+  }
+}
+
+TEST_F(ReportTest, SummaryNumbersMatchTheFinalWindowMeans) {
+  ASSERT_EQ(Report(), 0) << ReadText(dir_ / "report.log");
+  const std::string md = ReadText(dir_ / "out/summary.md");
+
+  // Runs table: final days, training/testing reward, gap, critic loss, loss, violation rate.
+  for (const auto& [name, r] : runs_) {
+    const auto cells = Row(md, "### Runs", name);
+    ASSERT_EQ(cells.size(), 13u) << name;
+    EXPECT_EQ(cells[3], std::to_string(r.seed)) << name;
+    EXPECT_EQ(cells[5], std::to_string(r.days)) << name;
+    EXPECT_EQ(cells[6], std::to_string(std::min(r.days, kFinal))) << name;
+    ExpectNear6(r.FinalTrain(), cells[7], name + " training reward");
+    ExpectNear6(r.FinalTest(), cells[8], name + " testing reward");
+    ExpectNear6(r.FinalTrain() - r.FinalTest(), cells[9], name + " gap");
+    if (r.learner) {
+      ExpectNear6(r.FinalCritic(), cells[10], name + " critic loss");
+    } else {
+      EXPECT_EQ(cells[10], "–") << name;
+    }
+    ExpectNear6(r.FinalLoss(), cells[11], name + " loss");
+    ExpectNear6(r.FinalViolPercent(), cells[12], name + " violation rate");
+  }
+
+  // Lambda table: mean [min, max] over the two seeds.
+  for (const char* lam : {"0.2", "0.4", "0.8"}) {
+    const SyntheticRun& a = runs_.at(std::string("wm_sac-lambda") + lam + "-seed0");
+    const SyntheticRun& b = runs_.at(std::string("wm_sac-lambda") + lam + "-seed1");
+    const auto cells = Row(md, "### λ sweep", lam);
+    ASSERT_EQ(cells.size(), 6u);
+    EXPECT_EQ(cells[1], "2");
+    ExpectSpread({a.FinalCritic(), b.FinalCritic()}, cells[2], std::string("critic ") + lam);
+    ExpectSpread({a.FinalTrain(), b.FinalTrain()}, cells[3], std::string("train ") + lam);
+    ExpectSpread({a.FinalTest(), b.FinalTest()}, cells[4], std::string("test ") + lam);
+    ExpectSpread({a.FinalTrain() - a.FinalTest(), b.FinalTrain() - b.FinalTest()}, cells[5],
+                 std::string("gap ") + lam);
+  }
+
+  // Error against MBO = MBO - method, per seed; WM-SAC at the best lambda (0.4).
+  const SyntheticRun& mbo = runs_.at("mbo");
+  auto errors = [&](const std::vector<std::string>& names, int metric) {
+    std::vector<double> out;
+    for (const auto& n : names) {
+      const SyntheticRun& r = runs_.at(n);
+      out.push_back(metric == 0   ? mbo.FinalTest() - r.FinalTest()
+                    : metric == 1 ? mbo.FinalLoss() - r.FinalLoss()
+                                  : mbo.FinalViolPercent() - r.FinalViolPercent());
+    }
+    return out;
+  };
+  const std::map<std::string, std::vector<std::string>> methods = {
+      {"WMBO", {"wmbo"}},
+      {"SAC", {"sac-seed0", "sac-seed1"}},
+      {"WM-SAC-W", {"wm_sac_w"}},
+      {"WM-SAC (λ=0.4)", {"wm_sac-lambda0.4-seed0", "wm_sac-lambda0.4-seed1"}}};
+  for (const auto& [label, names] : methods) {
+    const auto cells = Row(md, "### Error against MBO", label);
+    ASSERT_EQ(cells.size(), 5u) << label;
+    EXPECT_EQ(cells[1], std::to_string(names.size()));
+    for (int m = 0; m < 3; ++m)
+      ExpectSpread(errors(names, m), cells[2 + m], label + " error " + std::to_string(m));
+  }
+  EXPECT_NE(md.find("WM-SAC is shown at λ = 0.4"), std::string::npos);
+  // The ratio line of SAC: mean |error| of SAC / mean |error| of WM-SAC for the reward.
+  auto mean = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x;
+    return s / v.size();
+  };
+  const double ratio =
+      std::abs(mean(errors(methods.at("SAC"), 0))) / std::abs(mean(errors(methods.at("WM-SAC (λ=0.4)"), 0)));
+  const size_t at = md.find("- SAC: reward ");
+  ASSERT_NE(at, std::string::npos) << md;
+  EXPECT_NEAR(std::stod(md.substr(at + 14)), ratio, 1e-5 * ratio);
+}
+
+TEST_F(ReportTest, ChosenLambdaAndBadInput) {
+  ASSERT_EQ(Report("--wm-lambda ieee33=0.8"), 0) << ReadText(dir_ / "report.log");
+  const std::string md = ReadText(dir_ / "out/summary.md");
+  EXPECT_FALSE(Row(md, "### Error against MBO", "WM-SAC (λ=0.8)").empty());
+  EXPECT_EQ(Report("--final-days 0"), 2);
+  const int status =
+      std::system((kReport + " " + (dir_ / "nothing") + " --out " + (dir_ / "o") + " 2>/dev/null").c_str());
+  EXPECT_EQ(WEXITSTATUS(status), 2);
+}
+
+}  // namespace
+}  // namespace vvc::apps

@@ -1,0 +1,173 @@
+// Sweep specs: parsing, checks, the product of the axes, names, overrides
+// and cache groups.
+#include <gtest/gtest.h>
+
+#include "apps_test_util.h"
+#include "sweep_spec.h"
+#include "vvc/core/error.h"
+#include "yaml_reader.h"
+
+namespace vvc::apps {
+namespace {
+
+using testing::TempDir;
+using testing::WriteText;
+
+class SweepSpecTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    WriteText(dir_ / "configs/base.yaml", "algorithm:\n  name: wm_sac\n  lambda: 0.3\nrun:\n  seed: 0\n");
+    WriteText(dir_ / "configs/sac_base.yaml", "algorithm:\n  name: sac\n");
+  }
+  SweepSpec Parse(const std::string& text) {
+    return ParseSweepSpec(text, "spec.yaml", (dir_.path() / "configs").string());
+  }
+  TempDir dir_;
+};
+
+TEST_F(SweepSpecTest, ProductOrderNamesAndOverrides) {
+  const SweepSpec spec = Parse(
+      "base: base.yaml\n"
+      "set:\n  scenario.train_days: 3\n  agent:\n    hidden: [32, 32]\n    batch_size: 64\n"
+      "seed: [0, 1]\nlambda: [0.1, 0.3]\nalgorithm: [wm_sac, sac]\n");
+  EXPECT_EQ(spec.base_config, (dir_.path() / "configs/base.yaml").string());
+  ASSERT_EQ(spec.set.size(), 3u);
+  EXPECT_EQ(spec.set[0], Override("scenario.train_days", "3"));
+  EXPECT_EQ(spec.set[1], Override("agent.hidden", "[32, 32]"));
+  EXPECT_EQ(spec.set[2], Override("agent.batch_size", "64"));
+  // Named axes in the fixed order algorithm, feeder, lambda, seed, whatever the file order.
+  ASSERT_EQ(spec.axes.size(), 3u);
+  EXPECT_EQ(spec.axes[0].key, "algorithm.name");
+  EXPECT_EQ(spec.axes[1].key, "algorithm.lambda");
+  EXPECT_EQ(spec.axes[2].key, "run.seed");
+
+  const std::vector<Trial> trials = ExpandTrials(spec);
+  ASSERT_EQ(trials.size(), 8u);
+  const char* expected[] = {"wm_sac-lambda0.1-seed0", "wm_sac-lambda0.1-seed1", "wm_sac-lambda0.3-seed0",
+                            "wm_sac-lambda0.3-seed1", "sac-lambda0.1-seed0",    "sac-lambda0.1-seed1",
+                            "sac-lambda0.3-seed0",    "sac-lambda0.3-seed1"};
+  for (size_t i = 0; i < trials.size(); ++i) {
+    EXPECT_EQ(trials[i].index, static_cast<int>(i));
+    EXPECT_EQ(trials[i].name, expected[i]);
+  }
+  const Trial& t = trials[5];  // sac, lambda 0.1, seed 1
+  EXPECT_EQ(t.axis_values, (std::vector<std::string>{"sac", "0.1", "1"}));
+  ASSERT_EQ(t.overrides.size(), 6u);
+  EXPECT_EQ(t.overrides[3], Override("algorithm.name", "sac"));
+  EXPECT_EQ(t.overrides[4], Override("algorithm.lambda", "0.1"));
+  EXPECT_EQ(t.overrides[5], Override("run.seed", "1"));
+}
+
+// The oracle for the override text: the trainer's own --set path must read
+// the values back with their types.
+TEST_F(SweepSpecTest, OverridesReadBackThroughTheTrainersSetPath) {
+  const SweepSpec spec = Parse(
+      "base: base.yaml\nset: {agent: {hidden: [32, 16]}, scenario.train_days: 2}\nlambda: [0.25]\n"
+      "axes:\n  network.feeder: [ieee69]\n  agent.batch_size: [48]\n");
+  const std::vector<Trial> trials = ExpandTrials(spec);
+  ASSERT_EQ(trials.size(), 1u);
+  YamlReader reader = YamlReader::FromFile(spec.base_config);
+  for (const auto& [key, value] : trials[0].overrides) reader.Override(key + "=" + value);
+  EXPECT_EQ(reader.GetIntList("agent.hidden", {}), (std::vector<int>{32, 16}));
+  EXPECT_EQ(reader.GetInt("scenario.train_days", 0), 2);
+  EXPECT_DOUBLE_EQ(reader.GetDouble("algorithm.lambda", 0), 0.25);
+  EXPECT_EQ(reader.GetString("network.feeder", ""), "ieee69");
+  EXPECT_EQ(reader.GetInt("agent.batch_size", 0), 48);
+  EXPECT_EQ(trials[0].name, "lambda0.25-feederieee69-batch_size48");
+}
+
+TEST_F(SweepSpecTest, ListValuedAxisAndNoAxes) {
+  const SweepSpec spec = Parse("base: base.yaml\naxes:\n  agent.hidden: [[32, 32], [64, 64, 64]]\n");
+  const std::vector<Trial> trials = ExpandTrials(spec);
+  ASSERT_EQ(trials.size(), 2u);
+  EXPECT_EQ(trials[0].name, "hidden32x32");
+  EXPECT_EQ(trials[1].name, "hidden64x64x64");
+  EXPECT_EQ(trials[1].axis_values[0], "[64, 64, 64]");
+
+  const std::vector<Trial> one = ExpandTrials(Parse("base: base.yaml\n"));
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_EQ(one[0].name, "run");
+}
+
+TEST_F(SweepSpecTest, NamesDoNotDependOnOtherAxisValues) {
+  const auto a = ExpandTrials(Parse("base: base.yaml\nlambda: [0.1, 0.2]\nseed: [0]\n"));
+  const auto b = ExpandTrials(Parse("base: base.yaml\nlambda: [0.0, 0.1, 0.2]\nseed: [0, 5]\n"));
+  EXPECT_EQ(a[0].name, b[2].name);
+  EXPECT_EQ(a[1].name, b[4].name);
+}
+
+TEST_F(SweepSpecTest, CacheGroupsFollowTheReferenceModelInputs) {
+  const auto trials = ExpandTrials(
+      Parse("base: base.yaml\nalgorithm: [wm_sac, wm_sac_w, wmbo, mbo, sac, td3]\nfeeder: [ieee33, ieee69]\n"
+            "lambda: [0.2, 0.4]\nseed: [0, 1]\nset: {agent.batch_size: 32, scenario.train_days: 4}\n"));
+  ASSERT_EQ(trials.size(), 48u);
+  auto group = [&](const std::string& name) {
+    for (const auto& t : trials) {
+      if (t.name == name) return t.cache_group;
+    }
+    ADD_FAILURE() << "no trial " << name;
+    return std::string();
+  };
+  // lambda, seed and the learner do not change the reference actions; the feeder and scenario do.
+  EXPECT_EQ(group("wm_sac-ieee33-lambda0.2-seed0"), group("wm_sac-ieee33-lambda0.4-seed1"));
+  EXPECT_EQ(group("wm_sac-ieee33-lambda0.2-seed0"), group("wm_sac_w-ieee33-lambda0.4-seed0"));
+  EXPECT_EQ(group("wm_sac-ieee33-lambda0.2-seed0"), group("wmbo-ieee33-lambda0.2-seed0"));
+  EXPECT_NE(group("wm_sac-ieee33-lambda0.2-seed0"), group("wm_sac-ieee69-lambda0.2-seed0"));
+  EXPECT_NE(group("wm_sac-ieee33-lambda0.2-seed0"), group("mbo-ieee33-lambda0.2-seed0"));  // accurate model
+  EXPECT_NE(group("mbo-ieee33-lambda0.2-seed0"), "");
+  EXPECT_EQ(group("sac-ieee33-lambda0.2-seed0"), "");
+  EXPECT_EQ(group("td3-ieee69-lambda0.4-seed1"), "");
+  EXPECT_NE(group("wm_sac-ieee33-lambda0.2-seed0").find("scenario.train_days=4"), std::string::npos);
+}
+
+TEST_F(SweepSpecTest, BaseAlgorithmDecidesTheCacheGroup) {
+  EXPECT_EQ(ExpandTrials(Parse("base: sac_base.yaml\nseed: [0]\n"))[0].cache_group, "");
+  EXPECT_NE(ExpandTrials(Parse("base: base.yaml\nseed: [0]\n"))[0].cache_group, "");
+  EXPECT_NE(ExpandTrials(Parse("base: sac_base.yaml\nset: {algorithm.name: wmbo}\n"))[0].cache_group, "");
+}
+
+TEST_F(SweepSpecTest, RelativeCacheDirResolvesAgainstTheSpec) {
+  const SweepSpec spec = Parse("base: base.yaml\nset: {algorithm.cache_dir: ../cache}\n");
+  ASSERT_EQ(spec.set.size(), 1u);
+  EXPECT_EQ(spec.set[0].second, (dir_.path() / "cache").string());
+}
+
+TEST_F(SweepSpecTest, LoadsFromFileRelativeToIt) {
+  WriteText(dir_ / "configs/sweeps/s.yaml", "base: ../base.yaml\nlambda: [0.5]\n");
+  const SweepSpec spec = LoadSweepSpec(dir_ / "configs/sweeps/s.yaml");
+  EXPECT_EQ(spec.base_config, (dir_.path() / "configs/base.yaml").string());
+  EXPECT_THROW(LoadSweepSpec(dir_ / "missing.yaml"), core::InputError);
+}
+
+void ExpectInputError(const std::function<void()>& f, const std::string& fragment) {
+  try {
+    f();
+    ADD_FAILURE() << "no error; expected one mentioning '" << fragment << "'";
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(SweepSpecTest, BadSpecsNameTheProblem) {
+  ExpectInputError([&] { Parse("lambda: [0.1]\n"); }, "base");
+  ExpectInputError([&] { Parse("base: nothere.yaml\n"); }, "nothere.yaml");
+  ExpectInputError([&] { Parse("base: base.yaml\nlamda: [0.1]\n"); }, "lamda");
+  ExpectInputError([&] { Parse("base: base.yaml\nlambda: [0.1, 1.5]\n"); }, "lambda");
+  ExpectInputError([&] { Parse("base: base.yaml\nseed: [-1]\n"); }, "seed");
+  ExpectInputError([&] { Parse("base: base.yaml\nalgorithm: [ppo]\n"); }, "ppo");
+  ExpectInputError([&] { Parse("base: base.yaml\nfeeder: [ieee13]\n"); }, "ieee13");
+  ExpectInputError([&] { Parse("base: base.yaml\nlambda: []\n"); }, "empty");
+  ExpectInputError([&] { Parse("base: base.yaml\nseed: [1, 1]\n"); }, "twice");
+  ExpectInputError([&] { Parse("base: base.yaml\naxes: {agent.hidden: [64, 64]}\n"); }, "list of lists");
+  ExpectInputError([&] { Parse("base: base.yaml\nseed: [0]\nset: {run.seed: 3}\n"); },
+                   "both in set and an axis");
+  ExpectInputError([&] { Parse("base: base.yaml\nlambda: [0.1]\naxes: {algorithm.lambda: [0.2]}\n"); },
+                   "swept twice");
+  ExpectInputError([&] { Parse("base: base.yaml\naxes: {batch_size: [1]}\n"); }, "dotted");
+  ExpectInputError([&] { Parse("base: base.yaml\nset: {agent: {batch_size: }}\n"); }, "no value");
+  ExpectInputError([&] { ExpandTrials(Parse("base: base.yaml\naxes: {run.name: ['a b', 'a_b']}\n")); },
+                   "both be named");
+}
+
+}  // namespace
+}  // namespace vvc::apps

@@ -1,0 +1,124 @@
+// The real trainer under its own sweep driver (`trainer --sweep`): a run
+// killed after its first checkpoint resumes on the next launch and its CSVs
+// then hold every step and day exactly once. Skipped until
+// ${VVC_BIN_DIR}/trainer exists (it needs LibTorch).
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <thread>
+
+#include "apps_test_util.h"
+#include "sweep_index.h"
+
+namespace vvc::apps {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::Lines;
+using testing::ReadText;
+using testing::TempDir;
+using testing::WriteText;
+
+const std::string kTrainer = std::string(VVC_BIN_DIR) + "/trainer";
+
+pid_t Spawn(const std::vector<std::string>& args, const std::string& log) {
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    FILE* f = std::fopen(log.c_str(), "a");
+    if (f) {
+      ::dup2(fileno(f), 1);
+      ::dup2(fileno(f), 2);
+    }
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+int WaitExit(pid_t pid) {
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// True once process `pid` no longer runs (gone or a zombie), within a minute.
+bool WaitGone(long pid) {
+  for (int i = 0; i < 600; ++i) {
+    const std::string stat = ReadText("/proc/" + std::to_string(pid) + "/stat");
+    const size_t paren = stat.rfind(')');
+    if (stat.empty() || (paren != std::string::npos && stat.compare(paren + 2, 1, "Z") == 0)) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return false;
+}
+
+// The first column of every data row of a CSV file.
+std::vector<long> FirstColumn(const std::string& path) {
+  std::vector<long> out;
+  const auto lines = Lines(ReadText(path));
+  for (size_t i = 1; i < lines.size(); ++i) out.push_back(std::stol(lines[i].substr(0, lines[i].find(','))));
+  return out;
+}
+
+TEST(TrainerSweep, KilledTrialResumesAndCountsEveryStepOnce) {
+  if (!fs::exists(kTrainer)) GTEST_SKIP() << kTrainer << " is not built yet";
+  TempDir dir;
+  WriteText(dir / "base.yaml",
+            "run: {name: e2e, seed: 0, checkpoint_every_days: 1, export_policy: false}\n"
+            "network: {feeder: ieee33}\n"
+            "scenario: {train_days: 5, test_days: 0}\n"
+            "algorithm: {name: wm_sac, lambda: 0.3}\n"
+            "agent: {hidden: [16, 16], batch_size: 32, buffer_size: 1000, initial_random_steps: 48,\n"
+            "        updates_per_step: 1}\n");
+  WriteText(dir / "spec.yaml", "base: base.yaml\nseed: [3]\n");
+  const std::string out = dir / "sweep";
+  const std::string run = out + "/trials/seed3";
+  const std::vector<std::string> cmd = {kTrainer, "--sweep", dir / "spec.yaml", "--jobs", "1", "--out", out};
+
+  // First launch: kill the driver as soon as the first checkpoint exists; the
+  // trial dies with it (PR_SET_PDEATHSIG).
+  const pid_t first = Spawn(cmd, dir / "driver.log");
+  bool checkpointed = false;
+  for (int i = 0; i < 6000 && !checkpointed; ++i) {  // up to 10 minutes
+    checkpointed = fs::exists(run + "/checkpoint.bin");
+    if (!checkpointed) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    int status = 0;
+    if (!checkpointed && ::waitpid(first, &status, WNOHANG) == first) FAIL() << ReadText(dir / "driver.log");
+  }
+  ASSERT_TRUE(checkpointed) << ReadText(dir / "driver.log");
+  ::kill(first, SIGKILL);
+  WaitExit(first);
+  // Wait for the orphaned trial process to be gone (or a zombie) before relaunching.
+  const std::string log = ReadText(dir / "driver.log");
+  const size_t at = log.find("start seed3 (pid ");
+  ASSERT_NE(at, std::string::npos) << log;
+  const long trial_pid = std::stol(log.substr(at + 17));
+  ASSERT_TRUE(WaitGone(trial_pid)) << "trial process " << trial_pid << " outlived its driver";
+  ASSERT_NE(ReadStatusLine(run), "done") << "the 5-day run finished before it could be killed";
+  ASSERT_EQ(InspectRunDir(run), RunDirState::kResumable);
+
+  // Second launch: resumes and finishes.
+  const pid_t second = Spawn(cmd, dir / "driver.log");
+  ASSERT_EQ(WaitExit(second), 0) << ReadText(dir / "driver.log") << ReadText(out + "/logs/seed3.txt");
+  EXPECT_EQ(ReadStatusLine(run), "done");
+  const auto rows = ParseCsv(ReadText(out + "/index.csv"));
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[1][1], "done");
+  EXPECT_NE(ReadText(run + "/log.txt").find("resum"), std::string::npos);
+
+  const std::vector<long> steps = FirstColumn(run + "/metrics.csv");
+  ASSERT_EQ(steps.size(), 5u * 96u);
+  for (size_t i = 0; i < steps.size(); ++i) ASSERT_EQ(steps[i], static_cast<long>(i));
+  const std::vector<long> days = FirstColumn(run + "/days.csv");
+  ASSERT_EQ(days.size(), 5u);
+  for (size_t i = 0; i < days.size(); ++i) EXPECT_EQ(days[i], static_cast<long>(i));
+}
+
+}  // namespace
+}  // namespace vvc::apps
