@@ -45,6 +45,41 @@ void LoadGenerator(torch::serialize::InputArchive& archive, const std::string& k
 void SaveInt(torch::serialize::OutputArchive& archive, const std::string& key, std::int64_t value);
 std::int64_t LoadInt(torch::serialize::InputArchive& archive, const std::string& key);
 
+// Learner::MakePolicy's object: a detached copy of an actor and how to act
+// with it (SAC: tanh-Gaussian head; TD3: tanh output plus clipped Gaussian
+// exploration noise).
+class ActorPolicy final : public Policy {
+ public:
+  enum class Head { kSquashedGaussian, kDeterministic };
+  struct Config {
+    Head head = Head::kSquashedGaussian;
+    double log_std_min = -20.0, log_std_max = 2.0;  // kSquashedGaussian
+    double exploration_noise = 0.0;                 // kDeterministic
+    std::string signature;                          // learner kind and sizes
+  };
+  ActorPolicy(const nets::Mlp& actor, Config config, int action_dim, std::uint64_t seed);
+  int state_dim() const override { return actor_.in_features(); }
+  int action_dim() const override { return action_dim_; }
+  void Act(int n, const float* states, bool deterministic, float* pre_actions) override;
+  void Act(int n, const double* states, bool deterministic, double* pre_actions) override;
+  // Copies the values of `actor` (same shapes); throws core::InputError when
+  // `signature` differs from the policy's.
+  void Sync(const nets::Mlp& actor, const std::string& signature);
+
+ private:
+  template <typename T>
+  void ActImpl(int n, const T* states, bool deterministic, T* pre_actions);
+  nets::Mlp actor_;
+  Config config_;
+  int action_dim_;
+  at::Generator gen_;
+};
+
+// Pre-actions of an actor for states s (no grad): the SAC head (tanh of the
+// mean, or a squashed sample) or the TD3 head (tanh, plus clipped noise).
+at::Tensor ActWith(const nets::Mlp& actor, const ActorPolicy::Config& config, int action_dim,
+                   const at::Tensor& s, bool deterministic, at::Generator& gen);
+
 // TorchScript export of a tanh-mean policy: the actor's hidden layers plus
 // the first `mean_rows` rows of its output layer (the mean head), then the
 // action map (export.cpp).

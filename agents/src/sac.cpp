@@ -25,6 +25,8 @@ class Sac final : public Learner {
     o_.Validate();
     SetComputeThreads(o_.threads);
     dtype_ = detail::ToScalarType(o_.precision);
+    signature_ = MakeSignature();
+    policy_config_ = MakePolicyConfig();
     target_entropy_ = o_.target_entropy ? *o_.target_entropy : -static_cast<double>(o_.action_dim);
     const int critic_in = o_.state_dim + o_.action_dim;
     actor_ = Mlp::Create(o_.state_dim, o_.actor_hidden, 2 * o_.action_dim, dtype_, gen_);
@@ -100,15 +102,27 @@ class Sac final : public Learner {
     }
   }
 
+  std::unique_ptr<Policy> MakePolicy(std::uint64_t seed) const override {
+    return std::make_unique<detail::ActorPolicy>(actor_, PolicyConfig(), o_.action_dim, seed);
+  }
+  void SyncPolicy(Policy& policy) const override {
+    auto* p = dynamic_cast<detail::ActorPolicy*>(&policy);
+    if (!p) throw core::InputError("sac: SyncPolicy needs a policy made by a learner");
+    p->Sync(actor_, Signature());
+  }
+
   void ExportPolicy(const std::string& path, const ActionMap& map,
                     const StateTransform& transform) const override {
     detail::ExportTanhPolicy(path, actor_, o_.action_dim, map, transform, "sac");
   }
 
  private:
+  const std::string& Signature() const { return signature_; }
+  const detail::ActorPolicy::Config& PolicyConfig() const { return policy_config_; }
+
   nets::AdamOptions Adam(double lr) const { return {lr, o_.adam_beta1, o_.adam_beta2, o_.adam_eps}; }
 
-  std::string Signature() const {
+  std::string MakeSignature() const {
     return std::string("sac state_dim=") + std::to_string(o_.state_dim) +
            " action_dim=" + std::to_string(o_.action_dim) +
            " actor_hidden=" + detail::HiddenString(o_.actor_hidden) +
@@ -117,22 +131,23 @@ class Sac final : public Learner {
            " targets=" + (o_.gamma > 0.0 ? "yes" : "no");
   }
 
+  detail::ActorPolicy::Config MakePolicyConfig() const {
+    detail::ActorPolicy::Config c;
+    c.head = detail::ActorPolicy::Head::kSquashedGaussian;
+    c.log_std_min = o_.log_std_min;
+    c.log_std_max = o_.log_std_max;
+    c.signature = MakeSignature();
+    return c;
+  }
+
   double Alpha() const { return std::exp(log_alpha_.item<double>()); }
 
   template <typename T>
   void ActImpl(int n, const T* states, bool deterministic, T* pre_actions) {
     if (n <= 0) return;
-    at::NoGradGuard no_grad;
     const at::Tensor s = detail::RowsToTensor(states, n, o_.state_dim, dtype_);
-    const nets::GaussianHead head = nets::SplitGaussian(actor_.Forward(s), o_.log_std_min, o_.log_std_max);
-    at::Tensor a;
-    if (deterministic) {
-      a = at::tanh(head.mean);
-    } else {
-      const at::Tensor eps = at::randn({n, o_.action_dim}, gen_, at::TensorOptions().dtype(dtype_));
-      a = nets::SampleSquashed(head, eps).action;
-    }
-    detail::TensorToRows(a, pre_actions);
+    detail::TensorToRows(detail::ActWith(actor_, PolicyConfig(), o_.action_dim, s, deterministic, gen_),
+                         pre_actions);
   }
 
   UpdateStats Fail(UpdateStats stats, UpdateStatus status, const std::string& message,
@@ -252,6 +267,8 @@ class Sac final : public Learner {
   at::Tensor log_alpha_;
   std::unique_ptr<nets::Adam> actor_opt_, critic_opt_, alpha_opt_;
   std::int64_t updates_ = 0;
+  std::string signature_;
+  detail::ActorPolicy::Config policy_config_;
 };
 
 }  // namespace

@@ -28,6 +28,8 @@ class Td3 final : public Learner {
     o_.Validate();
     SetComputeThreads(o_.threads);
     dtype_ = detail::ToScalarType(o_.precision);
+    signature_ = MakeSignature();
+    policy_config_ = MakePolicyConfig();
     const int critic_in = o_.state_dim + o_.action_dim;
     actor_ = Mlp::Create(o_.state_dim, o_.actor_hidden, o_.action_dim, dtype_, gen_);
     q1_ = Mlp::Create(critic_in, o_.critic_hidden, 1, dtype_, gen_);
@@ -98,15 +100,27 @@ class Td3 final : public Learner {
     }
   }
 
+  std::unique_ptr<Policy> MakePolicy(std::uint64_t seed) const override {
+    return std::make_unique<detail::ActorPolicy>(actor_, PolicyConfig(), o_.action_dim, seed);
+  }
+  void SyncPolicy(Policy& policy) const override {
+    auto* p = dynamic_cast<detail::ActorPolicy*>(&policy);
+    if (!p) throw core::InputError("td3: SyncPolicy needs a policy made by a learner");
+    p->Sync(actor_, Signature());
+  }
+
   void ExportPolicy(const std::string& path, const ActionMap& map,
                     const StateTransform& transform) const override {
     detail::ExportTanhPolicy(path, actor_, o_.action_dim, map, transform, "td3");
   }
 
  private:
+  const std::string& Signature() const { return signature_; }
+  const detail::ActorPolicy::Config& PolicyConfig() const { return policy_config_; }
+
   nets::AdamOptions Adam(double lr) const { return {lr, o_.adam_beta1, o_.adam_beta2, o_.adam_eps}; }
 
-  std::string Signature() const {
+  std::string MakeSignature() const {
     return std::string("td3 state_dim=") + std::to_string(o_.state_dim) +
            " action_dim=" + std::to_string(o_.action_dim) +
            " actor_hidden=" + detail::HiddenString(o_.actor_hidden) +
@@ -115,17 +129,20 @@ class Td3 final : public Learner {
            " targets=" + (o_.gamma > 0.0 ? "yes" : "no");
   }
 
+  detail::ActorPolicy::Config MakePolicyConfig() const {
+    detail::ActorPolicy::Config c;
+    c.head = detail::ActorPolicy::Head::kDeterministic;
+    c.exploration_noise = o_.exploration_noise;
+    c.signature = MakeSignature();
+    return c;
+  }
+
   template <typename T>
   void ActImpl(int n, const T* states, bool deterministic, T* pre_actions) {
     if (n <= 0) return;
-    at::NoGradGuard no_grad;
     const at::Tensor s = detail::RowsToTensor(states, n, o_.state_dim, dtype_);
-    at::Tensor a = at::tanh(actor_.Forward(s));
-    if (!deterministic && o_.exploration_noise > 0.0) {
-      const at::Tensor noise = at::randn({n, o_.action_dim}, gen_, at::TensorOptions().dtype(dtype_));
-      a = at::clamp(a + o_.exploration_noise * noise, -1.0, 1.0);
-    }
-    detail::TensorToRows(a, pre_actions);
+    detail::TensorToRows(detail::ActWith(actor_, PolicyConfig(), o_.action_dim, s, deterministic, gen_),
+                         pre_actions);
   }
 
   static UpdateStats Finish(UpdateStats stats, std::chrono::steady_clock::time_point t0) {
@@ -222,6 +239,8 @@ class Td3 final : public Learner {
   std::vector<at::Tensor> critic_params_;
   std::unique_ptr<nets::Adam> actor_opt_, critic_opt_;
   std::int64_t updates_ = 0;
+  std::string signature_;
+  detail::ActorPolicy::Config policy_config_;
 };
 
 }  // namespace

@@ -18,7 +18,6 @@
 #include <random>
 #include <vector>
 
-#include "bench_common.h"
 #include "vvc/agents/learner.h"
 
 namespace vvc::bench {
@@ -114,23 +113,7 @@ void AddSacBench(CLI::App& app) {
       for (int j = 0; j < a.batch * a.action_dim; ++j) ap[i].push_back(uniform(rng));
       for (int j = 0; j < a.batch; ++j) r[i].push_back(-0.1f * std::abs(normal(rng)));
     }
-    int k = 0, failures = 0;
-    double critic_loss = 0.0;
-    const double update_us = MedianMicros(
-        [&]() {
-          agents::TransitionBatch<float> b;
-          b.size = a.batch;
-          b.states = s[k].data();
-          b.pre_actions = ap[k].data();
-          b.rewards = r[k].data();
-          const agents::UpdateStats st = sac->Update(b);
-          failures += st.ok() ? 0 : 1;
-          critic_loss = st.critic_loss;
-          k = (k + 1) % kBatches;
-        },
-        a.warmup, a.updates);
-
-    // The floor: the same GEMMs as plain at::mm calls.
+    // The floor: the same GEMMs as plain at::mm calls on fixed operands.
     const std::vector<Gemm> gemms = SacUpdateGemms(a.batch, a.state_dim, a.action_dim, a.hidden);
     double flops = 0.0;
     std::vector<std::pair<at::Tensor, at::Tensor>> operands;
@@ -140,17 +123,35 @@ void AddSacBench(CLI::App& app) {
       at::Tensor rhs = g.b_t ? at::randn({g.n, g.k}).t() : at::randn({g.k, g.n});
       operands.emplace_back(lhs, rhs);
     }
-    std::vector<double> list_ms;
+
+    // Updates and GEMM lists alternate, so both see the same machine (the
+    // other core may be busy); each median is over its own samples.
+    int k = 0, failures = 0;
+    double critic_loss = 0.0;
+    std::vector<double> update_samples, floor_samples;
+    using Clock = std::chrono::steady_clock;
     for (int rep = 0; rep < a.warmup + a.updates; ++rep) {
-      const auto t0 = std::chrono::steady_clock::now();
+      agents::TransitionBatch<float> b;
+      b.size = a.batch;
+      b.states = s[k].data();
+      b.pre_actions = ap[k].data();
+      b.rewards = r[k].data();
+      const auto t0 = Clock::now();
+      const agents::UpdateStats st = sac->Update(b);
+      const auto t1 = Clock::now();
       for (const auto& [lhs, rhs] : operands) {
         at::Tensor c = at::mm(lhs, rhs);
       }
-      const auto t1 = std::chrono::steady_clock::now();
-      if (rep >= a.warmup) list_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+      const auto t2 = Clock::now();
+      failures += st.ok() ? 0 : 1;
+      critic_loss = st.critic_loss;
+      k = (k + 1) % kBatches;
+      if (rep < a.warmup) continue;
+      update_samples.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+      floor_samples.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
     }
-    const double floor_ms = MedianOf(list_ms);
-    const double update_ms = update_us / 1000.0;
+    const double floor_ms = MedianOf(floor_samples);
+    const double update_ms = MedianOf(update_samples);
     std::printf("blas=%s\n", agents::BlasDescription().c_str());
     std::printf(
         "threads=%d state_dim=%d action_dim=%d hidden=%d batch=%d updates=%d failures=%d critic_loss=%.4g\n",
