@@ -3,7 +3,7 @@
 // and keeps <dir>/index.csv up to date. docs/SWEEPS.md is the user guide.
 //
 // Layout of <dir>:
-//   index.csv          trial,status,run_dir,<axis columns>,exit_code,attempts,wall_seconds,rank,message
+//   index.csv          trial,status,run_dir,<swept keys>,exit_code,attempts,wall_seconds,rank,message
 //                      (run_dir relative to <dir>); rewritten atomically on every change
 //   trials/<name>/     one run directory per trial (docs/RUN_DIRECTORY.md)
 //   logs/<name>.txt    the trial process's stdout and stderr (appended across attempts)

@@ -80,13 +80,13 @@ std::string FormatIndex(const SweepSpec& spec, const std::vector<Trial>& trials,
                         const std::vector<TrialState>& states) {
   std::ostringstream out;
   out << "trial,status,run_dir";
-  for (const auto& axis : spec.axes) out << "," << CsvField(axis.column);
+  for (const auto& column : spec.columns) out << "," << CsvField(column);
   out << ",exit_code,attempts,wall_seconds,rank,message\n";
   for (size_t i = 0; i < trials.size(); ++i) {
     const Trial& t = trials[i];
     const TrialState& s = states.at(i);
     out << CsvField(t.name) << "," << ToString(s.status) << "," << CsvField("trials/" + t.name);
-    for (const auto& v : t.axis_values) out << "," << CsvField(v);
+    for (const auto& v : t.column_values) out << "," << CsvField(v);
     out << "," << (s.exit_code >= 0 ? std::to_string(s.exit_code) : "") << "," << s.attempts << ","
         << FormatSeconds(s.wall_seconds) << "," << s.rank << "," << CsvField(s.message) << "\n";
   }

@@ -33,7 +33,7 @@ std::string ReadStatusLine(const std::string& run_dir);
 // summary.yaml's wall_seconds, or -1.
 double ReadSummaryWallSeconds(const std::string& run_dir);
 
-// index.csv: trial,status,run_dir,<axis columns>,exit_code,attempts,wall_seconds,rank,message
+// index.csv: trial,status,run_dir,<spec columns>,exit_code,attempts,wall_seconds,rank,message
 // (RFC 4180 quoting; run_dir is "trials/<name>", relative to the sweep dir).
 std::string FormatIndex(const SweepSpec& spec, const std::vector<Trial>& trials,
                         const std::vector<TrialState>& states);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -120,6 +121,118 @@ bool CacheIrrelevant(const std::string& key) {
   return key == "algorithm.lambda" || key == "algorithm.name" || key == "algorithm.cache_jobs";
 }
 
+// A named axis from its values; `where` names it in messages ("lambda", "extra[1].seed").
+SweepAxis NamedAxisFrom(const NamedAxis& named, const YAML::Node& node, const std::string& source,
+                        const std::string& where) {
+  SweepAxis axis;
+  axis.key = named.config_key;
+  axis.column = named.spec_key;
+  const std::string spec_key = named.spec_key;
+  for (const YAML::Node& v : AxisValues(node, source, where)) {
+    const std::string value = NodeText(v);
+    auto fail = [&](const std::string& what) { throw InputError(source + ": " + where + ": " + what); };
+    if (!v.IsScalar()) fail("expected a list of single values");
+    if (spec_key == "lambda") {
+      double x = 0;
+      if (!YAML::convert<double>::decode(v, x) || !std::isfinite(x)) fail("'" + value + "' is not a number");
+      if (x < 0.0 || x > 1.0) fail("= " + value + ": must be in [0, 1]");
+    } else if (spec_key == "seed") {
+      long long x = 0;
+      if (!YAML::convert<long long>::decode(v, x)) fail("'" + value + "' is not an integer");
+      if (x < 0) fail("seeds must be >= 0");
+    } else if (spec_key == "algorithm" && !IsOneOf(value, kAlgorithms)) {
+      fail("'" + value + "' is not one of: " + JoinList(kAlgorithms));
+    } else if (spec_key == "feeder" && !IsOneOf(value, kFeeders)) {
+      fail("'" + value + "' is not one of: " + JoinList(kFeeders));
+    }
+    axis.values.push_back(value);
+    axis.labels.push_back(std::string(named.prefix) + Label(v));
+  }
+  return axis;
+}
+
+SweepAxis GenericAxisFrom(const std::string& key, const YAML::Node& node, const std::string& source,
+                          const std::string& where) {
+  SweepAxis axis;
+  axis.key = key;
+  axis.column = key;
+  if (key.find('.') == std::string::npos) {
+    throw InputError(source + ": " + where + ": expected a dotted config key such as agent.batch_size");
+  }
+  const std::string short_name = key.substr(key.rfind('.') + 1);
+  for (const YAML::Node& v : AxisValues(node, source, where)) {
+    axis.values.push_back(NodeText(v));
+    axis.labels.push_back(Sanitize(short_name) + Label(v));
+  }
+  return axis;
+}
+
+bool IsNamedKey(const std::string& key) {
+  for (const NamedAxis& named : kNamedAxes) {
+    if (key == named.spec_key) return true;
+  }
+  return false;
+}
+
+// One `extra` entry: named keys (in the fixed order), then dotted keys (in file order).
+std::vector<SweepAxis> ExtraProduct(const YAML::Node& entry, const std::string& source,
+                                    const std::string& where) {
+  if (!entry.IsMap() || entry.size() == 0) {
+    throw InputError(source + ": " + where + ": expected a mapping of keys to values, e.g. {algorithm: sac}");
+  }
+  std::vector<SweepAxis> axes;
+  for (const NamedAxis& named : kNamedAxes) {
+    if (entry[named.spec_key]) {
+      axes.push_back(NamedAxisFrom(named, entry[named.spec_key], source, where + "." + named.spec_key));
+    }
+  }
+  for (const auto& kv : entry) {
+    const std::string key = kv.first.as<std::string>();
+    if (!IsNamedKey(key)) axes.push_back(GenericAxisFrom(key, kv.second, source, where + "." + key));
+  }
+  return axes;
+}
+
+void CheckProduct(const std::vector<SweepAxis>& axes, const SweepSpec& spec, const std::string& where) {
+  std::set<std::string> keys;
+  for (const auto& axis : axes) {
+    if (!keys.insert(axis.key).second) {
+      throw InputError(spec.source + ": " + axis.key + " is swept twice (" + where + ")");
+    }
+    if (FindOverride(spec.set, axis.key)) {
+      throw InputError(spec.source + ": " + axis.key + " is both in set and an axis (" + where +
+                       "); keep one");
+    }
+  }
+}
+
+// The trials of one product, appended to `trials`.
+void AppendProduct(const SweepSpec& spec, const std::vector<SweepAxis>& axes, std::vector<Trial>& trials) {
+  size_t count = 1;
+  for (const auto& axis : axes) count *= axis.values.size();
+  std::vector<size_t> digit(axes.size(), 0);
+  for (size_t i = 0; i < count; ++i) {
+    Trial t;
+    t.index = static_cast<int>(trials.size());
+    t.overrides = spec.set;
+    t.column_values.assign(spec.columns.size(), "");
+    for (size_t a = 0; a < axes.size(); ++a) {
+      const SweepAxis& axis = axes[a];
+      const auto col = std::find(spec.column_keys.begin(), spec.column_keys.end(), axis.key);
+      t.column_values[static_cast<size_t>(col - spec.column_keys.begin())] = axis.values[digit[a]];
+      t.overrides.emplace_back(axis.key, axis.values[digit[a]]);
+      t.name += (t.name.empty() ? "" : "-") + axis.labels[digit[a]];
+    }
+    if (t.name.empty()) t.name = "run";
+    trials.push_back(std::move(t));
+    // Next index, last axis fastest.
+    for (size_t a = axes.size(); a-- > 0;) {
+      if (++digit[a] < axes[a].values.size()) break;
+      digit[a] = 0;
+    }
+  }
+}
+
 }  // namespace
 
 const std::string* FindOverride(const std::vector<Override>& overrides, const std::string& key) {
@@ -167,67 +280,44 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& source, con
     }
   }
 
-  // Named axes, checked by type, then the generic ones.
+  // The main product: named axes (fixed order), then `axes` (file order).
   for (const NamedAxis& named : kNamedAxes) {
-    const std::string key = named.spec_key;
-    if (!reader.Has(key)) {
-      reader.MarkRead(key);
-      continue;
+    reader.MarkRead(named.spec_key);
+    if (root[named.spec_key] && !root[named.spec_key].IsNull()) {
+      spec.axes.push_back(NamedAxisFrom(named, root[named.spec_key], source, named.spec_key));
     }
-    if (key == "lambda") {
-      for (double v : reader.GetDoubleList(key, {})) reader.RequireRange(key, v, 0.0, 1.0);
-    } else if (key == "seed") {
-      for (int v : reader.GetIntList(key, {})) {
-        if (v < 0) reader.Fail(key, "seeds must be >= 0");
-      }
-    } else {
-      reader.MarkRead(key);
-    }
-    SweepAxis axis;
-    axis.key = named.config_key;
-    axis.column = key;
-    for (const YAML::Node& v : AxisValues(root[key], source, key)) {
-      const std::string value = NodeText(v);
-      if (key == "algorithm" && !IsOneOf(value, kAlgorithms)) {
-        reader.Fail(key, "'" + value + "' is not one of: " + JoinList(kAlgorithms));
-      }
-      if (key == "feeder" && !IsOneOf(value, kFeeders)) {
-        reader.Fail(key, "'" + value + "' is not one of: " + JoinList(kFeeders));
-      }
-      axis.values.push_back(value);
-      axis.labels.push_back(std::string(named.prefix) + Label(v));
-    }
-    spec.axes.push_back(std::move(axis));
   }
   reader.MarkRead("axes");
   if (root["axes"] && !root["axes"].IsNull()) {
     if (!root["axes"].IsMap()) reader.Fail("axes", "expected a mapping of config keys to lists of values");
     for (const auto& kv : root["axes"]) {
-      SweepAxis axis;
-      axis.key = kv.first.as<std::string>();
-      axis.column = axis.key;
-      if (axis.key.find('.') == std::string::npos) {
-        reader.Fail("axes." + axis.key, "expected a dotted config key such as agent.batch_size");
-      }
-      const std::string short_name = axis.key.substr(axis.key.rfind('.') + 1);
-      for (const YAML::Node& v : AxisValues(kv.second, source, "axes." + axis.key)) {
-        axis.values.push_back(NodeText(v));
-        axis.labels.push_back(Sanitize(short_name) + Label(v));
-      }
-      spec.axes.push_back(std::move(axis));
+      const std::string key = kv.first.as<std::string>();
+      spec.axes.push_back(GenericAxisFrom(key, kv.second, source, "axes." + key));
+    }
+  }
+  reader.MarkRead("extra");
+  if (root["extra"] && !root["extra"].IsNull()) {
+    if (!root["extra"].IsSequence())
+      reader.Fail("extra", "expected a list of mappings, e.g. [{algorithm: sac}]");
+    for (size_t i = 0; i < root["extra"].size(); ++i) {
+      spec.extra.push_back(ExtraProduct(root["extra"][i], source, "extra[" + std::to_string(i) + "]"));
     }
   }
   reader.RejectUnknown();
 
-  std::set<std::string> axis_keys;
-  for (const auto& axis : spec.axes) {
-    if (!axis_keys.insert(axis.key).second) {
-      throw InputError(source + ": " + axis.key + " is swept twice (a named axis and axes." + axis.key + ")");
+  CheckProduct(spec.axes, spec, "the main axes");
+  for (size_t i = 0; i < spec.extra.size(); ++i)
+    CheckProduct(spec.extra[i], spec, "extra[" + std::to_string(i) + "]");
+  auto add_columns = [&spec](const std::vector<SweepAxis>& axes) {
+    for (const auto& axis : axes) {
+      if (std::find(spec.column_keys.begin(), spec.column_keys.end(), axis.key) == spec.column_keys.end()) {
+        spec.column_keys.push_back(axis.key);
+        spec.columns.push_back(axis.column);
+      }
     }
-    if (FindOverride(spec.set, axis.key)) {
-      throw InputError(source + ": " + axis.key + " is both in set and an axis; keep one");
-    }
-  }
+  };
+  add_columns(spec.axes);
+  for (const auto& axes : spec.extra) add_columns(axes);
 
   // The base config's algorithm (for cache groups), unless `set` overrides it.
   spec.base_algorithm = "wm_sac";
@@ -248,26 +338,15 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& source, con
 }
 
 std::vector<Trial> ExpandTrials(const SweepSpec& spec) {
-  size_t count = 1;
-  for (const auto& axis : spec.axes) count *= axis.values.size();
   std::vector<Trial> trials;
+  AppendProduct(spec, spec.axes, trials);
+  for (const auto& axes : spec.extra) AppendProduct(spec, axes, trials);
   std::map<std::string, int> names;
-  std::vector<size_t> digit(spec.axes.size(), 0);
-  for (size_t i = 0; i < count; ++i) {
-    Trial t;
-    t.index = static_cast<int>(i);
-    t.overrides = spec.set;
-    for (size_t a = 0; a < spec.axes.size(); ++a) {
-      const SweepAxis& axis = spec.axes[a];
-      t.axis_values.push_back(axis.values[digit[a]]);
-      t.overrides.emplace_back(axis.key, axis.values[digit[a]]);
-      t.name += (t.name.empty() ? "" : "-") + axis.labels[digit[a]];
-    }
-    if (t.name.empty()) t.name = "run";
+  for (Trial& t : trials) {
     if (!names.emplace(t.name, t.index).second) {
       throw InputError(spec.source + ": trials " + std::to_string(names[t.name]) + " and " +
-                       std::to_string(i) + " would both be named '" + t.name +
-                       "' (axis values that differ only in punctuation)");
+                       std::to_string(t.index) + " would both be named '" + t.name +
+                       "' (the same values twice, or values that differ only in punctuation)");
     }
     const std::string* algorithm = FindOverride(t.overrides, "algorithm.name");
     const std::string cache_class = CacheClass(algorithm ? *algorithm : spec.base_algorithm);
@@ -279,12 +358,6 @@ std::vector<Trial> ExpandTrials(const SweepSpec& spec) {
       std::sort(relevant.begin(), relevant.end());
       t.cache_group = cache_class;
       for (const auto& r : relevant) t.cache_group += ";" + r;
-    }
-    trials.push_back(std::move(t));
-    // Next index, last axis fastest.
-    for (size_t a = spec.axes.size(); a-- > 0;) {
-      if (++digit[a] < spec.axes[a].values.size()) break;
-      digit[a] = 0;
     }
   }
   return trials;

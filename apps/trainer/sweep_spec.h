@@ -11,11 +11,15 @@
 //   seed: [0, 1]                      # -> run.seed
 //   axes:                             # any other config key
 //     agent.batch_size: [64, 128]
+//   extra:                            # more trials: each entry is a product of its own
+//     - {algorithm: [mbo, sac], seed: [0, 1]}
 //
 // Trials are ordered with the first axis outermost (algorithm, feeder, lambda,
-// seed, then `axes` in file order); a trial's name joins its axis labels with
-// '-', e.g. wm_sac-ieee33-lambda0.3-seed0, and does not depend on the other
-// trials, so names stay stable when an axis gains values.
+// seed, then `axes` in file order), the `extra` entries' trials after them; a
+// trial's name joins its axis labels with '-', e.g.
+// wm_sac-ieee33-lambda0.3-seed0, and does not depend on the other trials, so
+// names stay stable when an axis gains values. A value that is a list (for a
+// list-valued key) is written as a list of lists: agent.hidden: [[64, 64]].
 #pragma once
 
 #include <string>
@@ -38,15 +42,19 @@ struct SweepSpec {
   std::string source;       // the spec file, as given
   std::string base_config;  // absolute path of the base trainer config
   std::vector<Override> set;
-  std::vector<SweepAxis> axes;
-  std::string base_algorithm;  // algorithm.name of the base config after `set` ("wm_sac" if absent)
+  std::vector<SweepAxis> axes;                // the main product
+  std::vector<std::vector<SweepAxis>> extra;  // one product per `extra` entry
+  // index.csv columns after run_dir: every swept key once, by first appearance.
+  std::vector<std::string> columns;
+  std::vector<std::string> column_keys;  // their config keys
+  std::string base_algorithm;            // algorithm.name of the base config after `set` ("wm_sac" if absent)
 };
 
 struct Trial {
   int index = 0;
   std::string name;
-  std::vector<std::string> axis_values;  // one per spec axis
-  std::vector<Override> overrides;       // `set`, then this trial's axis values
+  std::vector<std::string> column_values;  // one per spec column, "" where not swept
+  std::vector<Override> overrides;         // `set`, then this trial's axis values
   // Trials with equal non-empty cache groups read the same reference-action
   // cache; empty for methods without reference actions (sac, td3).
   std::string cache_group;
@@ -58,8 +66,8 @@ SweepSpec LoadSweepSpec(const std::string& path);
 // against `base_dir`.
 SweepSpec ParseSweepSpec(const std::string& text, const std::string& source, const std::string& base_dir);
 
-// The product of the axes (one trial when there are none). Throws
-// core::InputError when two trials would get the same name.
+// The product of the axes (one trial when there are none), then the `extra`
+// products. Throws core::InputError when two trials would get the same name.
 std::vector<Trial> ExpandTrials(const SweepSpec& spec);
 
 // Value of `key` among `overrides` (the last one wins), or nullptr.

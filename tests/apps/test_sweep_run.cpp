@@ -101,7 +101,7 @@ class SweepRunTest : public ::testing::Test {
 };
 
 TEST_F(SweepRunTest, RunsEveryTrialTwoAtATimeWithOneThreadEach) {
-  ASSERT_EQ(Sweep("base: base.yaml\nset: {fake.sleep: 0.4}\nlambda: [0.1, 0.2, 0.3]\nseed: [0, 1]\n", 2), 0);
+  ASSERT_EQ(Sweep("base: base.yaml\nset: {fake.sleep: 1}\nlambda: [0.1, 0.2, 0.3]\nseed: [0, 1]\n", 2), 0);
   const auto all = ReadInvocations(log_);
   const auto warmups = Starts(all, true);
   const auto trials = Starts(all, false);
@@ -122,8 +122,11 @@ TEST_F(SweepRunTest, RunsEveryTrialTwoAtATimeWithOneThreadEach) {
   }
   EXPECT_EQ(outs.size(), 6u);
   EXPECT_TRUE(outs.count(out_ + "/trials/lambda0.2-seed1"));
-  EXPECT_TRUE(trials[0].HasSet("algorithm.lambda=0.1"));
-  EXPECT_TRUE(trials[0].HasSet("run.seed=0"));
+  for (const auto& inv : trials) {
+    if (inv.out != out_ + "/trials/lambda0.1-seed1") continue;
+    EXPECT_TRUE(inv.HasSet("algorithm.lambda=0.1"));
+    EXPECT_TRUE(inv.HasSet("run.seed=1"));
+  }
 
   // Never more than 2 at once, and 2 did run together.
   std::vector<std::pair<double, int>> events;
@@ -149,7 +152,7 @@ TEST_F(SweepRunTest, RunsEveryTrialTwoAtATimeWithOneThreadEach) {
   EXPECT_TRUE(fs::exists(out_ + "/refcache/fake.refcache"));
 
   // A second launch finds everything done and starts nothing (not even the warm-up).
-  ASSERT_EQ(Sweep("base: base.yaml\nset: {fake.sleep: 0.4}\nlambda: [0.1, 0.2, 0.3]\nseed: [0, 1]\n", 2), 0);
+  ASSERT_EQ(Sweep("base: base.yaml\nset: {fake.sleep: 1}\nlambda: [0.1, 0.2, 0.3]\nseed: [0, 1]\n", 2), 0);
   EXPECT_EQ(ReadInvocations(log_).size(), all.size());
   for (const auto& [name, row] : ReadIndex(out_ + "/index.csv")) {
     EXPECT_EQ(row.at("status"), "done");

@@ -51,7 +51,7 @@ TEST_F(SweepSpecTest, ProductOrderNamesAndOverrides) {
     EXPECT_EQ(trials[i].name, expected[i]);
   }
   const Trial& t = trials[5];  // sac, lambda 0.1, seed 1
-  EXPECT_EQ(t.axis_values, (std::vector<std::string>{"sac", "0.1", "1"}));
+  EXPECT_EQ(t.column_values, (std::vector<std::string>{"sac", "0.1", "1"}));
   ASSERT_EQ(t.overrides.size(), 6u);
   EXPECT_EQ(t.overrides[3], Override("algorithm.name", "sac"));
   EXPECT_EQ(t.overrides[4], Override("algorithm.lambda", "0.1"));
@@ -82,11 +82,30 @@ TEST_F(SweepSpecTest, ListValuedAxisAndNoAxes) {
   ASSERT_EQ(trials.size(), 2u);
   EXPECT_EQ(trials[0].name, "hidden32x32");
   EXPECT_EQ(trials[1].name, "hidden64x64x64");
-  EXPECT_EQ(trials[1].axis_values[0], "[64, 64, 64]");
+  EXPECT_EQ(trials[1].column_values[0], "[64, 64, 64]");
 
   const std::vector<Trial> one = ExpandTrials(Parse("base: base.yaml\n"));
   ASSERT_EQ(one.size(), 1u);
   EXPECT_EQ(one[0].name, "run");
+}
+
+TEST_F(SweepSpecTest, ExtraEntriesAreProductsOfTheirOwn) {
+  const SweepSpec spec = Parse(
+      "base: base.yaml\nlambda: [0.2, 0.4]\nseed: [0]\n"
+      "extra:\n  - {seed: [0, 1], algorithm: [mbo, sac]}\n  - {algorithm: wm_sac_w, agent.batch_size: 64}\n");
+  EXPECT_EQ(spec.columns, (std::vector<std::string>{"lambda", "seed", "algorithm", "agent.batch_size"}));
+  const auto trials = ExpandTrials(spec);
+  std::vector<std::string> names;
+  for (const auto& t : trials) names.push_back(t.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"lambda0.2-seed0", "lambda0.4-seed0", "mbo-seed0", "mbo-seed1",
+                                             "sac-seed0", "sac-seed1", "wm_sac_w-batch_size64"}));
+  EXPECT_EQ(trials[3].column_values, (std::vector<std::string>{"", "1", "mbo", ""}));
+  EXPECT_EQ(trials[6].column_values, (std::vector<std::string>{"", "", "wm_sac_w", "64"}));
+  EXPECT_EQ(trials[6].index, 6);
+  EXPECT_EQ(trials[4].cache_group, "");                     // sac
+  EXPECT_NE(trials[2].cache_group, trials[0].cache_group);  // mbo: the accurate model
+  EXPECT_EQ(trials[6].cache_group, trials[0].cache_group);  // wm_sac_w: the reference model, like wm_sac
+  EXPECT_EQ(trials[3].overrides.back(), Override("run.seed", "1"));
 }
 
 TEST_F(SweepSpecTest, NamesDoNotDependOnOtherAxisValues) {
@@ -167,6 +186,13 @@ TEST_F(SweepSpecTest, BadSpecsNameTheProblem) {
   ExpectInputError([&] { Parse("base: base.yaml\nset: {agent: {batch_size: }}\n"); }, "no value");
   ExpectInputError([&] { ExpandTrials(Parse("base: base.yaml\naxes: {run.name: ['a b', 'a_b']}\n")); },
                    "both be named");
+  ExpectInputError([&] { Parse("base: base.yaml\nextra: {algorithm: sac}\n"); }, "extra");
+  ExpectInputError([&] { Parse("base: base.yaml\nextra: [{}]\n"); }, "extra[0]");
+  ExpectInputError([&] { Parse("base: base.yaml\nextra: [{lambda: 2}]\n"); }, "extra[0].lambda");
+  ExpectInputError([&] { Parse("base: base.yaml\nextra: [{batch_size: 2}]\n"); }, "dotted");
+  ExpectInputError(
+      [&] { ExpandTrials(Parse("base: base.yaml\nalgorithm: [sac]\nextra: [{algorithm: sac}]\n")); },
+      "both be named");
 }
 
 }  // namespace
