@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <random>
 
 #include "vvc/grid/builtin.h"
@@ -50,6 +51,14 @@ double Median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+// CPU time of the calling thread, seconds (less sensitive than wall time to
+// other processes competing for the cores).
+double ThreadCpuSeconds() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
 double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -75,15 +84,18 @@ void AddOpfBench(CLI::App& app) {
       options.mode = opf::ParseVoltageMode(*mode, "--mode");
       opf::OpfSolver solver(options);
       grid::Network step = model;
-      std::vector<double> warm_ms, cold_ms;
+      std::vector<double> warm_ms, warm_cpu_ms, cold_ms;
       int iterations = 0, failures = 0, solves = 0;
       for (int t = 0; t < scenario.num_steps; ++t) {
         grid::ApplyScenarioStep(model, scenario, t, step);
+        const double c0 = ThreadCpuSeconds();
         const auto t0 = std::chrono::steady_clock::now();
         const opf::OpfSummary& s = solver.Solve(step);
         const double ms = 1e3 * Seconds(t0);
+        const double cpu_ms = 1e3 * (ThreadCpuSeconds() - c0);
         if (t < grid::kStepsPerDay) continue;  // warm-up day
         warm_ms.push_back(ms);
+        warm_cpu_ms.push_back(cpu_ms);
         iterations += s.iterations;
         failures += s.optimal() ? 0 : 1;
         ++solves;
@@ -95,9 +107,10 @@ void AddOpfBench(CLI::App& app) {
         cold_ms.push_back(1e3 * Seconds(t0));
       }
       std::printf(
-          "feeder=%s buses=%d mode=%s rx_scale=%g steps=%d mean_iterations=%.2f failures=%d cold_ms=%.3f\n",
+          "feeder=%s buses=%d mode=%s rx_scale=%g steps=%d mean_iterations=%.2f failures=%d cold_ms=%.3f "
+          "opf_cpu_ms=%.3f\n",
           feeder->c_str(), accurate.BusCount(), mode->c_str(), *rx, solves,
-          static_cast<double>(iterations) / solves, failures, Median(cold_ms));
+          static_cast<double>(iterations) / solves, failures, Median(cold_ms), Median(warm_cpu_ms));
       std::printf("opf_ms=%.3f\n", Median(warm_ms));
     });
   }
