@@ -24,11 +24,12 @@ void RateLimiterOptions::Validate() const {
                      std::to_string(samples_per_insert));
   }
   if (min_size_to_sample < 1) {
-    throw InputError("rate limiter min_size_to_sample must be >= 1, got " + std::to_string(min_size_to_sample));
+    throw InputError("rate limiter min_size_to_sample must be >= 1, got " +
+                     std::to_string(min_size_to_sample));
   }
   if (!std::isfinite(min_diff) || !std::isfinite(max_diff) || min_diff > max_diff) {
-    throw InputError("rate limiter needs finite min_diff <= max_diff, got " + std::to_string(min_diff) + " and " +
-                     std::to_string(max_diff));
+    throw InputError("rate limiter needs finite min_diff <= max_diff, got " + std::to_string(min_diff) +
+                     " and " + std::to_string(max_diff));
   }
   // Progress: when a sample of 1 is refused (d - 1 < min_diff) an insert must
   // be admitted (d + spi <= max_diff), which needs max_diff - min_diff >= spi + 1.
@@ -42,7 +43,8 @@ RateLimiter::RateLimiter(const RateLimiterOptions& options) : options_(options) 
 
 bool RateLimiter::CanInsertLocked(std::int64_t n) const {
   if (inserts_ + n <= options_.min_size_to_sample) return true;
-  const double diff = static_cast<double>(inserts_ + n) * options_.samples_per_insert - static_cast<double>(samples_);
+  const double diff =
+      static_cast<double>(inserts_ + n) * options_.samples_per_insert - static_cast<double>(samples_);
   return diff <= options_.max_diff;
 }
 
@@ -55,7 +57,8 @@ bool RateLimiter::CanSampleLocked(std::int64_t n) const {
 
 WaitStatus RateLimiter::AwaitInsert(std::int64_t n, std::chrono::nanoseconds timeout) {
   std::unique_lock<std::mutex> lock(mutex_);
-  if (!cv_.wait_for(lock, timeout, [&]() { return closed_ || CanInsertLocked(n); })) return WaitStatus::kTimeout;
+  if (!cv_.wait_for(lock, timeout, [&]() { return closed_ || CanInsertLocked(n); }))
+    return WaitStatus::kTimeout;
   if (closed_) return WaitStatus::kClosed;
   inserts_ += n;
   lock.unlock();
@@ -65,7 +68,8 @@ WaitStatus RateLimiter::AwaitInsert(std::int64_t n, std::chrono::nanoseconds tim
 
 WaitStatus RateLimiter::AwaitSample(std::int64_t n, std::chrono::nanoseconds timeout) {
   std::unique_lock<std::mutex> lock(mutex_);
-  if (!cv_.wait_for(lock, timeout, [&]() { return closed_ || CanSampleLocked(n); })) return WaitStatus::kTimeout;
+  if (!cv_.wait_for(lock, timeout, [&]() { return closed_ || CanSampleLocked(n); }))
+    return WaitStatus::kTimeout;
   if (closed_) return WaitStatus::kClosed;
   samples_ += n;
   lock.unlock();

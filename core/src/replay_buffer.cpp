@@ -9,7 +9,8 @@ namespace vvc::core {
 namespace {
 
 static_assert(std::atomic<float>::is_always_lock_free, "the replay buffer needs lock-free float atomics");
-static_assert(std::atomic<std::uint64_t>::is_always_lock_free, "the replay buffer needs lock-free 64-bit atomics");
+static_assert(std::atomic<std::uint64_t>::is_always_lock_free,
+              "the replay buffer needs lock-free 64-bit atomics");
 
 std::unique_ptr<std::atomic<float>[]> Zeros(std::int64_t n) {
   return std::unique_ptr<std::atomic<float>[]>(new std::atomic<float>[static_cast<size_t>(n)]());
@@ -24,7 +25,8 @@ void ReplayBufferOptions::Validate() const {
     throw InputError("replay buffer capacity must be in [1, 2^32], got " + std::to_string(capacity));
   }
   if (obs_dim < 1) throw InputError("replay buffer obs_dim must be >= 1, got " + std::to_string(obs_dim));
-  if (action_dim < 1) throw InputError("replay buffer action_dim must be >= 1, got " + std::to_string(action_dim));
+  if (action_dim < 1)
+    throw InputError("replay buffer action_dim must be >= 1, got " + std::to_string(action_dim));
 }
 
 ReplayBuffer::ReplayBuffer(const ReplayBufferOptions& options) : options_(options) {
@@ -124,7 +126,8 @@ ReplayBuffer::Snapshot ReplayBuffer::Export() const {
   s.next_ticket = next_ticket_.load(std::memory_order_acquire);
   s.sequence.resize(c);
   for (std::int64_t i = 0; i < c; ++i) s.sequence[i] = sequence_[i].load(std::memory_order_acquire);
-  auto copy = [](const std::unique_ptr<std::atomic<float>[]>& from, std::int64_t count, std::vector<float>& to) {
+  auto copy = [](const std::unique_ptr<std::atomic<float>[]>& from, std::int64_t count,
+                 std::vector<float>& to) {
     to.resize(count);
     for (std::int64_t i = 0; i < count; ++i) to[i] = from[i].load(kRelaxed);
   };
@@ -140,13 +143,16 @@ void ReplayBuffer::Import(const Snapshot& s) {
   const std::int64_t c = options_.capacity;
   const int od = options_.obs_dim, ad = options_.action_dim;
   if (s.capacity != c || s.obs_dim != od || s.action_dim != ad) {
-    throw InputError("replay buffer snapshot has capacity/obs_dim/action_dim " + std::to_string(s.capacity) + "/" +
-                     std::to_string(s.obs_dim) + "/" + std::to_string(s.action_dim) + ", buffer has " +
+    throw InputError("replay buffer snapshot has capacity/obs_dim/action_dim " + std::to_string(s.capacity) +
+                     "/" + std::to_string(s.obs_dim) + "/" + std::to_string(s.action_dim) + ", buffer has " +
                      std::to_string(c) + "/" + std::to_string(od) + "/" + std::to_string(ad));
   }
-  if (static_cast<std::int64_t>(s.sequence.size()) != c || static_cast<std::int64_t>(s.obs.size()) != c * od ||
-      static_cast<std::int64_t>(s.action.size()) != c * ad || static_cast<std::int64_t>(s.reward.size()) != c ||
-      static_cast<std::int64_t>(s.next_obs.size()) != c * od || static_cast<std::int64_t>(s.done.size()) != c) {
+  if (static_cast<std::int64_t>(s.sequence.size()) != c ||
+      static_cast<std::int64_t>(s.obs.size()) != c * od ||
+      static_cast<std::int64_t>(s.action.size()) != c * ad ||
+      static_cast<std::int64_t>(s.reward.size()) != c ||
+      static_cast<std::int64_t>(s.next_obs.size()) != c * od ||
+      static_cast<std::int64_t>(s.done.size()) != c) {
     throw InputError("replay buffer snapshot arrays have the wrong sizes");
   }
   const std::uint64_t cap = static_cast<std::uint64_t>(c);

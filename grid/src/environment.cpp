@@ -1,11 +1,10 @@
 #include "vvc/grid/environment.h"
 
-#include "state_io.h"
-
 #include <algorithm>
 #include <cmath>
 #include <string>
 
+#include "state_io.h"
 #include "vvc/core/error.h"
 #include "vvc/grid/profiles.h"
 
@@ -24,12 +23,13 @@ struct ResolvedReference {
 
 }  // namespace
 
-ActionMap::ActionMap(std::vector<double> lo, std::vector<double> hi) : lo_(std::move(lo)), hi_(std::move(hi)) {
+ActionMap::ActionMap(std::vector<double> lo, std::vector<double> hi)
+    : lo_(std::move(lo)), hi_(std::move(hi)) {
   if (lo_.size() != hi_.size()) throw InputError("action map: lo and hi differ in size");
   for (size_t i = 0; i < lo_.size(); ++i) {
     if (!std::isfinite(lo_[i]) || !std::isfinite(hi_[i]) || lo_[i] > hi_[i]) {
-      throw InputError("action map: device " + std::to_string(i) + " has bounds [" + std::to_string(lo_[i]) + ", " +
-                       std::to_string(hi_[i]) + "]");
+      throw InputError("action map: device " + std::to_string(i) + " has bounds [" + std::to_string(lo_[i]) +
+                       ", " + std::to_string(hi_[i]) + "]");
     }
   }
 }
@@ -67,13 +67,15 @@ PowerFlowOptions EnvironmentOptions::DefaultPowerFlowOptions() {
 }
 
 void EnvironmentOptions::Validate() const {
-  if (!(cv >= 0.0) || !std::isfinite(cv)) throw InputError("environment cv must be >= 0, got " + std::to_string(cv));
+  if (!(cv >= 0.0) || !std::isfinite(cv))
+    throw InputError("environment cv must be >= 0, got " + std::to_string(cv));
   if (!(v_min_pu > 0.0 && v_min_pu < v_max_pu) || !std::isfinite(v_max_pu)) {
     throw InputError("environment needs 0 < v_min_pu < v_max_pu, got " + std::to_string(v_min_pu) + ", " +
                      std::to_string(v_max_pu));
   }
   if (!(state_power_scale_mva > 0.0) || !std::isfinite(state_power_scale_mva)) {
-    throw InputError("environment state_power_scale_mva must be > 0, got " + std::to_string(state_power_scale_mva));
+    throw InputError("environment state_power_scale_mva must be > 0, got " +
+                     std::to_string(state_power_scale_mva));
   }
   if (episode_steps < 1) {
     throw InputError("environment episode_steps must be >= 1, got " + std::to_string(episode_steps));
@@ -99,11 +101,11 @@ struct Environment::Impl {
 
   int n = 0, m = 0, slack = 0;
   double base_mva = 1.0;
-  std::vector<double> load_p_pu, load_q_pu;  // nominal loads, pu
+  std::vector<double> load_p_pu, load_q_pu;    // nominal loads, pu
   std::vector<double> fixed_p_pu, fixed_q_pu;  // non-slack generators, pu
   std::vector<int> device_bus;
   std::vector<int> device_iber;  // IB-ER column of device d, -1 for an SVC
-  std::vector<double> qc_scale;   // normalisation of Qc
+  std::vector<double> qc_scale;  // normalisation of Qc
   std::vector<double> initial_action;
 
   // Dynamic state.
@@ -121,8 +123,12 @@ struct Environment::Impl {
   std::vector<double> scratch_action;
 
   Impl(const Network& network, std::shared_ptr<const Scenario> sc, const EnvironmentOptions& opts)
-      : net(network), scenario(std::move(sc)), options(opts), map(ActionMap::FromDevices(network)),
-        pf(network, WithoutBranchFlows(opts.power_flow)), eval_pf(network, WithoutBranchFlows(opts.power_flow)) {
+      : net(network),
+        scenario(std::move(sc)),
+        options(opts),
+        map(ActionMap::FromDevices(network)),
+        pf(network, WithoutBranchFlows(opts.power_flow)),
+        eval_pf(network, WithoutBranchFlows(opts.power_flow)) {
     options.Validate();
     options.power_flow.compute_branch_flows = false;
     if (!scenario) throw InputError("environment: no scenario");
@@ -153,8 +159,9 @@ struct Environment::Impl {
       qc_scale.push_back(s > 0.0 ? s : 1.0);
     }
     if (!options.initial_action_mvar.empty() && static_cast<int>(options.initial_action_mvar.size()) != m) {
-      throw InputError("environment initial_action_mvar has " + std::to_string(options.initial_action_mvar.size()) +
-                       " values, the network has " + std::to_string(m) + " devices");
+      throw InputError("environment initial_action_mvar has " +
+                       std::to_string(options.initial_action_mvar.size()) + " values, the network has " +
+                       std::to_string(m) + " devices");
     }
     initial_action.assign(m, 0.0);
     if (!options.initial_action_mvar.empty()) initial_action = options.initial_action_mvar;
@@ -183,7 +190,8 @@ struct Environment::Impl {
       p[i] = fixed_p_pu[i] - load_p_pu[i] * mult[i];
       q[i] = fixed_q_pu[i] - load_q_pu[i] * mult[i];
     }
-    const double* iber_p = sc.num_ibers > 0 ? &sc.iber_p_mw[static_cast<size_t>(step) * sc.num_ibers] : nullptr;
+    const double* iber_p =
+        sc.num_ibers > 0 ? &sc.iber_p_mw[static_cast<size_t>(step) * sc.num_ibers] : nullptr;
     for (int d = 0; d < m; ++d) {
       const int bus = device_bus[d];
       if (device_iber[d] >= 0) p[bus] += iber_p[device_iber[d]] / base_mva;
@@ -200,7 +208,8 @@ struct Environment::Impl {
   }
 
   // Fills the state from a solve of (p, q) with set-points `a`.
-  void FillState(const PowerFlowResult& r, const Eigen::VectorXd& p, const Eigen::VectorXd& q, const double* a) {
+  void FillState(const PowerFlowResult& r, const Eigen::VectorXd& p, const Eigen::VectorXd& q,
+                 const double* a) {
     double* s = state.data();
     if (r.converged()) {
       for (int i = 0; i < n; ++i) {
@@ -268,8 +277,8 @@ struct Environment::Impl {
 
   void Reset(int start_step) {
     if (start_step < 0 || start_step >= scenario->num_steps) {
-      throw InputError("environment Reset: step " + std::to_string(start_step) + " is outside the scenario [0, " +
-                       std::to_string(scenario->num_steps) + ")");
+      throw InputError("environment Reset: step " + std::to_string(start_step) +
+                       " is outside the scenario [0, " + std::to_string(scenario->num_steps) + ")");
     }
     t = start_step;
     episode_step = 0;
@@ -280,7 +289,8 @@ struct Environment::Impl {
 
   StepInfo StepMvar(const double* a_in) {
     for (int d = 0; d < m; ++d) {
-      if (!std::isfinite(a_in[d])) throw InputError("environment: non-finite action for device " + std::to_string(d));
+      if (!std::isfinite(a_in[d]))
+        throw InputError("environment: non-finite action for device " + std::to_string(d));
     }
     if (scenario_ended) {
       throw InputError("environment: the scenario ended at step " + std::to_string(t) + "; call Reset");
@@ -310,7 +320,8 @@ struct Environment::Impl {
 
   StepInfo Evaluate(const double* a_in) {
     for (int d = 0; d < m; ++d) {
-      if (!std::isfinite(a_in[d])) throw InputError("environment: non-finite action for device " + std::to_string(d));
+      if (!std::isfinite(a_in[d]))
+        throw InputError("environment: non-finite action for device " + std::to_string(d));
     }
     map.Clip(a_in, scratch_action.data());
     Specify(t, scratch_action.data(), eval_p_spec, eval_q_spec);
@@ -441,7 +452,9 @@ bool Environment::ReferenceFallback(int t) const {
   return s.reference && t >= 0 && t < s.scenario->num_steps && s.reference->fallback[t] != 0;
 }
 
-int Environment::ReferenceFallbackSteps() const { return impl_->reference ? impl_->reference->fallback_steps : 0; }
+int Environment::ReferenceFallbackSteps() const {
+  return impl_->reference ? impl_->reference->fallback_steps : 0;
+}
 
 const Network& Environment::network() const { return impl_->net; }
 const Scenario& Environment::scenario() const { return *impl_->scenario; }
@@ -484,7 +497,8 @@ void Environment::LoadState(const std::string& bytes) {
   a.state_status = static_cast<PowerFlowStatus>(r.Pod<std::int32_t>());
   std::vector<double> action = r.Doubles(), state = r.Doubles();
   Eigen::VectorXd good_vm = r.Vector();
-  if (static_cast<int>(action.size()) != a.m || state.size() != a.state.size() || good_vm.size() != a.n) r.Fail();
+  if (static_cast<int>(action.size()) != a.m || state.size() != a.state.size() || good_vm.size() != a.n)
+    r.Fail();
   a.action = std::move(action);
   a.state = std::move(state);
   a.good_vm = std::move(good_vm);

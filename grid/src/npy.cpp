@@ -135,7 +135,8 @@ NpyArray ParseNpy(std::string_view bytes, const std::string& source) {
   size_t header_len = 0, header_start = 0;
   if (major == 1 && minor == 0) {
     if (bytes.size() < 10) throw InputError(source + ": truncated .npy header");
-    header_len = static_cast<unsigned char>(bytes[8]) | (static_cast<size_t>(static_cast<unsigned char>(bytes[9])) << 8);
+    header_len = static_cast<unsigned char>(bytes[8]) |
+                 (static_cast<size_t>(static_cast<unsigned char>(bytes[9])) << 8);
     header_start = 10;
   } else if ((major == 2 || major == 3) && minor == 0) {
     if (bytes.size() < 12) throw InputError(source + ": truncated .npy header");
@@ -166,7 +167,8 @@ NpyArray ParseNpy(std::string_view bytes, const std::string& source) {
                      " dimensions; a profile must be 1-D or 2-D");
   }
   if (fortran && shape.size() == 2) {
-    throw InputError(source + ": .npy array is in Fortran (column-major) order; save it in C order "
+    throw InputError(source +
+                     ": .npy array is in Fortran (column-major) order; save it in C order "
                      "(numpy.ascontiguousarray)");
   }
   std::int64_t count = 1;
@@ -198,8 +200,8 @@ NpyArray ParseNpy(std::string_view bytes, const std::string& source) {
       } else {
         where << "[" << i << "]";
       }
-      throw InputError(source + ": non-finite value (" + std::string(std::isnan(v) ? "NaN" : "Inf") + ") at " +
-                       where.str());
+      throw InputError(source + ": non-finite value (" + std::string(std::isnan(v) ? "NaN" : "Inf") +
+                       ") at " + where.str());
     }
     out.data[static_cast<size_t>(i)] = v;
   }
@@ -209,7 +211,8 @@ NpyArray ParseNpy(std::string_view bytes, const std::string& source) {
 NpyArray ReadNpy(const std::string& path) { return ParseNpy(core::ReadFile(path), path); }
 
 std::string EncodeNpy(const NpyArray& array) {
-  if (array.shape.empty() || array.shape.size() > 2) throw InputError("EncodeNpy: shape must have 1 or 2 dims");
+  if (array.shape.empty() || array.shape.size() > 2)
+    throw InputError("EncodeNpy: shape must have 1 or 2 dims");
   std::int64_t count = 1;
   for (std::int64_t d : array.shape) count *= d;
   if (count != static_cast<std::int64_t>(array.data.size())) {
@@ -235,6 +238,8 @@ std::string EncodeNpy(const NpyArray& array) {
   return out;
 }
 
-void WriteNpy(const std::string& path, const NpyArray& array) { core::WriteFileAtomically(path, EncodeNpy(array)); }
+void WriteNpy(const std::string& path, const NpyArray& array) {
+  core::WriteFileAtomically(path, EncodeNpy(array));
+}
 
 }  // namespace vvc::grid

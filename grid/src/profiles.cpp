@@ -57,8 +57,8 @@ int ProfileColumns(const NpyArray& a, const std::string& source, int wide, const
 
 void CheckSteps(std::int64_t rows, const std::string& source) {
   if (rows <= 0 || rows % kStepsPerDay != 0) {
-    throw InputError(source + ": profile has " + std::to_string(rows) + " steps, not a positive whole number of " +
-                     std::to_string(kStepsPerDay) + "-step days");
+    throw InputError(source + ": profile has " + std::to_string(rows) +
+                     " steps, not a positive whole number of " + std::to_string(kStepsPerDay) + "-step days");
   }
   if (rows > (std::int64_t{1} << 26)) throw InputError(source + ": profile is too long");
 }
@@ -67,8 +67,8 @@ void CheckProfiles(const Profiles& p, const Network& network, const std::string&
   const int ibers = CountIbers(network);
   CheckSteps(p.num_steps, source);
   if (p.load_columns != 1 && p.load_columns != network.BusCount()) {
-    throw InputError(source + ": load profile needs 1 or " + std::to_string(network.BusCount()) + " columns, has " +
-                     std::to_string(p.load_columns));
+    throw InputError(source + ": load profile needs 1 or " + std::to_string(network.BusCount()) +
+                     " columns, has " + std::to_string(p.load_columns));
   }
   if (p.gen_columns != 1 && p.gen_columns != ibers) {
     throw InputError(source + ": generation profile needs 1 or " + std::to_string(ibers) + " columns, has " +
@@ -80,14 +80,15 @@ void CheckProfiles(const Profiles& p, const Network& network, const std::string&
   }
   for (size_t i = 0; i < p.load.size(); ++i) {
     if (!std::isfinite(p.load[i]) || p.load[i] < 0.0) {
-      throw InputError(source + ": load multiplier at step " + std::to_string(i / p.load_columns) + ", column " +
-                       std::to_string(i % p.load_columns) + " is " + std::to_string(p.load[i]) +
+      throw InputError(source + ": load multiplier at step " + std::to_string(i / p.load_columns) +
+                       ", column " + std::to_string(i % p.load_columns) + " is " + std::to_string(p.load[i]) +
                        " (must be finite and >= 0)");
     }
   }
   for (size_t i = 0; i < p.gen.size(); ++i) {
     if (!std::isfinite(p.gen[i])) {
-      throw InputError(source + ": generation at step " + std::to_string(i / p.gen_columns) + " is not finite");
+      throw InputError(source + ": generation at step " + std::to_string(i / p.gen_columns) +
+                       " is not finite");
     }
   }
 }
@@ -123,8 +124,8 @@ Profiles ProfilesFromArrays(const NpyArray& load, const std::string& load_source
   CheckSteps(load.rows(), load_source);
   CheckSteps(gen.rows(), gen_source);
   if (load.rows() != gen.rows()) {
-    throw InputError(load_source + " has " + std::to_string(load.rows()) + " steps but " + gen_source + " has " +
-                     std::to_string(gen.rows()));
+    throw InputError(load_source + " has " + std::to_string(load.rows()) + " steps but " + gen_source +
+                     " has " + std::to_string(gen.rows()));
   }
   Profiles p;
   p.num_steps = static_cast<int>(load.rows());
@@ -193,7 +194,8 @@ Profiles ReadProfilesCsv(const std::string& path, const std::vector<std::string>
         used = 0;
       }
       if (used == 0 || used != text.size()) {
-        throw InputError(core::Located(path, line_no, "column '" + header[c] + "': '" + text + "' is not a number"));
+        throw InputError(
+            core::Located(path, line_no, "column '" + header[c] + "': '" + text + "' is not a number"));
       }
       if (!std::isfinite(v)) {
         throw InputError(core::Located(path, line_no, "column '" + header[c] + "' is not finite"));
@@ -203,8 +205,8 @@ Profiles ReadProfilesCsv(const std::string& path, const std::vector<std::string>
     for (int c : load_idx) {
       const double v = cell_value(c);
       if (v < 0.0) {
-        throw InputError(core::Located(path, line_no, "column '" + header[c] + "': negative load multiplier " +
-                                                          cells[c]));
+        throw InputError(
+            core::Located(path, line_no, "column '" + header[c] + "': negative load multiplier " + cells[c]));
       }
       load.push_back(v);
     }
@@ -222,10 +224,11 @@ Profiles ReadProfilesCsv(const std::string& path, const std::vector<std::string>
 void ScenarioOptions::Validate() const {
   if (num_days < 0) throw InputError("scenario num_days must be >= 0, got " + std::to_string(num_days));
   if (!(noise_low > 0.0) || !(noise_high >= noise_low) || !std::isfinite(noise_high)) {
-    throw InputError("scenario noise needs 0 < noise_low <= noise_high, got " + std::to_string(noise_low) + ", " +
-                     std::to_string(noise_high));
+    throw InputError("scenario noise needs 0 < noise_low <= noise_high, got " + std::to_string(noise_low) +
+                     ", " + std::to_string(noise_high));
   }
-  if (noisy_days < -1) throw InputError("scenario noisy_days must be >= -1, got " + std::to_string(noisy_days));
+  if (noisy_days < -1)
+    throw InputError("scenario noisy_days must be >= -1, got " + std::to_string(noisy_days));
   if (!(seasonal_load_amplitude >= 0.0 && seasonal_load_amplitude < 1.0)) {
     throw InputError("scenario seasonal_load_amplitude must be in [0, 1), got " +
                      std::to_string(seasonal_load_amplitude));
@@ -256,8 +259,8 @@ Scenario BuildScenario(const Network& network, const Profiles& profiles, const S
   core::Rng weather(options.seed, /*stream=*/1);
   const bool has_noise = options.noise_high > options.noise_low || options.noise_low != 1.0;
   for (int day = 0; day < days; ++day) {
-    const double load_level =
-        1.0 + options.seasonal_load_amplitude * std::cos(2.0 * M_PI * (day - options.seasonal_peak_day) / 365.0);
+    const double load_level = 1.0 + options.seasonal_load_amplitude *
+                                        std::cos(2.0 * M_PI * (day - options.seasonal_peak_day) / 365.0);
     const double sun_level = options.cloudiness > 0.0 ? 1.0 - options.cloudiness * weather.Uniform01() : 1.0;
     const bool noisy = has_noise && (options.noisy_days < 0 || day < options.noisy_days);
     for (int k = 0; k < kStepsPerDay; ++k) {
@@ -271,7 +274,8 @@ Scenario BuildScenario(const Network& network, const Profiles& profiles, const S
       }
       for (int j = 0; j < m; ++j) {
         const double base =
-            profiles.gen[static_cast<size_t>(src) * profiles.gen_columns + (profiles.gen_columns == 1 ? 0 : j)];
+            profiles
+                .gen[static_cast<size_t>(src) * profiles.gen_columns + (profiles.gen_columns == 1 ? 0 : j)];
         const double u = noisy ? noise.Uniform(options.noise_low, options.noise_high) : 1.0;
         s.iber_p_mw[static_cast<size_t>(t) * m + j] = p_max[j] * base * sun_level * u;
       }
@@ -299,8 +303,9 @@ void ValidateScenario(const Scenario& scenario, const Network& network, const st
   const int ibers = CountIbers(network);
   if (scenario.num_buses != network.BusCount() || scenario.num_ibers != ibers) {
     throw InputError(source + ": scenario has " + std::to_string(scenario.num_buses) + " load columns and " +
-                     std::to_string(scenario.num_ibers) + " IB-ER columns; network '" + network.name + "' has " +
-                     std::to_string(network.BusCount()) + " buses and " + std::to_string(ibers) + " IB-ERs");
+                     std::to_string(scenario.num_ibers) + " IB-ER columns; network '" + network.name +
+                     "' has " + std::to_string(network.BusCount()) + " buses and " + std::to_string(ibers) +
+                     " IB-ERs");
   }
   if (scenario.num_steps < 1 ||
       scenario.load_multiplier.size() != static_cast<size_t>(scenario.num_steps) * scenario.num_buses ||
@@ -310,8 +315,8 @@ void ValidateScenario(const Scenario& scenario, const Network& network, const st
   for (size_t i = 0; i < scenario.load_multiplier.size(); ++i) {
     const double v = scenario.load_multiplier[i];
     if (!std::isfinite(v) || v < 0.0) {
-      throw InputError(source + ": load multiplier at step " + std::to_string(i / scenario.num_buses) + ", bus " +
-                       std::to_string(i % scenario.num_buses) + " is " + std::to_string(v));
+      throw InputError(source + ": load multiplier at step " + std::to_string(i / scenario.num_buses) +
+                       ", bus " + std::to_string(i % scenario.num_buses) + " is " + std::to_string(v));
     }
   }
   for (double v : scenario.iber_p_mw) {

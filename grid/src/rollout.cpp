@@ -1,11 +1,10 @@
 #include "vvc/grid/rollout.h"
 
-#include "state_io.h"
-
 #include <algorithm>
 #include <cmath>
 #include <exception>
 
+#include "state_io.h"
 #include "vvc/core/error.h"
 
 namespace vvc::grid {
@@ -75,9 +74,9 @@ struct RolloutPool::Impl {
     options.Validate();
     const int state_dim = prototype.StateDim(), action_dim = prototype.ActionDim();
     if (buffer.obs_dim() != state_dim || buffer.action_dim() != action_dim) {
-      throw InputError("rollout: replay buffer has obs_dim/action_dim " + std::to_string(buffer.obs_dim()) + "/" +
-                       std::to_string(buffer.action_dim()) + ", the environment " + std::to_string(state_dim) + "/" +
-                       std::to_string(action_dim));
+      throw InputError("rollout: replay buffer has obs_dim/action_dim " + std::to_string(buffer.obs_dim()) +
+                       "/" + std::to_string(buffer.action_dim()) + ", the environment " +
+                       std::to_string(state_dim) + "/" + std::to_string(action_dim));
     }
     const int scenario_days = prototype.scenario().NumDays();
     days = options.days;
@@ -88,7 +87,8 @@ struct RolloutPool::Impl {
                        std::to_string(scenario_days) + " days");
     }
     for (int e = 0; e < options.num_envs; ++e) {
-      auto slot = std::make_unique<EnvSlot>(prototype.Clone(), options.base_seed + static_cast<std::uint64_t>(e));
+      auto slot =
+          std::make_unique<EnvSlot>(prototype.Clone(), options.base_seed + static_cast<std::uint64_t>(e));
       slot->obs.assign(state_dim, 0.0);
       slot->next_obs.assign(state_dim, 0.0);
       slot->stored.assign(action_dim, 0.0);
@@ -113,10 +113,12 @@ struct RolloutPool::Impl {
   int EpisodeStart(EnvSlot& slot, int e) {
     int day;
     if (options.day_order == DayOrder::kStrided) {
-      day = days.first_day +
-            static_cast<int>((e + slot.episode * static_cast<std::int64_t>(options.num_envs)) % days.num_days);
+      day =
+          days.first_day +
+          static_cast<int>((e + slot.episode * static_cast<std::int64_t>(options.num_envs)) % days.num_days);
     } else {
-      day = days.first_day + static_cast<int>(slot.schedule_rng.UniformInt(static_cast<std::uint64_t>(days.num_days)));
+      day = days.first_day +
+            static_cast<int>(slot.schedule_rng.UniformInt(static_cast<std::uint64_t>(days.num_days)));
     }
     ++slot.episode;
     return day * kStepsPerDay;
@@ -170,9 +172,12 @@ struct RolloutPool::Impl {
       }
       const StepInfo& info = s.record.info;
       s.steps.store(s.steps.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-      if (!info.pf_ok()) s.pf_failures.store(s.pf_failures.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-      if (info.violated) s.violated.store(s.violated.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-      s.reward_sum.store(s.reward_sum.load(std::memory_order_relaxed) + info.reward, std::memory_order_relaxed);
+      if (!info.pf_ok())
+        s.pf_failures.store(s.pf_failures.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+      if (info.violated)
+        s.violated.store(s.violated.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+      s.reward_sum.store(s.reward_sum.load(std::memory_order_relaxed) + info.reward,
+                         std::memory_order_relaxed);
       s.loss_sum.store(s.loss_sum.load(std::memory_order_relaxed) + info.loss_mw, std::memory_order_relaxed);
       return true;
     } catch (const std::exception& ex) {

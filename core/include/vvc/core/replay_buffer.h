@@ -72,11 +72,11 @@ struct TransitionIn {
 // Caller-owned output arrays for a batch of B rows, row-major ([row * dim + j]).
 // obs, action, reward, next_obs and done are required; tickets is optional.
 struct BatchOut {
-  float* obs = nullptr;       // B * obs_dim
-  float* action = nullptr;    // B * action_dim
-  float* reward = nullptr;    // B
-  float* next_obs = nullptr;  // B * obs_dim
-  float* done = nullptr;      // B, 1.0f or 0.0f
+  float* obs = nullptr;              // B * obs_dim
+  float* action = nullptr;           // B * action_dim
+  float* reward = nullptr;           // B
+  float* next_obs = nullptr;         // B * obs_dim
+  float* done = nullptr;             // B, 1.0f or 0.0f
   std::uint64_t* tickets = nullptr;  // B, the insert number of each row
 };
 

@@ -13,9 +13,12 @@ enum class WaitStatus {
 
 inline const char* ToString(WaitStatus status) {
   switch (status) {
-    case WaitStatus::kOk: return "ok";
-    case WaitStatus::kTimeout: return "timeout";
-    case WaitStatus::kClosed: return "closed";
+    case WaitStatus::kOk:
+      return "ok";
+    case WaitStatus::kTimeout:
+      return "timeout";
+    case WaitStatus::kClosed:
+      return "closed";
   }
   return "unknown";
 }

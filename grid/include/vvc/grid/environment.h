@@ -132,7 +132,7 @@ struct StepInfo {
   double violation_pu = 0.0;  // sum over buses of the out-of-band voltage
   bool violated = false;      // some bus outside [v_min, v_max]
   double vmin_pu = 0.0, vmax_pu = 0.0;
-  PowerFlowStatus pf_status = PowerFlowStatus::kConverged;       // the reward solve
+  PowerFlowStatus pf_status = PowerFlowStatus::kConverged;  // the reward solve
   int pf_iterations = 0;
   PowerFlowStatus next_pf_status = PowerFlowStatus::kConverged;  // the next-state solve
   bool done = false;

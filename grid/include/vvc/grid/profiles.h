@@ -69,8 +69,8 @@ struct ScenarioOptions {
   // Days of the scenario; the profiles are repeated cyclically (a one-day
   // profile becomes the same day every day). 0: the profiles' own length.
   int num_days = 0;
-  double noise_low = 0.8;  // multiplicative U(noise_low, noise_high) noise;
-  double noise_high = 1.2; // low = high = 1 gives the profiles unchanged
+  double noise_low = 0.8;   // multiplicative U(noise_low, noise_high) noise;
+  double noise_high = 1.2;  // low = high = 1 gives the profiles unchanged
   std::uint64_t seed = 0;
   // Only days [0, noisy_days) get noise (the authors: 370); -1 for all days.
   int noisy_days = -1;

@@ -114,7 +114,7 @@ struct StepRecord {
   int env_id = 0;
   StepInfo info;
   bool evaluated = false;
-  StepInfo eval;  // when evaluated: the Evaluate outcome on the same state
+  StepInfo eval;             // when evaluated: the Evaluate outcome on the same state
   std::uint64_t ticket = 0;  // the transition's replay-buffer ticket
 };
 
