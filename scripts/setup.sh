@@ -11,6 +11,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev libopenblas-dev
   libopenmpi-dev openmpi-bin
   python3 python3-numpy python3-matplotlib
+  clang libclang-rt-14-dev clang-format
 )
 
 missing=()

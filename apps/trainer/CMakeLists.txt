@@ -1,10 +1,5 @@
-# trainer: the experiment runner. YAML is read only here (STYLE.md principle 5).
-# The configuration code is a small library of its own so tests can use it
-# without LibTorch.
-add_library(vvc_trainer_config STATIC yaml_reader.cpp config.cpp progress.cpp)
-target_include_directories(vvc_trainer_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(vvc_trainer_config PUBLIC vvc::core yaml-cpp)
-vvc_set_warnings(vvc_trainer_config)
+# trainer: the experiment runner. YAML is read only by the apps (STYLE.md
+# principle 5); the configuration code is vvc_trainer_config (apps/CMakeLists.txt).
 
 file(GLOB VVC_SWEEP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sweep*.cpp)
 vvc_add_app(trainer SOURCES main.cpp run.cpp ${VVC_SWEEP_SOURCES}

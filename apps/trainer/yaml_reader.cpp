@@ -27,7 +27,11 @@ std::string Join(const std::vector<std::string>& items) {
 void CollectKeys(const YAML::Node& node, const std::string& prefix, std::vector<std::string>& out) {
   if (!node.IsMap()) return;
   for (const auto& kv : node) {
-    const std::string key = prefix.empty() ? kv.first.as<std::string>() : prefix + "." + kv.first.as<std::string>();
+    if (!kv.first.IsScalar()) {
+      throw InputError("a key under '" + (prefix.empty() ? std::string("<top level>") : prefix) +
+                       "' is not a plain name");
+    }
+    const std::string key = prefix.empty() ? kv.first.Scalar() : prefix + "." + kv.first.Scalar();
     out.push_back(key);
     CollectKeys(kv.second, key, out);
   }
@@ -36,25 +40,36 @@ void CollectKeys(const YAML::Node& node, const std::string& prefix, std::vector<
 }  // namespace
 
 YamlReader YamlReader::FromFile(const std::string& path) {
+  YAML::Node root;
   try {
-    YAML::Node root = YAML::LoadFile(path);
-    if (!root.IsMap() && !root.IsNull()) throw InputError(path + ": the top level must be a mapping of keys");
-    return YamlReader(root.IsNull() ? YAML::Node(YAML::NodeType::Map) : root, path);
+    root = YAML::LoadFile(path);
   } catch (const YAML::BadFile&) {
     throw InputError(path + ": cannot read the configuration file");
-  } catch (const YAML::ParserException& e) {
+  } catch (const YAML::Exception& e) {
     throw InputError(path + ":" + std::to_string(e.mark.line + 1) + ": malformed YAML: " + e.msg);
   }
+  return FromNode(root, path);
 }
 
 YamlReader YamlReader::FromString(const std::string& text, const std::string& source) {
+  YAML::Node root;
   try {
-    YAML::Node root = YAML::Load(text);
-    if (!root.IsMap() && !root.IsNull()) throw InputError(source + ": the top level must be a mapping of keys");
-    return YamlReader(root.IsNull() ? YAML::Node(YAML::NodeType::Map) : root, source);
-  } catch (const YAML::ParserException& e) {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
     throw InputError(source + ":" + std::to_string(e.mark.line + 1) + ": malformed YAML: " + e.msg);
   }
+  return FromNode(root, source);
+}
+
+YamlReader YamlReader::FromNode(const YAML::Node& root, const std::string& source) {
+  if (!root.IsMap() && !root.IsNull()) throw InputError(source + ": the top level must be a mapping of keys");
+  std::vector<std::string> keys;
+  try {
+    CollectKeys(root, "", keys);  // every key must be a plain name
+  } catch (const InputError& e) {
+    throw InputError(source + ": " + e.what());
+  }
+  return YamlReader(root.IsNull() ? YAML::Node(YAML::NodeType::Map) : root, source);
 }
 
 void YamlReader::Override(const std::string& assignment) {

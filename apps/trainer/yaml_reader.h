@@ -55,6 +55,7 @@ class YamlReader {
 
  private:
   YamlReader(YAML::Node root, std::string source) : root_(std::move(root)), source_(std::move(source)) {}
+  static YamlReader FromNode(const YAML::Node& root, const std::string& source);
   YAML::Node Find(const std::string& key) const;
   template <typename T>
   T Scalar(const std::string& key, const T& fallback, const char* type_name);

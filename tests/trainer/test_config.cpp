@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <sstream>
+
 #include "config.h"
 #include "vvc/core/error.h"
 #include "yaml_reader.h"
@@ -83,6 +86,21 @@ TEST(TrainerConfig, MalformedYamlNamesFileAndLine) {
   EXPECT_NE(e.find("test.yaml:"), std::string::npos) << e;
   EXPECT_NE(e.find("malformed YAML"), std::string::npos) << e;
   EXPECT_NE(ErrorOf("- just\n- a list\n").find("mapping"), std::string::npos);
+}
+
+TEST(TrainerConfig, FuzzerFindingsAreInputErrors) {
+  // Found by tests/fuzz/fuzz_config (an anchored mapping used as a key made
+  // yaml-cpp throw past the reader); every corpus file must load or be an
+  // InputError, never another exception.
+  const std::string dir = std::string(VVC_SOURCE_DIR) + "/tests/fuzz/corpus/config/";
+  for (const char* name : {"regression-anchor-key.yaml", "quickstart.yaml", "small.yaml"}) {
+    std::ifstream in(dir + name);
+    std::stringstream text;
+    text << in.rdbuf();
+    ASSERT_FALSE(text.str().empty()) << name;
+    EXPECT_NO_FATAL_FAILURE(ErrorOf(text.str())) << name;
+  }
+  EXPECT_NE(ErrorOf("? [a, b]\n: 1\n").find("not a plain name"), std::string::npos);
 }
 
 TEST(TrainerConfig, MissingFile) {
