@@ -7,3 +7,14 @@ bash scripts/setup.sh
 bash scripts/build.sh
 cd build
 ctest --output-on-failure -j 2 --timeout 900
+cd ..
+
+# ThreadSanitizer build of the concurrent tests only (CTest label
+# "concurrent"): replay buffer, rate limiter, thread pool, rollout pool.
+# A data race makes the test binary exit non-zero, failing the run.
+TSAN_TARGETS=(env_concurrent_tests)
+cmake -S . -B build-tsan -G Ninja -DVVC_SANITIZER=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DVVC_WITH_TORCH=OFF -DVVC_BUILD_BENCH=OFF >/dev/null
+ninja -C build-tsan -j "${VVC_JOBS:-2}" "${TSAN_TARGETS[@]}"
+(cd build-tsan && TSAN_OPTIONS="${TSAN_OPTIONS:-halt_on_error=1}" \
+  ctest -L concurrent --output-on-failure -j 2 --timeout 600)

@@ -12,4 +12,4 @@ vvc_add_test(env_tests
 vvc_add_test(env_concurrent_tests
   SOURCES test_replay_stress.cpp test_rate_limiter.cpp test_thread_pool.cpp test_rollout.cpp
   DEPS vvc::grid
-  LABELS env concurrent)
+  LABELS concurrent)  # one label: vvc_add_test passes a single LABELS value through
