@@ -301,6 +301,14 @@ TEST(Checkpoint, SacWithTargetNetworksResumesBitIdentically) {
   CheckRoundTrip([](std::uint64_t seed) { return MakeSac(RoundTripSac(seed, 0.9)); });
 }
 
+TEST(Checkpoint, SacInDoublePrecisionResumesBitIdentically) {
+  CheckRoundTrip([](std::uint64_t seed) {
+    SacOptions o = RoundTripSac(seed, 0.5);
+    o.precision = Precision::kFloat64;
+    return MakeSac(o);
+  });
+}
+
 TEST(Checkpoint, Td3ResumesBitIdentically) {
   for (double gamma : {0.0, 0.9}) {
     CheckRoundTrip([gamma](std::uint64_t seed) {
