@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <type_traits>
 
 #include "vvc/agents/learner.h"
 #include "vvc/agents/torch_nets.h"
@@ -173,13 +174,19 @@ at::Tensor Td3ActorLoss(const Mlp& actor, const Mlp& q1, const at::Tensor& state
 
 namespace {
 
-template <typename T>
-bool FiniteData(const T* x, int64_t n) {
-  const T max = std::numeric_limits<T>::max();
-  int bad = 0;
-  for (int64_t i = 0; i < n; ++i) bad |= !(std::fabs(x[i]) <= max);
-  return bad == 0;
-}
+#define VVC_FINITE_KERNEL(NAME, T)                                                    \
+  __attribute__((target_clones("avx2", "default"))) int NAME(const T* x, int64_t n) { \
+    const T max = std::numeric_limits<T>::max();                                      \
+    int bad = 0;                                                                      \
+    for (int64_t i = 0; i < n; ++i) bad |= !(std::fabs(x[i]) <= max);                 \
+    return bad;                                                                       \
+  }
+VVC_FINITE_KERNEL(NonFiniteF32, float)
+VVC_FINITE_KERNEL(NonFiniteF64, double)
+#undef VVC_FINITE_KERNEL
+
+bool FiniteData(const float* x, int64_t n) { return NonFiniteF32(x, n) == 0; }
+bool FiniteData(const double* x, int64_t n) { return NonFiniteF64(x, n) == 0; }
 
 bool FiniteTensor(const at::Tensor& t) {
   const at::Tensor c = t.contiguous();
@@ -188,7 +195,30 @@ bool FiniteTensor(const at::Tensor& t) {
   return at::isfinite(c).all().item<bool>();
 }
 
-// One Adam step on contiguous arrays; returns false when a new value is not finite.
+// One Adam step on contiguous arrays; returns false when a new value is not
+// finite. The per-element operations (IEEE mul, add, sqrt, div; no FMA) are
+// the same in every clone, so the AVX2 and baseline builds give identical bits.
+#define VVC_ADAM_KERNEL(NAME, T)                                                                         \
+  __attribute__((target_clones("avx2", "default"))) int NAME(                                            \
+      T* p, const T* g, T* m, T* v, int64_t n, T b1, T b2, T c1, T c2, T step_size, T sqrt_bc2, T eps) { \
+    const T max = std::numeric_limits<T>::max();                                                         \
+    int bad = 0;                                                                                         \
+    for (int64_t i = 0; i < n; ++i) {                                                                    \
+      const T gi = g[i];                                                                                 \
+      const T mi = b1 * m[i] + c1 * gi;                                                                  \
+      const T vi = b2 * v[i] + c2 * (gi * gi);                                                           \
+      const T pi = p[i] - step_size * (mi / (std::sqrt(vi) / sqrt_bc2 + eps));                           \
+      m[i] = mi;                                                                                         \
+      v[i] = vi;                                                                                         \
+      p[i] = pi;                                                                                         \
+      bad |= !(std::fabs(pi) <= max);                                                                    \
+    }                                                                                                    \
+    return bad;                                                                                          \
+  }
+VVC_ADAM_KERNEL(AdamKernelF32, float)
+VVC_ADAM_KERNEL(AdamKernelF64, double)
+#undef VVC_ADAM_KERNEL
+
 template <typename T>
 bool AdamKernel(T* p, const T* g, T* m, T* v, int64_t n, const AdamOptions& o, std::int64_t step) {
   const double bc1 = 1.0 - std::pow(o.beta1, static_cast<double>(step));
@@ -198,17 +228,11 @@ bool AdamKernel(T* p, const T* g, T* m, T* v, int64_t n, const AdamOptions& o, s
   const T step_size = static_cast<T>(o.lr / bc1);
   const T sqrt_bc2 = static_cast<T>(std::sqrt(bc2));
   const T eps = static_cast<T>(o.eps);
-  const T max = std::numeric_limits<T>::max();
   int bad = 0;
-  for (int64_t i = 0; i < n; ++i) {
-    const T gi = g[i];
-    const T mi = b1 * m[i] + c1 * gi;
-    const T vi = b2 * v[i] + c2 * (gi * gi);
-    const T pi = p[i] - step_size * (mi / (std::sqrt(vi) / sqrt_bc2 + eps));
-    m[i] = mi;
-    v[i] = vi;
-    p[i] = pi;
-    bad |= !(std::fabs(pi) <= max);
+  if constexpr (std::is_same<T, float>::value) {
+    bad = AdamKernelF32(p, g, m, v, n, b1, b2, c1, c2, step_size, sqrt_bc2, eps);
+  } else {
+    bad = AdamKernelF64(p, g, m, v, n, b1, b2, c1, c2, step_size, sqrt_bc2, eps);
   }
   return bad == 0;
 }
