@@ -13,6 +13,52 @@ namespace {
 
 using core::InputError;
 
+// Sensitivity of the Newton unknowns to each device's reactive injection at
+// the nominal operating point (see Environment::Impl::Predict).
+struct QSensitivity {
+  Eigen::MatrixXd dx_dq;     // unknowns x devices, per unit of injected Q
+  std::vector<int> ang_pos;  // Newton unknown of each bus's angle, -1 if none
+  std::vector<int> mag_pos;  // Newton unknown of each bus's magnitude, -1 if none
+};
+
+// Builds the sensitivity from the Jacobian of the nominal case (nominal
+// loads, the initial set-points, IB-ERs at p_mw of the network). Returns null
+// when that case does not converge or the Jacobian is singular: the
+// environment then simply warm-starts from the previous solution.
+std::shared_ptr<const QSensitivity> BuildQSensitivity(const Network& net, const std::vector<double>& action,
+                                                      const PowerFlowOptions& options) {
+  Network nominal = net;
+  for (int d = 0; d < nominal.DeviceCount(); ++d) nominal.devices[d].q_mvar = action[d];
+  PowerFlow pf(nominal, options);
+  const PowerFlowResult& r = pf.Solve();
+  if (!r.converged()) return nullptr;
+  auto out = std::make_shared<QSensitivity>();
+  const int n = net.BusCount();
+  // The unknowns as PowerFlow documents them: angles of PV and PQ buses,
+  // then magnitudes of PQ buses, each in bus order.
+  out->ang_pos.assign(n, -1);
+  out->mag_pos.assign(n, -1);
+  int k = 0;
+  for (int i = 0; i < n; ++i) {
+    if (net.buses[i].type == BusType::kPV || net.buses[i].type == BusType::kPQ) out->ang_pos[i] = k++;
+  }
+  for (int i = 0; i < n; ++i) {
+    if (net.buses[i].type == BusType::kPQ) out->mag_pos[i] = k++;
+  }
+  if (k != pf.UnknownCount()) return nullptr;
+  const Eigen::MatrixXd jac = pf.DenseJacobian(r.vm_pu, r.va_rad);
+  Eigen::MatrixXd unit = Eigen::MatrixXd::Zero(k, net.DeviceCount());
+  for (int d = 0; d < net.DeviceCount(); ++d) {
+    const int row = out->mag_pos[net.devices[d].bus];
+    if (row >= 0) unit(row, d) = 1.0;
+  }
+  Eigen::FullPivLU<Eigen::MatrixXd> lu(jac);
+  if (!lu.isInvertible()) return nullptr;
+  out->dx_dq = lu.solve(unit);
+  if (!out->dx_dq.allFinite()) return nullptr;
+  return out;
+}
+
 // The reference table resolved for fast lookup: fallbacks filled in, clipped.
 struct ResolvedReference {
   int num_devices = 0;
@@ -122,7 +168,15 @@ struct Environment::Impl {
   double good_vmin = 1.0, good_vmax = 1.0;
   std::vector<double> scratch_action;
 
-  Impl(const Network& network, std::shared_ptr<const Scenario> sc, const EnvironmentOptions& opts)
+  // Warm-start predictor: the solution of the last state solve, its set-points.
+  std::shared_ptr<const QSensitivity> sensitivity;
+  Eigen::VectorXd state_vm, state_va;
+  std::vector<double> state_action;
+  bool state_solution_valid = false;
+  PowerFlow::WarmStart predicted;  // preallocated start handed to SetWarmStart
+
+  Impl(const Network& network, std::shared_ptr<const Scenario> sc, const EnvironmentOptions& opts,
+       const std::shared_ptr<const QSensitivity>* shared_sensitivity = nullptr)
       : net(network),
         scenario(std::move(sc)),
         options(opts),
@@ -175,6 +229,48 @@ struct Environment::Impl {
     eval_q_spec.resize(n);
     good_vm.resize(n);
     for (int i = 0; i < n; ++i) good_vm[i] = net.buses[i].type == BusType::kPQ ? 1.0 : net.buses[i].vm_pu;
+    state_vm.resize(n);
+    state_va.resize(n);
+    state_action = action;
+    predicted.vm_pu.resize(n);
+    predicted.va_rad.resize(n);
+    sensitivity = shared_sensitivity != nullptr ? *shared_sensitivity
+                                                : BuildQSensitivity(net, initial_action, options.power_flow);
+  }
+
+  // Starts `target` (the trajectory's or the evaluation's power flow) for a
+  // solve of the current step's loads with set-points `a`: from the last
+  // state solution (same loads, set-points state_action) moved by the
+  // first-order change dx = (dx/dq) (a - state_action) / base. A good start
+  // saves about one Newton iteration on a large change of set-points.
+  // Without a converged state solution or a sensitivity, `target` keeps its
+  // own warm start.
+  void Predict(PowerFlow& target, const double* a) {
+    if (!sensitivity || !state_solution_valid) return;
+    predicted.vm_pu = state_vm;
+    predicted.va_rad = state_va;
+    const QSensitivity& q = *sensitivity;
+    for (int d = 0; d < m; ++d) {
+      const double dq = (a[d] - state_action[d]) / base_mva;
+      if (dq == 0.0) continue;
+      const double* col = q.dx_dq.col(d).data();
+      for (int i = 0; i < n; ++i) {
+        if (q.ang_pos[i] >= 0) predicted.va_rad[i] += col[q.ang_pos[i]] * dq;
+        if (q.mag_pos[i] >= 0) predicted.vm_pu[i] += col[q.mag_pos[i]] * dq;
+      }
+    }
+    predicted.valid = true;
+    target.SetWarmStart(predicted);
+  }
+
+  // Records the solve behind the current state (for Predict).
+  void RememberStateSolution(const PowerFlowResult& r) {
+    state_solution_valid = r.converged();
+    if (state_solution_valid) {
+      state_vm = r.vm_pu;
+      state_va = r.va_rad;
+    }
+    std::copy(action.begin(), action.end(), state_action.begin());
   }
 
   static PowerFlowOptions WithoutBranchFlows(PowerFlowOptions o) {
@@ -272,6 +368,7 @@ struct Environment::Impl {
     const PowerFlowResult& r = pf.Solve(p_spec, q_spec);
     state_status = r.status;
     if (r.converged()) RememberGood(r);
+    RememberStateSolution(r);
     FillState(r, p_spec, q_spec, action.data());
   }
 
@@ -298,6 +395,7 @@ struct Environment::Impl {
     map.Clip(a_in, action.data());
     // Reward: step t's loads with the new action.
     Specify(t, action.data(), p_spec, q_spec);
+    Predict(pf, action.data());
     const PowerFlowResult& r = pf.Solve(p_spec, q_spec);
     if (r.converged()) RememberGood(r);
     StepInfo info = Outcome(r, t);
@@ -310,6 +408,7 @@ struct Environment::Impl {
       info.next_pf_status = state_status;
     } else {
       state_status = r.status;
+      RememberStateSolution(r);
       FillState(r, p_spec, q_spec, action.data());
       info.next_pf_status = r.status;
       info.done = true;
@@ -325,6 +424,7 @@ struct Environment::Impl {
     }
     map.Clip(a_in, scratch_action.data());
     Specify(t, scratch_action.data(), eval_p_spec, eval_q_spec);
+    Predict(eval_pf, scratch_action.data());
     const PowerFlowResult& r = eval_pf.Solve(eval_p_spec, eval_q_spec);
     return Outcome(r, t);
   }
@@ -343,7 +443,7 @@ Environment& Environment::operator=(Environment&&) noexcept = default;
 
 Environment Environment::Clone() const {
   const Impl& a = *impl_;
-  auto copy = std::make_unique<Impl>(a.net, a.scenario, a.options);
+  auto copy = std::make_unique<Impl>(a.net, a.scenario, a.options, &a.sensitivity);
   copy->reference = a.reference;
   copy->t = a.t;
   copy->episode_step = a.episode_step;
@@ -356,6 +456,12 @@ Environment Environment::Clone() const {
   copy->good_slack_q_mvar = a.good_slack_q_mvar;
   copy->good_vmin = a.good_vmin;
   copy->good_vmax = a.good_vmax;
+  copy->state_vm = a.state_vm;
+  copy->state_va = a.state_va;
+  copy->state_action = a.state_action;
+  copy->state_solution_valid = a.state_solution_valid;
+  copy->pf.SetWarmStart(a.pf.GetWarmStart());
+  copy->eval_pf.SetWarmStart(a.eval_pf.GetWarmStart());
   return Environment(std::move(copy));
 }
 
@@ -514,6 +620,15 @@ void Environment::LoadState(const std::string& bytes) {
     pf->SetWarmStart(ws);
   }
   r.ExpectEnd();
+  // The trajectory's power flow last solved the current state (when that
+  // converged): its warm start is the state solution the predictor moves from.
+  const PowerFlow::WarmStart ws = a.pf.GetWarmStart();
+  a.state_solution_valid = a.state_status == PowerFlowStatus::kConverged && ws.valid;
+  if (a.state_solution_valid) {
+    a.state_vm = ws.vm_pu;
+    a.state_va = ws.va_rad;
+  }
+  a.state_action = a.action;
 }
 
 }  // namespace vvc::grid

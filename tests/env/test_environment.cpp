@@ -381,6 +381,59 @@ TEST(Environment, StepAndEvaluateAllocateNothing) {
   EXPECT_EQ(test::AllocationCount() - before, 0);
 }
 
+TEST(Environment, CloneAndSavedStateContinueBitForBit) {
+  const Network net = BuiltinFeeder("ieee33");
+  Environment a(net, NoisyScenario(net, 2, 14));
+  core::Rng rng(4);
+  double pre[4];
+  for (int k = 0; k < 37; ++k) {
+    for (double& x : pre) x = rng.Uniform(-1, 1);
+    a.Step(pre);
+    a.Evaluate(pre);
+  }
+  Environment b = a.Clone();
+  Environment c(net, NoisyScenario(net, 2, 14));
+  c.LoadState(a.SaveState());
+  for (int k = 0; k < 120; ++k) {  // across the day boundary at step 96
+    for (double& x : pre) x = rng.Uniform(-1, 1);
+    const double eval[4] = {pre[1], pre[0], -pre[2], 0.5};
+    const StepInfo ea = a.Evaluate(eval), eb = b.Evaluate(eval), ec = c.Evaluate(eval);
+    EXPECT_EQ(ea.reward, eb.reward);
+    EXPECT_EQ(ea.reward, ec.reward);
+    const StepInfo sa = a.Step(pre), sb = b.Step(pre), sc = c.Step(pre);
+    ASSERT_EQ(sa.reward, sb.reward) << k;
+    ASSERT_EQ(sa.reward, sc.reward) << k;
+    ASSERT_EQ(sa.pf_iterations, sb.pf_iterations);
+    ASSERT_EQ(a.state(), b.state());
+    ASSERT_EQ(a.state(), c.state());
+  }
+}
+
+TEST(Environment, WarmStartPredictorSavesNewtonIterations) {
+  // Random set-points change every device by up to its whole range: from the
+  // previous solution the reward solve needs about 3.6 Newton iterations on
+  // average (1e-8 pu); the first-order predicted start saves about one.
+  for (const char* feeder : {"ieee33", "ieee118"}) {
+    const Network net = BuiltinFeeder(feeder);
+    Environment env(net, NoisyScenario(net, 5, 15));
+    core::Rng rng(6);
+    std::vector<double> pre(env.ActionDim());
+    long iterations = 0, eval_iterations = 0;
+    const int kSteps = 400;
+    for (int k = 0; k < kSteps; ++k) {
+      for (double& x : pre) x = rng.Uniform(-1, 1);
+      std::vector<double> mvar(pre.size());
+      env.action_map().PreToMvar(pre.data(), mvar.data());
+      eval_iterations += env.Evaluate(mvar.data()).pf_iterations;
+      const StepInfo info = env.Step(pre.data());
+      ASSERT_TRUE(info.pf_ok());
+      iterations += info.pf_iterations;
+    }
+    EXPECT_LT(static_cast<double>(iterations) / kSteps, 3.1) << feeder;
+    EXPECT_LT(static_cast<double>(eval_iterations) / kSteps, 3.1) << feeder;
+  }
+}
+
 TEST(Environment, RejectsBadConfiguration) {
   const Network net = BuiltinFeeder("ieee33");
   const auto scenario = NoisyScenario(net, 1, 1);

@@ -56,6 +56,15 @@
 // sees (it uses a second power-flow instance, so it does not even move the
 // warm start): the paper's testing of the deterministic action every step.
 //
+// Warm start: a solve of the current step's loads with new set-points a (the
+// reward solve, Evaluate) starts from the state's solution moved by the
+// first-order change (dx/dq) (a - a_state), with dx/dq the Newton
+// sensitivity to each device's reactive injection at the nominal case
+// (computed once per network, shared by clones); this saves about one
+// Newton iteration per solve on random actions. The next-state solve starts
+// from the reward solve's solution. Results depend on the start only within
+// the power-flow tolerance.
+//
 // Cost: Step and Evaluate allocate no memory.
 // Thread-safety: one thread per Environment; Clone() one per worker (the
 // scenario and the reference table are shared, immutable).
@@ -150,8 +159,9 @@ class Environment {
   Environment(Environment&&) noexcept;
   Environment& operator=(Environment&&) noexcept;
 
-  // An independent copy in the same position (step, state, applied action),
-  // sharing the scenario and the reference table; its power flows start flat.
+  // An independent copy in the same position (step, state, applied action,
+  // power-flow warm starts), sharing the scenario, the reference table and the
+  // warm-start sensitivity: it continues bit for bit as the original would.
   Environment Clone() const;
 
   int BusCount() const;
