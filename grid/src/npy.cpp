@@ -171,9 +171,17 @@ NpyArray ParseNpy(std::string_view bytes, const std::string& source) {
                      ": .npy array is in Fortran (column-major) order; save it in C order "
                      "(numpy.ascontiguousarray)");
   }
-  std::int64_t count = 1;
-  for (std::int64_t d : shape) count *= d;
+  // The element count, bounded by what the file can hold (no overflow).
   const size_t data_start = header_start + header_len;
+  const std::uint64_t available = (bytes.size() - data_start) / item;
+  std::int64_t count = 1;
+  for (std::int64_t d : shape) {
+    if (d != 0 && static_cast<std::uint64_t>(count) > available / static_cast<std::uint64_t>(d)) {
+      throw InputError(source + ": .npy shape needs more values than the file's " +
+                       std::to_string(bytes.size() - data_start) + " data bytes hold (truncated file)");
+    }
+    count *= d;
+  }
   const size_t expected = static_cast<size_t>(count) * item;
   if (bytes.size() - data_start != expected) {
     throw InputError(source + ": .npy data section has " + std::to_string(bytes.size() - data_start) +

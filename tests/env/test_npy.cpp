@@ -131,6 +131,13 @@ TEST(Npy, RejectsCorruptFiles) {
             std::string::npos);
   EXPECT_NE(ErrorOf("truncated_header.npy", full.substr(0, 40)).find("truncated"), std::string::npos);
   EXPECT_NE(ErrorOf("trailing.npy", full + "xyz").find("trailing"), std::string::npos);
+  // A shape whose element count overflows 64 bits is caught, not wrapped.
+  EXPECT_NE(
+      ErrorOf("overflow.npy",
+              MakeNpy("{'descr': '<f8', 'fortran_order': False, 'shape': (1099511627776, 1099511627776), }",
+                      Bytes(six)))
+          .find("truncated"),
+      std::string::npos);
   EXPECT_NE(
       ErrorOf("int.npy", MakeNpy("{'descr': '<i8', 'fortran_order': False, 'shape': (6,), }", Bytes(six)))
           .find("dtype '<i8'"),
