@@ -266,7 +266,9 @@ RolloutResult RolloutPool::RunRound(std::chrono::nanoseconds timeout, std::vecto
     return r;
   }
   core::JobResult job;
-  r = p.Finish(p.threads.Run(p.round_task, timeout, &job), job);
+  const WaitStatus w = p.threads.Run(p.round_task, timeout, &job);
+  if (w == WaitStatus::kTimeout) p.Fail("a synchronous round did not finish within its timeout");
+  r = p.Finish(w, job);
   if (!r.ok()) return r;
   if (records != nullptr) records->resize(p.options.num_envs);
   for (int e = 0; e < p.options.num_envs; ++e) {

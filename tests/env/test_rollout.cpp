@@ -268,6 +268,33 @@ TEST(RolloutErrors, AnExceptionInAWorkerIsReportedAndStopsThePool) {
   EXPECT_FALSE(pool2.async_running());
 }
 
+// Blocks every call until released.
+class StuckPolicy : public ActionSource {
+ public:
+  std::atomic<bool> release{false};
+  void Act(const ActInput& in, ActOutput& out, core::Rng& rng) override {
+    while (!release.load()) std::this_thread::yield();
+    UniformRandomActions().Act(in, out, rng);
+  }
+};
+
+TEST(RolloutErrors, ARoundPastItsTimeoutFailsThePool) {
+  const Environment proto = MakeEnv(/*days=*/1);
+  core::ReplayBuffer buffer(BufferFor(proto, 64));
+  StuckPolicy policy;
+  RolloutOptions o;
+  o.num_envs = 2;
+  o.num_threads = 2;
+  RolloutPool pool(proto, policy, buffer, o);
+  const RolloutResult r = pool.RunRound(milliseconds(10));
+  EXPECT_EQ(r.wait, core::WaitStatus::kTimeout);
+  EXPECT_NE(r.error.find("timeout"), std::string::npos) << r.error;
+  policy.release.store(true);
+  EXPECT_FALSE(pool.RunRound(seconds(60)).ok());
+  EXPECT_EQ(buffer.inserted(), 0u);
+  pool.Close();  // joins once the stuck round has returned
+}
+
 TEST(RolloutAsync, MaxStepsIsExact) {
   const Environment proto = MakeEnv(/*days=*/2);
   core::ReplayBuffer buffer(BufferFor(proto, 1000));

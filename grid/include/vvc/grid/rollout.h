@@ -38,6 +38,8 @@
 // never escapes the thread. It stops the pool: RunRound / StopAsync /
 // WaitAsync report it (RolloutResult::error), nothing of that round is
 // inserted, and every later RunRound or StartAsync fails with the same error.
+// A synchronous round that exceeds its timeout fails the pool the same way
+// (its environments may have stepped without their transitions stored).
 // Power-flow failures are not errors: they are flagged in StepInfo.
 //
 // Thread-safety: the pool's own methods are for one controlling thread.
