@@ -228,12 +228,27 @@ class OpfTnlp : public Ipopt::TNLP {
   int iterations_ = 0;
 };
 
-// Warm ("hot") start: the previous optimum is nearly complementary, so it is
-// pushed only slightly into the interior and the barrier parameter starts at
-// its final value for this tolerance (Ipopt's monotone rule never takes mu
-// below tol / 10), which saves the barrier updates: about 3 iterations a step.
-constexpr double kWarmBoundPush = 1e-9;
+// How an Ipopt run starts.
+enum class Attempt {
+  kHot,     // previous primal-dual point, tiny barrier parameter, capped iterations
+  kPrimal,  // previous primal point only, Ipopt's default initialisation of the rest
+  kCold,    // the formulation's StartingPoint()
+};
+
+// Warm ("hot") start: the previous optimum is nearly complementary, so its
+// barrier parameter starts at the final value for this tolerance (Ipopt's
+// monotone rule never takes mu below tol / 10), which saves the barrier
+// updates, and it is pushed only a little into the interior (3e-4: variables
+// that sit at a bound but must leave it at this step can still move; 1e-9
+// costs ieee118 ~20 % more iterations, 1e-2 costs ieee33 ~20 %). About 3
+// iterations a step. When the active set changes much between steps (the
+// evening peak of ieee118), a hot start can creep along the boundary for up to
+// ~100 iterations, where a start from the previous primal point alone needs
+// ~15: hot attempts are cut at kWarmMaxIterations and then repeated that way.
+constexpr double kWarmBoundPush = 3e-4;
 double WarmMuInit(double tolerance) { return std::max(tolerance / 10.0, 1e-11); }
+constexpr int kWarmMaxIterations = 15;
+constexpr double kPrimalMuInit = 1e-4;
 
 // Creates an application with the fixed options. Caller holds the lock.
 Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeApplication(const OpfOptions& options) {
@@ -249,22 +264,29 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeApplication(const OpfOptions& optio
   // Speed on these small KKT systems, where MUMPS's fixed cost per call
   // dominates (see docs/BENCHMARKS.md): no MC64 permutation in the analysis
   // (done once per solve) and no iterative-refinement solve unless the
-  // residual asks for one.
+  // relative residual of a step exceeds 1e-7 (Ipopt's default 1e-10 cost
+  // one extra solve in two; the KKT tolerance still decides convergence).
   o.SetIntegerValue("mumps_permuting_scaling", 0);
   o.SetIntegerValue("min_refinement_steps", 0);
+  o.SetNumericValue("residual_ratio_max", 1e-7);
   // Initialize("") reads no options file (Initialize() would read ./ipopt.opt).
   if (app->Initialize("") != Ipopt::Solve_Succeeded) return nullptr;
   return app;
 }
 
+bool Fits(const OpfWarmStart* start, const LossMinOpf& opf) {
+  return start != nullptr && static_cast<int>(start->x.size()) == opf.NumVariables() &&
+         static_cast<int>(start->lambda.size()) == opf.NumConstraints() &&
+         static_cast<int>(start->z_lower.size()) == opf.NumVariables() &&
+         static_cast<int>(start->z_upper.size()) == opf.NumVariables();
+}
+
 // One Ipopt run. Caller holds the lock.
-void RunIpopt(Ipopt::IpoptApplication& app, OpfTnlp& tnlp, Ipopt::SmartPtr<Ipopt::TNLP> tnlp_ptr,
-              const LossMinOpf& opf, const OpfWarmStart* start, bool reoptimize, OpfSummary& out) {
-  const bool warm = start != nullptr && !start->empty() &&
-                    static_cast<int>(start->x.size()) == opf.NumVariables() &&
-                    static_cast<int>(start->lambda.size()) == opf.NumConstraints();
+void RunIpopt(Ipopt::IpoptApplication& app, OpfTnlp& tnlp, const LossMinOpf& opf, const OpfWarmStart* start,
+              Attempt attempt, bool reoptimize, OpfSummary& out) {
+  if (!Fits(start, opf)) attempt = Attempt::kCold;
   Ipopt::OptionsList& o = *app.Options();
-  if (warm) {
+  if (attempt == Attempt::kHot) {
     o.SetStringValue("warm_start_init_point", "yes");
     o.SetNumericValue("warm_start_bound_push", kWarmBoundPush);
     o.SetNumericValue("warm_start_bound_frac", kWarmBoundPush);
@@ -272,11 +294,14 @@ void RunIpopt(Ipopt::IpoptApplication& app, OpfTnlp& tnlp, Ipopt::SmartPtr<Ipopt
     o.SetNumericValue("warm_start_slack_bound_frac", kWarmBoundPush);
     o.SetNumericValue("warm_start_mult_bound_push", kWarmBoundPush);
     o.SetNumericValue("mu_init", WarmMuInit(opf.options().tolerance));
+    o.SetIntegerValue("max_iter", std::min(opf.options().max_iterations, kWarmMaxIterations));
   } else {
     o.SetStringValue("warm_start_init_point", "no");
-    o.SetNumericValue("mu_init", 0.1);
+    o.SetNumericValue("mu_init", attempt == Attempt::kPrimal ? kPrimalMuInit : 0.1);
+    o.SetIntegerValue("max_iter", opf.options().max_iterations);
   }
-  tnlp.SetProblem(&opf, warm ? start : nullptr);
+  tnlp.SetProblem(&opf, attempt == Attempt::kCold ? nullptr : start);
+  Ipopt::SmartPtr<Ipopt::TNLP> tnlp_ptr = &tnlp;
   const auto t0 = std::chrono::steady_clock::now();
   const Ipopt::ApplicationReturnStatus status =
       reoptimize ? app.ReOptimizeTNLP(tnlp_ptr) : app.OptimizeTNLP(tnlp_ptr);
@@ -285,7 +310,7 @@ void RunIpopt(Ipopt::IpoptApplication& app, OpfTnlp& tnlp, Ipopt::SmartPtr<Ipopt
   out.solve_seconds = std::chrono::duration<double>(t1 - t0).count();
   out.status = MapStatus(status);
   out.message = StatusText(status);
-  out.warm_started = warm;
+  out.warm_started = attempt != Attempt::kCold;
   out.iterations = tnlp.iterations();
   if (tnlp.have_solution()) {
     out.point = tnlp.solution();
@@ -294,6 +319,21 @@ void RunIpopt(Ipopt::IpoptApplication& app, OpfTnlp& tnlp, Ipopt::SmartPtr<Ipopt
     out.status = out.status == OpfStatus::kOptimal ? OpfStatus::kFailed : out.status;
     const std::vector<double> x0 = opf.StartingPoint();
     opf.Describe(x0.data(), out);
+  }
+}
+
+// A hot attempt (if `start` fits) and, if it does not end optimal, a second
+// attempt from the previous primal point; the returned summary adds up the
+// iterations and time of both.
+void SolveWithRetry(Ipopt::IpoptApplication& app, OpfTnlp& tnlp, const LossMinOpf& opf,
+                    const OpfWarmStart* start, bool reoptimize, OpfSummary& out) {
+  RunIpopt(app, tnlp, opf, start, Attempt::kHot, reoptimize, out);
+  if (out.warm_started && !out.optimal()) {
+    const int first_iterations = out.iterations;
+    const double first_seconds = out.solve_seconds;
+    RunIpopt(app, tnlp, opf, start, Attempt::kPrimal, /*reoptimize=*/true, out);
+    out.iterations += first_iterations;
+    out.solve_seconds += first_seconds;
   }
 }
 
@@ -348,16 +388,8 @@ const OpfSummary& OpfSolver::Solve(const grid::Network& network) {
     return m.summary;
   }
   const bool warm = m.options.warm_start && !m.last.empty();
-  Ipopt::SmartPtr<Ipopt::TNLP> tnlp_ptr = GetRawPtr(m.tnlp);
-  RunIpopt(*m.app, *m.tnlp, tnlp_ptr, *m.opf, warm ? &m.last : nullptr, m.solved_once, m.summary);
+  SolveWithRetry(*m.app, *m.tnlp, *m.opf, warm ? &m.last : nullptr, m.solved_once, m.summary);
   m.solved_once = true;
-  if (warm && !m.summary.optimal()) {
-    const int warm_iterations = m.summary.iterations;
-    const double warm_seconds = m.summary.solve_seconds;
-    RunIpopt(*m.app, *m.tnlp, tnlp_ptr, *m.opf, nullptr, true, m.summary);
-    m.summary.iterations += warm_iterations;
-    m.summary.solve_seconds += warm_seconds;
-  }
   if (m.summary.optimal()) {
     m.last = m.summary.point;
   } else {
@@ -376,7 +408,7 @@ OpfSummary SolveOpf(const grid::Network& network, const OpfOptions& options, con
     return summary;
   }
   Ipopt::SmartPtr<OpfTnlp> tnlp = new OpfTnlp(&opf);
-  RunIpopt(*app, *tnlp, GetRawPtr(tnlp), opf, start, /*reoptimize=*/false, summary);
+  SolveWithRetry(*app, *tnlp, opf, start, /*reoptimize=*/false, summary);
   tnlp = nullptr;
   app = nullptr;
   return summary;

@@ -22,8 +22,9 @@
 namespace vvc::opf {
 
 // One solve from `start` (the formulation's cold StartingPoint() if null or of
-// the wrong size). Ipopt's banner and log are silent unless
-// options.print_level > 0.
+// the wrong size); a warm attempt that does not end optimal is repeated as in
+// OpfSolver. Ipopt's banner and log are
+// silent unless options.print_level > 0.
 OpfSummary SolveOpf(const grid::Network& network, const OpfOptions& options,
                     const OpfWarmStart* start = nullptr);
 
@@ -33,10 +34,11 @@ OpfSummary SolveOpf(const grid::Network& network, const OpfOptions& options,
 // structure: a network with the same structure only refreshes the fixed
 // injections; another structure rebuilds both. With options.warm_start, each
 // solve starts from the previous optimal primal-dual point (Ipopt's
-// warm_start_init_point); a warm-started solve that does not end optimal is
-// repeated once from a cold start, and the cold result is returned (with the
-// iterations and time of both attempts). After a non-optimal solve the next
-// one starts cold.
+// warm_start_init_point); a warm-started solve that does not end optimal
+// (within 15 iterations: hot starts that have to crawl are cut) is repeated
+// once from the previous primal point alone, and that result is returned
+// (with the iterations and time of both attempts). After a non-optimal solve
+// the next one starts cold.
 class OpfSolver {
  public:
   explicit OpfSolver(const OpfOptions& options = {});
