@@ -18,3 +18,6 @@ cmake -S . -B build-tsan -G Ninja -DVVC_SANITIZER=thread -DCMAKE_BUILD_TYPE=RelW
 ninja -C build-tsan -j "${VVC_JOBS:-2}" "${TSAN_TARGETS[@]}"
 (cd build-tsan && TSAN_OPTIONS="${TSAN_OPTIONS:-halt_on_error=1}" \
   ctest -L concurrent --output-on-failure -j 2 --timeout 600)
+# A tiny sweep end to end through the report, locally and under Open MPI
+# (skipped with a message until build/bin/trainer exists).
+bash scripts/ci_sweep.sh build

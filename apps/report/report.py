@@ -37,6 +37,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 import yaml  # noqa: E402
 
 METHOD_ORDER = ["mbo", "wmbo", "sac", "wm_sac_w", "wm_sac", "td3", "wm_td3"]
@@ -188,6 +189,7 @@ def day_figure(path, title, curves):
         for label, color, linestyle, runs in curves:
             plot_days(ax, runs, column, scale, label, color, linestyle)
         ax.set_xlabel("training day")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=9, loc="best")

@@ -1,5 +1,6 @@
 #include "sweep.h"
 
+#include <sched.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -149,9 +150,12 @@ std::vector<std::string> SweepRunner::TrialArgs(const Trial& t, const fs::path& 
   // A resumed run reads its own config.yaml (the trainer takes no --set with --resume).
   if (resume) return {"--resume", out.string()};
   // The driver's defaults first, so that the spec's `set` can override them.
-  std::vector<std::string> a = {"--config", spec_.base_config,
-                                "--set",    "agent.threads=1",
-                                "--set",    "algorithm.cache_dir=" + cache_dir_.string()};
+  std::vector<std::string> a = {"--config", spec_.base_config};
+  for (const std::string& d :
+       {"run.name=" + t.name, std::string("agent.threads=1"), "algorithm.cache_dir=" + cache_dir_.string()}) {
+    a.push_back("--set");
+    a.push_back(d);
+  }
   for (const auto& [key, value] : t.overrides) {
     a.push_back("--set");
     a.push_back(key + "=" + value);
@@ -355,6 +359,14 @@ int SweepRunner::Run() {
     return 0;
   }
 
+  // A launcher that binds this rank to fewer cores than --jobs (mpirun binds
+  // ranks to cores by default) would squeeze every trial onto them.
+  cpu_set_t cpus;
+  if (sched_getaffinity(0, sizeof cpus, &cpus) == 0 && CPU_COUNT(&cpus) < args_.jobs) {
+    std::cerr << Prefix() << "warning: this process may run on " << CPU_COUNT(&cpus)
+              << " core(s) only, fewer than --jobs " << args_.jobs
+              << " (under mpirun add --bind-to none, see docs/SWEEPS.md)" << std::endl;
+  }
   StopSignals signals;
   for (const auto& d : {trials_dir_, logs_dir_, warmup_dir_, cache_dir_}) fs::create_directories(d);
   if (cluster_.rank() == 0) {
@@ -428,7 +440,7 @@ int SweepRunner::Run() {
   }
   if (cluster_.rank() == 0) {
     WriteIndex();
-    PrintProgress(/*force=*/true);
+    PrintProgress(/*force=*/false);
     std::cerr << "[sweep] index: " << (out_ / "index.csv").string() << std::endl;
   }
   if (g_stop_signal) return 128 + g_stop_signal;

@@ -10,6 +10,10 @@
 #include <thread>
 #include <vector>
 
+// Every call goes through MPI's profiling names (PMPI_*): Debian's sequential
+// MUMPS (libdmumps_seq, linked through Ipopt) exports stub MPI_Init,
+// MPI_Comm_rank and MPI_Finalize that shadow Open MPI's in the trainer
+// binary; nothing defines PMPI_* but Open MPI.
 namespace vvc::apps {
 namespace {
 
@@ -50,10 +54,10 @@ void Decode(const std::string& text, int* trial, TrialState* s) {
 
 void Wait(MPI_Request* request) {
   int done = 0;
-  MPI_Test(request, &done, MPI_STATUS_IGNORE);
+  PMPI_Test(request, &done, MPI_STATUS_IGNORE);
   while (!done) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    MPI_Test(request, &done, MPI_STATUS_IGNORE);
+    PMPI_Test(request, &done, MPI_STATUS_IGNORE);
   }
 }
 
@@ -65,23 +69,23 @@ bool Cluster::LaunchedUnderMpi() {
 
 Cluster::Cluster() {
   if (!LaunchedUnderMpi()) return;
-  MPI_Init(nullptr, nullptr);
+  PMPI_Init(nullptr, nullptr);
   mpi_ = true;
-  MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
-  MPI_Comm_size(MPI_COMM_WORLD, &size_);
+  PMPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+  PMPI_Comm_size(MPI_COMM_WORLD, &size_);
 }
 
 Cluster::~Cluster() {
   if (!mpi_) return;
   Barrier();
-  MPI_Finalize();
+  PMPI_Finalize();
 }
 
 void Cluster::SendUpdate(int trial, const TrialState& state) {
   if (!mpi_ || rank_ == 0) return;
   const std::string msg = Encode(trial, state);
   MPI_Request request;
-  MPI_Issend(msg.data(), static_cast<int>(msg.size()), MPI_CHAR, 0, kTagUpdate, MPI_COMM_WORLD, &request);
+  PMPI_Issend(msg.data(), static_cast<int>(msg.size()), MPI_CHAR, 0, kTagUpdate, MPI_COMM_WORLD, &request);
   Wait(&request);
 }
 
@@ -89,7 +93,7 @@ void Cluster::SendFinished() {
   if (!mpi_ || rank_ == 0) return;
   char nothing = 0;
   MPI_Request request;
-  MPI_Issend(&nothing, 1, MPI_CHAR, 0, kTagFinished, MPI_COMM_WORLD, &request);
+  PMPI_Issend(&nothing, 1, MPI_CHAR, 0, kTagFinished, MPI_COMM_WORLD, &request);
   Wait(&request);
 }
 
@@ -97,12 +101,13 @@ bool Cluster::PollMessage(int* trial, TrialState* state) {
   if (!mpi_) return false;
   int flag = 0;
   MPI_Status status;
-  MPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &status);
+  PMPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &status);
   if (!flag) return false;
   int count = 0;
-  MPI_Get_count(&status, MPI_CHAR, &count);
+  PMPI_Get_count(&status, MPI_CHAR, &count);
   std::string buf(static_cast<size_t>(count), '\0');
-  MPI_Recv(buf.data(), count, MPI_CHAR, status.MPI_SOURCE, status.MPI_TAG, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+  PMPI_Recv(buf.data(), count, MPI_CHAR, status.MPI_SOURCE, status.MPI_TAG, MPI_COMM_WORLD,
+            MPI_STATUS_IGNORE);
   if (status.MPI_TAG == kTagFinished) {
     *trial = -1;
   } else {
@@ -114,12 +119,12 @@ bool Cluster::PollMessage(int* trial, TrialState* state) {
 void Cluster::Barrier() {
   if (!mpi_) return;
   MPI_Request request;
-  MPI_Ibarrier(MPI_COMM_WORLD, &request);
+  PMPI_Ibarrier(MPI_COMM_WORLD, &request);
   Wait(&request);
 }
 
 void Cluster::Abort(int exit_code) {
-  if (mpi_) MPI_Abort(MPI_COMM_WORLD, exit_code);
+  if (mpi_) PMPI_Abort(MPI_COMM_WORLD, exit_code);
   std::exit(exit_code);
 }
 

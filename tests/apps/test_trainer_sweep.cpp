@@ -1,7 +1,8 @@
 // The real trainer under its own sweep driver (`trainer --sweep`): a run
 // killed after its first checkpoint resumes on the next launch and its CSVs
-// then hold every step and day exactly once. Skipped until
-// ${VVC_BIN_DIR}/trainer exists (it needs LibTorch).
+// then hold every step and day exactly once; under mpirun with 2 ranks (the
+// trainer links Ipopt's sequential MUMPS, whose MPI stubs must not shadow
+// Open MPI). Skipped until ${VVC_BIN_DIR}/trainer exists (it needs LibTorch).
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -118,6 +119,31 @@ TEST(TrainerSweep, KilledTrialResumesAndCountsEveryStepOnce) {
   const std::vector<long> days = FirstColumn(run + "/days.csv");
   ASSERT_EQ(days.size(), 5u);
   for (size_t i = 0; i < days.size(); ++i) EXPECT_EQ(days[i], static_cast<long>(i));
+}
+
+TEST(TrainerSweep, TwoMpiRanksRunTheirShares) {
+  if (!fs::exists(kTrainer)) GTEST_SKIP() << kTrainer << " is not built yet";
+  TempDir dir;
+  WriteText(dir / "base.yaml",
+            "run: {name: mpi, export_policy: false}\nnetwork: {feeder: ieee33}\n"
+            "scenario: {train_days: 1, test_days: 0}\nalgorithm: {name: wm_sac}\n"
+            "agent: {hidden: [8, 8], batch_size: 16, buffer_size: 200, initial_random_steps: 32,"
+            " updates_per_step: 1}\n");
+  WriteText(dir / "spec.yaml", "base: base.yaml\nlambda: [0.1, 0.9]\nextra: [{algorithm: sac}]\n");
+  const std::string out = dir / "sweep";
+  const pid_t pid = Spawn({VVC_MPIEXEC, "--allow-run-as-root", "--oversubscribe", "--bind-to", "none", "-np",
+                           "2", kTrainer, "--sweep", dir / "spec.yaml", "--jobs", "1", "--out", out},
+                          dir / "mpirun.log");
+  ASSERT_EQ(WaitExit(pid), 0) << ReadText(dir / "mpirun.log");
+  const auto rows = ParseCsv(ReadText(out + "/index.csv"));
+  ASSERT_EQ(rows.size(), 4u);
+  for (size_t r = 1; r < rows.size(); ++r) {
+    EXPECT_EQ(rows[r][1], "done") << rows[r][0];
+    EXPECT_EQ(ReadStatusLine(out + "/" + rows[r][2]), "done");
+  }
+  const std::string log = ReadText(dir / "mpirun.log");
+  EXPECT_NE(log.find("[sweep rank 1] start lambda0.9 "), std::string::npos) << log;
+  EXPECT_NE(log.find("[sweep rank 0] start sac "), std::string::npos) << log;
 }
 
 }  // namespace
