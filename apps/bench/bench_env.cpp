@@ -8,10 +8,13 @@
 // the reward solve and the next-state solve) plus the buffer insert. async
 // (default): every thread loops over its environments until S steps in total;
 // sync: rounds in which every environment steps once, inserted in id order.
-// The last line is env_steps_per_s=<value>.
+// The last line is env_steps_per_s=<value> (wall clock); the line before
+// also gives the process CPU time per step, which tells a busy machine from a
+// slow step.
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <memory>
 
 #include "vvc/core/replay_buffer.h"
@@ -58,6 +61,8 @@ void AddEnvBench(CLI::App& app) {
     ro.base_seed = 7;
     grid::RolloutPool pool(prototype, policy, buffer, ro);
 
+    timespec cpu0, cpu1;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cpu0);
     const auto t0 = std::chrono::steady_clock::now();
     if (args->mode == "async") {
       const grid::RolloutResult started = pool.StartAsync(/*limiter=*/nullptr, args->steps);
@@ -72,14 +77,17 @@ void AddEnvBench(CLI::App& app) {
       }
     }
     const auto t1 = std::chrono::steady_clock::now();
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cpu1);
     const double seconds = std::chrono::duration<double>(t1 - t0).count();
+    const double cpu_seconds = (cpu1.tv_sec - cpu0.tv_sec) + 1e-9 * (cpu1.tv_nsec - cpu0.tv_nsec);
     const grid::RolloutCounters c = pool.counters();
     std::printf(
         "feeder=%s buses=%d state_dim=%d action_dim=%d mode=%s threads=%d envs=%d steps=%lld "
-        "pf_failures=%lld mean_reward=%.5f seconds=%.3f\n",
+        "pf_failures=%lld mean_reward=%.5f seconds=%.3f cpu_us_per_step=%.2f\n",
         args->feeder.c_str(), net.BusCount(), prototype.StateDim(), prototype.ActionDim(), args->mode.c_str(),
         pool.num_threads(), pool.num_envs(), static_cast<long long>(c.steps),
-        static_cast<long long>(c.pf_failures), c.steps > 0 ? c.reward_sum / c.steps : 0.0, seconds);
+        static_cast<long long>(c.pf_failures), c.steps > 0 ? c.reward_sum / c.steps : 0.0, seconds,
+        c.steps > 0 ? 1e6 * cpu_seconds / c.steps : 0.0);
     std::printf("env_steps_per_s=%.0f\n", static_cast<double>(c.steps) / seconds);
   });
 }
