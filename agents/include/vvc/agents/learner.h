@@ -12,7 +12,8 @@
 // calls with the same inputs, results are bit-identical, also across a
 // SaveState/LoadState in the middle (the state holds networks, Adam moments
 // and step counts, log alpha, the learner's random generator and counters).
-// This holds for a fixed thread setting (SetComputeThreads).
+// This holds for a fixed thread setting (SetComputeThreads) and BLAS kernel
+// (OpenBLAS picks its kernel by CPU): resume on the same kind of machine.
 //
 // Thread-safety: a learner is used by one thread at a time (Act and Update
 // share its random generator). Never throws from Update for numerical
