@@ -1,17 +1,18 @@
-// bench opf:       one warm-started OPF per 15-minute step of a synthetic day
-//                  (loads and PV following daily curves with +-20 % noise per
-//                  load and per IB-ER, as the authors' scenarios), median time.
+// bench opf:       one warm-started OPF per 15-minute step of the built-in
+//                  scenario (grid::BuiltinScenario: the daily load and
+//                  generation shapes with +-20 % noise per load and per IB-ER,
+//                  as the authors' scenarios), median time.
 // bench opf-cache: time to build the reference-action cache (reference model,
 //                  soft mode) for N such days with J worker processes.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <random>
 
 #include "vvc/grid/builtin.h"
+#include "vvc/grid/profiles.h"
 #include "vvc/grid/scenario.h"
 #include "vvc/opf/ipopt_solver.h"
 #include "vvc/opf/reference_cache.h"
@@ -19,31 +20,13 @@
 namespace vvc::bench {
 namespace {
 
-// Daily shapes, hour h in [0, 24): load multiplier in about [0.55, 1.05],
-// PV per unit of capacity (zero at night).
-double LoadShape(double h) {
-  return 0.55 + 0.3 * std::exp(-std::pow((h - 11.5) / 3.5, 2)) +
-         0.45 * std::exp(-std::pow((h - 19.5) / 2.5, 2));
-}
-double PvShape(double h) { return h <= 6.0 || h >= 18.0 ? 0.0 : std::sin(M_PI * (h - 6.0) / 12.0); }
-
-grid::Scenario SyntheticScenario(const grid::Network& net, int days, unsigned seed) {
-  grid::Scenario s;
-  s.num_steps = days * grid::kStepsPerDay;
-  s.num_buses = net.BusCount();
-  std::vector<int> ibers;
-  for (int d = 0; d < net.DeviceCount(); ++d) {
-    if (net.devices[d].kind == grid::DeviceKind::kIber) ibers.push_back(d);
-  }
-  s.num_ibers = static_cast<int>(ibers.size());
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> noise(0.8, 1.2);
-  for (int t = 0; t < s.num_steps; ++t) {
-    const double h = 24.0 * (t % grid::kStepsPerDay) / grid::kStepsPerDay;
-    for (int i = 0; i < s.num_buses; ++i) s.load_multiplier.push_back(LoadShape(h) * noise(rng));
-    for (int d : ibers) s.iber_p_mw.push_back(net.devices[d].p_max_mw * PvShape(h) * noise(rng));
-  }
-  return s;
+// The environment's scenario: the built-in daily load and generation shapes
+// with the paper's U(0.8, 1.2) noise per load and per IB-ER at every step.
+grid::Scenario DayScenario(const grid::Network& net, int days, unsigned seed) {
+  grid::ScenarioOptions options;
+  options.num_days = days;
+  options.seed = seed;
+  return grid::BuiltinScenario(net, options);
 }
 
 double Median(std::vector<double> v) {
@@ -79,7 +62,7 @@ void AddOpfBench(CLI::App& app) {
     cmd->callback([feeder, mode, days, rx]() {
       const grid::Network accurate = grid::BuiltinFeeder(*feeder);
       const grid::Network model = grid::WithScaledImpedance(accurate, *rx);
-      const grid::Scenario scenario = SyntheticScenario(accurate, *days + 1, /*seed=*/7);
+      const grid::Scenario scenario = DayScenario(accurate, *days + 1, /*seed=*/7);
       opf::OpfOptions options;
       options.mode = opf::ParseVoltageMode(*mode, "--mode");
       opf::OpfSolver solver(options);
@@ -124,7 +107,7 @@ void AddOpfBench(CLI::App& app) {
     cmd->add_option("--jobs", *jobs, "worker processes")->check(CLI::PositiveNumber);
     cmd->callback([feeder, days, jobs]() {
       const grid::Network net = grid::BuiltinFeeder(*feeder);
-      const grid::Scenario scenario = SyntheticScenario(net, *days, /*seed=*/11);
+      const grid::Scenario scenario = DayScenario(net, *days, /*seed=*/11);
       opf::ReferenceCacheOptions options;
       options.rx_scale = opf::DefaultRxScale(*feeder);
       options.jobs = *jobs;
