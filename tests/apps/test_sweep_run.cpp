@@ -301,9 +301,10 @@ TEST_F(SweepRunTest, OpenMpiTwoRanksShareTheTrials) {
             "base: base.yaml\nset: {fake.sleep: 0.2}\nlambda: [0.0, 0.5, 1.0]\nseed: [0, 1]\n");
   const std::string mpiexec = VVC_MPIEXEC;
   ASSERT_FALSE(mpiexec.empty()) << "mpiexec not found (scripts/setup.sh installs openmpi-bin)";
-  const pid_t driver = SpawnDriver({mpiexec, "--allow-run-as-root", "--oversubscribe", "--bind-to", "none", "-np", "2",
-                                    VVC_SWEEP_DRIVER, dir_ / "spec.yaml", "1", out_, VVC_FAKE_TRAINER},
-                                   dir_ / "mpirun.log");
+  const pid_t driver =
+      SpawnDriver({mpiexec, "--allow-run-as-root", "--oversubscribe", "--bind-to", "none", "-np", "2",
+                   VVC_SWEEP_DRIVER, dir_ / "spec.yaml", "1", out_, VVC_FAKE_TRAINER},
+                  dir_ / "mpirun.log");
   KillOnExit guard{driver};
   ASSERT_EQ(WaitExit(driver), 0) << ReadText(dir_ / "mpirun.log");
   const auto all = ReadInvocations(log_);
