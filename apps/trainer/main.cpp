@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> overrides;
   int jobs = 1;
   bool quiet = false;
+  bool dry_run = false;
   app.add_option("--config", config_path, "YAML configuration (see configs/README.md)");
   app.add_option("--set", overrides, "override a key, e.g. --set agent.batch_size=64 (repeatable)");
   app.add_option("--out", out_dir, "run directory (default runs/<run.name>)");
@@ -34,6 +35,7 @@ int main(int argc, char** argv) {
   app.add_option("--sweep", sweep_path, "run a sweep spec (see docs/SWEEPS.md)");
   app.add_option("--jobs", jobs, "trials run at once by a sweep")->check(CLI::Range(1, 1024));
   app.add_flag("--quiet,-q", quiet, "no progress output");
+  app.add_flag("--dry-run", dry_run, "with --sweep: list the trials and what would run, run nothing");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -48,6 +50,7 @@ int main(int argc, char** argv) {
       args.jobs = jobs;
       args.out_dir = out_dir;
       args.trainer_exe = "/proc/self/exe";
+      args.dry_run = dry_run;
       return vvc::apps::RunSweep(args);
 #else
       std::cerr << "error: this build has no sweep support\n";

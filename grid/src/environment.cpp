@@ -115,6 +115,10 @@ PowerFlowOptions EnvironmentOptions::DefaultPowerFlowOptions() {
 void EnvironmentOptions::Validate() const {
   if (!(cv >= 0.0) || !std::isfinite(cv))
     throw InputError("environment cv must be >= 0, got " + std::to_string(cv));
+  if (!(violation_tolerance_pu >= 0.0 && violation_tolerance_pu < 0.01)) {
+    throw InputError("environment violation_tolerance_pu must be in [0, 0.01), got " +
+                     std::to_string(violation_tolerance_pu));
+  }
   if (!(v_min_pu > 0.0 && v_min_pu < v_max_pu) || !std::isfinite(v_max_pu)) {
     throw InputError("environment needs 0 < v_min_pu < v_max_pu, got " + std::to_string(v_min_pu) + ", " +
                      std::to_string(v_max_pu));
@@ -352,7 +356,7 @@ struct Environment::Impl {
       const double v = r.vm_pu[i];
       const double over = std::max(v - options.v_max_pu, 0.0) + std::max(options.v_min_pu - v, 0.0);
       violation += over;
-      violated = violated || v > options.v_max_pu || v < options.v_min_pu;
+      violated = violated || over > options.violation_tolerance_pu;
     }
     info.loss_mw = r.loss_mw;
     info.violation_pu = violation;

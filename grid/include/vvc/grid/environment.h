@@ -119,6 +119,11 @@ struct EnvironmentOptions {
   double cv = 50.0;  // c_v, weight of the voltage violation
   double v_min_pu = 0.95;
   double v_max_pu = 1.05;
+  // StepInfo::violated counts a bus only when it is out of band by more than
+  // this (pu): an OPF optimum on a bound is exceeded by ~1e-9 pu in the power
+  // flow, which is solver tolerance, not a violation. The reward's r_v is
+  // always exact.
+  double violation_tolerance_pu = 1e-6;
   bool normalize_state = false;
   double state_power_scale_mva = 1.0;  // divisor of P and Q when normalising
   int episode_steps = kStepsPerDay;
