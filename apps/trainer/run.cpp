@@ -3,6 +3,7 @@
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/spdlog.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -637,7 +638,12 @@ RunOutcome Run::Execute() {
   if (request_.resume && !fs::exists(Path("checkpoint.bin"))) {
     throw InputError(dir_ + ": no checkpoint.bin to resume from");
   }
-  fs::create_directories(dir_);
+  std::error_code ec;
+  fs::create_directories(dir_, ec);
+  if (ec || !fs::is_directory(dir_)) {
+    throw core::IoError("cannot create the run directory " + dir_ + ": " + (ec ? ec.message() : "not a directory"));
+  }
+  if (::access(dir_.c_str(), W_OK) != 0) throw core::IoError("the run directory " + dir_ + " is not writable");
   started_ = std::chrono::steady_clock::now();
   auto sink = std::make_shared<spdlog::sinks::basic_file_sink_mt>(Path("log.txt"), /*truncate=*/false);
   log_ = std::make_shared<spdlog::logger>("run", sink);

@@ -202,6 +202,10 @@ TEST(Trainer, BadInputIsExitTwoAndWritesNothing) {
     EXPECT_NE(r.output.find(c.expected), std::string::npos) << c.args << "\n" << r.output;
     EXPECT_FALSE(fs::exists(dir)) << c.args;
   }
+  // An unwritable place for the run directory is a clear error too.
+  const CommandRun unwritable = RunCommand(kTrainer + SmallArgs(1, "sac") + " --out /proc/vvc_no_such_run");
+  EXPECT_EQ(unwritable.exit_code, 2) << unwritable.output;
+  EXPECT_NE(unwritable.output.find("/proc/vvc_no_such_run"), std::string::npos) << unwritable.output;
   const std::string yaml = dir + ".yaml";
   std::ofstream(yaml) << "agent: {batch_size: [1,\n";
   const CommandRun malformed = RunCommand(kTrainer + " --config " + yaml + " --out " + dir);
