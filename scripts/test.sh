@@ -18,6 +18,22 @@ cmake -S . -B build-tsan -G Ninja -DVVC_SANITIZER=thread -DCMAKE_BUILD_TYPE=RelW
 ninja -C build-tsan -j "${VVC_JOBS:-2}" "${TSAN_TARGETS[@]}"
 (cd build-tsan && TSAN_OPTIONS="${TSAN_OPTIONS:-halt_on_error=1}" \
   ctest -L concurrent --output-on-failure -j 2 --timeout 600)
+
+# AddressSanitizer + UndefinedBehaviorSanitizer over the unit tests of the
+# libraries without LibTorch (core, grid, environment, OPF, trainer config).
+ASAN_TARGETS=(core_tests grid_tests env_tests opf_tests trainer_config_tests)
+cmake -S . -B build-asan -G Ninja -DVVC_SANITIZER=address -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DVVC_WITH_TORCH=OFF -DVVC_BUILD_BENCH=OFF >/dev/null
+ninja -C build-asan -j "${VVC_JOBS:-2}" "${ASAN_TARGETS[@]}"
+(cd build-asan && ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}" UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1" \
+  ctest -L "core|grid|env|opf|trainer" --output-on-failure -j 2 --timeout 900)
+
+# libFuzzer: the MATPOWER, .npy and config readers, a bounded time each.
+bash scripts/fuzz.sh "${VVC_FUZZ_SECONDS:-20}"
+
+# Formatting: every C++ file as clang-format (Google base, .clang-format) has it.
+bash scripts/check_format.sh
+
 # A tiny sweep end to end through the report, locally and under Open MPI
 # (skipped with a message until build/bin/trainer exists).
 bash scripts/ci_sweep.sh build

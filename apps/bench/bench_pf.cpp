@@ -49,9 +49,8 @@ void AddPowerFlowBench(CLI::App& app) {
           failures += r.converged() ? 0 : 1;
         },
         /*warmup=*/1000, *reps);
-    std::printf("feeder=%s buses=%d tolerance_pu=%g mean_iterations=%.2f failures=%d\n",
-                feeder->c_str(), net.BusCount(), options.tolerance_pu,
-                static_cast<double>(iterations) / calls, failures);
+    std::printf("feeder=%s buses=%d tolerance_pu=%g mean_iterations=%.2f failures=%d\n", feeder->c_str(),
+                net.BusCount(), options.tolerance_pu, static_cast<double>(iterations) / calls, failures);
     std::printf("pf_us=%.3f\n", us);
   });
 }

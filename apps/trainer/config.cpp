@@ -8,7 +8,8 @@
 namespace vvc::apps {
 namespace {
 
-const std::vector<std::string> kAlgorithmNames = {"mbo", "wmbo", "sac", "wm_sac", "wm_sac_w", "td3", "wm_td3"};
+const std::vector<std::string> kAlgorithmNames = {"mbo",      "wmbo", "sac",   "wm_sac",
+                                                  "wm_sac_w", "td3",  "wm_td3"};
 
 Algorithm ParseAlgorithm(const std::string& name) {
   for (size_t i = 0; i < kAlgorithmNames.size(); ++i) {
@@ -57,8 +58,8 @@ TrainerConfig LoadTrainerConfig(YamlReader& r) {
 
   NetworkConfig& n = c.network;
   n.case_file = r.GetString("network.case_file", n.case_file);
-  n.feeder = r.GetChoice("network.feeder", n.case_file.empty() ? n.feeder : "",
-                         {"ieee33", "ieee69", "ieee118", ""});
+  n.feeder =
+      r.GetChoice("network.feeder", n.case_file.empty() ? n.feeder : "", {"ieee33", "ieee69", "ieee118", ""});
   if (n.feeder.empty() == n.case_file.empty()) {
     r.Fail("network", "give exactly one of network.feeder (ieee33, ieee69, ieee118) or network.case_file");
   }
@@ -73,7 +74,8 @@ TrainerConfig LoadTrainerConfig(YamlReader& r) {
   r.RequireRange("network.iber_q_max_mvar", n.iber_q_max_mvar, 0, 1e4);
   n.svc_q_min_mvar = r.GetDouble("network.svc_q_min_mvar", n.svc_q_min_mvar);
   n.svc_q_max_mvar = r.GetDouble("network.svc_q_max_mvar", n.svc_q_max_mvar);
-  if (n.svc_q_min_mvar > n.svc_q_max_mvar) r.Fail("network.svc_q_min_mvar", "must be <= network.svc_q_max_mvar");
+  if (n.svc_q_min_mvar > n.svc_q_max_mvar)
+    r.Fail("network.svc_q_min_mvar", "must be <= network.svc_q_max_mvar");
   n.q_limit = r.GetChoice("network.q_limit", n.q_limit, {"box", "capability"});
   n.iber_s_rating_mva = r.GetDouble("network.iber_s_rating_mva", n.iber_s_rating_mva);
   r.RequireAbove("network.iber_s_rating_mva", n.iber_s_rating_mva, 0);
@@ -207,26 +209,28 @@ std::string ToYaml(const TrainerConfig& c) {
     << "\n  gen_file: " << quoted(s.gen_file) << "\n  csv_load_column: " << quoted(s.csv_load_columns.at(0))
     << "\n  csv_gen_column: " << quoted(s.csv_gen_columns.at(0)) << "\n  train_days: " << s.train_days
     << "\n  test_days: " << s.test_days << "\n  noise: " << Fmt(s.noise) << "\n  seed: " << s.seed
-    << "\n  seasonal_amplitude: " << Fmt(s.seasonal_amplitude) << "\n  cloudiness: " << Fmt(s.cloudiness) << "\n";
+    << "\n  seasonal_amplitude: " << Fmt(s.seasonal_amplitude) << "\n  cloudiness: " << Fmt(s.cloudiness)
+    << "\n";
   const EnvConfig& e = c.env;
-  y << "env:\n  cv: " << Fmt(e.cv) << "\n  v_min_pu: " << Fmt(e.v_min_pu) << "\n  v_max_pu: " << Fmt(e.v_max_pu)
+  y << "env:\n  cv: " << Fmt(e.cv) << "\n  v_min_pu: " << Fmt(e.v_min_pu)
+    << "\n  v_max_pu: " << Fmt(e.v_max_pu)
     << "\n  normalize_state: " << (e.normalize_state ? "true" : "false")
     << "\n  state_power_scale_mva: " << Fmt(e.state_power_scale_mva) << "\n";
   const AlgorithmConfig& a = c.algorithm;
-  y << "algorithm:\n  name: " << ToString(a.name) << "\n  lambda: " << Fmt(a.lambda) << "\n  rx_scale: " << Fmt(a.rx_scale)
-    << "\n  opf_mode: " << a.opf_mode << "\n  cache_dir: " << quoted(a.cache_dir)
-    << "\n  cache_jobs: " << a.cache_jobs << "\n";
+  y << "algorithm:\n  name: " << ToString(a.name) << "\n  lambda: " << Fmt(a.lambda)
+    << "\n  rx_scale: " << Fmt(a.rx_scale) << "\n  opf_mode: " << a.opf_mode
+    << "\n  cache_dir: " << quoted(a.cache_dir) << "\n  cache_jobs: " << a.cache_jobs << "\n";
   const AgentConfig& g = c.agent;
   y << "agent:\n  hidden: " << list(g.hidden) << "\n  batch_size: " << g.batch_size
-    << "\n  buffer_size: " << g.buffer_size << "\n  actor_lr: " << Fmt(g.actor_lr) << "\n  critic_lr: " << Fmt(g.critic_lr)
-    << "\n  alpha_lr: " << Fmt(g.alpha_lr) << "\n  gamma: " << Fmt(g.gamma) << "\n  tau: " << Fmt(g.tau)
+    << "\n  buffer_size: " << g.buffer_size << "\n  actor_lr: " << Fmt(g.actor_lr)
+    << "\n  critic_lr: " << Fmt(g.critic_lr) << "\n  alpha_lr: " << Fmt(g.alpha_lr)
+    << "\n  gamma: " << Fmt(g.gamma) << "\n  tau: " << Fmt(g.tau)
     << "\n  initial_alpha: " << Fmt(g.initial_alpha) << "\n  initial_random_steps: " << g.initial_random_steps
     << "\n  updates_per_step: " << g.updates_per_step << "\n  threads: " << g.threads
-    << "\n  td3_exploration_noise: " << Fmt(g.td3_exploration_noise) << "\n  td3_policy_delay: " << g.td3_policy_delay
-    << "\n";
+    << "\n  td3_exploration_noise: " << Fmt(g.td3_exploration_noise)
+    << "\n  td3_policy_delay: " << g.td3_policy_delay << "\n";
   const WorkersConfig& w = c.workers;
-  y << "workers:\n  count: " << w.count << "\n  threads: " << w.threads << "\n  mode: " << w.mode
-    << "\n";
+  y << "workers:\n  count: " << w.count << "\n  threads: " << w.threads << "\n  mode: " << w.mode << "\n";
   return y.str();
 }
 

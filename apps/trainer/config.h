@@ -81,16 +81,16 @@ struct AgentConfig {
 
 struct AlgorithmConfig {
   Algorithm name = Algorithm::kWmSac;
-  double lambda = 0.3;     // wm_sac / wm_td3: delta = lambda * (a_max - a_min) / 2
-  double rx_scale = 0.0;   // reference model R, X factor; 0: the feeder's default (1.5 / 1.3)
+  double lambda = 0.3;            // wm_sac / wm_td3: delta = lambda * (a_max - a_min) / 2
+  double rx_scale = 0.0;          // reference model R, X factor; 0: the feeder's default (1.5 / 1.3)
   std::string opf_mode = "soft";  // soft | hard
-  std::string cache_dir;  // reference-action cache; "": <out>/../.refcache
-  int cache_jobs = 2;     // processes that build a missing cache
+  std::string cache_dir;          // reference-action cache; "": <out>/../.refcache
+  int cache_jobs = 2;             // processes that build a missing cache
 };
 
 struct WorkersConfig {
-  int count = 1;               // environments stepped per round
-  int threads = 1;             // threads stepping them
+  int count = 1;              // environments stepped per round
+  int threads = 1;            // threads stepping them
   std::string mode = "sync";  // the trainer steps synchronously (reproducible, resumable)
 };
 

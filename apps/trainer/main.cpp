@@ -68,7 +68,8 @@ int main(int argc, char** argv) {
       // resume: anything else would change the experiment mid-way.
       for (const auto& o : overrides) {
         if (o.rfind("run.", 0) != 0) {
-          std::cerr << "error: --set " << o << ": with --resume only run.* keys (e.g. run.max_steps) may be set\n";
+          std::cerr << "error: --set " << o
+                    << ": with --resume only run.* keys (e.g. run.max_steps) may be set\n";
           return kExitBadInput;
         }
       }

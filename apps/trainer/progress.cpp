@@ -7,8 +7,12 @@
 namespace vvc::apps {
 
 Progress::Progress(int64_t total, std::string label, int64_t plain_every)
-    : total_(total), label_(std::move(label)), plain_every_(plain_every > 0 ? plain_every : 1),
-      tty_(isatty(STDERR_FILENO) != 0), start_(std::chrono::steady_clock::now()), last_draw_(start_) {}
+    : total_(total),
+      label_(std::move(label)),
+      plain_every_(plain_every > 0 ? plain_every : 1),
+      tty_(isatty(STDERR_FILENO) != 0),
+      start_(std::chrono::steady_clock::now()),
+      last_draw_(start_) {}
 
 std::string Progress::FormatDuration(double seconds) {
   if (!(seconds >= 0.0) || seconds > 1e8) return "--:--";
@@ -39,14 +43,15 @@ void Progress::Update(int64_t done, const std::string& extra) {
     std::string bar(filled, '#');
     bar.resize(kWidth, '.');
     std::fprintf(stderr, "\r%s [%s] %lld/%lld  %.1f steps/s  ETA %s  %s\033[K", label_.c_str(), bar.c_str(),
-                 static_cast<long long>(done), static_cast<long long>(total_), rate, FormatDuration(eta).c_str(),
-                 extra.c_str());
+                 static_cast<long long>(done), static_cast<long long>(total_), rate,
+                 FormatDuration(eta).c_str(), extra.c_str());
     std::fflush(stderr);
   } else if (done == total_ || last_plain_ < 0 || done - last_plain_ >= plain_every_) {
     last_plain_ = done;
     std::fprintf(stderr, "%s %lld/%lld (%.0f%%) %.1f steps/s ETA %s %s\n", label_.c_str(),
                  static_cast<long long>(done), static_cast<long long>(total_),
-                 total_ > 0 ? 100.0 * done / total_ : 100.0, rate, FormatDuration(eta).c_str(), extra.c_str());
+                 total_ > 0 ? 100.0 * done / total_ : 100.0, rate, FormatDuration(eta).c_str(),
+                 extra.c_str());
   }
 }
 

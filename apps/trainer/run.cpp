@@ -43,7 +43,8 @@ constexpr int kFinalDays = 50;  // the paper averages results over the final 50 
 // Building the pieces from the configuration.
 
 grid::Network BuildNetwork(const NetworkConfig& c) {
-  grid::Network net = c.case_file.empty() ? grid::BuiltinNetwork(c.feeder) : grid::ReadMatpowerCase(c.case_file);
+  grid::Network net =
+      c.case_file.empty() ? grid::BuiltinNetwork(c.feeder) : grid::ReadMatpowerCase(c.case_file);
   grid::DeviceOptions d;
   d.iber_p_max_mw = c.iber_p_max_mw;
   d.iber_q_max_mvar = c.iber_q_max_mvar;
@@ -58,7 +59,8 @@ grid::Network BuildNetwork(const NetworkConfig& c) {
     svcs = p.svc_buses;
   }
   grid::PlaceDevices(net, ibers, svcs, d);
-  if (net.DeviceCount() == 0) throw InputError("network.iber_buses / network.svc_buses: no devices to control");
+  if (net.DeviceCount() == 0)
+    throw InputError("network.iber_buses / network.svc_buses: no devices to control");
   return net;
 }
 
@@ -71,16 +73,16 @@ grid::Scenario BuildScenario(const ScenarioConfig& c, const grid::Network& net) 
   o.seasonal_load_amplitude = c.seasonal_amplitude;
   o.cloudiness = c.cloudiness;
   if (c.source == "builtin") return grid::BuiltinScenario(net, o);
-  grid::Profiles profiles = c.source == "npy"
-                                ? grid::ReadProfilesNpy(c.load_file, c.gen_file, net)
-                                : grid::ReadProfilesCsv(c.load_file, c.csv_load_columns, c.csv_gen_columns, net);
+  grid::Profiles profiles =
+      c.source == "npy" ? grid::ReadProfilesNpy(c.load_file, c.gen_file, net)
+                        : grid::ReadProfilesCsv(c.load_file, c.csv_load_columns, c.csv_gen_columns, net);
   const int profile_days = profiles.num_steps / grid::kStepsPerDay;
   // A one-day profile is a daily shape meant to repeat; a longer one is a
   // record of real days that must cover the run.
   if (profile_days > 1 && profile_days < o.num_days) {
-    throw InputError("scenario: " + c.load_file + " holds " + std::to_string(profile_days) +
-                     " days, the run needs scenario.train_days + scenario.test_days = " +
-                     std::to_string(o.num_days));
+    throw InputError(
+        "scenario: " + c.load_file + " holds " + std::to_string(profile_days) +
+        " days, the run needs scenario.train_days + scenario.test_days = " + std::to_string(o.num_days));
   }
   return grid::BuildScenario(net, profiles, o);
 }
@@ -103,7 +105,8 @@ double ReferenceRxScale(const TrainerConfig& c) {
   return opf::DefaultRxScale(c.network.feeder);
 }
 
-std::shared_ptr<grid::ReferenceActions> BuildReferenceActions(const TrainerConfig& c, const grid::Network& net,
+std::shared_ptr<grid::ReferenceActions> BuildReferenceActions(const TrainerConfig& c,
+                                                              const grid::Network& net,
                                                               const grid::Scenario& scenario, bool quiet,
                                                               spdlog::logger& log) {
   opf::ReferenceCacheOptions o;
@@ -122,8 +125,8 @@ std::shared_ptr<grid::ReferenceActions> BuildReferenceActions(const TrainerConfi
   const auto t0 = std::chrono::steady_clock::now();
   const opf::ReferenceActions ref = opf::LoadOrComputeReferenceActions(net, scenario, o);
   if (bar) bar->Finish("");
-  log.info("reference actions: {} steps x {} devices, rx_scale {}, {} ({:.1f} s), {} failed steps", ref.num_steps,
-           ref.num_devices, o.rx_scale, ref.cache_note,
+  log.info("reference actions: {} steps x {} devices, rx_scale {}, {} ({:.1f} s), {} failed steps",
+           ref.num_steps, ref.num_devices, o.rx_scale, ref.cache_note,
            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), ref.failed_steps);
   auto table = std::make_shared<grid::ReferenceActions>();
   table->num_steps = ref.num_steps;
@@ -261,14 +264,15 @@ struct DayAccumulator {
 
   void Serialize(BinaryWriter& w) const {
     for (int v : {steps, violated, test_violated, pf_failures, critic_n, actor_n, alpha_n}) w.I64(v);
-    for (double v : {train_reward, test_reward, loss, test_loss, vmin, vmax, test_vmin, test_vmax, critic, actor, alpha})
+    for (double v :
+         {train_reward, test_reward, loss, test_loss, vmin, vmax, test_vmin, test_vmax, critic, actor, alpha})
       w.F64(v);
   }
   void Deserialize(BinaryReader& r) {
     for (int* v : {&steps, &violated, &test_violated, &pf_failures, &critic_n, &actor_n, &alpha_n})
       *v = static_cast<int>(r.I64());
-    for (double* v : {&train_reward, &test_reward, &loss, &test_loss, &vmin, &vmax, &test_vmin, &test_vmax, &critic,
-                      &actor, &alpha})
+    for (double* v : {&train_reward, &test_reward, &loss, &test_loss, &vmin, &vmax, &test_vmin, &test_vmax,
+                      &critic, &actor, &alpha})
       *v = r.F64();
   }
   DayRow Row(int day) const {
@@ -303,7 +307,8 @@ const char kMetricsHeader[] =
     "step,day,train_reward,test_reward,loss_mw,test_loss_mw,violation,test_violation,violated,test_violated,"
     "vmin,vmax,test_vmin,test_vmax,critic_loss,actor_loss,alpha,update_ms,pf_ok,ref_fallback\n";
 const char kDaysHeader[] =
-    "day,train_reward,test_reward,loss_mw,test_loss_mw,violation_rate,test_violation_rate,vmin,vmax,test_vmin,"
+    "day,train_reward,test_reward,loss_mw,test_loss_mw,violation_rate,test_violation_rate,vmin,vmax,test_"
+    "vmin,"
     "test_vmax,critic_loss,actor_loss,alpha,pf_failures\n";
 
 std::string DayCsv(const DayRow& d) {
@@ -331,12 +336,12 @@ void TruncateCsv(const std::string& path, std::int64_t rows, const char* header)
 // The run.
 
 struct Counters {
-  std::int64_t steps = 0;        // environment steps done
-  std::int64_t metrics_rows = 0; // rows in metrics.csv
+  std::int64_t steps = 0;         // environment steps done
+  std::int64_t metrics_rows = 0;  // rows in metrics.csv
   std::int64_t updates = 0;
   std::int64_t pf_failures = 0;
   std::int64_t ref_fallbacks = 0;
-  double wall_seconds = 0.0;     // of previous sessions (resume)
+  double wall_seconds = 0.0;  // of previous sessions (resume)
 };
 
 class Run {
@@ -355,7 +360,9 @@ class Run {
                   double update_ms);
   void EndDay();
   void WriteSummary(const std::string& status, double wall_seconds);
-  void SetStatus(const std::string& status) { core::WriteFileAtomically(dir_ + "/status.txt", status + "\n"); }
+  void SetStatus(const std::string& status) {
+    core::WriteFileAtomically(dir_ + "/status.txt", status + "\n");
+  }
   std::string Path(const std::string& name) const { return dir_ + "/" + name; }
 
   RunRequest request_;
@@ -457,9 +464,9 @@ void Run::RecordStep(const grid::StepRecord& rec, const std::vector<agents::Upda
   const std::int64_t step = counters_.metrics_rows;
   std::ostringstream row;
   row << step << ',' << step / grid::kStepsPerDay << ',' << Num(tr.reward) << ',' << Num(te.reward) << ','
-      << Num(tr.loss_mw) << ',' << Num(te.loss_mw) << ',' << Num(tr.violation_pu) << ',' << Num(te.violation_pu)
-      << ',' << (tr.violated ? 1 : 0) << ',' << (te.violated ? 1 : 0) << ',' << Num(tr.vmin_pu) << ','
-      << Num(tr.vmax_pu) << ',' << Num(te.vmin_pu) << ',' << Num(te.vmax_pu) << ','
+      << Num(tr.loss_mw) << ',' << Num(te.loss_mw) << ',' << Num(tr.violation_pu) << ','
+      << Num(te.violation_pu) << ',' << (tr.violated ? 1 : 0) << ',' << (te.violated ? 1 : 0) << ','
+      << Num(tr.vmin_pu) << ',' << Num(tr.vmax_pu) << ',' << Num(te.vmin_pu) << ',' << Num(te.vmax_pu) << ','
       << Num(critic_n ? critic / critic_n : NAN) << ',' << Num(actor_n ? actor / actor_n : NAN) << ','
       << Num(alpha_n ? alpha / alpha_n : NAN) << ',' << (updates.empty() ? "" : Num(update_ms)) << ','
       << (tr.pf_ok() ? 1 : 0) << ',' << (fallback ? 1 : 0) << '\n';
@@ -497,8 +504,9 @@ void Run::EndDay() {
   days_csv_.flush();
   metrics_.flush();
   day_ = DayAccumulator{};
-  log_->info("day {}: train reward {:.4f}, test reward {:.4f}, loss {:.4f} MW-step, violation rate {:.3f}/{:.3f}",
-             row.day, row.train_reward, row.test_reward, row.loss_mw, row.violation_rate, row.test_violation_rate);
+  log_->info(
+      "day {}: train reward {:.4f}, test reward {:.4f}, loss {:.4f} MW-step, violation rate {:.3f}/{:.3f}",
+      row.day, row.train_reward, row.test_reward, row.loss_mw, row.violation_rate, row.test_violation_rate);
 }
 
 void Run::WriteCheckpoint() {
@@ -509,7 +517,8 @@ void Run::WriteCheckpoint() {
   w.I64(counters_.updates);
   w.I64(counters_.pf_failures);
   w.I64(counters_.ref_fallbacks);
-  w.F64(counters_.wall_seconds + std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count());
+  w.F64(counters_.wall_seconds +
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count());
   day_.Serialize(w);
   w.I64(static_cast<std::int64_t>(days_.size()));
   const core::Rng::State rng = sample_rng_.GetState();
@@ -614,16 +623,19 @@ void Run::WriteSummary(const std::string& status, double wall_seconds) {
   };
   std::ostringstream y;
   y.precision(10);
-  y << "status: " << status << "\nalgorithm: " << ToString(c_.algorithm.name) << "\nfeeder: "
-    << (c_.network.feeder.empty() ? c_.network.case_file : c_.network.feeder) << "\nlambda: " << c_.algorithm.lambda
-    << "\nseed: " << c_.run.seed << "\nsteps: " << counters_.steps << "\ndays: " << n
-    << "\nupdates: " << counters_.updates << "\npf_failures: " << counters_.pf_failures
+  y << "status: " << status << "\nalgorithm: " << ToString(c_.algorithm.name)
+    << "\nfeeder: " << (c_.network.feeder.empty() ? c_.network.case_file : c_.network.feeder)
+    << "\nlambda: " << c_.algorithm.lambda << "\nseed: " << c_.run.seed << "\nsteps: " << counters_.steps
+    << "\ndays: " << n << "\nupdates: " << counters_.updates << "\npf_failures: " << counters_.pf_failures
     << "\nref_fallbacks: " << counters_.ref_fallbacks << "\nwall_seconds: " << wall_seconds
     << "\nfinal_days: " << (n - first);
   const std::pair<const char*, double DayRow::*> fields[] = {
-      {"final_train_reward", &DayRow::train_reward}, {"final_test_reward", &DayRow::test_reward},
-      {"final_critic_loss", &DayRow::critic_loss},   {"final_loss_mw", &DayRow::loss_mw},
-      {"final_test_loss_mw", &DayRow::test_loss_mw}, {"final_violation_rate", &DayRow::violation_rate},
+      {"final_train_reward", &DayRow::train_reward},
+      {"final_test_reward", &DayRow::test_reward},
+      {"final_critic_loss", &DayRow::critic_loss},
+      {"final_loss_mw", &DayRow::loss_mw},
+      {"final_test_loss_mw", &DayRow::test_loss_mw},
+      {"final_violation_rate", &DayRow::violation_rate},
       {"final_test_violation_rate", &DayRow::test_violation_rate}};
   for (const auto& [key, field] : fields) {
     const double v = mean(field);
@@ -641,9 +653,11 @@ RunOutcome Run::Execute() {
   std::error_code ec;
   fs::create_directories(dir_, ec);
   if (ec || !fs::is_directory(dir_)) {
-    throw core::IoError("cannot create the run directory " + dir_ + ": " + (ec ? ec.message() : "not a directory"));
+    throw core::IoError("cannot create the run directory " + dir_ + ": " +
+                        (ec ? ec.message() : "not a directory"));
   }
-  if (::access(dir_.c_str(), W_OK) != 0) throw core::IoError("the run directory " + dir_ + " is not writable");
+  if (::access(dir_.c_str(), W_OK) != 0)
+    throw core::IoError("the run directory " + dir_ + " is not writable");
   started_ = std::chrono::steady_clock::now();
   auto sink = std::make_shared<spdlog::sinks::basic_file_sink_mt>(Path("log.txt"), /*truncate=*/false);
   log_ = std::make_shared<spdlog::logger>("run", sink);
@@ -687,8 +701,8 @@ RunOutcome Run::Train() {
   std::vector<grid::StepRecord> records;
   std::vector<agents::UpdateStats> updates;
   const int batch = c_.agent.batch_size;
-  std::vector<float> obs(static_cast<size_t>(batch) * env_->StateDim()), act(static_cast<size_t>(batch) * env_->ActionDim()),
-      rew(batch), next_obs(obs.size()), done(batch);
+  std::vector<float> obs(static_cast<size_t>(batch) * env_->StateDim()),
+      act(static_cast<size_t>(batch) * env_->ActionDim()), rew(batch), next_obs(obs.size()), done(batch);
   std::string failure;
   std::int64_t last_checkpoint_day = static_cast<std::int64_t>(days_.size());
 
@@ -710,14 +724,15 @@ RunOutcome Run::Train() {
         if (c_.run.fault_nan_at_update > 0 && counters_.updates + 1 == c_.run.fault_nan_at_update) {
           std::fill(rew.begin(), rew.end(), std::numeric_limits<float>::quiet_NaN());
         }
-        agents::TransitionBatch<float> b{batch, obs.data(), act.data(), rew.data(), next_obs.data(), done.data()};
+        agents::TransitionBatch<float> b{batch,      obs.data(),      act.data(),
+                                         rew.data(), next_obs.data(), done.data()};
         const agents::UpdateStats stats = learner_->Update(b);
         ++counters_.updates;
         update_ms += stats.seconds * 1000.0;
         if (!stats.ok()) {
-          failure = std::string("training stopped: ") + agents::ToString(stats.status) + ": " + stats.message +
-                    " (update " + std::to_string(counters_.updates) + ", step " + std::to_string(counters_.steps) +
-                    "); the last good checkpoint is kept";
+          failure = std::string("training stopped: ") + agents::ToString(stats.status) + ": " +
+                    stats.message + " (update " + std::to_string(counters_.updates) + ", step " +
+                    std::to_string(counters_.steps) + "); the last good checkpoint is kept";
           break;
         }
         updates.push_back(stats);
@@ -771,7 +786,8 @@ RunOutcome RunTraining(const RunRequest& request) {
 }
 
 TrainerConfig LoadRunConfig(const std::string& run_dir, const std::vector<std::string>& overrides) {
-  if (!fs::exists(run_dir + "/config.yaml")) throw InputError(run_dir + ": not a run directory (no config.yaml)");
+  if (!fs::exists(run_dir + "/config.yaml"))
+    throw InputError(run_dir + ": not a run directory (no config.yaml)");
   YamlReader reader = YamlReader::FromFile(run_dir + "/config.yaml");
   for (const auto& o : overrides) reader.Override(o);
   return LoadTrainerConfig(reader);

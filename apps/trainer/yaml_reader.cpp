@@ -150,7 +150,9 @@ double YamlReader::GetDouble(const std::string& key, double fallback) {
   return v;
 }
 
-int YamlReader::GetInt(const std::string& key, int fallback) { return Scalar<int>(key, fallback, "an integer"); }
+int YamlReader::GetInt(const std::string& key, int fallback) {
+  return Scalar<int>(key, fallback, "an integer");
+}
 
 bool YamlReader::GetBool(const std::string& key, bool fallback) {
   return Scalar<bool>(key, fallback, "true or false");
@@ -189,7 +191,8 @@ std::vector<double> YamlReader::GetDoubleList(const std::string& key, const std:
     try {
       out.push_back(item.as<double>());
     } catch (const YAML::Exception&) {
-      Fail(key, "expected a list of numbers, got '" + (item.IsScalar() ? item.Scalar() : "<non-scalar>") + "'");
+      Fail(key,
+           "expected a list of numbers, got '" + (item.IsScalar() ? item.Scalar() : "<non-scalar>") + "'");
     }
     if (!std::isfinite(out.back())) Fail(key, "list entries must be finite");
   }

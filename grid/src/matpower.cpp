@@ -50,8 +50,7 @@ std::string StripComment(const std::string& line) {
   return line;
 }
 
-double ParseNumber(const std::string& token, const std::string& source, int line,
-                   const std::string& matrix) {
+double ParseNumber(const std::string& token, const std::string& source, int line, const std::string& matrix) {
   if (token == "Inf" || token == "inf" || token == "+Inf") return HUGE_VAL;
   if (token == "-Inf" || token == "-inf") return -HUGE_VAL;
   if (token == "NaN" || token == "nan") {
@@ -107,8 +106,9 @@ ParsedFile Tokenise(const std::string& text, const std::string& source) {
     if (!open_matrix.empty()) {
       Matrix& m = parsed.matrices[open_matrix];
       if (line.rfind("mpc.", 0) == 0) {
-        throw InputError(Located(source, m.line, "mpc." + open_matrix + " is not closed with '];' before line " +
-                                                     std::to_string(line_no)));
+        throw InputError(Located(
+            source, m.line,
+            "mpc." + open_matrix + " is not closed with '];' before line " + std::to_string(line_no)));
       }
       bool closes = false;
       const auto close = line.find(']');
@@ -136,8 +136,8 @@ ParsedFile Tokenise(const std::string& text, const std::string& source) {
     std::string value = Trim(line.substr(eq + 1));
     if (field == "version") {
       if (value.find("'2'") == std::string::npos) {
-        throw InputError(Located(source, line_no,
-                                 "only MATPOWER case format version '2' is supported, got " + value));
+        throw InputError(
+            Located(source, line_no, "only MATPOWER case format version '2' is supported, got " + value));
       }
     } else if (field == "baseMVA") {
       if (!value.empty() && value.back() == ';') value.pop_back();
@@ -320,8 +320,6 @@ Network ParseMatpowerCase(const std::string& text, const std::string& source) {
   return net;
 }
 
-Network ReadMatpowerCase(const std::string& path) {
-  return ParseMatpowerCase(core::ReadFile(path), path);
-}
+Network ReadMatpowerCase(const std::string& path) { return ParseMatpowerCase(core::ReadFile(path), path); }
 
 }  // namespace vvc::grid

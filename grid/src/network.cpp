@@ -30,8 +30,7 @@ int Network::BusIndex(int number) const {
 }
 
 double Network::TotalLoadMw() const {
-  return std::accumulate(buses.begin(), buses.end(), 0.0,
-                         [](double s, const Bus& b) { return s + b.pd_mw; });
+  return std::accumulate(buses.begin(), buses.end(), 0.0, [](double s, const Bus& b) { return s + b.pd_mw; });
 }
 
 double Network::TotalLoadMvar() const {
@@ -56,8 +55,7 @@ void ValidateNetwork(const Network& net, const std::string& source) {
     if (b.type == BusType::kSlack) ++slack_count;
   }
   if (slack_count != 1) {
-    fail("network must have exactly one slack bus (type 3), found " +
-         std::to_string(slack_count));
+    fail("network must have exactly one slack bus (type 3), found " + std::to_string(slack_count));
   }
   for (size_t k = 0; k < net.branches.size(); ++k) {
     const Branch& br = net.branches[k];
@@ -119,8 +117,8 @@ void ValidateNetwork(const Network& net, const std::string& source) {
   }
   if (islanded_count > 0) {
     fail(std::to_string(islanded_count) +
-         " bus(es) are not connected to the slack bus (island without slack): " +
-         islanded.str() + (islanded_count > 5 ? ", ..." : ""));
+         " bus(es) are not connected to the slack bus (island without slack): " + islanded.str() +
+         (islanded_count > 5 ? ", ..." : ""));
   }
 }
 
@@ -143,13 +141,13 @@ void ScaleLoads(Network& network, double factor) {
   }
 }
 
-void PlaceDevices(Network& network, const std::vector<int>& iber_buses,
-                  const std::vector<int>& svc_buses, const DeviceOptions& options) {
+void PlaceDevices(Network& network, const std::vector<int>& iber_buses, const std::vector<int>& svc_buses,
+                  const DeviceOptions& options) {
   const int slack = network.SlackBus();
   auto check_bus = [&](int bus, const char* what) {
     if (bus < 0 || bus >= network.BusCount()) {
-      throw InputError(std::string(what) + " bus index " + std::to_string(bus) +
-                       " is out of range [0, " + std::to_string(network.BusCount() - 1) + "]");
+      throw InputError(std::string(what) + " bus index " + std::to_string(bus) + " is out of range [0, " +
+                       std::to_string(network.BusCount() - 1) + "]");
     }
     if (bus == slack) {
       throw InputError(std::string(what) + " cannot be placed at the slack bus " + std::to_string(bus));

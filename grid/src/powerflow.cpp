@@ -11,11 +11,16 @@ namespace vvc::grid {
 
 const char* ToString(PowerFlowStatus status) {
   switch (status) {
-    case PowerFlowStatus::kConverged: return "converged";
-    case PowerFlowStatus::kMaxIterations: return "max_iterations";
-    case PowerFlowStatus::kSingular: return "singular";
-    case PowerFlowStatus::kNonFinite: return "non_finite";
-    case PowerFlowStatus::kDiverged: return "diverged";
+    case PowerFlowStatus::kConverged:
+      return "converged";
+    case PowerFlowStatus::kMaxIterations:
+      return "max_iterations";
+    case PowerFlowStatus::kSingular:
+      return "singular";
+    case PowerFlowStatus::kNonFinite:
+      return "non_finite";
+    case PowerFlowStatus::kDiverged:
+      return "diverged";
   }
   return "unknown";
 }
@@ -145,9 +150,8 @@ struct PowerFlow::Impl {
         }
       }
     }
-    std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
-      return a.col != b.col ? a.col < b.col : a.row < b.row;
-    });
+    std::sort(entries.begin(), entries.end(),
+              [](const Entry& a, const Entry& b) { return a.col != b.col ? a.col < b.col : a.row < b.row; });
     j_col.assign(n_unknown + 1, 0);
     j_row.resize(entries.size());
     j_val.assign(entries.size(), 0.0);
@@ -348,8 +352,7 @@ const PowerFlowResult& PowerFlow::Solve() {
   return impl_->Solve(inj.p_pu, inj.q_pu);
 }
 
-const PowerFlowResult& PowerFlow::Solve(const Eigen::VectorXd& p_spec_pu,
-                                        const Eigen::VectorXd& q_spec_pu) {
+const PowerFlowResult& PowerFlow::Solve(const Eigen::VectorXd& p_spec_pu, const Eigen::VectorXd& q_spec_pu) {
   return impl_->Solve(p_spec_pu, q_spec_pu);
 }
 
@@ -371,7 +374,8 @@ void PowerFlow::SetWarmStart(const WarmStart& start) {
     return;
   }
   if (start.vm_pu.size() != impl_->n || start.va_rad.size() != impl_->n) {
-    throw core::InputError("power flow warm start must have one voltage per bus (" + std::to_string(impl_->n) + ")");
+    throw core::InputError("power flow warm start must have one voltage per bus (" +
+                           std::to_string(impl_->n) + ")");
   }
   impl_->vm = start.vm_pu;
   impl_->va = start.va_rad;
@@ -379,8 +383,7 @@ void PowerFlow::SetWarmStart(const WarmStart& start) {
 }
 
 Eigen::VectorXd PowerFlow::Mismatch(const Eigen::VectorXd& vm_pu, const Eigen::VectorXd& va_rad,
-                                    const Eigen::VectorXd& p_spec_pu,
-                                    const Eigen::VectorXd& q_spec_pu) {
+                                    const Eigen::VectorXd& p_spec_pu, const Eigen::VectorXd& q_spec_pu) {
   Impl& m = *impl_;
   m.vm = vm_pu;
   m.va = va_rad;

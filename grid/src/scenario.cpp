@@ -25,14 +25,14 @@ void ApplyScenarioStep(const Network& base, const Scenario& scenario, int t, Net
   for (int d = 0; d < base.DeviceCount(); ++d) {
     if (base.devices[d].kind != DeviceKind::kIber) continue;
     if (k >= scenario.num_ibers) {
-      throw core::InputError("scenario has " + std::to_string(scenario.num_ibers) + " IB-ER columns, network '" +
-                             base.name + "' has more IB-ERs");
+      throw core::InputError("scenario has " + std::to_string(scenario.num_ibers) +
+                             " IB-ER columns, network '" + base.name + "' has more IB-ERs");
     }
     out.devices[d].p_mw = scenario.IberP(t, k++);
   }
   if (k != scenario.num_ibers) {
-    throw core::InputError("scenario has " + std::to_string(scenario.num_ibers) + " IB-ER columns, network '" +
-                           base.name + "' has " + std::to_string(k));
+    throw core::InputError("scenario has " + std::to_string(scenario.num_ibers) +
+                           " IB-ER columns, network '" + base.name + "' has " + std::to_string(k));
   }
 }
 

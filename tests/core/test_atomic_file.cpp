@@ -34,8 +34,7 @@ TEST(AtomicFile, WritesAndReplacesWholeContents) {
 TEST(AtomicFile, UnwritableDirectoryIsAnIoErrorAndKeepsOldFile) {
   if (geteuid() == 0) {
     // root ignores directory permissions; use a path whose parent does not exist.
-    EXPECT_THROW(vvc::core::WriteFileAtomically("/nonexistent_dir_vvc/x.txt", "data"),
-                 vvc::core::IoError);
+    EXPECT_THROW(vvc::core::WriteFileAtomically("/nonexistent_dir_vvc/x.txt", "data"), vvc::core::IoError);
     return;
   }
   const fs::path dir = TempDir();

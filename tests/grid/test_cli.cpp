@@ -36,7 +36,8 @@ TEST(PowerflowCli, BuiltinSummaryLine) {
 
 TEST(PowerflowCli, CsvOfCaseFileMatchesReference) {
   const std::string csv = "/tmp/vvc_pf_cli_test.csv";
-  const CommandRun r = RunCommand(kPowerflow + " --case " + vvc::test::SharedData("cases/case69.m") + " --out-csv " + csv);
+  const CommandRun r =
+      RunCommand(kPowerflow + " --case " + vvc::test::SharedData("cases/case69.m") + " --out-csv " + csv);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::ifstream in(csv);
   std::string header;
@@ -61,8 +62,9 @@ TEST(PowerflowCli, ExitCodes) {
   EXPECT_EQ(RunCommand(kPowerflow + " --builtin nope").exit_code, 2);
   EXPECT_EQ(RunCommand(kPowerflow + " --case /nonexistent.m").exit_code, 2);
   EXPECT_EQ(RunCommand(kPowerflow).exit_code, 2);
-  const CommandRun bad = RunCommand("printf 'mpc.baseMVA = 10;\\nmpc.bus = [\\n1 3 0\\n' > /tmp/vvc_bad.m && " + kPowerflow +
-                             " --case /tmp/vvc_bad.m");
+  const CommandRun bad =
+      RunCommand("printf 'mpc.baseMVA = 10;\\nmpc.bus = [\\n1 3 0\\n' > /tmp/vvc_bad.m && " + kPowerflow +
+                 " --case /tmp/vvc_bad.m");
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.output.find("/tmp/vvc_bad.m"), std::string::npos) << bad.output;
 }

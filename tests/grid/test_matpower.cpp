@@ -108,7 +108,8 @@ TEST(Matpower, WrongColumnCount) {
 }
 
 TEST(Matpower, TooFewColumnsEverywhere) {
-  const std::string error = ErrorOf(std::regex_replace(std::string(kSmallCase), std::regex("\t-360\t360"), ""));
+  const std::string error =
+      ErrorOf(std::regex_replace(std::string(kSmallCase), std::regex("\t-360\t360"), ""));
   EXPECT_EQ(error, "");  // 11 branch columns are enough
   const std::string short_branch =
       std::regex_replace(std::string(kSmallCase), std::regex("\t0\t-360\t360|\t1\t-360\t360"), "");
@@ -163,9 +164,7 @@ TEST(Matpower, VersionOneRejected) {
   EXPECT_NE(ErrorOf(text).find("version"), std::string::npos);
 }
 
-TEST(Matpower, MissingFileIsIoError) {
-  EXPECT_THROW(ReadMatpowerCase("/nonexistent/case.m"), core::IoError);
-}
+TEST(Matpower, MissingFileIsIoError) { EXPECT_THROW(ReadMatpowerCase("/nonexistent/case.m"), core::IoError); }
 
 }  // namespace
 }  // namespace vvc::grid

@@ -35,7 +35,8 @@ TEST_P(Builtin, CarriesExactlyTheFiguresOfTheMatpowerCase) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Feeders, Builtin,
-                         ::testing::Values(std::make_pair("ieee33", "case33bw"), std::make_pair("ieee69", "case69"),
+                         ::testing::Values(std::make_pair("ieee33", "case33bw"),
+                                           std::make_pair("ieee69", "case69"),
                                            std::make_pair("ieee118", "case118zh")),
                          [](const auto& param_info) { return std::string(param_info.param.first); });
 

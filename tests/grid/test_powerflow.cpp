@@ -81,7 +81,8 @@ TEST_P(BaseCase, JacobianMatchesFiniteDifferences) {
     }
     const Eigen::VectorXd fd =
         (pf.Mismatch(vm_p, va_p, inj.p_pu, inj.q_pu) - pf.Mismatch(vm_m, va_m, inj.p_pu, inj.q_pu)) / (2 * h);
-    worst = std::max(worst, (fd - jac.col(c)).cwiseAbs().maxCoeff() / (1.0 + jac.col(c).cwiseAbs().maxCoeff()));
+    worst =
+        std::max(worst, (fd - jac.col(c)).cwiseAbs().maxCoeff() / (1.0 + jac.col(c).cwiseAbs().maxCoeff()));
   }
   EXPECT_LT(worst, 1e-6);
 }

@@ -41,7 +41,8 @@ TEST(TrainerConfig, DefaultsAreThePapers) {
 
 TEST(TrainerConfig, ResolvedYamlRoundTrips) {
   YamlReader r = YamlReader::FromString(
-      "network: {feeder: ieee69}\nalgorithm: {name: wm_sac_w, lambda: 0.7}\nagent: {hidden: [32, 16]}\n", "t.yaml");
+      "network: {feeder: ieee69}\nalgorithm: {name: wm_sac_w, lambda: 0.7}\nagent: {hidden: [32, 16]}\n",
+      "t.yaml");
   const TrainerConfig a = LoadTrainerConfig(r);
   YamlReader again = YamlReader::FromString(ToYaml(a), "resolved.yaml");
   const TrainerConfig b = LoadTrainerConfig(again);

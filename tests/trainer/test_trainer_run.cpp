@@ -6,8 +6,8 @@
 
 #include <algorithm>
 #include <array>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -51,7 +51,8 @@ std::string SmallArgs(int train_days, const std::string& algorithm) {
   return " --config " + kConfig + " -q --set algorithm.cache_dir=" + kCache +
          " --set scenario.train_days=" + std::to_string(train_days) +
          " --set scenario.test_days=1 --set agent.hidden=[64,64] --set agent.initial_random_steps=96"
-         " --set run.export_policy=false --set algorithm.name=" + algorithm;
+         " --set run.export_policy=false --set algorithm.name=" +
+         algorithm;
 }
 
 std::string ReadAll(const std::string& path) {
@@ -193,8 +194,10 @@ TEST(Trainer, BadInputIsExitTwoAndWritesNothing) {
       {" --config " + kConfig + " --set agent.buffer_size=10", "agent.buffer_size"},
       {" --config /nonexistent.yaml", "/nonexistent.yaml"},
       {" --config " + kConfig + " --set network.feeder=ieee5", "network.feeder"},
-      {" --config " + kConfig + " --set scenario.source=npy --set scenario.load_file=/nope.npy"
-       " --set scenario.gen_file=/nope.npy", "/nope.npy"},
+      {" --config " + kConfig +
+           " --set scenario.source=npy --set scenario.load_file=/nope.npy"
+           " --set scenario.gen_file=/nope.npy",
+       "/nope.npy"},
   };
   for (const Case& c : cases) {
     const CommandRun r = RunCommand(kTrainer + c.args + " --out " + dir);
@@ -219,11 +222,13 @@ TEST(Trainer, BadInputIsExitTwoAndWritesNothing) {
 // above a random policy's), and WM-SAC, which only corrects the reference
 // OPF, is about as good as the reference OPF from the start.
 TEST(Trainer, ShortRunsLearn) {
-  const std::string sac = TempDir("sac"), random = TempDir("random"), wm = TempDir("wm"), wmbo = TempDir("wmbo");
+  const std::string sac = TempDir("sac"), random = TempDir("random"), wm = TempDir("wm"),
+                    wmbo = TempDir("wmbo");
   ASSERT_EQ(RunCommand(kTrainer + SmallArgs(6, "sac") + " --out " + sac).exit_code, 0);
-  ASSERT_EQ(RunCommand(kTrainer + SmallArgs(6, "sac") + " --set agent.initial_random_steps=100000 --out " + random)
-                .exit_code,
-            0);
+  ASSERT_EQ(
+      RunCommand(kTrainer + SmallArgs(6, "sac") + " --set agent.initial_random_steps=100000 --out " + random)
+          .exit_code,
+      0);
   ASSERT_EQ(RunCommand(kTrainer + SmallArgs(6, "wm_sac") + " --out " + wm).exit_code, 0);
   ASSERT_EQ(RunCommand(kTrainer + SmallArgs(6, "wmbo") + " --out " + wmbo).exit_code, 0);
   // Daily reward sums (96 steps); the same days and noise in every run.
@@ -231,8 +236,8 @@ TEST(Trainer, ShortRunsLearn) {
   const double sac_test = MeanOfLast(DayColumn(sac, "test_reward"), 2);
   const double wm_test = MeanOfLast(DayColumn(wm, "test_reward"), 2);
   const double wmbo_reward = MeanOfLast(DayColumn(wmbo, "test_reward"), 2);
-  std::printf("daily reward: random %.3f, SAC %.3f, WM-SAC %.3f, WMBO %.3f\n", random_reward, sac_test, wm_test,
-              wmbo_reward);
+  std::printf("daily reward: random %.3f, SAC %.3f, WM-SAC %.3f, WMBO %.3f\n", random_reward, sac_test,
+              wm_test, wmbo_reward);
   EXPECT_GT(sac_test, random_reward + 0.5 * std::fabs(random_reward));
   EXPECT_GE(wm_test, wmbo_reward - 0.05 * std::fabs(wmbo_reward));
   // The residual method never loses the reference's voltage safety by much.

@@ -32,8 +32,8 @@ struct Branch {
   int to = 0;    // bus index
   double r_pu = 0.0;
   double x_pu = 0.0;
-  double b_pu = 0.0;   // total line-charging susceptance
-  double tap = 1.0;    // off-nominal ratio (1 when MATPOWER's ratio is 0)
+  double b_pu = 0.0;  // total line-charging susceptance
+  double tap = 1.0;   // off-nominal ratio (1 when MATPOWER's ratio is 0)
   double shift_deg = 0.0;
   bool in_service = true;
 };
@@ -58,10 +58,10 @@ enum class QLimitMode { kBox, kCapability };
 
 struct Device {
   DeviceKind kind = DeviceKind::kIber;
-  int bus = 0;             // bus index
-  double p_mw = 0.0;       // present active output (IB-ER; 0 for an SVC)
-  double p_max_mw = 0.0;   // active capacity (IB-ER)
-  double q_mvar = 0.0;     // present reactive set-point
+  int bus = 0;            // bus index
+  double p_mw = 0.0;      // present active output (IB-ER; 0 for an SVC)
+  double p_max_mw = 0.0;  // active capacity (IB-ER)
+  double q_mvar = 0.0;    // present reactive set-point
   double q_min_mvar = 0.0;
   double q_max_mvar = 0.0;
 };
@@ -99,8 +99,8 @@ void ScaleLoads(Network& network, double factor);
 
 // Options for placing controllable devices.
 struct DeviceOptions {
-  double iber_p_max_mw = 1.5;   // active capacity of each IB-ER
-  double iber_q_max_mvar = 2.0; // box form: q in [-q_max, q_max]
+  double iber_p_max_mw = 1.5;    // active capacity of each IB-ER
+  double iber_q_max_mvar = 2.0;  // box form: q in [-q_max, q_max]
   double svc_q_min_mvar = 0.0;
   double svc_q_max_mvar = 2.0;
   QLimitMode q_limit = QLimitMode::kBox;
@@ -110,7 +110,7 @@ struct DeviceOptions {
 // Replaces the network's devices by IB-ERs and SVCs at the given 0-based bus
 // indices, with limits from `options` (IB-ERs first, then SVCs). Throws
 // InputError for an index out of range or a device at the slack bus.
-void PlaceDevices(Network& network, const std::vector<int>& iber_buses,
-                  const std::vector<int>& svc_buses, const DeviceOptions& options);
+void PlaceDevices(Network& network, const std::vector<int>& iber_buses, const std::vector<int>& svc_buses,
+                  const DeviceOptions& options);
 
 }  // namespace vvc::grid

@@ -58,7 +58,7 @@ struct PowerFlowResult {
   Eigen::VectorXd va_rad;        // per bus
   Eigen::VectorXd p_mw;          // calculated net injection per bus (slack included)
   Eigen::VectorXd q_mvar;
-  double loss_mw = 0.0;          // total branch (series) loss
+  double loss_mw = 0.0;  // total branch (series) loss
   double vmin_pu = 0.0, vmax_pu = 0.0;
   std::vector<BranchFlow> branch_flows;  // per network branch; zero when open
 

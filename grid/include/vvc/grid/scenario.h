@@ -19,13 +19,15 @@ inline constexpr int kStepsPerDay = 96;
 
 struct Scenario {
   int num_steps = 0;
-  int num_buses = 0;   // multipliers per step (one per bus, in bus order)
-  int num_ibers = 0;   // IB-ER active powers per step (in device order)
+  int num_buses = 0;                    // multipliers per step (one per bus, in bus order)
+  int num_ibers = 0;                    // IB-ER active powers per step (in device order)
   std::vector<double> load_multiplier;  // [t * num_buses + bus]
   std::vector<double> iber_p_mw;        // [t * num_ibers + k]
 
   int NumDays() const { return num_steps / kStepsPerDay; }
-  double LoadMultiplier(int t, int bus) const { return load_multiplier[static_cast<size_t>(t) * num_buses + bus]; }
+  double LoadMultiplier(int t, int bus) const {
+    return load_multiplier[static_cast<size_t>(t) * num_buses + bus];
+  }
   double IberP(int t, int k) const { return iber_p_mw[static_cast<size_t>(t) * num_ibers + k]; }
 };
 
