@@ -35,7 +35,9 @@ find_package(yaml-cpp REQUIRED)
 if(VVC_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
-  set(VVC_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
+  # The checkout's sibling folder "shared" (as CI lays it out).
+  get_filename_component(VVC_PARENT_DIR "${PROJECT_SOURCE_DIR}" DIRECTORY)
+  set(VVC_SHARED_DATA "${VVC_PARENT_DIR}/shared/data" CACHE PATH
       "Reference data for tests (read-only; the product never needs it)")
 endif()
 if(VVC_BUILD_BENCH)

@@ -29,7 +29,7 @@ endfunction()
 
 # vvc_add_test(<name> SOURCES ... DEPS ... [LABELS ...]): a GoogleTest binary
 # registered with CTest. Tests run from the source tree's tests/ folder so they
-# can reach ../shared/data as ${VVC_SHARED_DATA}.
+# can reach the reference data as ${VVC_SHARED_DATA}.
 function(vvc_add_test name)
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})

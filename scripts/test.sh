@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds vvc and runs every test (CTest). Installs missing dependencies first.
-# Tests read reference data from ../shared/data beside the checkout.
+# Tests read reference data from shared/data in the checkout's parent folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh

@@ -149,37 +149,34 @@ agents::ActionMapKind MapKind(Algorithm a) {
   }
 }
 
-std::unique_ptr<agents::Learner> BuildLearner(const TrainerConfig& c, int state_dim, int action_dim) {
+// The options SacOptions and Td3Options share.
+template <typename Options>
+Options CommonLearnerOptions(const TrainerConfig& c, int state_dim, int action_dim) {
   const AgentConfig& g = c.agent;
-  if (IsTd3(c.algorithm.name)) {
-    agents::Td3Options o;
-    o.state_dim = state_dim;
-    o.action_dim = action_dim;
-    o.actor_hidden = o.critic_hidden = g.hidden;
-    o.batch_size = g.batch_size;
-    o.actor_lr = g.actor_lr;
-    o.critic_lr = g.critic_lr;
-    o.gamma = g.gamma;
-    o.tau = g.tau;
-    o.policy_delay = g.td3_policy_delay;
-    o.exploration_noise = g.td3_exploration_noise;
-    o.seed = c.run.seed;
-    o.threads = g.threads;
-    return agents::MakeTd3(o);
-  }
-  agents::SacOptions o;
+  Options o;
   o.state_dim = state_dim;
   o.action_dim = action_dim;
   o.actor_hidden = o.critic_hidden = g.hidden;
   o.batch_size = g.batch_size;
   o.actor_lr = g.actor_lr;
   o.critic_lr = g.critic_lr;
-  o.alpha_lr = g.alpha_lr;
   o.gamma = g.gamma;
   o.tau = g.tau;
-  o.initial_alpha = g.initial_alpha;
   o.seed = c.run.seed;
   o.threads = g.threads;
+  return o;
+}
+
+std::unique_ptr<agents::Learner> BuildLearner(const TrainerConfig& c, int state_dim, int action_dim) {
+  if (IsTd3(c.algorithm.name)) {
+    auto o = CommonLearnerOptions<agents::Td3Options>(c, state_dim, action_dim);
+    o.policy_delay = c.agent.td3_policy_delay;
+    o.exploration_noise = c.agent.td3_exploration_noise;
+    return agents::MakeTd3(o);
+  }
+  auto o = CommonLearnerOptions<agents::SacOptions>(c, state_dim, action_dim);
+  o.alpha_lr = c.agent.alpha_lr;
+  o.initial_alpha = c.agent.initial_alpha;
   return agents::MakeSac(o);
 }
 
