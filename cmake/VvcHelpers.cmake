@@ -34,6 +34,7 @@ function(vvc_add_test name)
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
   target_compile_definitions(${name} PRIVATE
     VVC_SHARED_DATA="${VVC_SHARED_DATA}" VVC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     VVC_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")

@@ -14,6 +14,7 @@
 #include "apps_test_util.h"
 #include "sweep.h"
 #include "sweep_index.h"
+#include "test_process.h"
 
 namespace vvc::apps {
 namespace {
@@ -231,29 +232,9 @@ TEST_F(SweepRunTest, BadInputIsExitCode2) {
   EXPECT_FALSE(fs::exists(out_));
 }
 
-// Runs the driver binary; returns its pid (stdout/stderr to `log`).
-pid_t SpawnDriver(const std::vector<std::string>& argv_in, const std::string& log) {
-  std::vector<char*> argv;
-  for (const auto& a : argv_in) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    FILE* f = std::fopen(log.c_str(), "a");
-    if (f) {
-      ::dup2(fileno(f), 1);
-      ::dup2(fileno(f), 2);
-    }
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  return pid;
-}
-
-int WaitExit(pid_t pid) {
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
+// The driver binary runs as a child process (tests/common/test_process.h).
+const auto SpawnDriver = vvc::test::Spawn;
+using vvc::test::WaitExit;
 
 // Kills a driver the test did not wait for (after a failed assertion).
 struct KillOnExit {

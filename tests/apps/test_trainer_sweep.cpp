@@ -13,6 +13,7 @@
 
 #include "apps_test_util.h"
 #include "sweep_index.h"
+#include "test_process.h"
 
 namespace vvc::apps {
 namespace {
@@ -25,28 +26,8 @@ using testing::WriteText;
 
 const std::string kTrainer = std::string(VVC_BIN_DIR) + "/trainer";
 
-pid_t Spawn(const std::vector<std::string>& args, const std::string& log) {
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    FILE* f = std::fopen(log.c_str(), "a");
-    if (f) {
-      ::dup2(fileno(f), 1);
-      ::dup2(fileno(f), 2);
-    }
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  return pid;
-}
-
-int WaitExit(pid_t pid) {
-  int status = 0;
-  ::waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
+using vvc::test::Spawn;
+using vvc::test::WaitExit;
 
 // True once process `pid` no longer runs (gone or a zombie), within a minute.
 bool WaitGone(long pid) {

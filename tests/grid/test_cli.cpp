@@ -6,24 +6,13 @@
 #include <cstdio>
 #include <fstream>
 
+#include "test_process.h"
 #include "test_util.h"
 
 namespace {
 
-struct CommandRun {
-  int exit_code;
-  std::string output;
-};
-
-CommandRun RunCommand(const std::string& command) {
-  std::array<char, 4096> buffer;
-  std::string output;
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return {-1, ""};
-  while (fgets(buffer.data(), buffer.size(), pipe) != nullptr) output += buffer.data();
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
-}
+using vvc::test::CommandRun;
+using vvc::test::RunCommand;
 
 const std::string kPowerflow = std::string(VVC_BIN_DIR) + "/powerflow";
 

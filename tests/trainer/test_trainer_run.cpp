@@ -16,6 +16,8 @@
 #include <thread>
 #include <vector>
 
+#include "test_process.h"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -25,20 +27,8 @@ const std::string kConfig = std::string(VVC_SOURCE_DIR) + "/configs/quickstart.y
 // Shared by the tests (and across runs): reference actions are deterministic.
 const std::string kCache = std::string(VVC_BIN_DIR) + "/../test-refcache";
 
-struct CommandRun {
-  int exit_code;
-  std::string output;
-};
-
-CommandRun RunCommand(const std::string& command) {
-  std::array<char, 4096> buffer;
-  std::string output;
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (pipe == nullptr) return {-1, ""};
-  while (fgets(buffer.data(), buffer.size(), pipe) != nullptr) output += buffer.data();
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
-}
+using vvc::test::CommandRun;
+using vvc::test::RunCommand;
 
 std::string TempDir(const std::string& name) {
   const std::string dir = "/tmp/vvc_trainer_test_" + std::to_string(getpid()) + "_" + name;
