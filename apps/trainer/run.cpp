@@ -19,6 +19,7 @@
 #include "progress.h"
 #include "vvc/agents/action_map.h"
 #include "vvc/agents/learner.h"
+#include "vvc/core/append_file.h"
 #include "vvc/core/atomic_file.h"
 #include "vvc/core/error.h"
 #include "vvc/core/replay_buffer.h"
@@ -317,14 +318,22 @@ std::string DayCsv(const DayRow& d) {
   return s.str();
 }
 
-// Keeps the header and the first `rows` data rows of a CSV file (atomically).
+// Keeps the header and the first `rows` data rows of a CSV file (atomically):
+// rows written after the checkpoint are dropped. A file holding fewer rows than
+// the checkpoint counted has lost data, which is an error.
 void TruncateCsv(const std::string& path, std::int64_t rows, const char* header) {
   std::string kept = header;
-  if (fs::exists(path)) {
-    std::istringstream in(core::ReadFile(path));
-    std::string line;
-    std::getline(in, line);  // header
-    for (std::int64_t i = 0; i < rows && std::getline(in, line); ++i) kept += line + "\n";
+  std::istringstream in(core::ReadFile(path));
+  std::string line;
+  std::getline(in, line);  // header
+  std::int64_t found = 0;
+  while (found < rows && std::getline(in, line) && !in.eof()) {  // a last line without '\n' is partial
+    kept += line + "\n";
+    ++found;
+  }
+  if (found < rows) {
+    throw InputError(path + ": holds " + std::to_string(found) +
+                     " complete rows but the checkpoint counted " + std::to_string(rows));
   }
   core::WriteFileAtomically(path, kept);
 }
@@ -360,6 +369,15 @@ class Run {
   void SetStatus(const std::string& status) {
     core::WriteFileAtomically(dir_ + "/status.txt", status + "\n");
   }
+  // On the way out after a failure (the disk may be full): never replaces the
+  // error being reported.
+  void TrySetStatus(const std::string& status) noexcept {
+    try {
+      SetStatus(status);
+    } catch (const std::exception& e) {
+      if (log_) log_->error("could not record the status: {}", e.what());
+    }
+  }
   std::string Path(const std::string& name) const { return dir_ + "/" + name; }
 
   RunRequest request_;
@@ -380,8 +398,8 @@ class Run {
   Counters counters_;
   DayAccumulator day_;
   std::vector<DayRow> days_;
-  std::ofstream metrics_;
-  std::ofstream days_csv_;
+  core::AppendFile metrics_;
+  core::AppendFile days_csv_;
   std::chrono::steady_clock::time_point started_;
   grid::Scenario pending_scenario_;  // built by Prepare, moved into scenario_ by Setup
 };
@@ -467,7 +485,7 @@ void Run::RecordStep(const grid::StepRecord& rec, const std::vector<agents::Upda
       << Num(critic_n ? critic / critic_n : NAN) << ',' << Num(actor_n ? actor / actor_n : NAN) << ','
       << Num(alpha_n ? alpha / alpha_n : NAN) << ',' << (updates.empty() ? "" : Num(update_ms)) << ','
       << (tr.pf_ok() ? 1 : 0) << ',' << (fallback ? 1 : 0) << '\n';
-  metrics_ << row.str();
+  metrics_.Append(row.str());
   ++counters_.metrics_rows;
   if (!tr.pf_ok()) ++counters_.pf_failures;
   if (fallback) ++counters_.ref_fallbacks;
@@ -497,9 +515,9 @@ void Run::RecordStep(const grid::StepRecord& rec, const std::vector<agents::Upda
 void Run::EndDay() {
   const DayRow row = day_.Row(static_cast<int>(days_.size()));
   days_.push_back(row);
-  days_csv_ << DayCsv(row);
-  days_csv_.flush();
-  metrics_.flush();
+  days_csv_.Append(DayCsv(row));
+  days_csv_.Flush();
+  metrics_.Flush();
   day_ = DayAccumulator{};
   log_->info(
       "day {}: train reward {:.4f}, test reward {:.4f}, loss {:.4f} MW-step, violation rate {:.3f}/{:.3f}",
@@ -533,9 +551,9 @@ void Run::WriteCheckpoint() {
   w.Vector(snap.next_obs);
   w.Vector(snap.done);
   w.Bytes(pool_->SaveState());
-  // The CSVs are flushed first: the checkpoint never counts rows not on disk.
-  metrics_.flush();
-  days_csv_.flush();
+  // The CSVs are on disk first: the checkpoint never counts rows that are not.
+  metrics_.Sync();
+  days_csv_.Sync();
   core::WriteFileAtomically(Path("checkpoint.bin"), w.str());
 }
 
@@ -673,11 +691,11 @@ RunOutcome Run::Execute() {
   try {
     return Train();
   } catch (const InputError&) {
-    SetStatus("failed: bad input (see log.txt)");
+    TrySetStatus("failed: bad input (see log.txt)");
     throw;
   } catch (const std::exception& e) {
     log_->error("{}", e.what());
-    SetStatus(std::string("failed: ") + e.what());
+    TrySetStatus(std::string("failed: ") + e.what());
     throw;
   }
 }
@@ -688,9 +706,8 @@ RunOutcome Run::Train() {
     LoadCheckpoint();
     log_->info("resumed at step {} (day {})", counters_.steps, days_.size());
   }
-  metrics_.open(Path("metrics.csv"), std::ios::app);
-  days_csv_.open(Path("days.csv"), std::ios::app);
-  if (!metrics_ || !days_csv_) throw core::IoError("cannot append to the CSV files in " + dir_);
+  metrics_ = core::AppendFile(Path("metrics.csv"));
+  days_csv_ = core::AppendFile(Path("days.csv"));
 
   const std::int64_t total = c_.TotalSteps();
   const int envs = pool_->num_envs();
@@ -751,8 +768,8 @@ RunOutcome Run::Train() {
   }
   const double wall = counters_.wall_seconds +
                       std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
-  metrics_.flush();
-  days_csv_.flush();
+  metrics_.Flush();
+  days_csv_.Flush();
   if (!failure.empty()) {
     log_->error("{}", failure);
     WriteSummary("failed", wall);

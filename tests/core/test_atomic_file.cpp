@@ -1,10 +1,16 @@
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
+#include <string>
 
+#include "vvc/core/append_file.h"
 #include "vvc/core/atomic_file.h"
 #include "vvc/core/error.h"
 
@@ -53,6 +59,78 @@ TEST(ReadFile, MissingFileNamesThePath) {
     FAIL() << "expected IoError";
   } catch (const vvc::core::IoError& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/file.m"), std::string::npos);
+  }
+}
+
+// Runs `write` with the process's file-size limit at `limit_bytes` (the
+// kernel then fails a write that would pass it, as on a full disk). Meant for
+// a death-test child: prints the IoError's message and exits 0, or exits 1 if
+// nothing was thrown.
+[[noreturn]] void WriteUnderSizeLimit(rlim_t limit_bytes, const std::function<void()>& write) {
+  std::signal(SIGXFSZ, SIG_IGN);  // the write returns EFBIG instead of killing us
+  const rlimit limit{limit_bytes, limit_bytes};
+  if (setrlimit(RLIMIT_FSIZE, &limit) != 0) std::_Exit(2);
+  try {
+    write();
+  } catch (const vvc::core::IoError& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    std::_Exit(0);
+  }
+  std::_Exit(1);
+}
+
+TEST(AtomicFile, FullDiskKeepsTheOldFileAndLeavesNoTemporary) {
+  const fs::path dir = TempDir();
+  const std::string path = (dir / "checkpoint.bin").string();
+  const std::string old_contents(1000, 'o');
+  vvc::core::WriteFileAtomically(path, old_contents);
+  EXPECT_EXIT(
+      WriteUnderSizeLimit(4096, [&] { vvc::core::WriteFileAtomically(path, std::string(100000, 'n')); }),
+      ::testing::ExitedWithCode(0), "cannot write .*checkpoint.bin \\(write\\): File too large");
+  EXPECT_EQ(vvc::core::ReadFile(path), old_contents);
+  int files = 0;
+  for (const auto& entry : fs::directory_iterator(dir)) files += entry.is_regular_file();
+  EXPECT_EQ(files, 1) << "a temporary file was left behind";
+  fs::remove_all(dir);
+}
+
+TEST(AppendFile, AppendsAcrossReopens) {
+  const fs::path dir = TempDir();
+  const std::string path = (dir / "rows.csv").string();
+  {
+    vvc::core::AppendFile f(path);
+    f.Append("a,b\n");
+    f.Append("1,2\n");
+    f.Sync();
+    EXPECT_EQ(vvc::core::ReadFile(path), "a,b\n1,2\n");
+    f.Append("3,4\n");  // written when the file is closed
+  }
+  vvc::core::AppendFile again(path);
+  again.Append("5,6\n");
+  again.Flush();
+  EXPECT_EQ(vvc::core::ReadFile(path), "a,b\n1,2\n3,4\n5,6\n");
+  fs::remove_all(dir);
+}
+
+TEST(AppendFile, FullDiskIsAnIoErrorNamingThePath) {
+  const fs::path dir = TempDir();
+  const std::string path = (dir / "metrics.csv").string();
+  EXPECT_EXIT(WriteUnderSizeLimit(4096,
+                                  [&] {
+                                    vvc::core::AppendFile f(path);
+                                    for (int i = 0; i < 1000; ++i) f.Append("0.123456789,0.987654321\n");
+                                    f.Sync();
+                                  }),
+              ::testing::ExitedWithCode(0), "cannot append to .*metrics.csv: File too large");
+  fs::remove_all(dir);
+}
+
+TEST(AppendFile, UnopenablePathNamesIt) {
+  try {
+    vvc::core::AppendFile f("/nonexistent_dir_vvc/rows.csv");
+    FAIL() << "expected IoError";
+  } catch (const vvc::core::IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent_dir_vvc/rows.csv"), std::string::npos);
   }
 }
 

@@ -1,14 +1,17 @@
 // End-to-end runs of the real trainer binary on small configurations.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/mount.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -233,6 +236,46 @@ TEST(Trainer, ShortRunsLearn) {
   // The residual method never loses the reference's voltage safety by much.
   EXPECT_LE(MeanOfLast(DayColumn(wm, "test_violation_rate"), 2), 0.05);
   for (const auto& d : {sac, random, wm, wmbo}) fs::remove_all(d);
+}
+
+// A full disk mid-run: the checkpoint that does not fit is not taken for a
+// whole one. The run stops with the system's reason, leaves no temporary file,
+// and its last good checkpoint resumes to the same result as a run that never
+// failed. The disk is a tmpfs sized to hold the first checkpoint but not the
+// temporary copy of the second (needs CAP_SYS_ADMIN, as root in CI).
+TEST(Trainer, FullDiskStopsCleanlyAndTheLastCheckpointResumes) {
+  const std::string reference = TempDir("disk_ref"), mount_point = TempDir("disk_full"),
+                    rescued = TempDir("disk_rescued");
+  const std::string args =
+      SmallArgs(4, "sac") + " --set agent.buffer_size=2000 --set run.checkpoint_every_days=1";
+  ASSERT_EQ(RunCommand(kTrainer + args + " --out " + reference).exit_code, 0);
+  const auto checkpoint_bytes = fs::file_size(reference + "/checkpoint.bin");
+
+  fs::create_directories(mount_point);
+  const std::string size = "size=" + std::to_string(checkpoint_bytes * 3 / 2 + 256 * 1024);
+  if (mount("tmpfs", mount_point.c_str(), "tmpfs", 0, size.c_str()) != 0) {
+    const std::string reason = std::strerror(errno);
+    fs::remove_all(reference);
+    fs::remove_all(mount_point);
+    GTEST_SKIP() << "cannot mount a small tmpfs (" << reason << "); run as root to test a full disk";
+  }
+  const std::string run = mount_point + "/run";
+  const CommandRun full = RunCommand(kTrainer + args + " --out " + run);
+  EXPECT_NE(full.exit_code, 0) << full.output;
+  EXPECT_NE(full.output.find("No space left on device"), std::string::npos) << full.output;
+  EXPECT_NE(full.output.find(run + "/checkpoint.bin"), std::string::npos) << full.output;
+  EXPECT_EQ(ReadAll(run + "/status.txt").rfind("failed: ", 0), 0u) << ReadAll(run + "/status.txt");
+  for (const auto& entry : fs::directory_iterator(run)) {
+    EXPECT_EQ(entry.path().string().find(".tmp."), std::string::npos) << "left-over " << entry.path();
+  }
+  // Move the run to a disk with room, as a user would, and resume it.
+  fs::copy(run, rescued, fs::copy_options::recursive);
+  EXPECT_EQ(umount(mount_point.c_str()), 0) << std::strerror(errno);
+  const CommandRun resumed = RunCommand(kTrainer + " --resume " + rescued + " -q");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_EQ(MetricsWithoutTiming(rescued), MetricsWithoutTiming(reference));
+  EXPECT_EQ(ReadAll(rescued + "/days.csv"), ReadAll(reference + "/days.csv"));
+  for (const auto& d : {reference, mount_point, rescued}) fs::remove_all(d);
 }
 
 }  // namespace
