@@ -1,0 +1,144 @@
+#!/usr/bin/env bash
+# Reruns every benchmark of docs/BENCHMARKS.md and writes one markdown report
+# with the machine, the date and, per command, the median and range of its
+# headline figure over the repetitions.
+#
+#   scripts/bench.sh                      # power flow, OPF, environment, SAC (~10 min)
+#   scripts/bench.sh --full               # plus a full-length WM-SAC run on one core and
+#                                         # the 11-lambda sweep on 2 cores (~3 h)
+# Options:
+#   --build DIR    build directory with bin/bench and bin/trainer (default: build)
+#   --out FILE     report (default: runs/bench/<date>.md)
+#   --repeat N     repetitions of each micro benchmark (default: 5)
+#   --only LIST    comma-separated sections: pf,opf,env,sac,full (default: all but full)
+#
+# Figures depend on load: run it on an otherwise idle machine. The report
+# records the load average before each command so that a busy run shows.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+BUILD=build
+REPEAT=5
+SECTIONS=pf,opf,env,sac
+OUT=""
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --build) BUILD=$2; shift 2 ;;
+    --out) OUT=$2; shift 2 ;;
+    --repeat) REPEAT=$2; shift 2 ;;
+    --only) SECTIONS=$2; shift 2 ;;
+    --full) SECTIONS=pf,opf,env,sac,full; shift ;;
+    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
+    *) echo "bench.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
+  esac
+done
+BENCH="$BUILD/bin/bench"
+TRAINER="$BUILD/bin/trainer"
+for exe in "$BENCH" "$TRAINER"; do
+  [[ -x "$exe" ]] || { echo "bench.sh: $exe not found; run scripts/build.sh first" >&2; exit 2; }
+done
+STAMP=$(date -u +%Y-%m-%dT%H%M%SZ)
+OUT=${OUT:-runs/bench/$STAMP.md}
+WORK=$(dirname "$OUT")/work-$STAMP
+mkdir -p "$(dirname "$OUT")" "$WORK"
+REPORT="$WORK/report.md"  # moved to $OUT at the end (a partial report stays in $WORK)
+
+has_section() { [[ ",$SECTIONS," == *",$1,"* ]]; }
+load() { cut -d' ' -f1 /proc/loadavg; }
+
+# value KEY: the value of KEY=... in the last output (stdin), empty if absent.
+value() { tr ' ' '\n' | sed -n "s/^$1=//p" | tail -1; }
+
+# stats: median, min and max of the numbers on stdin, as "median (min-max)".
+stats() {
+  sort -g | awk '{v[NR]=$1} END {
+    if (NR == 0) { print "n/a"; exit }
+    m = (NR % 2) ? v[(NR+1)/2] : (v[NR/2] + v[NR/2+1]) / 2
+    printf "%.4g (%.4g-%.4g)", m, v[1], v[NR] }'
+}
+
+{
+  echo "# Benchmark run $STAMP"
+  echo
+  echo "- command: \`scripts/bench.sh $*\` (sections $SECTIONS, $REPEAT repetitions)"
+  echo "- machine: $(nproc) cores, $(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -1)," \
+       "$(awk '/MemTotal/ {printf "%.0f GiB", $2/1048576}' /proc/meminfo), $(uname -sr)"
+  echo "- commit: $(git rev-parse --short HEAD 2>/dev/null || echo unknown)$(git diff --quiet 2>/dev/null || echo ' (modified)')"
+  echo "- OPENBLAS_CORETYPE=${OPENBLAS_CORETYPE:-unset}, OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-unset}"
+  echo
+  echo "| benchmark | command | figure | median (min-max) | other figures (last run) | load before |"
+  echo "|---|---|---|---|---|---|"
+} > "$REPORT"
+
+# micro NAME KEY EXTRA_KEYS -- ARGS...: runs `bench ARGS` $REPEAT times.
+micro() {
+  local name=$1 key=$2 extra=$3
+  shift 4
+  local values=() out="" load_before
+  load_before=$(load)
+  echo "bench.sh: $name: bench $* (x$REPEAT)" >&2
+  for ((i = 0; i < REPEAT; ++i)); do
+    out=$("$BENCH" "$@" 2>&1) || { echo "bench.sh: bench $* failed:" >&2; echo "$out" >&2; exit 1; }
+    values+=("$(echo "$out" | value "$key")")
+  done
+  local others=""
+  for k in $extra; do others+="$k=$(echo "$out" | value "$k") "; done
+  printf '| %s | `bench %s` | %s | %s | %s | %s |\n' "$name" "$*" "$key" \
+    "$(printf '%s\n' "${values[@]}" | stats)" "${others% }" "$load_before" >> "$REPORT"
+}
+
+if has_section pf; then
+  for f in ieee33 ieee69 ieee118; do
+    micro "power flow $f" pf_us mean_iterations -- pf --builtin $f
+  done
+fi
+if has_section opf; then
+  for f in ieee33 ieee69 ieee118; do
+    micro "OPF $f (warm)" opf_ms "mean_iterations cold_ms opf_cpu_ms" -- opf --builtin $f
+  done
+  micro "OPF ieee33, hard limits" opf_ms mean_iterations -- opf --builtin ieee33 --mode hard
+  REPEAT_SAVED=$REPEAT; REPEAT=1
+  micro "reference cache ieee33, 300 days, 2 jobs" cache_s ms_per_step -- opf-cache --builtin ieee33 --days 300 --jobs 2
+  micro "reference cache ieee33, 300 days, 1 job" cache_s ms_per_step -- opf-cache --builtin ieee33 --days 300 --jobs 1
+  REPEAT=$REPEAT_SAVED
+fi
+if has_section env; then
+  for f in ieee33 ieee69 ieee118; do
+    case $f in ieee33) n=200000 ;; ieee69) n=60000 ;; *) n=40000 ;; esac
+    micro "environment $f, 1 thread" env_steps_per_s cpu_us_per_step -- env --builtin $f --threads 1 --steps $n
+    micro "environment $f, 2 threads" env_steps_per_s cpu_us_per_step -- env --builtin $f --threads 2 --steps $((2 * n))
+  done
+fi
+if has_section sac; then
+  micro "SAC update (flop floor in other figures)" sac_update_ms "flop_floor_ms ratio gemm_gflops" -- sac --threads 1
+fi
+
+# timed LABEL COMMAND...: wall time of one command, in the report.
+timed() {
+  local label=$1
+  shift
+  local load_before start end
+  load_before=$(load)
+  echo "bench.sh: $label: $*" >&2
+  start=$(date +%s.%N)
+  "$@" > "$WORK/$(echo "$label" | tr -c 'a-zA-Z0-9\n' '_').log" 2>&1 ||
+    { echo "bench.sh: $label failed (log in $WORK)" >&2; exit 1; }
+  end=$(date +%s.%N)
+  awk -v s="$start" -v e="$end" -v l="$label" -v c="$*" -v lb="$load_before" \
+    'BEGIN { w = e - s; printf "| %s | `%s` | wall_min | %.1f | %.0f s | %s |\n", l, c, w / 60, w, lb }' >> "$REPORT"
+}
+
+if has_section full; then
+  CACHE="$WORK/refcache"
+  # The 300-day reference actions once, outside the timings (see the cache rows above).
+  timed "reference cache for the full runs" "$TRAINER" --config configs/wm_sac_ieee33.yaml -q \
+    --set algorithm.cache_dir="$CACHE" --set run.max_steps=1 --out "$WORK/warmup"
+  timed "full-length WM-SAC ieee33 run, one core" "$TRAINER" --config configs/wm_sac_ieee33.yaml -q \
+    --set algorithm.cache_dir="$CACHE" --out "$WORK/wm_sac_ieee33"
+  timed "11-lambda WM-SAC ieee33 sweep, 2 cores" "$TRAINER" --sweep configs/sweep_lambda_ieee33.yaml --jobs 2 \
+    -q --out "$WORK/sweep_lambda_ieee33"
+fi
+
+mv "$REPORT" "$OUT"
+echo "bench.sh: report in $OUT" >&2
+cat "$OUT"
