@@ -17,12 +17,15 @@
 #include <memory>
 #include <thread>
 
+#include "config.h"
+#include "sweep_eta.h"
 #include "sweep_index.h"
 #include "sweep_mpi.h"
 #include "sweep_process.h"
 #include "sweep_spec.h"
 #include "vvc/core/atomic_file.h"
 #include "vvc/core/error.h"
+#include "yaml_reader.h"
 
 extern char** environ;
 
@@ -112,6 +115,8 @@ class SweepRunner {
   }
   void WriteIndex();
   void PrintProgress(bool force);
+  void EstimateTrialSteps();
+  std::string Eta() const;
   std::string Prefix() const {
     return cluster_.size() > 1 ? "[sweep rank " + std::to_string(cluster_.rank()) + "] " : "[sweep] ";
   }
@@ -121,6 +126,8 @@ class SweepRunner {
   SweepSpec spec_;
   std::vector<Trial> trials_;
   std::vector<TrialState> states_;
+  std::vector<double> trial_steps_;      // training steps of each trial (0: unknown)
+  std::vector<std::string> trial_kind_;  // its algorithm: trials of one algorithm run at one speed
   fs::path out_, trials_dir_, logs_dir_, warmup_dir_, cache_dir_;
   std::string exe_;
   std::vector<std::string> env_;
@@ -288,17 +295,56 @@ void SweepRunner::WriteIndex() {
   dirty_ = false;
 }
 
-void SweepRunner::PrintProgress(bool force) {
-  int count[5] = {0, 0, 0, 0, 0};
-  double done_wall = 0;
-  int done_here = 0;
-  for (const auto& s : states_) {
-    count[static_cast<int>(s.status)] += 1;
-    if (s.status == TrialStatus::kDone && s.attempts > 0 && s.wall_seconds > 0) {
-      done_wall += s.wall_seconds;
-      done_here += 1;
+// Days in <run_dir>/days.csv (rows after the header).
+int DaysDone(const fs::path& run_dir) {
+  std::ifstream in(run_dir / "days.csv");
+  int lines = 0;
+  for (std::string line; std::getline(in, line);) ++lines;
+  return std::max(0, lines - 1);
+}
+
+void SweepRunner::EstimateTrialSteps() {
+  trial_steps_.assign(trials_.size(), 0.0);
+  trial_kind_.assign(trials_.size(), spec_.base_algorithm);
+  for (size_t i = 0; i < trials_.size(); ++i) {
+    if (const std::string* name = FindOverride(trials_[i].overrides, "algorithm.name"))
+      trial_kind_[i] = *name;
+    try {
+      YamlReader reader = YamlReader::FromFile(spec_.base_config);
+      for (const auto& [key, value] : trials_[i].overrides) reader.Override(key + "=" + value);
+      trial_steps_[i] = LoadTrainerConfig(reader).TotalSteps();
+    } catch (const std::exception&) {
+      // The trial itself will report its configuration error; no estimate.
     }
   }
+}
+
+// Progress of every trial not failed, from index states and days.csv.
+std::string SweepRunner::Eta() const {
+  std::vector<TrialProgress> progress;
+  for (size_t i = 0; i < trials_.size(); ++i) {
+    const TrialState& s = states_[i];
+    TrialProgress p{trial_kind_[i], trial_steps_[i], 0, -1};
+    if (s.status == TrialStatus::kFailed) continue;
+    if (s.status == TrialStatus::kDone) {
+      p.steps_done = p.steps;
+      // A trial resumed in this session ran only part of its steps in wall_seconds.
+      if (s.message != "resumed from checkpoint") p.seconds = s.wall_seconds;
+    } else if (s.status == TrialStatus::kRunning) {
+      p.steps_done = std::min(p.steps, 96.0 * DaysDone(trials_dir_ / trials_[i].name));
+      for (const Running& r : running_) {
+        if (r.trial == static_cast<int>(i) && !r.resumed) p.seconds = r.child.ElapsedSeconds();
+      }
+    }
+    progress.push_back(p);
+  }
+  const double left = EstimateSecondsLeft(progress, static_cast<double>(args_.jobs) * cluster_.size());
+  return left < 0 ? "ETA after a trial's first day" : "ETA " + FormatDuration(left);
+}
+
+void SweepRunner::PrintProgress(bool force) {
+  int count[5] = {0, 0, 0, 0, 0};
+  for (const auto& s : states_) count[static_cast<int>(s.status)] += 1;
   const int pending = count[0], running = count[1], done = count[2], failed = count[3], stopped = count[4];
   char counts[160];
   std::snprintf(counts, sizeof counts, "%d/%zu done, %d running, %d failed, %d pending", done, trials_.size(),
@@ -307,15 +353,7 @@ void SweepRunner::PrintProgress(bool force) {
   if (!force && counts == last_counts_ && now - last_progress_ < std::chrono::seconds(60)) return;
   last_counts_ = counts;
   last_progress_ = now;
-  std::string eta = "ETA after the first trial";
-  if (pending + running == 0) {
-    eta = "";
-  } else if (done_here > 0) {
-    // Mean wall time of a trial, over the parallel slots; a running trial counts as half done.
-    const double slots = static_cast<double>(args_.jobs) * cluster_.size();
-    const double remaining = pending + 0.5 * running;
-    eta = "ETA " + FormatDuration(remaining * (done_wall / done_here) / std::min(slots, remaining + 0.5));
-  }
+  const std::string eta = pending + running == 0 ? "" : Eta();
   const double elapsed = std::chrono::duration<double>(now - start_).count();
   std::cerr << "[sweep] " << counts << " | " << FormatDuration(elapsed) << " elapsed"
             << (eta.empty() ? "" : " | ") << eta << std::endl;
@@ -337,6 +375,7 @@ int SweepRunner::Run() {
   env_ = TrialEnvironment(environ, /*threads=*/1);
 
   states_.resize(trials_.size());
+  EstimateTrialSteps();
   for (size_t i = 0; i < trials_.size(); ++i) {
     TrialState& s = states_[i];
     s.rank = static_cast<int>(i % static_cast<size_t>(cluster_.size()));

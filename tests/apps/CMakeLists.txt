@@ -9,16 +9,16 @@ find_package(MPI REQUIRED COMPONENTS CXX)  # Debian's Open MPI (scripts/setup.sh
 
 set(VVC_TRAINER_DIR ${PROJECT_SOURCE_DIR}/apps/trainer)
 file(GLOB VVC_SWEEP_TEST_SOURCES CONFIGURE_DEPENDS ${VVC_TRAINER_DIR}/sweep*.cpp)
-add_library(vvc_sweep_for_tests STATIC ${VVC_SWEEP_TEST_SOURCES} ${VVC_TRAINER_DIR}/yaml_reader.cpp)
+add_library(vvc_sweep_for_tests STATIC ${VVC_SWEEP_TEST_SOURCES})
 target_include_directories(vvc_sweep_for_tests PUBLIC ${VVC_TRAINER_DIR})
-target_link_libraries(vvc_sweep_for_tests PUBLIC vvc::core yaml-cpp MPI::MPI_CXX)
+target_link_libraries(vvc_sweep_for_tests PUBLIC vvc_trainer_config MPI::MPI_CXX)
 vvc_set_warnings(vvc_sweep_for_tests)
 
 add_executable(sweep_test_driver sweep_test_driver.cpp)
 target_link_libraries(sweep_test_driver PRIVATE vvc_sweep_for_tests)
 
 vvc_add_test(sweep_tests
-  SOURCES test_sweep_spec.cpp test_sweep_index.cpp test_sweep_run.cpp
+  SOURCES test_sweep_spec.cpp test_sweep_index.cpp test_sweep_eta.cpp test_sweep_run.cpp
   DEPS vvc_sweep_for_tests
   LABELS apps)
 target_compile_definitions(sweep_tests PRIVATE

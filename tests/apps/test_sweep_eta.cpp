@@ -1,0 +1,37 @@
+#include <gtest/gtest.h>
+
+#include "sweep_eta.h"
+
+namespace vvc::apps {
+namespace {
+
+TEST(SweepEta, NothingMeasuredIsNoEstimate) {
+  EXPECT_LT(EstimateSecondsLeft({{"sac", 100, 0, -1}, {"sac", 100, 50, -1}}, 2), 0);
+}
+
+TEST(SweepEta, EachAlgorithmAtItsOwnSpeed) {
+  // mbo: 1 s per 100 steps; wm_sac: 10 s per 100 steps (two samples, 10 and 30 s for 100 and 300 steps).
+  const std::vector<TrialProgress> trials = {
+      {"mbo", 100, 100, 1},      // done
+      {"wm_sac", 100, 100, 10},  // done
+      {"wm_sac", 400, 300, 30},  // running: 100 steps left -> 10 s
+      {"wm_sac", 1000, 0, -1},   // pending -> 100 s
+      {"mbo", 1000, 0, -1},      // pending -> 10 s
+  };
+  EXPECT_NEAR(EstimateSecondsLeft(trials, 1), 120.0, 1e-9);
+  // Two slots halve the work, but the 100 s trial cannot be split.
+  EXPECT_NEAR(EstimateSecondsLeft(trials, 2), 100.0, 1e-9);
+}
+
+TEST(SweepEta, UnseenAlgorithmIsAsSlowAsTheSlowestSeen) {
+  const std::vector<TrialProgress> trials = {{"mbo", 100, 100, 1}, {"sac", 100, 100, 20}, {"td3", 50, 0, -1}};
+  EXPECT_NEAR(EstimateSecondsLeft(trials, 1), 10.0, 1e-9);
+}
+
+TEST(SweepEta, UnknownStepsAndFinishedTrialsAddNothing) {
+  const std::vector<TrialProgress> trials = {{"sac", 100, 100, 20}, {"sac", 0, 0, -1}};
+  EXPECT_EQ(EstimateSecondsLeft(trials, 2), 0.0);
+}
+
+}  // namespace
+}  // namespace vvc::apps
