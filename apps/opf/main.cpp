@@ -17,39 +17,23 @@
 // q_mvar lists IB-ERs first, then SVCs.
 // Exit codes: 0 optimal (and, with --rx-scale, the power flow converged),
 // 2 bad input, 3 not optimal or power flow not converged.
-#include <CLI/CLI.hpp>
 #include <cmath>
-#include <cstdio>
 #include <iostream>
 #include <sstream>
 
-#include "vvc/core/error.h"
-#include "vvc/grid/builtin.h"
-#include "vvc/grid/matpower.h"
+#include "../common/cli.h"
 #include "vvc/grid/powerflow.h"
 #include "vvc/opf/ipopt_solver.h"
 
-namespace {
-
-constexpr int kExitBadInput = 2;
-constexpr int kExitNotSolved = 3;
-
-std::string Format(const char* fmt, double value) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), fmt, value);
-  return buffer;
-}
-
-}  // namespace
+using vvc::apps::FormatNumber;
 
 int main(int argc, char** argv) {
   CLI::App app{"Loss-minimising AC optimal power flow of a distribution feeder (Ipopt)"};
-  std::string case_path, builtin, mode = "soft";
+  vvc::apps::NetworkSource source;
+  std::string mode = "soft";
   std::vector<int> ibers, svcs;
   double load_scale = 1.0, pv_mw = 0.0, rx_scale = 0.0, cv = 50.0;
-  auto* case_opt = app.add_option("--case", case_path, "MATPOWER case file (version 2)");
-  auto* builtin_opt = app.add_option("--builtin", builtin, "built-in feeder: ieee33, ieee69, ieee118");
-  case_opt->excludes(builtin_opt);
+  source.AddOptions(app);
   auto* ibers_opt =
       app.add_option("--ibers", ibers, "0-based buses of the IB-ERs, comma-separated")->delimiter(',');
   auto* svcs_opt =
@@ -62,35 +46,19 @@ int main(int argc, char** argv) {
   app.add_option("--mode", mode,
                  "voltage limits [0.95, 1.05] pu: hard (constraints) or soft (penalty cv per pu)");
   app.add_option("--cv", cv, "soft mode: cost of one pu of voltage violation, MW");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int code = app.exit(e);
-    return code == 0 ? 0 : kExitBadInput;
-  }
-  if (case_path.empty() == builtin.empty()) {
-    std::cerr << "error: give exactly one of --case <file.m> or --builtin <name>\n";
-    return kExitBadInput;
-  }
-  if (!(load_scale >= 0.0) || !std::isfinite(load_scale)) {
-    std::cerr << "error: --load-scale must be a finite number >= 0\n";
-    return kExitBadInput;
-  }
-  if (!std::isfinite(pv_mw)) {
-    std::cerr << "error: --pv-mw must be a finite number\n";
-    return kExitBadInput;
-  }
-  try {
+  return vvc::apps::RunCommandLine(app, argc, argv, [&] {
+    source.Check();
+    vvc::apps::CheckFiniteAtLeast(load_scale, 0.0, "--load-scale");
+    vvc::apps::CheckFinite(pv_mw, "--pv-mw");
     vvc::opf::OpfOptions options;
     options.mode = vvc::opf::ParseVoltageMode(mode, "--mode");
     options.cv = cv;
     options.Validate();
-    vvc::grid::Network net =
-        builtin.empty() ? vvc::grid::ReadMatpowerCase(case_path) : vvc::grid::BuiltinNetwork(builtin);
-    if (ibers_opt->count() > 0 || svcs_opt->count() > 0 || builtin.empty()) {
+    vvc::grid::Network net = source.Load();
+    if (ibers_opt->count() > 0 || svcs_opt->count() > 0 || source.builtin().empty()) {
       vvc::grid::PlaceDevices(net, ibers, svcs, vvc::grid::DeviceOptions{});
     } else {
-      const vvc::grid::DevicePlacement paper = vvc::grid::PaperPlacement(builtin);
+      const vvc::grid::DevicePlacement paper = vvc::grid::PaperPlacement(source.builtin());
       vvc::grid::PlaceDevices(net, paper.iber_buses, paper.svc_buses, vvc::grid::DeviceOptions{});
     }
     vvc::grid::ScaleLoads(net, load_scale);
@@ -104,9 +72,10 @@ int main(int argc, char** argv) {
       std::cerr << "OPF not optimal: " << s.message << " after " << s.iterations << " iterations\n";
     }
     std::ostringstream line;
-    line << "status=" << vvc::opf::ToString(s.status) << " loss_mw=" << Format("%.9f", s.loss_mw)
-         << " vmin=" << Format("%.9f", s.vmin_pu) << " vmax=" << Format("%.9f", s.vmax_pu) << " q_mvar=";
-    for (size_t d = 0; d < s.q_mvar.size(); ++d) line << (d ? ";" : "") << Format("%.6f", s.q_mvar[d]);
+    line << "status=" << vvc::opf::ToString(s.status) << " loss_mw=" << FormatNumber("%.9f", s.loss_mw)
+         << " vmin=" << FormatNumber("%.9f", s.vmin_pu) << " vmax=" << FormatNumber("%.9f", s.vmax_pu)
+         << " q_mvar=";
+    for (size_t d = 0; d < s.q_mvar.size(); ++d) line << (d ? ";" : "") << FormatNumber("%.6f", s.q_mvar[d]);
     bool ok = s.optimal();
     if (use_model) {
       vvc::grid::Network accurate = net;
@@ -119,17 +88,11 @@ int main(int argc, char** argv) {
         ok = false;
       }
       const double nan = std::nan("");
-      line << " true_loss_mw=" << Format("%.9f", r.converged() ? r.loss_mw : nan)
-           << " true_vmin=" << Format("%.9f", r.converged() ? r.vmin_pu : nan)
-           << " true_vmax=" << Format("%.9f", r.converged() ? r.vmax_pu : nan);
+      line << " true_loss_mw=" << FormatNumber("%.9f", r.converged() ? r.loss_mw : nan)
+           << " true_vmin=" << FormatNumber("%.9f", r.converged() ? r.vmin_pu : nan)
+           << " true_vmax=" << FormatNumber("%.9f", r.converged() ? r.vmax_pu : nan);
     }
     std::cout << line.str() << std::endl;
-    return ok ? 0 : kExitNotSolved;
-  } catch (const vvc::core::InputError& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return kExitBadInput;
-  } catch (const vvc::core::IoError& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return kExitBadInput;
-  }
+    return ok ? 0 : vvc::apps::kExitNotSolved;
+  });
 }
