@@ -18,7 +18,7 @@ add_executable(sweep_test_driver sweep_test_driver.cpp)
 target_link_libraries(sweep_test_driver PRIVATE vvc_sweep_for_tests)
 
 vvc_add_test(sweep_tests
-  SOURCES test_sweep_spec.cpp test_sweep_index.cpp test_sweep_eta.cpp test_sweep_run.cpp
+  SOURCES test_sweep_spec.cpp test_sweep_index.cpp test_sweep_eta.cpp test_shipped_configs.cpp test_sweep_run.cpp
   DEPS vvc_sweep_for_tests
   LABELS apps)
 target_compile_definitions(sweep_tests PRIVATE
