@@ -46,15 +46,11 @@ TrainerConfig LoadTrainerConfig(YamlReader& r) {
   const int seed = r.GetInt("run.seed", 0);
   if (seed < 0) r.Fail("run.seed", "must be >= 0");
   c.run.seed = static_cast<std::uint64_t>(seed);
-  c.run.checkpoint_every_days = r.GetInt("run.checkpoint_every_days", c.run.checkpoint_every_days);
-  r.RequireRange("run.checkpoint_every_days", c.run.checkpoint_every_days, 0, 1e6);
+  c.run.checkpoint_every_days = r.GetIntIn("run.checkpoint_every_days", c.run.checkpoint_every_days, 0, 1e6);
   c.run.export_policy = r.GetBool("run.export_policy", c.run.export_policy);
-  c.run.log_every_steps = r.GetInt("run.log_every_steps", c.run.log_every_steps);
-  r.RequireRange("run.log_every_steps", c.run.log_every_steps, 1, 1e9);
-  c.run.max_steps = r.GetInt("run.max_steps", c.run.max_steps);
-  r.RequireRange("run.max_steps", c.run.max_steps, 0, 1e9);
-  c.run.fault_nan_at_update = r.GetInt("run.fault_nan_at_update", 0);
-  r.RequireRange("run.fault_nan_at_update", c.run.fault_nan_at_update, 0, 1e9);
+  c.run.log_every_steps = r.GetIntIn("run.log_every_steps", c.run.log_every_steps, 1, 1e9);
+  c.run.max_steps = r.GetIntIn("run.max_steps", c.run.max_steps, 0, 1e9);
+  c.run.fault_nan_at_update = r.GetIntIn("run.fault_nan_at_update", 0, 0, 1e9);
 
   NetworkConfig& n = c.network;
   n.case_file = r.GetString("network.case_file", n.case_file);
@@ -68,17 +64,14 @@ TrainerConfig LoadTrainerConfig(YamlReader& r) {
   if (!n.case_file.empty() && n.iber_buses.empty() && n.svc_buses.empty()) {
     r.Fail("network.iber_buses", "a case_file needs device buses (network.iber_buses / network.svc_buses)");
   }
-  n.iber_p_max_mw = r.GetDouble("network.iber_p_max_mw", n.iber_p_max_mw);
-  r.RequireRange("network.iber_p_max_mw", n.iber_p_max_mw, 0, 1e4);
-  n.iber_q_max_mvar = r.GetDouble("network.iber_q_max_mvar", n.iber_q_max_mvar);
-  r.RequireRange("network.iber_q_max_mvar", n.iber_q_max_mvar, 0, 1e4);
+  n.iber_p_max_mw = r.GetDoubleIn("network.iber_p_max_mw", n.iber_p_max_mw, 0, 1e4);
+  n.iber_q_max_mvar = r.GetDoubleIn("network.iber_q_max_mvar", n.iber_q_max_mvar, 0, 1e4);
   n.svc_q_min_mvar = r.GetDouble("network.svc_q_min_mvar", n.svc_q_min_mvar);
   n.svc_q_max_mvar = r.GetDouble("network.svc_q_max_mvar", n.svc_q_max_mvar);
   if (n.svc_q_min_mvar > n.svc_q_max_mvar)
     r.Fail("network.svc_q_min_mvar", "must be <= network.svc_q_max_mvar");
   n.q_limit = r.GetChoice("network.q_limit", n.q_limit, {"box", "capability"});
-  n.iber_s_rating_mva = r.GetDouble("network.iber_s_rating_mva", n.iber_s_rating_mva);
-  r.RequireAbove("network.iber_s_rating_mva", n.iber_s_rating_mva, 0);
+  n.iber_s_rating_mva = r.GetDoubleAbove("network.iber_s_rating_mva", n.iber_s_rating_mva, 0);
 
   ScenarioConfig& s = c.scenario;
   s.source = r.GetChoice("scenario.source", s.source, {"builtin", "npy", "csv"});
@@ -92,41 +85,29 @@ TrainerConfig LoadTrainerConfig(YamlReader& r) {
   }
   s.csv_load_columns = {r.GetString("scenario.csv_load_column", s.csv_load_columns.at(0))};
   s.csv_gen_columns = {r.GetString("scenario.csv_gen_column", s.csv_gen_columns.at(0))};
-  s.train_days = r.GetInt("scenario.train_days", s.train_days);
-  r.RequireRange("scenario.train_days", s.train_days, 1, 100000);
-  s.test_days = r.GetInt("scenario.test_days", s.test_days);
-  r.RequireRange("scenario.test_days", s.test_days, 0, 100000);
-  s.noise = r.GetDouble("scenario.noise", s.noise);
-  r.RequireRange("scenario.noise", s.noise, 0, 0.99);
+  s.train_days = r.GetIntIn("scenario.train_days", s.train_days, 1, 100000);
+  s.test_days = r.GetIntIn("scenario.test_days", s.test_days, 0, 100000);
+  s.noise = r.GetDoubleIn("scenario.noise", s.noise, 0, 0.99);
   const int scenario_seed = r.GetInt("scenario.seed", 0);
   if (scenario_seed < 0) r.Fail("scenario.seed", "must be >= 0");
   s.seed = static_cast<std::uint64_t>(scenario_seed);
-  s.seasonal_amplitude = r.GetDouble("scenario.seasonal_amplitude", s.seasonal_amplitude);
-  r.RequireRange("scenario.seasonal_amplitude", s.seasonal_amplitude, 0, 0.99);
-  s.cloudiness = r.GetDouble("scenario.cloudiness", s.cloudiness);
-  r.RequireRange("scenario.cloudiness", s.cloudiness, 0, 1);
+  s.seasonal_amplitude = r.GetDoubleIn("scenario.seasonal_amplitude", s.seasonal_amplitude, 0, 0.99);
+  s.cloudiness = r.GetDoubleIn("scenario.cloudiness", s.cloudiness, 0, 1);
 
   EnvConfig& e = c.env;
-  e.cv = r.GetDouble("env.cv", e.cv);
-  r.RequireRange("env.cv", e.cv, 0, 1e6);
-  e.v_min_pu = r.GetDouble("env.v_min_pu", e.v_min_pu);
-  e.v_max_pu = r.GetDouble("env.v_max_pu", e.v_max_pu);
-  r.RequireRange("env.v_min_pu", e.v_min_pu, 0.5, 1.0);
-  r.RequireRange("env.v_max_pu", e.v_max_pu, 1.0, 1.5);
+  e.cv = r.GetDoubleIn("env.cv", e.cv, 0, 1e6);
+  e.v_min_pu = r.GetDoubleIn("env.v_min_pu", e.v_min_pu, 0.5, 1.0);
+  e.v_max_pu = r.GetDoubleIn("env.v_max_pu", e.v_max_pu, 1.0, 1.5);
   e.normalize_state = r.GetBool("env.normalize_state", e.normalize_state);
-  e.state_power_scale_mva = r.GetDouble("env.state_power_scale_mva", e.state_power_scale_mva);
-  r.RequireAbove("env.state_power_scale_mva", e.state_power_scale_mva, 0);
+  e.state_power_scale_mva = r.GetDoubleAbove("env.state_power_scale_mva", e.state_power_scale_mva, 0);
 
   AlgorithmConfig& a = c.algorithm;
   a.name = ParseAlgorithm(r.GetChoice("algorithm.name", "wm_sac", kAlgorithmNames));
-  a.lambda = r.GetDouble("algorithm.lambda", a.lambda);
-  r.RequireRange("algorithm.lambda", a.lambda, 0, 1);
-  a.rx_scale = r.GetDouble("algorithm.rx_scale", a.rx_scale);
-  r.RequireRange("algorithm.rx_scale", a.rx_scale, 0, 100);
+  a.lambda = r.GetDoubleIn("algorithm.lambda", a.lambda, 0, 1);
+  a.rx_scale = r.GetDoubleIn("algorithm.rx_scale", a.rx_scale, 0, 100);
   a.opf_mode = r.GetChoice("algorithm.opf_mode", a.opf_mode, {"soft", "hard"});
   a.cache_dir = r.GetString("algorithm.cache_dir", a.cache_dir);
-  a.cache_jobs = r.GetInt("algorithm.cache_jobs", a.cache_jobs);
-  r.RequireRange("algorithm.cache_jobs", a.cache_jobs, 1, 256);
+  a.cache_jobs = r.GetIntIn("algorithm.cache_jobs", a.cache_jobs, 1, 256);
 
   AgentConfig& g = c.agent;
   g.hidden = r.GetIntList("agent.hidden", g.hidden);
@@ -134,41 +115,27 @@ TrainerConfig LoadTrainerConfig(YamlReader& r) {
   for (int h : g.hidden) {
     if (h < 1 || h > 65536) r.Fail("agent.hidden", "layer sizes must be in [1, 65536]");
   }
-  g.batch_size = r.GetInt("agent.batch_size", g.batch_size);
-  r.RequireRange("agent.batch_size", g.batch_size, 1, 1 << 20);
+  g.batch_size = r.GetIntIn("agent.batch_size", g.batch_size, 1, 1 << 20);
   g.buffer_size = r.GetInt("agent.buffer_size", g.buffer_size);
   if (g.buffer_size < g.batch_size) {
     r.Fail("agent.buffer_size", "= " + std::to_string(g.buffer_size) + ": must be >= agent.batch_size (" +
                                     std::to_string(g.batch_size) + ")");
   }
-  g.actor_lr = r.GetDouble("agent.actor_lr", g.actor_lr);
-  r.RequireRange("agent.actor_lr", g.actor_lr, 0, 1);
-  g.critic_lr = r.GetDouble("agent.critic_lr", g.critic_lr);
-  r.RequireRange("agent.critic_lr", g.critic_lr, 0, 1);
-  g.alpha_lr = r.GetDouble("agent.alpha_lr", g.alpha_lr);
-  r.RequireRange("agent.alpha_lr", g.alpha_lr, 0, 1);
-  g.gamma = r.GetDouble("agent.gamma", g.gamma);
-  r.RequireRange("agent.gamma", g.gamma, 0, 0.9999);
-  g.tau = r.GetDouble("agent.tau", g.tau);
-  r.RequireRange("agent.tau", g.tau, 0, 1);
-  g.initial_alpha = r.GetDouble("agent.initial_alpha", g.initial_alpha);
-  r.RequireAbove("agent.initial_alpha", g.initial_alpha, 0);
-  g.initial_random_steps = r.GetInt("agent.initial_random_steps", g.initial_random_steps);
-  r.RequireRange("agent.initial_random_steps", g.initial_random_steps, 0, 1e9);
-  g.updates_per_step = r.GetInt("agent.updates_per_step", g.updates_per_step);
-  r.RequireRange("agent.updates_per_step", g.updates_per_step, 0, 1000);
-  g.threads = r.GetInt("agent.threads", g.threads);
-  r.RequireRange("agent.threads", g.threads, 1, 256);
-  g.td3_exploration_noise = r.GetDouble("agent.td3_exploration_noise", g.td3_exploration_noise);
-  r.RequireRange("agent.td3_exploration_noise", g.td3_exploration_noise, 0, 10);
-  g.td3_policy_delay = r.GetInt("agent.td3_policy_delay", g.td3_policy_delay);
-  r.RequireRange("agent.td3_policy_delay", g.td3_policy_delay, 1, 1000);
+  g.actor_lr = r.GetDoubleIn("agent.actor_lr", g.actor_lr, 0, 1);
+  g.critic_lr = r.GetDoubleIn("agent.critic_lr", g.critic_lr, 0, 1);
+  g.alpha_lr = r.GetDoubleIn("agent.alpha_lr", g.alpha_lr, 0, 1);
+  g.gamma = r.GetDoubleIn("agent.gamma", g.gamma, 0, 0.9999);
+  g.tau = r.GetDoubleIn("agent.tau", g.tau, 0, 1);
+  g.initial_alpha = r.GetDoubleAbove("agent.initial_alpha", g.initial_alpha, 0);
+  g.initial_random_steps = r.GetIntIn("agent.initial_random_steps", g.initial_random_steps, 0, 1e9);
+  g.updates_per_step = r.GetIntIn("agent.updates_per_step", g.updates_per_step, 0, 1000);
+  g.threads = r.GetIntIn("agent.threads", g.threads, 1, 256);
+  g.td3_exploration_noise = r.GetDoubleIn("agent.td3_exploration_noise", g.td3_exploration_noise, 0, 10);
+  g.td3_policy_delay = r.GetIntIn("agent.td3_policy_delay", g.td3_policy_delay, 1, 1000);
 
   WorkersConfig& w = c.workers;
-  w.count = r.GetInt("workers.count", w.count);
-  r.RequireRange("workers.count", w.count, 1, 1024);
-  w.threads = r.GetInt("workers.threads", w.threads);
-  r.RequireRange("workers.threads", w.threads, 1, 1024);
+  w.count = r.GetIntIn("workers.count", w.count, 1, 1024);
+  w.threads = r.GetIntIn("workers.threads", w.threads, 1, 1024);
   if (w.threads > w.count) r.Fail("workers.threads", "must be <= workers.count");
   // The rollout pool also has an asynchronous mode (grid/rollout.h); the
   // trainer's learner is single-threaded, so runs are synchronous.

@@ -210,6 +210,24 @@ std::vector<int> YamlReader::GetIntList(const std::string& key, const std::vecto
   return out;
 }
 
+int YamlReader::GetIntIn(const std::string& key, int fallback, double lo, double hi) {
+  const int value = GetInt(key, fallback);
+  RequireRange(key, value, lo, hi);
+  return value;
+}
+
+double YamlReader::GetDoubleIn(const std::string& key, double fallback, double lo, double hi) {
+  const double value = GetDouble(key, fallback);
+  RequireRange(key, value, lo, hi);
+  return value;
+}
+
+double YamlReader::GetDoubleAbove(const std::string& key, double fallback, double lo) {
+  const double value = GetDouble(key, fallback);
+  RequireAbove(key, value, lo);
+  return value;
+}
+
 void YamlReader::RequireRange(const std::string& key, double value, double lo, double hi) const {
   if (!(value >= lo && value <= hi)) {
     std::ostringstream msg;

@@ -41,6 +41,12 @@ class YamlReader {
   // Marks a whole subtree as read (for sections read by other code).
   void MarkRead(const std::string& key);
 
+  // Getters with their range check: the value (or `fallback`) must lie in
+  // [lo, hi], or above `lo` for GetDoubleAbove.
+  int GetIntIn(const std::string& key, int fallback, double lo, double hi);
+  double GetDoubleIn(const std::string& key, double fallback, double lo, double hi);
+  double GetDoubleAbove(const std::string& key, double fallback, double lo);
+
   // Range checks: throw InputError "<file>: <key> = <value>: must be <rule>".
   void RequireRange(const std::string& key, double value, double lo, double hi) const;
   void RequireAbove(const std::string& key, double value, double lo) const;
