@@ -29,6 +29,7 @@ const std::string kTrainer = std::string(VVC_BIN_DIR) + "/trainer";
 const std::string kConfig = std::string(VVC_SOURCE_DIR) + "/configs/quickstart.yaml";
 // Shared by the tests (and across runs): reference actions are deterministic.
 const std::string kCache = std::string(VVC_BIN_DIR) + "/../test-refcache";
+const std::string kShared = VVC_SHARED_DATA;
 
 using vvc::test::CommandRun;
 using vvc::test::RunCommand;
@@ -178,6 +179,9 @@ TEST(Trainer, NanInTrainingStopsWithClearMessageAndKeepsCheckpoint) {
 
 TEST(Trainer, BadInputIsExitTwoAndWritesNothing) {
   const std::string dir = TempDir("bad");
+  // The first 2,000 bytes of the 33-bus MATPOWER case: a truncated file.
+  const std::string truncated_case = dir + "_truncated.m";
+  std::ofstream(truncated_case) << ReadAll(kShared + "/cases/case33bw.m").substr(0, 2000);
   struct Case {
     std::string args, expected;
   } cases[] = {
@@ -191,6 +195,14 @@ TEST(Trainer, BadInputIsExitTwoAndWritesNothing) {
            " --set scenario.source=npy --set scenario.load_file=/nope.npy"
            " --set scenario.gen_file=/nope.npy",
        "/nope.npy"},
+      // The authors' 401-day profiles are too short for 500 training days.
+      {" --config " + kConfig + " --set scenario.source=npy --set scenario.load_file=" + kShared +
+           "/profiles/load96.npy --set scenario.gen_file=" + kShared +
+           "/profiles/gen96.npy --set scenario.train_days=500",
+       "holds 401 days"},
+      {" --config " + kConfig + " --set network.feeder= --set network.case_file=" + truncated_case +
+           " --set network.iber_buses=[17,21]",
+       truncated_case + ":"},
   };
   for (const Case& c : cases) {
     const CommandRun r = RunCommand(kTrainer + c.args + " --out " + dir);
@@ -209,6 +221,7 @@ TEST(Trainer, BadInputIsExitTwoAndWritesNothing) {
   EXPECT_NE(malformed.output.find("malformed YAML"), std::string::npos) << malformed.output;
   EXPECT_FALSE(fs::exists(dir));
   fs::remove(yaml);
+  fs::remove(truncated_case);
 }
 
 // The paper's claims at small scale: SAC learns (its testing reward is far
