@@ -291,4 +291,38 @@ TEST(Trainer, FullDiskStopsCleanlyAndTheLastCheckpointResumes) {
   for (const auto& d : {reference, mount_point, rescued}) fs::remove_all(d);
 }
 
+// A step whose loads no power flow can carry (50 x nominal) in the middle of a
+// run: the power flow fails and so does the reference OPF. The run goes on;
+// the step is flagged (pf_ok 0, ref_fallback 1) with the paper's finite
+// penalty and counted in summary.yaml.
+TEST(Trainer, DivergingPowerFlowAndFailedOpfAreCountedNotFatal) {
+  const std::string dir = TempDir("spike"), csv = dir + "_profile.csv";
+  {
+    std::ofstream out(csv);
+    out << "step,l,g\n";
+    for (int k = 0; k < 3 * 96; ++k) out << k << "," << (k == 130 ? 50.0 : 0.5) << ",0.3\n";
+  }
+  const CommandRun r = RunCommand(
+      kTrainer + SmallArgs(2, "wm_sac") + " --set scenario.source=csv --set scenario.load_file=" + csv +
+      " --set scenario.csv_load_column=l --set scenario.csv_gen_column=g --out " + dir);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string summary = ReadAll(dir + "/summary.yaml");
+  EXPECT_NE(summary.find("pf_failures: 1\n"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("ref_fallbacks: 1\n"), std::string::npos) << summary;
+  std::istringstream metrics(ReadAll(dir + "/metrics.csv"));
+  std::string line;
+  int rows = 0;
+  while (std::getline(metrics, line)) {
+    if (line.rfind("130,", 0) == 0) {
+      EXPECT_NE(line.find(",-165,-165,"), std::string::npos) << line;  // -cv * 0.1 pu * 33 buses
+      EXPECT_EQ(line.substr(line.size() - 4), ",0,1") << line;         // pf_ok, ref_fallback
+    }
+    ++rows;
+  }
+  EXPECT_EQ(rows, 1 + 2 * 96);
+  EXPECT_EQ(DayColumn(dir, "pf_failures"), (std::vector<double>{0, 1}));
+  fs::remove_all(dir);
+  fs::remove(csv);
+}
+
 }  // namespace
