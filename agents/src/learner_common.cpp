@@ -208,4 +208,54 @@ std::int64_t LoadInt(torch::serialize::InputArchive& archive, const std::string&
   return t.item<int64_t>();
 }
 
+std::string LearnerSignature(const std::string& name, int state_dim, int action_dim,
+                             const std::vector<int>& actor_hidden, const std::vector<int>& critic_hidden,
+                             Precision precision, bool targets) {
+  return name + " state_dim=" + std::to_string(state_dim) + " action_dim=" + std::to_string(action_dim) +
+         " actor_hidden=" + HiddenString(actor_hidden) + " critic_hidden=" + HiddenString(critic_hidden) +
+         " precision=" + PrecisionName(precision) + " targets=" + (targets ? "yes" : "no");
+}
+
+std::string SaveLearnerState(const std::string& signature, const StateParts& parts, std::int64_t updates) {
+  torch::serialize::OutputArchive archive;
+  WriteSignature(archive, signature);
+  for (const auto& [prefix, tensors] : parts.tensors) nets::SaveTensors(archive, prefix, tensors);
+  for (const auto& [prefix, opt] : parts.optimizers) opt->Save(archive, prefix);
+  SaveGenerator(archive, "generator", parts.generator);
+  SaveInt(archive, "updates", updates);
+  return ArchiveToBytes(archive);
+}
+
+std::int64_t LoadLearnerState(const std::string& bytes, const std::string& signature,
+                              const StateParts& parts) {
+  torch::serialize::InputArchive archive;
+  ArchiveFromBytes(bytes, &archive);
+  CheckSignature(archive, signature);
+  try {
+    for (const auto& [prefix, tensors] : parts.tensors) nets::LoadTensors(archive, prefix, tensors);
+    for (const auto& [prefix, opt] : parts.optimizers) opt->Load(archive, prefix);
+    at::Generator gen = parts.generator;  // a handle: sets the learner's generator
+    LoadGenerator(archive, "generator", gen);
+    return LoadInt(archive, "updates");
+  } catch (const c10::Error& e) {
+    throw core::InputError(std::string("learner state: ") + e.what_without_backtrace());
+  }
+}
+
+bool StepOrFail(nets::Adam& opt, const std::vector<at::Tensor>& grads, const char* what, UpdateStats* stats) {
+  switch (opt.Step(grads)) {
+    case nets::StepResult::kOk:
+      return true;
+    case nets::StepResult::kNonFiniteGradient:
+      stats->status = UpdateStatus::kNonFiniteGradient;
+      stats->message = std::string("NaN or Inf in the ") + what + " gradient; step not applied";
+      return false;
+    case nets::StepResult::kNonFiniteParameter:
+      stats->status = UpdateStatus::kNonFiniteParameter;
+      stats->message = std::string("a ") + what + " parameter became NaN or Inf";
+      return false;
+  }
+  return false;
+}
+
 }  // namespace vvc::agents::detail

@@ -4,7 +4,10 @@
 #include <ATen/ATen.h>
 #include <torch/serialize/archive.h>
 
+#include <cstdint>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "vvc/agents/learner.h"
 #include "vvc/agents/torch_nets.h"
@@ -44,6 +47,31 @@ void SaveGenerator(torch::serialize::OutputArchive& archive, const std::string& 
 void LoadGenerator(torch::serialize::InputArchive& archive, const std::string& key, at::Generator& gen);
 void SaveInt(torch::serialize::OutputArchive& archive, const std::string& key, std::int64_t value);
 std::int64_t LoadInt(torch::serialize::InputArchive& archive, const std::string& key);
+
+// "<name> state_dim=.. action_dim=.. actor_hidden=.. critic_hidden=..
+// precision=.. targets=yes|no": what a learner state and a policy must match.
+std::string LearnerSignature(const std::string& name, int state_dim, int action_dim,
+                             const std::vector<int>& actor_hidden, const std::vector<int>& critic_hidden,
+                             Precision precision, bool targets);
+
+// What a learner state holds besides its signature and update count: groups
+// of tensors by key prefix (handles: loading copies into them in place), the
+// Adam optimisers by prefix, and the sampling generator.
+struct StateParts {
+  std::vector<std::pair<std::string, std::vector<at::Tensor>>> tensors;
+  std::vector<std::pair<std::string, nets::Adam*>> optimizers;
+  at::Generator generator;
+};
+std::string SaveLearnerState(const std::string& signature, const StateParts& parts, std::int64_t updates);
+// Loads into `parts` and returns the update count. core::InputError for
+// another learner's state (signature), missing keys or wrong shapes.
+std::int64_t LoadLearnerState(const std::string& bytes, const std::string& signature,
+                              const StateParts& parts);
+
+// One optimiser step on `grads`; false (status and message in `stats`, the
+// step not applied or its NaN reported) when a gradient or parameter is not
+// finite. `what` names the network in the message.
+bool StepOrFail(nets::Adam& opt, const std::vector<at::Tensor>& grads, const char* what, UpdateStats* stats);
 
 // Learner::MakePolicy's object: a detached copy of an actor and how to act
 // with it (SAC: tanh-Gaussian head; TD3: tanh output plus clipped Gaussian

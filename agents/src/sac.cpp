@@ -1,9 +1,7 @@
 // Soft actor-critic learner (learner.h).
 #include <ATen/ATen.h>
 #include <ATen/CPUGeneratorImpl.h>
-#include <c10/util/Exception.h>
 #include <torch/csrc/autograd/autograd.h>
-#include <torch/serialize/archive.h>
 
 #include <chrono>
 #include <cmath>
@@ -61,45 +59,10 @@ class Sac final : public Learner {
   UpdateStats Update(const TransitionBatch<double>& batch) override { return UpdateImpl(batch); }
 
   std::string SaveState() const override {
-    torch::serialize::OutputArchive archive;
-    detail::WriteSignature(archive, Signature());
-    nets::SaveTensors(archive, "actor/", actor_.Parameters());
-    nets::SaveTensors(archive, "q1/", q1_.Parameters());
-    nets::SaveTensors(archive, "q2/", q2_.Parameters());
-    if (o_.gamma > 0.0) {
-      nets::SaveTensors(archive, "q1_targ/", q1_targ_.Parameters());
-      nets::SaveTensors(archive, "q2_targ/", q2_targ_.Parameters());
-    }
-    nets::SaveTensors(archive, "log_alpha/", {log_alpha_});
-    actor_opt_->Save(archive, "adam_actor/");
-    critic_opt_->Save(archive, "adam_critic/");
-    alpha_opt_->Save(archive, "adam_alpha/");
-    detail::SaveGenerator(archive, "generator", gen_);
-    detail::SaveInt(archive, "updates", updates_);
-    return detail::ArchiveToBytes(archive);
+    return detail::SaveLearnerState(Signature(), StateParts(), updates_);
   }
-
   void LoadState(const std::string& bytes) override {
-    torch::serialize::InputArchive archive;
-    detail::ArchiveFromBytes(bytes, &archive);
-    detail::CheckSignature(archive, Signature());
-    try {
-      nets::LoadTensors(archive, "actor/", actor_.Parameters());
-      nets::LoadTensors(archive, "q1/", q1_.Parameters());
-      nets::LoadTensors(archive, "q2/", q2_.Parameters());
-      if (o_.gamma > 0.0) {
-        nets::LoadTensors(archive, "q1_targ/", q1_targ_.Parameters());
-        nets::LoadTensors(archive, "q2_targ/", q2_targ_.Parameters());
-      }
-      nets::LoadTensors(archive, "log_alpha/", {log_alpha_});
-      actor_opt_->Load(archive, "adam_actor/");
-      critic_opt_->Load(archive, "adam_critic/");
-      alpha_opt_->Load(archive, "adam_alpha/");
-      detail::LoadGenerator(archive, "generator", gen_);
-      updates_ = detail::LoadInt(archive, "updates");
-    } catch (const c10::Error& e) {
-      throw core::InputError(std::string("learner state: ") + e.what_without_backtrace());
-    }
+    updates_ = detail::LoadLearnerState(bytes, Signature(), StateParts());
   }
 
   std::unique_ptr<Policy> MakePolicy(std::uint64_t seed) const override {
@@ -123,12 +86,24 @@ class Sac final : public Learner {
   nets::AdamOptions Adam(double lr) const { return {lr, o_.adam_beta1, o_.adam_beta2, o_.adam_eps}; }
 
   std::string MakeSignature() const {
-    return std::string("sac state_dim=") + std::to_string(o_.state_dim) +
-           " action_dim=" + std::to_string(o_.action_dim) +
-           " actor_hidden=" + detail::HiddenString(o_.actor_hidden) +
-           " critic_hidden=" + detail::HiddenString(o_.critic_hidden) +
-           " precision=" + detail::PrecisionName(o_.precision) +
-           " targets=" + (o_.gamma > 0.0 ? "yes" : "no");
+    return detail::LearnerSignature("sac", o_.state_dim, o_.action_dim, o_.actor_hidden, o_.critic_hidden,
+                                    o_.precision, o_.gamma > 0.0);
+  }
+
+  // Everything SaveState writes (learner_common.h).
+  detail::StateParts StateParts() const {
+    detail::StateParts p;
+    p.tensors = {{"actor/", actor_.Parameters()}, {"q1/", q1_.Parameters()}, {"q2/", q2_.Parameters()}};
+    if (o_.gamma > 0.0) {
+      p.tensors.push_back({"q1_targ/", q1_targ_.Parameters()});
+      p.tensors.push_back({"q2_targ/", q2_targ_.Parameters()});
+    }
+    p.tensors.push_back({"log_alpha/", {log_alpha_}});
+    p.optimizers = {{"adam_actor/", actor_opt_.get()},
+                    {"adam_critic/", critic_opt_.get()},
+                    {"adam_alpha/", alpha_opt_.get()}};
+    p.generator = gen_;
+    return p;
   }
 
   detail::ActorPolicy::Config MakePolicyConfig() const {
@@ -202,7 +177,7 @@ class Sac final : public Learner {
                   t0);
     }
     const std::vector<at::Tensor> critic_grads = torch::autograd::grad({critic_loss}, critic_params_);
-    if (!StepOrFail(*critic_opt_, critic_grads, "critic", &stats)) {
+    if (!detail::StepOrFail(*critic_opt_, critic_grads, "critic", &stats)) {
       return Fail(stats, stats.status, stats.message, t0);
     }
 
@@ -218,7 +193,7 @@ class Sac final : public Learner {
                   t0);
     }
     const std::vector<at::Tensor> actor_grads = torch::autograd::grad({actor_loss}, actor_.Parameters());
-    if (!StepOrFail(*actor_opt_, actor_grads, "actor", &stats))
+    if (!detail::StepOrFail(*actor_opt_, actor_grads, "actor", &stats))
       return Fail(stats, stats.status, stats.message, t0);
     stats.actor_updated = true;
 
@@ -227,7 +202,7 @@ class Sac final : public Learner {
       const at::Tensor alpha_loss =
           nets::TemperatureLoss(log_alpha_, log_prob.to(at::kDouble), target_entropy_);
       const std::vector<at::Tensor> alpha_grads = torch::autograd::grad({alpha_loss}, {log_alpha_});
-      if (!StepOrFail(*alpha_opt_, alpha_grads, "temperature", &stats)) {
+      if (!detail::StepOrFail(*alpha_opt_, alpha_grads, "temperature", &stats)) {
         return Fail(stats, stats.status, stats.message, t0);
       }
     }
@@ -239,23 +214,6 @@ class Sac final : public Learner {
     }
     stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return stats;
-  }
-
-  static bool StepOrFail(nets::Adam& opt, const std::vector<at::Tensor>& grads, const char* what,
-                         UpdateStats* stats) {
-    switch (opt.Step(grads)) {
-      case nets::StepResult::kOk:
-        return true;
-      case nets::StepResult::kNonFiniteGradient:
-        stats->status = UpdateStatus::kNonFiniteGradient;
-        stats->message = std::string("NaN or Inf in the ") + what + " gradient; step not applied";
-        return false;
-      case nets::StepResult::kNonFiniteParameter:
-        stats->status = UpdateStatus::kNonFiniteParameter;
-        stats->message = std::string("a ") + what + " parameter became NaN or Inf";
-        return false;
-    }
-    return false;
   }
 
   SacOptions o_;

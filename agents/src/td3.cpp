@@ -4,9 +4,7 @@
 // networks exist.
 #include <ATen/ATen.h>
 #include <ATen/CPUGeneratorImpl.h>
-#include <c10/util/Exception.h>
 #include <torch/csrc/autograd/autograd.h>
-#include <torch/serialize/archive.h>
 
 #include <chrono>
 #include <cmath>
@@ -61,43 +59,10 @@ class Td3 final : public Learner {
   UpdateStats Update(const TransitionBatch<double>& batch) override { return UpdateImpl(batch); }
 
   std::string SaveState() const override {
-    torch::serialize::OutputArchive archive;
-    detail::WriteSignature(archive, Signature());
-    nets::SaveTensors(archive, "actor/", actor_.Parameters());
-    nets::SaveTensors(archive, "q1/", q1_.Parameters());
-    nets::SaveTensors(archive, "q2/", q2_.Parameters());
-    if (o_.gamma > 0.0) {
-      nets::SaveTensors(archive, "actor_targ/", actor_targ_.Parameters());
-      nets::SaveTensors(archive, "q1_targ/", q1_targ_.Parameters());
-      nets::SaveTensors(archive, "q2_targ/", q2_targ_.Parameters());
-    }
-    actor_opt_->Save(archive, "adam_actor/");
-    critic_opt_->Save(archive, "adam_critic/");
-    detail::SaveGenerator(archive, "generator", gen_);
-    detail::SaveInt(archive, "updates", updates_);
-    return detail::ArchiveToBytes(archive);
+    return detail::SaveLearnerState(Signature(), StateParts(), updates_);
   }
-
   void LoadState(const std::string& bytes) override {
-    torch::serialize::InputArchive archive;
-    detail::ArchiveFromBytes(bytes, &archive);
-    detail::CheckSignature(archive, Signature());
-    try {
-      nets::LoadTensors(archive, "actor/", actor_.Parameters());
-      nets::LoadTensors(archive, "q1/", q1_.Parameters());
-      nets::LoadTensors(archive, "q2/", q2_.Parameters());
-      if (o_.gamma > 0.0) {
-        nets::LoadTensors(archive, "actor_targ/", actor_targ_.Parameters());
-        nets::LoadTensors(archive, "q1_targ/", q1_targ_.Parameters());
-        nets::LoadTensors(archive, "q2_targ/", q2_targ_.Parameters());
-      }
-      actor_opt_->Load(archive, "adam_actor/");
-      critic_opt_->Load(archive, "adam_critic/");
-      detail::LoadGenerator(archive, "generator", gen_);
-      updates_ = detail::LoadInt(archive, "updates");
-    } catch (const c10::Error& e) {
-      throw core::InputError(std::string("learner state: ") + e.what_without_backtrace());
-    }
+    updates_ = detail::LoadLearnerState(bytes, Signature(), StateParts());
   }
 
   std::unique_ptr<Policy> MakePolicy(std::uint64_t seed) const override {
@@ -121,12 +86,22 @@ class Td3 final : public Learner {
   nets::AdamOptions Adam(double lr) const { return {lr, o_.adam_beta1, o_.adam_beta2, o_.adam_eps}; }
 
   std::string MakeSignature() const {
-    return std::string("td3 state_dim=") + std::to_string(o_.state_dim) +
-           " action_dim=" + std::to_string(o_.action_dim) +
-           " actor_hidden=" + detail::HiddenString(o_.actor_hidden) +
-           " critic_hidden=" + detail::HiddenString(o_.critic_hidden) +
-           " precision=" + detail::PrecisionName(o_.precision) +
-           " targets=" + (o_.gamma > 0.0 ? "yes" : "no");
+    return detail::LearnerSignature("td3", o_.state_dim, o_.action_dim, o_.actor_hidden, o_.critic_hidden,
+                                    o_.precision, o_.gamma > 0.0);
+  }
+
+  // Everything SaveState writes (learner_common.h).
+  detail::StateParts StateParts() const {
+    detail::StateParts p;
+    p.tensors = {{"actor/", actor_.Parameters()}, {"q1/", q1_.Parameters()}, {"q2/", q2_.Parameters()}};
+    if (o_.gamma > 0.0) {
+      p.tensors.push_back({"actor_targ/", actor_targ_.Parameters()});
+      p.tensors.push_back({"q1_targ/", q1_targ_.Parameters()});
+      p.tensors.push_back({"q2_targ/", q2_targ_.Parameters()});
+    }
+    p.optimizers = {{"adam_actor/", actor_opt_.get()}, {"adam_critic/", critic_opt_.get()}};
+    p.generator = gen_;
+    return p;
   }
 
   detail::ActorPolicy::Config MakePolicyConfig() const {
@@ -148,23 +123,6 @@ class Td3 final : public Learner {
   static UpdateStats Finish(UpdateStats stats, std::chrono::steady_clock::time_point t0) {
     stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return stats;
-  }
-
-  static bool StepOrFail(nets::Adam& opt, const std::vector<at::Tensor>& grads, const char* what,
-                         UpdateStats* stats) {
-    switch (opt.Step(grads)) {
-      case nets::StepResult::kOk:
-        return true;
-      case nets::StepResult::kNonFiniteGradient:
-        stats->status = UpdateStatus::kNonFiniteGradient;
-        stats->message = std::string("NaN or Inf in the ") + what + " gradient; step not applied";
-        return false;
-      case nets::StepResult::kNonFiniteParameter:
-        stats->status = UpdateStatus::kNonFiniteParameter;
-        stats->message = std::string("a ") + what + " parameter became NaN or Inf";
-        return false;
-    }
-    return false;
   }
 
   template <typename T>
@@ -206,7 +164,8 @@ class Td3 final : public Learner {
       stats.message = "critic loss is " + std::to_string(stats.critic_loss);
       return Finish(stats, t0);
     }
-    if (!StepOrFail(*critic_opt_, torch::autograd::grad({critic_loss}, critic_params_), "critic", &stats)) {
+    if (!detail::StepOrFail(*critic_opt_, torch::autograd::grad({critic_loss}, critic_params_), "critic",
+                            &stats)) {
       return Finish(stats, t0);
     }
 
@@ -218,8 +177,8 @@ class Td3 final : public Learner {
         stats.message = "actor loss is " + std::to_string(stats.actor_loss);
         return Finish(stats, t0);
       }
-      if (!StepOrFail(*actor_opt_, torch::autograd::grad({actor_loss}, actor_.Parameters()), "actor",
-                      &stats)) {
+      if (!detail::StepOrFail(*actor_opt_, torch::autograd::grad({actor_loss}, actor_.Parameters()), "actor",
+                              &stats)) {
         return Finish(stats, t0);
       }
       stats.actor_updated = true;
