@@ -109,8 +109,27 @@ if has_section env; then
     micro "environment $f, 2 threads" env_steps_per_s cpu_us_per_step -- env --builtin $f --threads 2 --steps $((2 * n))
   done
 fi
+# pair NAME KEY -- ARGS...: two `bench ARGS` at once (one per core), $REPEAT
+# times; the figure of each of the two, as parallel trials of a sweep see it.
+pair() {
+  local name=$1 key=$2
+  shift 3
+  local values=() load_before a b
+  load_before=$(load)
+  echo "bench.sh: $name: 2 x bench $* (x$REPEAT)" >&2
+  for ((i = 0; i < REPEAT; ++i)); do
+    "$BENCH" "$@" > "$WORK/pair_a.txt" 2>&1 & a=$!
+    "$BENCH" "$@" > "$WORK/pair_b.txt" 2>&1 & b=$!
+    wait $a && wait $b || { echo "bench.sh: bench $* failed" >&2; exit 1; }
+    values+=("$(value "$key" < "$WORK/pair_a.txt")" "$(value "$key" < "$WORK/pair_b.txt")")
+  done
+  printf '| %s | `bench %s` twice at once | %s | %s | flop_floor_ms=%s | %s |\n' "$name" "$*" "$key" \
+    "$(printf '%s\n' "${values[@]}" | stats)" "$(value flop_floor_ms < "$WORK/pair_a.txt")" "$load_before" >> "$REPORT"
+}
+
 if has_section sac; then
   micro "SAC update (flop floor in other figures)" sac_update_ms "flop_floor_ms ratio gemm_gflops" -- sac --threads 1
+  pair "SAC update, two processes at once" sac_update_ms -- sac --threads 1
 fi
 
 # timed LABEL COMMAND...: wall time of one command, in the report.
