@@ -167,12 +167,12 @@ def method_sort_key(method):
     return (rank, algorithm, lam if lam is not None else -1.0)
 
 
-def plot_days(ax, runs, column, scale, label, color, linestyle="-"):
-    """Mean over seeds per day (up to the shortest run), min-max band."""
+def plot_days(ax, runs, column, scale, label, color, linestyle="-", first_day=0):
+    """Mean over seeds per day (up to the shortest run), min-max band; from first_day on."""
     n = min(len(r.series(column)) for r in runs)
-    if n == 0:
+    if n <= first_day:
         return
-    days = list(range(n))
+    days = list(range(first_day, n))
     per_day = [[r.series(column)[d] * scale for r in runs] for d in days]
     mean = [nan_mean(v) for v in per_day]
     ax.plot(days, mean, color=color, linestyle=linestyle, linewidth=1.2, label=label)
@@ -182,17 +182,25 @@ def plot_days(ax, runs, column, scale, label, color, linestyle="-"):
         ax.fill_between(days, lo, hi, color=color, alpha=0.2, linewidth=0)
 
 
-def day_figure(path, title, curves):
-    """curves: list of (label, color, linestyle, runs). Three panels side by side."""
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
-    for ax, (column, ylabel, scale) in zip(axes, DAY_METRICS):
-        for label, color, linestyle, runs in curves:
-            plot_days(ax, runs, column, scale, label, color, linestyle)
-        ax.set_xlabel("training day")
-        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-        ax.set_ylabel(ylabel)
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize=9, loc="best")
+def day_figure(path, title, curves, zoom_days=0):
+    """curves: list of (label, color, linestyle, runs). Three panels side by side
+    over the whole run; with zoom_days, a second row over the last zoom_days days
+    (where the early exploration no longer sets the scale)."""
+    days = max(min(len(r.series("test_reward")) for r in runs) for _, _, _, runs in curves)
+    zoom = 0 < zoom_days < days
+    fig, grid = plt.subplots(2 if zoom else 1, 3, figsize=(15, 8.0 if zoom else 4.2), squeeze=False)
+    rows = [(grid[0], 0, "training day")]
+    if zoom:
+        rows.append((grid[1], days - zoom_days, f"training day (final {zoom_days} days, zoomed)"))
+    for axes, first_day, xlabel in rows:
+        for ax, (column, ylabel, scale) in zip(axes, DAY_METRICS):
+            for label, color, linestyle, runs in curves:
+                plot_days(ax, runs, column, scale, label, color, linestyle, first_day)
+            ax.set_xlabel(xlabel)
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+            ax.set_ylabel(ylabel)
+            ax.grid(True, alpha=0.3)
+    grid[0][0].legend(fontsize=9, loc="best")
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -241,8 +249,10 @@ class FeederReport:
         methods = self.comparison_methods()
         if len(methods) >= 2:
             f = f"comparison_{self.feeder}.png"
+            # WM-SAC-W is dashed: it often lies on SAC (docs/REPRODUCTION.md).
             day_figure(os.path.join(out, f), f"{self.feeder}: testing results during training",
-                       [(method_label(m), COLORS.get(m[0], None), "-", self.by_method[m]) for m in methods])
+                       [(method_label(m), COLORS.get(m[0], None), "--" if m[0] == "wm_sac_w" else "-",
+                         self.by_method[m]) for m in methods], zoom_days=self.args.final_days)
             self.figures.append((f, "testing reward, power loss and violation rate per day, by method"))
         if len(self.lambdas) >= 2:
             self.lambda_figure(out)
@@ -311,7 +321,8 @@ class FeederReport:
             if (ref, None) in self.by_method:
                 curves.append((DISPLAY[ref], COLORS[ref], "--", self.by_method[(ref, None)]))
         f = f"lambda_days_{self.feeder}.png"
-        day_figure(os.path.join(out, f), f"{self.feeder}: WM-SAC testing results for selected λ", curves)
+        day_figure(os.path.join(out, f), f"{self.feeder}: WM-SAC testing results for selected λ", curves,
+                   zoom_days=self.args.final_days)
         self.figures.append((f, "day-by-day testing curves for λ = " + ", ".join(f"{lam:g}" for lam in picked)))
 
     def error_rows(self, methods):
