@@ -126,8 +126,9 @@ class SweepRunner {
   SweepSpec spec_;
   std::vector<Trial> trials_;
   std::vector<TrialState> states_;
-  std::vector<double> trial_steps_;      // training steps of each trial (0: unknown)
-  std::vector<std::string> trial_kind_;  // its algorithm: trials of one algorithm run at one speed
+  std::vector<double> trial_steps_;       // training steps of each trial (0: unknown)
+  std::vector<double> trial_free_steps_;  // its random-action steps (cheap: no updates)
+  std::vector<std::string> trial_kind_;   // its algorithm: trials of one algorithm run at one speed
   fs::path out_, trials_dir_, logs_dir_, warmup_dir_, cache_dir_;
   std::string exe_;
   std::vector<std::string> env_;
@@ -305,6 +306,7 @@ int DaysDone(const fs::path& run_dir) {
 
 void SweepRunner::EstimateTrialSteps() {
   trial_steps_.assign(trials_.size(), 0.0);
+  trial_free_steps_.assign(trials_.size(), 0.0);
   trial_kind_.assign(trials_.size(), spec_.base_algorithm);
   for (size_t i = 0; i < trials_.size(); ++i) {
     if (const std::string* name = FindOverride(trials_[i].overrides, "algorithm.name"))
@@ -312,7 +314,9 @@ void SweepRunner::EstimateTrialSteps() {
     try {
       YamlReader reader = YamlReader::FromFile(spec_.base_config);
       for (const auto& [key, value] : trials_[i].overrides) reader.Override(key + "=" + value);
-      trial_steps_[i] = LoadTrainerConfig(reader).TotalSteps();
+      const TrainerConfig config = LoadTrainerConfig(reader);
+      trial_steps_[i] = config.TotalSteps();
+      if (UsesLearner(config.algorithm.name)) trial_free_steps_[i] = config.agent.initial_random_steps;
     } catch (const std::exception&) {
       // The trial itself will report its configuration error; no estimate.
     }
@@ -324,7 +328,7 @@ std::string SweepRunner::Eta() const {
   std::vector<TrialProgress> progress;
   for (size_t i = 0; i < trials_.size(); ++i) {
     const TrialState& s = states_[i];
-    TrialProgress p{trial_kind_[i], trial_steps_[i], 0, -1};
+    TrialProgress p{trial_kind_[i], trial_steps_[i], 0, -1, trial_free_steps_[i]};
     if (s.status == TrialStatus::kFailed) continue;
     if (s.status == TrialStatus::kDone) {
       p.steps_done = p.steps;

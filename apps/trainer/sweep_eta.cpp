@@ -11,9 +11,10 @@ double EstimateSecondsLeft(const std::vector<TrialProgress>& trials, double slot
   };
   std::map<std::string, Rate> rates;
   for (const TrialProgress& t : trials) {
-    if (t.seconds > 0 && t.steps_done > 0) {
+    const double paid_steps = t.steps_done - t.free_steps;
+    if (t.seconds > 0 && paid_steps > 0) {
       rates[t.kind].seconds += t.seconds;
-      rates[t.kind].steps += t.steps_done;
+      rates[t.kind].steps += paid_steps;
     }
   }
   if (rates.empty()) return -1;
@@ -22,7 +23,7 @@ double EstimateSecondsLeft(const std::vector<TrialProgress>& trials, double slot
   double total = 0, longest = 0;
   int trials_left = 0;
   for (const TrialProgress& t : trials) {
-    const double steps_left = t.steps - t.steps_done;
+    const double steps_left = t.steps - std::max(t.steps_done, std::min(t.free_steps, t.steps));
     if (t.steps <= 0 || steps_left <= 0) continue;
     const auto it = rates.find(t.kind);
     const double seconds = steps_left * (it == rates.end() ? slowest : it->second.seconds / it->second.steps);

@@ -28,6 +28,15 @@ TEST(SweepEta, UnseenAlgorithmIsAsSlowAsTheSlowestSeen) {
   EXPECT_NEAR(EstimateSecondsLeft(trials, 1), 10.0, 1e-9);
 }
 
+TEST(SweepEta, RandomActionStepsAreFree) {
+  // 100 random steps then 200 learning steps at 0.1 s each: 10 s for the first
+  // 100 learning steps says 10 s for the other 100, and 20 s for a pending trial.
+  const std::vector<TrialProgress> trials = {{"sac", 300, 200, 10, 100}, {"sac", 300, 0, -1, 100}};
+  EXPECT_NEAR(EstimateSecondsLeft(trials, 1), 30.0, 1e-9);
+  // Still in its random steps: nothing measured yet.
+  EXPECT_LT(EstimateSecondsLeft({{"sac", 300, 50, 1, 100}}, 1), 0);
+}
+
 TEST(SweepEta, UnknownStepsAndFinishedTrialsAddNothing) {
   const std::vector<TrialProgress> trials = {{"sac", 100, 100, 20}, {"sac", 0, 0, -1}};
   EXPECT_EQ(EstimateSecondsLeft(trials, 2), 0.0);
