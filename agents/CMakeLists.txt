@@ -2,9 +2,9 @@
 # checkpoints and TorchScript export. action_map.cpp and learner.cpp need no
 # LibTorch headers; the rest keep them to as few translation units as possible.
 vvc_add_library(agents
-  SOURCES src/action_map.cpp src/learner.cpp src/nets.cpp src/learner_common.cpp src/sac.cpp src/td3.cpp
+  SOURCES src/action_map.cpp src/learner.cpp src/nets.cpp src/learner_common.cpp src/linear.cpp src/sac.cpp src/td3.cpp
           src/export.cpp
   DEPS vvc::core vvc::grid ${TORCH_LIBRARIES}
-  PRIVATE_DEPS ${CMAKE_DL_LIBS})
+  PRIVATE_DEPS ${CMAKE_DL_LIBS} oneDNN::dnnl)
 # Lets the Adam loop's sqrt vectorise (no errno to set); results are unchanged.
 set_source_files_properties(src/nets.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)

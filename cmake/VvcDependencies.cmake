@@ -45,6 +45,17 @@ if(VVC_BUILD_BENCH)
 endif()
 if(VVC_WITH_TORCH)
   find_package(Torch REQUIRED)
+  # oneDNN (Debian libdnnl-dev; the library LibTorch itself loads): the
+  # learners' float32 GEMMs (agents/include/vvc/agents/linear.h).
+  find_path(DNNL_INCLUDE_DIR oneapi/dnnl/dnnl.h)
+  find_library(DNNL_LIBRARY dnnl)
+  if(NOT DNNL_INCLUDE_DIR OR NOT DNNL_LIBRARY)
+    message(FATAL_ERROR "oneDNN not found; run scripts/setup.sh (Debian package libdnnl-dev)")
+  endif()
+  add_library(vvc_dnnl INTERFACE)
+  add_library(oneDNN::dnnl ALIAS vvc_dnnl)
+  target_include_directories(vvc_dnnl SYSTEM INTERFACE ${DNNL_INCLUDE_DIR})
+  target_link_libraries(vvc_dnnl INTERFACE ${DNNL_LIBRARY})
 endif()
 
 if(VVC_SANITIZER STREQUAL "address")

@@ -27,6 +27,27 @@ std::string HiddenString(const std::vector<int>& hidden) {
   return s;
 }
 
+}  // namespace vvc::agents::detail
+
+namespace vvc::agents {
+std::string GemmCheckMessage() { return nets::CheckOneDnn().message; }
+}  // namespace vvc::agents
+
+namespace vvc::agents::detail {
+
+nets::Gemm ResolveGemm(GemmBackend requested, Precision precision) {
+  if (requested == GemmBackend::kBlas) return nets::Gemm::kBlas;
+  if (precision == Precision::kFloat64) {
+    if (requested == GemmBackend::kOneDnn) throw core::InputError("gemm onednn needs precision float32");
+    return nets::Gemm::kBlas;
+  }
+  const nets::GemmCheck& check = nets::CheckOneDnn();
+  if (check.onednn_ok) return nets::Gemm::kOneDnn;
+  if (requested == GemmBackend::kOneDnn)
+    throw core::InputError("gemm onednn requested, but " + check.message);
+  return nets::Gemm::kBlas;
+}
+
 namespace {
 template <typename T>
 constexpr at::ScalarType ScalarTypeOf() {

@@ -17,6 +17,9 @@ namespace vvc::agents::detail {
 at::ScalarType ToScalarType(Precision precision);
 const char* PrecisionName(Precision precision);
 std::string HiddenString(const std::vector<int>& hidden);
+// The GEMM library for a learner's networks (GemmBackend's rules);
+// core::InputError when kOneDnn cannot be had.
+nets::Gemm ResolveGemm(GemmBackend requested, Precision precision);
 
 // The batch as tensors of the learner's dtype (views of the caller's arrays
 // when the dtype matches). next_states/dones are undefined when not needed.

@@ -3,6 +3,7 @@
 #include <ATen/Parallel.h>
 #include <dlfcn.h>
 #include <malloc.h>
+#include <torch/csrc/autograd/custom_function.h>
 #include <torch/serialize/archive.h>
 
 #include <cmath>
@@ -77,10 +78,7 @@ Mlp Mlp::Create(int in, const std::vector<int>& hidden, int out, at::ScalarType 
 at::Tensor Mlp::Forward(const at::Tensor& x) const {
   at::Tensor h = x;
   const size_t n = weights.size();
-  for (size_t i = 0; i < n; ++i) {
-    h = at::addmm(biases[i], h, weights[i].t());
-    if (i + 1 < n) h = at::relu_(h);
-  }
+  for (size_t i = 0; i < n; ++i) h = Linear(h, weights[i], biases[i], /*relu=*/i + 1 < n, gemm);
   return h;
 }
 
@@ -95,6 +93,7 @@ std::vector<at::Tensor> Mlp::Parameters() const {
 
 Mlp Mlp::Clone() const {
   Mlp c;
+  c.gemm = gemm;
   for (size_t i = 0; i < weights.size(); ++i) {
     c.weights.push_back(weights[i].detach().clone().requires_grad_(weights[i].requires_grad()));
     c.biases.push_back(biases[i].detach().clone().requires_grad_(biases[i].requires_grad()));
@@ -146,6 +145,109 @@ SquashedSample SampleSquashed(const GaussianHead& head, const at::Tensor& eps) {
   return s;
 }
 
+namespace {
+
+// Forward of the fused head for one dtype: action, log_prob, and what the
+// backward needs (std, the clamp's pass-through mask).
+template <typename T>
+void SquashedForward(const T* out, const T* eps, int64_t batch, int64_t a_dim, T lo, T hi, T* action,
+                     T* log_prob, T* std_dev, uint8_t* pass) {
+  const T half_log_2pi = static_cast<T>(kHalfLog2Pi);
+  const T log2 = static_cast<T>(std::log(2.0));
+  for (int64_t r = 0; r < batch; ++r) {
+    T sum = 0;
+    for (int64_t j = 0; j < a_dim; ++j) {
+      const int64_t i = r * a_dim + j;
+      const T mean = out[r * 2 * a_dim + j];
+      const T raw = out[r * 2 * a_dim + a_dim + j];
+      const T ls = raw < lo ? lo : (raw > hi ? hi : raw);
+      pass[i] = raw >= lo && raw <= hi;  // torch's clamp passes the gradient at the bounds too
+      const T s = std::exp(ls);
+      const T u = mean + s * eps[i];
+      std_dev[i] = s;
+      action[i] = std::tanh(u);
+      // log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u)), softplus(x) = log1p(exp(x)) stably.
+      const T x = -2 * u;
+      const T softplus = x > 0 ? x + std::log1p(std::exp(-x)) : std::log1p(std::exp(x));
+      const T log_jac = 2 * (log2 - u - softplus);
+      sum += -T(0.5) * eps[i] * eps[i] - ls - half_log_2pi - log_jac;
+    }
+    log_prob[r] = sum;
+  }
+}
+
+template <typename T>
+void SquashedBackward(const T* g_action, const T* g_log_prob, const T* action, const T* std_dev, const T* eps,
+                      const uint8_t* pass, int64_t batch, int64_t a_dim, T* g_out) {
+  for (int64_t r = 0; r < batch; ++r) {
+    const T glp = g_log_prob ? g_log_prob[r] : T(0);
+    for (int64_t j = 0; j < a_dim; ++j) {
+      const int64_t i = r * a_dim + j;
+      const T a = action[i];
+      const T ga = g_action ? g_action[i] : T(0);
+      // d log_prob / du = -d log(1 - tanh^2 u)/du = 2 tanh(u).
+      const T gu = ga * (1 - a * a) + glp * 2 * a;
+      g_out[r * 2 * a_dim + j] = gu;
+      g_out[r * 2 * a_dim + a_dim + j] = pass[i] ? gu * std_dev[i] * eps[i] - glp : T(0);
+    }
+  }
+}
+
+struct SquashedGaussianFunction : public torch::autograd::Function<SquashedGaussianFunction> {
+  static torch::autograd::variable_list forward(torch::autograd::AutogradContext* ctx, const at::Tensor& out,
+                                                const at::Tensor& eps, double lo, double hi) {
+    const at::Tensor o = out.contiguous();
+    const at::Tensor e = eps.to(o.scalar_type()).contiguous();
+    const int64_t batch = o.size(0), a_dim = o.size(1) / 2;
+    at::Tensor action = at::empty({batch, a_dim}, o.options());
+    at::Tensor log_prob = at::empty({batch}, o.options());
+    at::Tensor std_dev = at::empty({batch, a_dim}, o.options());
+    at::Tensor pass = at::empty({batch, a_dim}, o.options().dtype(at::kByte));
+    AT_DISPATCH_FLOATING_TYPES(o.scalar_type(), "SquashedForward", [&] {
+      SquashedForward<scalar_t>(o.data_ptr<scalar_t>(), e.data_ptr<scalar_t>(), batch, a_dim,
+                                static_cast<scalar_t>(lo), static_cast<scalar_t>(hi),
+                                action.data_ptr<scalar_t>(), log_prob.data_ptr<scalar_t>(),
+                                std_dev.data_ptr<scalar_t>(), pass.data_ptr<uint8_t>());
+    });
+    ctx->save_for_backward({action, std_dev, e, pass});
+    return {action, log_prob};
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grads) {
+    const torch::autograd::variable_list saved = ctx->get_saved_variables();
+    const at::Tensor& action = saved[0];
+    const int64_t batch = action.size(0), a_dim = action.size(1);
+    const at::Tensor ga = grads[0].defined() ? grads[0].contiguous() : at::Tensor();
+    const at::Tensor glp = grads[1].defined() ? grads[1].contiguous() : at::Tensor();
+    at::Tensor g_out = at::empty({batch, 2 * a_dim}, action.options());
+    AT_DISPATCH_FLOATING_TYPES(action.scalar_type(), "SquashedBackward", [&] {
+      SquashedBackward<scalar_t>(ga.defined() ? ga.data_ptr<scalar_t>() : nullptr,
+                                 glp.defined() ? glp.data_ptr<scalar_t>() : nullptr,
+                                 action.data_ptr<scalar_t>(), saved[1].data_ptr<scalar_t>(),
+                                 saved[2].data_ptr<scalar_t>(), saved[3].data_ptr<uint8_t>(), batch, a_dim,
+                                 g_out.data_ptr<scalar_t>());
+    });
+    return {g_out, at::Tensor(), at::Tensor(), at::Tensor()};
+  }
+};
+
+}  // namespace
+
+SquashedSample SampleSquashedFused(const at::Tensor& actor_out, const at::Tensor& eps, double log_std_min,
+                                   double log_std_max) {
+  const torch::autograd::variable_list r =
+      SquashedGaussianFunction::apply(actor_out, eps, log_std_min, log_std_max);
+  SquashedSample s;
+  s.action = r[0];
+  s.log_prob = r[1];
+  return s;
+}
+
+double TemperatureGradient(double log_alpha, double mean_log_prob, double target_entropy) {
+  return -std::exp(log_alpha) * (mean_log_prob + target_entropy);
+}
+
 at::Tensor CriticInput(const at::Tensor& states, const at::Tensor& pre_actions) {
   return at::cat({states, pre_actions}, 1);
 }
@@ -155,8 +257,7 @@ at::Tensor CriticLoss(const at::Tensor& q, const at::Tensor& y) { return (q - y)
 at::Tensor SacActorLoss(const Mlp& actor, const Mlp& q1, const Mlp& q2, const at::Tensor& states,
                         const at::Tensor& eps, double alpha, double log_std_min, double log_std_max,
                         at::Tensor* log_prob_out) {
-  const GaussianHead head = SplitGaussian(actor.Forward(states), log_std_min, log_std_max);
-  const SquashedSample sample = SampleSquashed(head, eps);
+  const SquashedSample sample = SampleSquashedFused(actor.Forward(states), eps, log_std_min, log_std_max);
   const at::Tensor sa = CriticInput(states, sample.action);
   const at::Tensor q = at::minimum(q1.Forward(sa), q2.Forward(sa)).squeeze(1);
   if (log_prob_out) *log_prob_out = sample.log_prob;

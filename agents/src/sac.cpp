@@ -30,6 +30,8 @@ class Sac final : public Learner {
     actor_ = Mlp::Create(o_.state_dim, o_.actor_hidden, 2 * o_.action_dim, dtype_, gen_);
     q1_ = Mlp::Create(critic_in, o_.critic_hidden, 1, dtype_, gen_);
     q2_ = Mlp::Create(critic_in, o_.critic_hidden, 1, dtype_, gen_);
+    gemm_ = detail::ResolveGemm(o_.gemm, o_.precision);
+    for (Mlp* m : {&actor_, &q1_, &q2_}) m->gemm = gemm_;
     if (o_.gamma > 0.0) {
       q1_targ_ = q1_.Clone();
       q2_targ_ = q2_.Clone();
@@ -47,6 +49,7 @@ class Sac final : public Learner {
   int state_dim() const override { return o_.state_dim; }
   int action_dim() const override { return o_.action_dim; }
   int batch_size() const override { return o_.batch_size; }
+  const char* gemm() const override { return nets::ToString(gemm_); }
   std::int64_t update_count() const override { return updates_; }
 
   void Act(int n, const float* states, bool deterministic, float* pre_actions) override {
@@ -187,7 +190,8 @@ class Sac final : public Learner {
     const at::Tensor actor_loss =
         nets::SacActorLoss(actor_, q1_, q2_, b.states, eps, alpha, o_.log_std_min, o_.log_std_max, &log_prob);
     stats.actor_loss = actor_loss.item<double>();
-    stats.entropy = -log_prob.mean().item<double>();
+    const double mean_log_prob = log_prob.detach().to(at::kDouble).mean().item<double>();
+    stats.entropy = -mean_log_prob;
     if (!std::isfinite(stats.actor_loss)) {
       return Fail(stats, UpdateStatus::kNonFiniteLoss, "actor loss is " + std::to_string(stats.actor_loss),
                   t0);
@@ -199,9 +203,9 @@ class Sac final : public Learner {
 
     // Temperature.
     if (o_.learn_alpha) {
-      const at::Tensor alpha_loss =
-          nets::TemperatureLoss(log_alpha_, log_prob.to(at::kDouble), target_entropy_);
-      const std::vector<at::Tensor> alpha_grads = torch::autograd::grad({alpha_loss}, {log_alpha_});
+      // The gradient of nets::TemperatureLoss in closed form (no graph for a scalar).
+      const double g = nets::TemperatureGradient(log_alpha_.item<double>(), mean_log_prob, target_entropy_);
+      const std::vector<at::Tensor> alpha_grads = {at::full({1}, g, at::TensorOptions().dtype(at::kDouble))};
       if (!detail::StepOrFail(*alpha_opt_, alpha_grads, "temperature", &stats)) {
         return Fail(stats, stats.status, stats.message, t0);
       }
@@ -219,6 +223,7 @@ class Sac final : public Learner {
   SacOptions o_;
   at::Generator gen_;
   at::ScalarType dtype_ = at::kFloat;
+  nets::Gemm gemm_ = nets::Gemm::kBlas;
   double target_entropy_ = 0.0;
   Mlp actor_, q1_, q2_, q1_targ_, q2_targ_;
   std::vector<at::Tensor> critic_params_;

@@ -32,6 +32,8 @@ class Td3 final : public Learner {
     actor_ = Mlp::Create(o_.state_dim, o_.actor_hidden, o_.action_dim, dtype_, gen_);
     q1_ = Mlp::Create(critic_in, o_.critic_hidden, 1, dtype_, gen_);
     q2_ = Mlp::Create(critic_in, o_.critic_hidden, 1, dtype_, gen_);
+    gemm_ = detail::ResolveGemm(o_.gemm, o_.precision);
+    for (Mlp* m : {&actor_, &q1_, &q2_}) m->gemm = gemm_;
     if (o_.gamma > 0.0) {
       actor_targ_ = actor_.Clone();
       q1_targ_ = q1_.Clone();
@@ -47,6 +49,7 @@ class Td3 final : public Learner {
   int state_dim() const override { return o_.state_dim; }
   int action_dim() const override { return o_.action_dim; }
   int batch_size() const override { return o_.batch_size; }
+  const char* gemm() const override { return nets::ToString(gemm_); }
   std::int64_t update_count() const override { return updates_; }
 
   void Act(int n, const float* states, bool deterministic, float* pre_actions) override {
@@ -194,6 +197,7 @@ class Td3 final : public Learner {
   Td3Options o_;
   at::Generator gen_;
   at::ScalarType dtype_ = at::kFloat;
+  nets::Gemm gemm_ = nets::Gemm::kBlas;
   Mlp actor_, q1_, q2_, actor_targ_, q1_targ_, q2_targ_;
   std::vector<at::Tensor> critic_params_;
   std::unique_ptr<nets::Adam> actor_opt_, critic_opt_;

@@ -3,11 +3,13 @@
 // single-period form), against the floor set by its matrix products.
 //
 // The floor: the GEMMs one update performs (forward and backward of the actor
-// and both critics, listed in SacUpdateGemms with the operand layouts LibTorch
-// uses for Linear), timed as plain at::mm calls in this same run on the same
-// threads. Their total time is the update's FLOPs divided by the machine's
-// measured GEMM rate on those shapes; everything else an update does
-// (activations, losses, Adam, autograd bookkeeping) is overhead above it.
+// and both critics, listed in SacUpdateGemms with the operand layouts of a
+// Linear layer), timed in this same run on the same threads through each
+// GEMM library in the process: at::mm (LibTorch's BLAS, OpenBLAS) and
+// oneDNN's dnnl_sgemm. The floor is the faster of the two: the update's FLOPs
+// at the best rate this machine reaches on those shapes; everything else an
+// update does (activations, losses, Adam, autograd bookkeeping) is overhead
+// above it. --processes 2 runs two copies at once (a sweep's two trials).
 #include <ATen/ATen.h>
 
 #include <CLI/CLI.hpp>
@@ -16,9 +18,12 @@
 #include <cstdio>
 #include <memory>
 #include <random>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "vvc/agents/learner.h"
+#include "vvc/agents/linear.h"
 
 namespace vvc::bench {
 
@@ -69,6 +74,43 @@ double MedianOf(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+// Median milliseconds of `reps` runs of the GEMM list through one library
+// (the first `warmup` runs untimed).
+template <typename Fn>
+double TimeGemms(int warmup, int reps, Fn&& run_all) {
+  using Clock = std::chrono::steady_clock;
+  std::vector<double> samples;
+  for (int rep = 0; rep < warmup + reps; ++rep) {
+    const auto t0 = Clock::now();
+    run_all();
+    const auto t1 = Clock::now();
+    if (rep >= warmup) samples.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+  }
+  return MedianOf(samples);
+}
+
+// --processes N: N copies of this bench at once (one per core, as a sweep's
+// trials run), each printing its own figures; returns their sac_update_ms.
+std::vector<double> RunCopies(int processes, const std::vector<std::string>& child_args) {
+  std::string command = "/proc/self/exe sac";
+  for (const std::string& a : child_args) command += " " + a;
+  std::vector<FILE*> pipes;
+  for (int i = 0; i < processes; ++i) {
+    FILE* p = popen(command.c_str(), "r");
+    if (!p) throw std::runtime_error("bench sac: cannot start " + command);
+    pipes.push_back(p);
+  }
+  std::vector<double> update_ms;
+  for (FILE* p : pipes) {
+    char line[512];
+    double ms = -1.0;
+    while (std::fgets(line, sizeof(line), p)) std::sscanf(line, "sac_update_ms=%lf", &ms);
+    if (pclose(p) != 0 || ms < 0.0) throw std::runtime_error("bench sac: a copy failed: " + command);
+    update_ms.push_back(ms);
+  }
+  return update_ms;
+}
+
 }  // namespace
 
 void AddSacBench(CLI::App& app) {
@@ -81,6 +123,8 @@ void AddSacBench(CLI::App& app) {
     int action_dim = 4;
     int hidden = 512;
     int batch = 128;
+    std::string gemm = "auto";
+    int processes = 1;
   };
   auto args = std::make_shared<Args>();
   cmd->add_option("--threads", args->threads, "LibTorch threads (OpenBLAS is always 1)");
@@ -90,8 +134,26 @@ void AddSacBench(CLI::App& app) {
   cmd->add_option("--action-dim", args->action_dim, "action values (33-bus: 4)");
   cmd->add_option("--hidden", args->hidden, "hidden layer width (2 layers)");
   cmd->add_option("--batch", args->batch, "batch size");
+  cmd->add_option("--gemm", args->gemm, "the learner's GEMM library: auto, blas or onednn")
+      ->check(CLI::IsMember({"auto", "blas", "onednn"}));
+  cmd->add_option(
+         "--processes", args->processes,
+         "run this many copies at once and report each one's update time (a sweep's parallel trials)")
+      ->check(CLI::Range(1, 64));
   cmd->callback([args]() {
     const Args& a = *args;
+    if (a.processes > 1) {
+      const std::vector<std::string> child = {
+          "--threads",    std::to_string(a.threads),    "--updates",   std::to_string(a.updates),
+          "--warmup",     std::to_string(a.warmup),     "--state-dim", std::to_string(a.state_dim),
+          "--action-dim", std::to_string(a.action_dim), "--hidden",    std::to_string(a.hidden),
+          "--batch",      std::to_string(a.batch),      "--gemm",      a.gemm};
+      const std::vector<double> ms = RunCopies(a.processes, child);
+      for (size_t i = 0; i < ms.size(); ++i) std::printf("copy%zu_sac_update_ms=%.3f\n", i, ms[i]);
+      std::printf("processes=%d\n", a.processes);
+      std::printf("sac_update_ms=%.3f\n", *std::max_element(ms.begin(), ms.end()));
+      return;
+    }
     agents::SacOptions options;
     options.state_dim = a.state_dim;
     options.action_dim = a.action_dim;
@@ -100,6 +162,9 @@ void AddSacBench(CLI::App& app) {
     options.batch_size = a.batch;
     options.threads = a.threads;
     options.seed = 1;
+    options.gemm = a.gemm == "blas"     ? agents::GemmBackend::kBlas
+                   : a.gemm == "onednn" ? agents::GemmBackend::kOneDnn
+                                        : agents::GemmBackend::kAuto;
     std::unique_ptr<agents::Learner> sac = agents::MakeSac(options);
 
     // Pre-drawn batches in rotation (drawing is not timed).
@@ -113,22 +178,41 @@ void AddSacBench(CLI::App& app) {
       for (int j = 0; j < a.batch * a.action_dim; ++j) ap[i].push_back(uniform(rng));
       for (int j = 0; j < a.batch; ++j) r[i].push_back(-0.1f * std::abs(normal(rng)));
     }
-    // The floor: the same GEMMs as plain at::mm calls on fixed operands.
+    // The floor: the same GEMMs on fixed operands, through each library.
     const std::vector<Gemm> gemms = SacUpdateGemms(a.batch, a.state_dim, a.action_dim, a.hidden);
     double flops = 0.0;
-    std::vector<std::pair<at::Tensor, at::Tensor>> operands;
+    struct Operands {
+      at::Tensor lhs, rhs, out;  // lhs/rhs contiguous as stored; out [m, n]
+    };
+    std::vector<Operands> operands;
     for (const Gemm& g : gemms) {
       flops += g.Flops();
-      at::Tensor lhs = g.a_t ? at::randn({g.k, g.m}).t() : at::randn({g.m, g.k});
-      at::Tensor rhs = g.b_t ? at::randn({g.n, g.k}).t() : at::randn({g.k, g.n});
-      operands.emplace_back(lhs, rhs);
+      Operands o;
+      o.lhs = g.a_t ? at::randn({g.k, g.m}) : at::randn({g.m, g.k});
+      o.rhs = g.b_t ? at::randn({g.n, g.k}) : at::randn({g.k, g.n});
+      o.out = at::empty({g.m, g.n});
+      operands.push_back(o);
     }
+    auto run_blas = [&] {
+      for (size_t i = 0; i < gemms.size(); ++i) {
+        const Operands& o = operands[i];
+        at::mm_out(operands[i].out, gemms[i].a_t ? o.lhs.t() : o.lhs, gemms[i].b_t ? o.rhs.t() : o.rhs);
+      }
+    };
+    const bool onednn = agents::nets::CheckOneDnn().onednn_ok;
+    auto run_onednn = [&] {
+      for (size_t i = 0; i < gemms.size(); ++i) {
+        const Gemm& g = gemms[i];
+        agents::nets::OneDnnGemm(g.a_t, g.b_t, g.m, g.n, g.k, operands[i].lhs.data_ptr<float>(),
+                                 operands[i].rhs.data_ptr<float>(), operands[i].out.data_ptr<float>());
+      }
+    };
 
-    // Updates and GEMM lists alternate, so both see the same machine (the
+    // Updates and GEMM lists alternate, so all see the same machine (the
     // other core may be busy); each median is over its own samples.
     int k = 0, failures = 0;
     double critic_loss = 0.0;
-    std::vector<double> update_samples, floor_samples;
+    std::vector<double> update_samples, blas_samples, onednn_samples;
     using Clock = std::chrono::steady_clock;
     for (int rep = 0; rep < a.warmup + a.updates; ++rep) {
       agents::TransitionBatch<float> b;
@@ -139,25 +223,35 @@ void AddSacBench(CLI::App& app) {
       const auto t0 = Clock::now();
       const agents::UpdateStats st = sac->Update(b);
       const auto t1 = Clock::now();
-      for (const auto& [lhs, rhs] : operands) {
-        at::Tensor c = at::mm(lhs, rhs);
-      }
+      run_blas();
       const auto t2 = Clock::now();
+      if (onednn) run_onednn();
+      const auto t3 = Clock::now();
       failures += st.ok() ? 0 : 1;
       critic_loss = st.critic_loss;
       k = (k + 1) % kBatches;
       if (rep < a.warmup) continue;
       update_samples.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
-      floor_samples.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
+      blas_samples.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
+      onednn_samples.push_back(std::chrono::duration<double, std::milli>(t3 - t2).count());
     }
-    const double floor_ms = MedianOf(floor_samples);
     const double update_ms = MedianOf(update_samples);
+    const double blas_ms = MedianOf(blas_samples);
+    const double onednn_ms = onednn ? MedianOf(onednn_samples) : 0.0;
+    const double floor_ms = onednn ? std::min(blas_ms, onednn_ms) : blas_ms;
+    auto gflops = [&](double ms) { return ms > 0.0 ? flops / 1e9 / (ms / 1e3) : 0.0; };
     std::printf("blas=%s\n", agents::BlasDescription().c_str());
+    std::printf("%s\n", agents::GemmCheckMessage().c_str());
     std::printf(
-        "threads=%d state_dim=%d action_dim=%d hidden=%d batch=%d updates=%d failures=%d critic_loss=%.4g\n",
-        a.threads, a.state_dim, a.action_dim, a.hidden, a.batch, a.updates, failures, critic_loss);
-    std::printf("update_gemms=%zu update_gflop=%.4f gemm_gflops=%.2f ratio=%.3f\n", gemms.size(), flops / 1e9,
-                flops / 1e9 / (floor_ms / 1e3), update_ms / floor_ms);
+        "threads=%d state_dim=%d action_dim=%d hidden=%d batch=%d updates=%d failures=%d critic_loss=%.4g "
+        "gemm=%s\n",
+        a.threads, a.state_dim, a.action_dim, a.hidden, a.batch, a.updates, failures, critic_loss,
+        sac->gemm());
+    std::printf(
+        "update_gemms=%zu update_gflop=%.4f blas_gemm_ms=%.3f blas_gflops=%.2f onednn_gemm_ms=%.3f "
+        "onednn_gflops=%.2f\n",
+        gemms.size(), flops / 1e9, blas_ms, gflops(blas_ms), onednn_ms, gflops(onednn_ms));
+    std::printf("gemm_gflops=%.2f ratio=%.3f\n", gflops(floor_ms), update_ms / floor_ms);
     std::printf("sac_update_ms=%.3f\n", update_ms);
     std::printf("flop_floor_ms=%.3f\n", floor_ms);
   });

@@ -130,6 +130,7 @@ TrainerConfig LoadTrainerConfig(YamlReader& r) {
   g.initial_random_steps = r.GetIntIn("agent.initial_random_steps", g.initial_random_steps, 0, 1e9);
   g.updates_per_step = r.GetIntIn("agent.updates_per_step", g.updates_per_step, 0, 1000);
   g.threads = r.GetIntIn("agent.threads", g.threads, 1, 256);
+  g.gemm = r.GetChoice("agent.gemm", g.gemm, {"auto", "onednn", "blas"});
   g.td3_exploration_noise = r.GetDoubleIn("agent.td3_exploration_noise", g.td3_exploration_noise, 0, 10);
   g.td3_policy_delay = r.GetIntIn("agent.td3_policy_delay", g.td3_policy_delay, 1, 1000);
 
@@ -194,7 +195,7 @@ std::string ToYaml(const TrainerConfig& c) {
     << "\n  gamma: " << Fmt(g.gamma) << "\n  tau: " << Fmt(g.tau)
     << "\n  initial_alpha: " << Fmt(g.initial_alpha) << "\n  initial_random_steps: " << g.initial_random_steps
     << "\n  updates_per_step: " << g.updates_per_step << "\n  threads: " << g.threads
-    << "\n  td3_exploration_noise: " << Fmt(g.td3_exploration_noise)
+    << "\n  gemm: " << g.gemm << "\n  td3_exploration_noise: " << Fmt(g.td3_exploration_noise)
     << "\n  td3_policy_delay: " << g.td3_policy_delay << "\n";
   const WorkersConfig& w = c.workers;
   y << "workers:\n  count: " << w.count << "\n  threads: " << w.threads << "\n  mode: " << w.mode << "\n";

@@ -74,7 +74,8 @@ struct AgentConfig {
   double initial_alpha = 1.0;
   int initial_random_steps = 960;
   int updates_per_step = 4;
-  int threads = 1;  // LibTorch intra-op threads (OpenBLAS is always 1)
+  int threads = 1;            // LibTorch intra-op threads (OpenBLAS is always 1)
+  std::string gemm = "auto";  // auto | onednn | blas: the learners' GEMM library (agents::GemmBackend)
   double td3_exploration_noise = 0.1;
   int td3_policy_delay = 2;
 };

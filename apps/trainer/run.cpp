@@ -165,6 +165,9 @@ Options CommonLearnerOptions(const TrainerConfig& c, int state_dim, int action_d
   o.tau = g.tau;
   o.seed = c.run.seed;
   o.threads = g.threads;
+  o.gemm = g.gemm == "blas"     ? agents::GemmBackend::kBlas
+           : g.gemm == "onednn" ? agents::GemmBackend::kOneDnn
+                                : agents::GemmBackend::kAuto;
   return o;
 }
 
@@ -444,8 +447,10 @@ void Run::Setup() {
   map_ = std::make_unique<agents::ActionMap>(env_->action_map().lo(), env_->action_map().hi(), mo);
   if (UsesLearner(c_.algorithm.name)) {
     learner_ = BuildLearner(c_, env_->StateDim(), env_->ActionDim());
-    log_->info("learner {}: state {}, action {}, hidden {}x{}, BLAS {}", learner_->name(), env_->StateDim(),
-               env_->ActionDim(), c_.agent.hidden.size(), c_.agent.hidden.front(), agents::BlasDescription());
+    log_->info("learner {}: state {}, action {}, hidden {}x{}, GEMM {}, BLAS {}", learner_->name(),
+               env_->StateDim(), env_->ActionDim(), c_.agent.hidden.size(), c_.agent.hidden.front(),
+               learner_->gemm(), agents::BlasDescription());
+    log_->info("{}", agents::GemmCheckMessage());
   }
   core::ReplayBufferOptions bo;
   bo.capacity = c_.agent.buffer_size;

@@ -204,6 +204,58 @@ TEST(Gradients, TemperatureLossHasTheClosedForm) {
                        1e-8);
 }
 
+TEST(Gradients, TemperatureGradientIsTheLossGradient) {
+  const at::Tensor log_alpha = at::full({1}, std::log(0.7), kF64).requires_grad_(true);
+  const at::Tensor log_prob = at::tensor({-1.0, 0.5, 2.0, -3.5}, kF64);
+  const at::Tensor g = torch::autograd::grad({TemperatureLoss(log_alpha, log_prob, -2.0)}, {log_alpha})[0];
+  EXPECT_NEAR(TemperatureGradient(std::log(0.7), log_prob.mean().item<double>(), -2.0), g.item<double>(),
+              1e-15);
+}
+
+// The fused head against the composed one (SplitGaussian + SampleSquashed,
+// themselves checked against densities above), with the log-std clamp active
+// on some entries (beyond both bounds and at one bound exactly).
+TEST(Gradients, FusedSquashedHeadEqualsTheComposedOne) {
+  at::Generator gen = at::detail::createCPUGenerator(21);
+  for (at::ScalarType dtype : {at::kDouble, at::kFloat}) {
+    const auto opt = at::TensorOptions().dtype(dtype);
+    at::Tensor out = at::randn({9, 6}, gen, opt) * 2.0;
+    out[0][3] = -30.0;  // below log_std_min
+    out[1][4] = 5.0;    // above log_std_max
+    out[2][5] = 2.0;    // at log_std_max
+    const at::Tensor eps = at::randn({9, 3}, gen, opt);
+    const at::Tensor ga = at::randn({9, 3}, gen, opt), glp = at::randn({9}, gen, opt);
+    const at::Tensor x1 = out.clone().requires_grad_(true), x2 = out.clone().requires_grad_(true);
+    const SquashedSample fused = SampleSquashedFused(x1, eps, -20.0, 2.0);
+    const SquashedSample composed = SampleSquashed(SplitGaussian(x2, -20.0, 2.0), eps);
+    // (The composed backward differentiates softplus(-2u), the fused one uses
+    // d log(1 - tanh^2 u)/du = -2 tanh u: equal up to rounding.)
+    const double tol = dtype == at::kDouble ? 1e-10 : 1e-5;
+    EXPECT_LT((fused.action - composed.action).abs().max().item<double>(), tol);
+    EXPECT_LT(((fused.log_prob - composed.log_prob) / composed.log_prob.abs().clamp_min(1.0))
+                  .abs()
+                  .max()
+                  .item<double>(),
+              tol);
+    const at::Tensor g1 =
+        torch::autograd::grad({(fused.action * ga).sum() + (fused.log_prob * glp).sum()}, {x1})[0];
+    const at::Tensor g2 =
+        torch::autograd::grad({(composed.action * ga).sum() + (composed.log_prob * glp).sum()}, {x2})[0];
+    EXPECT_LT((g1 - g2).abs().max().item<double>(), tol * g2.abs().max().item<double>()) << dtype;
+    EXPECT_EQ(g1[0][3].item<double>(), 0.0);  // clamped: no gradient to the raw log std
+    EXPECT_EQ(g1[1][4].item<double>(), 0.0);
+    EXPECT_NE(g1[2][5].item<double>(), 0.0);  // at the bound the gradient passes, as torch's clamp
+    // Only the log-probability asked for: the action's gradient is absent.
+    const at::Tensor x3 = out.clone().requires_grad_(true);
+    const at::Tensor g3 =
+        torch::autograd::grad({SampleSquashedFused(x3, eps, -20.0, 2.0).log_prob.sum()}, {x3})[0];
+    const at::Tensor x4 = out.clone().requires_grad_(true);
+    const at::Tensor g4 =
+        torch::autograd::grad({SampleSquashed(SplitGaussian(x4, -20.0, 2.0), eps).log_prob.sum()}, {x4})[0];
+    EXPECT_LT((g3 - g4).abs().max().item<double>(), tol * (1.0 + g4.abs().max().item<double>()));
+  }
+}
+
 TEST(Gradients, Td3ActorLossMatchesFiniteDifferences) {
   at::Generator gen = at::detail::createCPUGenerator(8);
   Mlp actor = Mlp::Create(3, {5}, 2, at::kDouble, gen);

@@ -12,8 +12,9 @@
 // calls with the same inputs, results are bit-identical, also across a
 // SaveState/LoadState in the middle (the state holds networks, Adam moments
 // and step counts, log alpha, the learner's random generator and counters).
-// This holds for a fixed thread setting (SetComputeThreads) and BLAS kernel
-// (OpenBLAS picks its kernel by CPU): resume on the same kind of machine.
+// This holds for a fixed thread setting (SetComputeThreads) and GEMM library
+// and kernel (GemmBackend; OpenBLAS and oneDNN pick their kernels by CPU):
+// resume on the same kind of machine.
 //
 // Thread-safety: a learner is used by one thread at a time (Act and Update
 // share its random generator). Never throws from Update for numerical
@@ -34,8 +35,19 @@ namespace vvc::agents {
 
 enum class Precision { kFloat32, kFloat64 };
 
+// The library of the learners' float32 matrix products (linear.h). kAuto:
+// oneDNN's sgemm when its once-per-process check against the BLAS passes
+// (about twice as fast here), else the BLAS; float64 always uses the BLAS.
+// kOneDnn insists (core::InputError when the check failed or with float64).
+// Both give the same values to float rounding, not bit for bit: a run
+// resumes bit-exactly only on the library it started with.
+enum class GemmBackend { kAuto, kBlas, kOneDnn };
+// What the oneDNN check found, one line for a log ("oneDNN sgemm in use: ...").
+std::string GemmCheckMessage();
+
 // Process-wide compute threads: at::set_num_threads(threads) for LibTorch's
-// intra-op pool and OpenBLAS forced to one thread (openblas_set_num_threads(1)
+// intra-op pool (oneDNN's sgemm follows the same OpenMP setting of the
+// calling thread) and OpenBLAS forced to one thread (openblas_set_num_threads(1)
 // when the BLAS in the process is OpenBLAS). Both at 2 threads on a 2-core
 // machine made one SAC update ~10x slower, hence explicit. Also (once per
 // process) keeps freed blocks up to 32 MiB in glibc's heap and the heap in the
@@ -78,6 +90,7 @@ struct SacOptions {
   double log_std_max = 2.0;
   std::uint64_t seed = 0;
   Precision precision = Precision::kFloat32;
+  GemmBackend gemm = GemmBackend::kAuto;
   int threads = 1;  // see SetComputeThreads
 
   // Throws core::InputError naming the bad field.
@@ -106,6 +119,7 @@ struct Td3Options {
   double target_noise_clip = 0.5;
   std::uint64_t seed = 0;
   Precision precision = Precision::kFloat32;
+  GemmBackend gemm = GemmBackend::kAuto;
   int threads = 1;
 
   void Validate() const;
@@ -177,6 +191,8 @@ class Learner {
   virtual int state_dim() const = 0;
   virtual int action_dim() const = 0;
   virtual int batch_size() const = 0;
+  // The GEMM library its networks use: "onednn" or "blas" (GemmBackend resolved).
+  virtual const char* gemm() const = 0;
   // Updates performed (successful or not) since construction, restored by LoadState.
   virtual std::int64_t update_count() const = 0;
 

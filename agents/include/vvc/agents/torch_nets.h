@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "vvc/agents/linear.h"
+
 namespace torch::serialize {
 class InputArchive;
 class OutputArchive;
@@ -20,10 +22,12 @@ namespace vvc::agents::nets {
 // Fully connected network: Linear-ReLU-...-Linear (ReLU after every hidden
 // layer, none after the output). Weights are [out, in] as in torch.nn.Linear,
 // initialised like it (uniform +-1/sqrt(in) for weights and biases) from the
-// given generator. Parameters require grad.
+// given generator. Parameters require grad. `gemm` picks the library of the
+// layers' matrix products (linear.h); Clone copies it.
 struct Mlp {
   std::vector<at::Tensor> weights;
   std::vector<at::Tensor> biases;
+  Gemm gemm = Gemm::kBlas;
 
   static Mlp Create(int in, const std::vector<int>& hidden, int out, at::ScalarType dtype,
                     at::Generator& gen);
@@ -60,6 +64,15 @@ struct SquashedSample {
 };
 SquashedSample SampleSquashed(const GaussianHead& head, const at::Tensor& eps);
 
+// SplitGaussian then SampleSquashed as one autograd node: the same values
+// (to float rounding) and gradients in actor_out, with the backward written
+// out (du = da (1 - a^2) + dlogp 2a; dmean = du; dlog_std = (du std eps -
+// dlogp) where the clamp is inactive), so the update's head costs two passes
+// over [batch, A] instead of ~20 small operations each way. actor_out:
+// [batch, 2A] float32 or float64; eps [batch, A] a constant.
+SquashedSample SampleSquashedFused(const at::Tensor& actor_out, const at::Tensor& eps, double log_std_min,
+                                   double log_std_max);
+
 // Critic input: [states, pre_actions] concatenated along columns.
 at::Tensor CriticInput(const at::Tensor& states, const at::Tensor& pre_actions);
 
@@ -76,6 +89,10 @@ at::Tensor SacActorLoss(const Mlp& actor, const Mlp& q1, const Mlp& q2, const at
 // Temperature loss (paper eq. entropy_adjust): mean(-alpha (log pi + target_entropy)),
 // alpha = exp(log_alpha), log pi treated as a constant.
 at::Tensor TemperatureLoss(const at::Tensor& log_alpha, const at::Tensor& log_prob, double target_entropy);
+
+// d TemperatureLoss / d log_alpha in closed form: -alpha (mean_log_prob +
+// target_entropy), alpha = exp(log_alpha); what the update steps with.
+double TemperatureGradient(double log_alpha, double mean_log_prob, double target_entropy);
 
 // TD3 actor loss: -mean(Q1(s, tanh(actor(s)))).
 at::Tensor Td3ActorLoss(const Mlp& actor, const Mlp& q1, const at::Tensor& states);
