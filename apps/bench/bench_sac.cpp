@@ -11,6 +11,7 @@
 // update does (activations, losses, Adam, autograd bookkeeping) is overhead
 // above it. --processes 2 runs two copies at once (a sweep's two trials).
 #include <ATen/ATen.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -92,7 +93,12 @@ double TimeGemms(int warmup, int reps, Fn&& run_all) {
 // --processes N: N copies of this bench at once (one per core, as a sweep's
 // trials run), each printing its own figures; returns their sac_update_ms.
 std::vector<double> RunCopies(int processes, const std::vector<std::string>& child_args) {
-  std::string command = "/proc/self/exe sac";
+  // This very executable (readlink: a shell would resolve /proc/self/exe to itself).
+  char self[4096];
+  const ssize_t len = readlink("/proc/self/exe", self, sizeof(self) - 1);
+  if (len <= 0) throw std::runtime_error("bench sac: cannot find its own executable");
+  self[len] = '\0';
+  std::string command = std::string("'") + self + "' sac";
   for (const std::string& a : child_args) command += " " + a;
   std::vector<FILE*> pipes;
   for (int i = 0; i < processes; ++i) {
@@ -208,32 +214,44 @@ void AddSacBench(CLI::App& app) {
       }
     };
 
-    // Updates and GEMM lists alternate, so all see the same machine (the
-    // other core may be busy); each median is over its own samples.
+    // Blocks of updates and of GEMM lists alternate, so all see the same
+    // machine (the other core may be busy); each median is over its own
+    // samples. A block is kBlock of a kind in a row, as a training step runs
+    // its updates_per_step (4) updates back to back: each kind then meets
+    // the caches its own previous work left, not the other kinds'.
+    constexpr int kBlock = 4;
     int k = 0, failures = 0;
     double critic_loss = 0.0;
     std::vector<double> update_samples, blas_samples, onednn_samples;
     using Clock = std::chrono::steady_clock;
-    for (int rep = 0; rep < a.warmup + a.updates; ++rep) {
-      agents::TransitionBatch<float> b;
-      b.size = a.batch;
-      b.states = s[k].data();
-      b.pre_actions = ap[k].data();
-      b.rewards = r[k].data();
-      const auto t0 = Clock::now();
-      const agents::UpdateStats st = sac->Update(b);
-      const auto t1 = Clock::now();
-      run_blas();
-      const auto t2 = Clock::now();
-      if (onednn) run_onednn();
-      const auto t3 = Clock::now();
-      failures += st.ok() ? 0 : 1;
-      critic_loss = st.critic_loss;
-      k = (k + 1) % kBatches;
-      if (rep < a.warmup) continue;
-      update_samples.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
-      blas_samples.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
-      onednn_samples.push_back(std::chrono::duration<double, std::milli>(t3 - t2).count());
+    auto ms_since = [](Clock::time_point t0) {
+      return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    };
+    for (int rep = 0; rep < a.warmup + a.updates; rep += kBlock) {
+      const bool timed = rep >= a.warmup;
+      for (int i = 0; i < kBlock; ++i) {
+        agents::TransitionBatch<float> b;
+        b.size = a.batch;
+        b.states = s[k].data();
+        b.pre_actions = ap[k].data();
+        b.rewards = r[k].data();
+        const auto t0 = Clock::now();
+        const agents::UpdateStats st = sac->Update(b);
+        if (timed) update_samples.push_back(ms_since(t0));
+        failures += st.ok() ? 0 : 1;
+        critic_loss = st.critic_loss;
+        k = (k + 1) % kBatches;
+      }
+      for (int i = 0; i < kBlock; ++i) {
+        const auto t0 = Clock::now();
+        run_blas();
+        if (timed) blas_samples.push_back(ms_since(t0));
+      }
+      for (int i = 0; onednn && i < kBlock; ++i) {
+        const auto t0 = Clock::now();
+        run_onednn();
+        if (timed) onednn_samples.push_back(ms_since(t0));
+      }
     }
     const double update_ms = MedianOf(update_samples);
     const double blas_ms = MedianOf(blas_samples);
