@@ -6,7 +6,9 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 bash scripts/build.sh
 if [ -x build/bin/trainer ] && [ -f configs/quickstart.yaml ]; then
-  build/bin/trainer --config configs/quickstart.yaml --out runs/quickstart
+  # The demonstration replaces its own previous run (trainer refuses that
+  # without --overwrite, to protect real runs).
+  build/bin/trainer --config configs/quickstart.yaml --out runs/quickstart --overwrite
 else
   build/bin/powerflow --builtin ieee33 --verbose
 fi

@@ -29,6 +29,7 @@ Uses Debian's python3-matplotlib and python3-yaml (hence /usr/bin/python3).
 
 import argparse
 import csv
+import fcntl
 import math
 import os
 import sys
@@ -55,6 +56,21 @@ DAY_METRICS = [  # (days.csv column, axis label, scale)
     ("test_violation_rate", "voltage violation rate (% of steps)", 100.0),
 ]
 
+
+
+def lock_held(run_dir):
+    """True while a trainer holds run_dir (flock on its .lock, core/dir_lock.h)."""
+    try:
+        fd = os.open(os.path.join(run_dir, ".lock"), os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        return False
+    except OSError:
+        return True
+    finally:
+        os.close(fd)
 
 class InputError(Exception):
     pass
@@ -102,6 +118,8 @@ class Run:
                 self.status = f.readline().strip() or "unknown"
         except OSError:
             self.status = "unknown"
+        if self.status == "running" and not lock_held(path):
+            self.status = "interrupted"  # killed or crashed: nobody holds the directory
         self.days = {}
         days_path = os.path.join(path, "days.csv")
         try:

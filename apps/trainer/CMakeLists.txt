@@ -2,7 +2,7 @@
 # principle 5); the configuration code is vvc_trainer_config (apps/CMakeLists.txt).
 
 file(GLOB VVC_SWEEP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sweep*.cpp)
-vvc_add_app(trainer SOURCES main.cpp run.cpp ${VVC_SWEEP_SOURCES}
+vvc_add_app(trainer SOURCES main.cpp run.cpp stop_signals.cpp ${VVC_SWEEP_SOURCES}
   DEPS vvc_trainer_config vvc::agents vvc::opf vvc::grid spdlog::spdlog CLI11::CLI11)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sweep.cpp)
   target_compile_definitions(trainer PRIVATE VVC_TRAINER_HAS_SWEEP=1)

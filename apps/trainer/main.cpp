@@ -1,16 +1,19 @@
 // trainer: runs one experiment from a YAML configuration, or a sweep of them.
 //
-//   trainer --config configs/<name>.yaml [--set key=value ...] [--out <dir>]
+//   trainer --config configs/<name>.yaml [--set key=value ...] [--out <dir>] [--overwrite]
 //   trainer --resume <run dir>
 //   trainer --sweep <spec.yaml> --jobs N --out <dir>
 //
 // Exit codes: 0 done, 1 the run failed (NaN in training, rollout error),
-// 2 bad input (configuration, files, command line).
+// 2 bad input (configuration, files, command line, a directory in use or
+// already holding a run), 128 + signal after a graceful stop on SIGINT (130)
+// or SIGTERM (143): checkpoint written, status.txt "interrupted".
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
 
 #include "run.h"
+#include "stop_signals.h"
 #include "vvc/core/error.h"
 #ifdef VVC_TRAINER_HAS_SWEEP
 #include "sweep.h"
@@ -28,12 +31,14 @@ int main(int argc, char** argv) {
   int jobs = 1;
   bool quiet = false;
   bool dry_run = false;
+  bool overwrite = false;
   app.add_option("--config", config_path, "YAML configuration (see configs/README.md)");
   app.add_option("--set", overrides, "override a key, e.g. --set agent.batch_size=64 (repeatable)");
   app.add_option("--out", out_dir, "run directory (default runs/<run.name>)");
   app.add_option("--resume", resume_dir, "continue a run from its last checkpoint");
   app.add_option("--sweep", sweep_path, "run a sweep spec (see docs/SWEEPS.md)");
   app.add_option("--jobs", jobs, "trials run at once by a sweep")->check(CLI::Range(1, 1024));
+  app.add_flag("--overwrite", overwrite, "replace the run already in --out (default: refuse, exit 2)");
   app.add_flag("--quiet,-q", quiet, "no progress output");
   app.add_flag("--dry-run", dry_run, "with --sweep: list the trials and what would run, run nothing");
   try {
@@ -57,9 +62,17 @@ int main(int argc, char** argv) {
       return kExitBadInput;
 #endif
     }
+    // SIGINT/SIGTERM from here on: the run finishes its step, checkpoints and
+    // exits with 128 + signal (a signal during set-up stops it after step 1).
+    const vvc::apps::StopSignals signals;
     vvc::apps::RunRequest request;
     request.quiet = quiet;
+    request.overwrite = overwrite;
     if (!resume_dir.empty()) {
+      if (overwrite) {
+        std::cerr << "error: --overwrite replaces a run; --resume continues one: give one of them\n";
+        return kExitBadInput;
+      }
       if (!config_path.empty()) {
         std::cerr << "error: --resume takes the run's own config.yaml; do not combine it with --config\n";
         return kExitBadInput;
@@ -90,6 +103,11 @@ int main(int argc, char** argv) {
     if (outcome == vvc::apps::RunOutcome::kDone) {
       std::printf("run finished: %s\n", request.out_dir.c_str());
       return 0;
+    }
+    if (outcome == vvc::apps::RunOutcome::kInterrupted) {
+      std::fprintf(stderr, "interrupted: checkpoint written; continue with: trainer --resume %s\n",
+                   request.out_dir.c_str());
+      return 128 + vvc::apps::StopSignal();
     }
     return kExitFailed;
   } catch (const vvc::core::InputError& e) {

@@ -8,19 +8,23 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "binary_io.h"
 #include "progress.h"
+#include "stop_signals.h"
 #include "vvc/agents/action_map.h"
 #include "vvc/agents/learner.h"
 #include "vvc/core/append_file.h"
 #include "vvc/core/atomic_file.h"
+#include "vvc/core/dir_lock.h"
 #include "vvc/core/error.h"
 #include "vvc/core/replay_buffer.h"
 #include "vvc/core/rng.h"
@@ -382,11 +386,14 @@ class Run {
     }
   }
   std::string Path(const std::string& name) const { return dir_ + "/" + name; }
+  void TakeDirectory();
 
   RunRequest request_;
   TrainerConfig c_;
   std::string dir_;
   std::shared_ptr<spdlog::logger> log_;
+  std::optional<core::DirectoryLock> lock_;  // held from before the first write to the end
+  std::string stale_status_;                 // resume: a "running" left by a process that died
 
   grid::Network network_;
   std::shared_ptr<const grid::Scenario> scenario_;
@@ -406,6 +413,46 @@ class Run {
   std::chrono::steady_clock::time_point started_;
   grid::Scenario pending_scenario_;  // built by Prepare, moved into scenario_ by Setup
 };
+
+const char* const kRunFiles[] = {"config.yaml", "log.txt",        "metrics.csv", "days.csv", "summary.yaml",
+                                 "status.txt",  "checkpoint.bin", "policy.pt",   nullptr};
+
+// Holds the directory, then makes sure a new run replaces nothing unasked.
+// Both checks come before the first write: a refused run changes nothing.
+void Run::TakeDirectory() {
+  lock_ = core::DirectoryLock::Acquire(dir_, "run directory");
+  // Temporary files of atomic writes cut short by a kill (core::WriteFileAtomically's
+  // "<file>.tmp.<pid>"): with the lock held, no live process owns them.
+  for (const char* const* f = kRunFiles; *f; ++f) {
+    const std::string prefix = std::string(*f) + ".tmp.";
+    for (const auto& entry : fs::directory_iterator(dir_)) {
+      if (entry.path().filename().string().rfind(prefix, 0) == 0) fs::remove(entry.path());
+    }
+  }
+  if (request_.resume) {
+    const std::string status = [&] {
+      std::ifstream in(Path("status.txt"));
+      std::string line;
+      std::getline(in, line);
+      return line;
+    }();
+    if (status == "running") stale_status_ = status;  // we hold the lock, so nobody else runs it
+    return;
+  }
+  std::vector<std::string> present;
+  for (const char* const* f = kRunFiles; *f; ++f) {
+    if (fs::exists(Path(*f))) present.push_back(*f);
+  }
+  if (present.empty()) return;
+  if (!request_.overwrite) {
+    std::ifstream in(Path("status.txt"));
+    std::string status;
+    std::getline(in, status);
+    throw InputError(dir_ + " already holds a run" + (status.empty() ? "" : " (status: " + status + ")") +
+                     "; continue it with --resume " + dir_ + ", or replace it with --overwrite");
+  }
+  for (const std::string& f : present) fs::remove(Path(f));
+}
 
 // Everything that can reject the user's input, before anything is written.
 void Run::Prepare() {
@@ -678,12 +725,21 @@ RunOutcome Run::Execute() {
   }
   if (::access(dir_.c_str(), W_OK) != 0)
     throw core::IoError("the run directory " + dir_ + " is not writable");
+  TakeDirectory();
   started_ = std::chrono::steady_clock::now();
   auto sink = std::make_shared<spdlog::sinks::basic_file_sink_mt>(Path("log.txt"), /*truncate=*/false);
   log_ = std::make_shared<spdlog::logger>("run", sink);
   log_->set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
   log_->flush_on(spdlog::level::info);
   log_->info("{} {} (config {})", request_.resume ? "resuming" : "starting", dir_, c_.source);
+  if (!stale_status_.empty()) {
+    std::fprintf(stderr, "note: %s was interrupted (status.txt said '%s', no process held it); resuming\n",
+                 dir_.c_str(), stale_status_.c_str());
+    log_->warn(
+        "status.txt said '{}' but no process held the directory: the previous run was interrupted "
+        "(killed or crashed); continuing from its last checkpoint",
+        stale_status_);
+  }
 
   if (!request_.resume) {
     core::WriteFileAtomically(Path("config.yaml"), ToYaml(c_));
@@ -725,7 +781,8 @@ RunOutcome Run::Train() {
   std::string failure;
   std::int64_t last_checkpoint_day = static_cast<std::int64_t>(days_.size());
 
-  while (counters_.steps < total && failure.empty()) {
+  int stop_signal = 0;
+  while (counters_.steps < total && failure.empty() && stop_signal == 0) {
     policy_->set_steps_done(counters_.steps);
     const grid::RolloutResult rr = pool_->RunRound(std::chrono::minutes(10), &records);
     if (!rr.ok()) {
@@ -770,6 +827,7 @@ RunOutcome Run::Train() {
       if (last) std::snprintf(extra, sizeof(extra), "day %d test reward %.3f", last->day, last->test_reward);
       progress.Update(counters_.steps, extra);
     }
+    stop_signal = StopSignal();  // acted on between steps: the step in progress finishes
   }
   const double wall = counters_.wall_seconds +
                       std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
@@ -782,6 +840,17 @@ RunOutcome Run::Train() {
     std::fprintf(stderr, "\nerror: %s\n", failure.c_str());
     pool_->Close();
     return RunOutcome::kFailed;
+  }
+  if (stop_signal != 0 && counters_.steps < total) {
+    // Mid-day is fine: the checkpoint holds the day's accumulator.
+    WriteCheckpoint();
+    WriteSummary("interrupted", wall);
+    SetStatus("interrupted");
+    log_->warn("interrupted by signal {} at step {} (day {}): checkpoint written; continue with --resume {}",
+               stop_signal, counters_.steps, days_.size(), dir_);
+    if (!request_.quiet) progress.Finish("interrupted");
+    pool_->Close();
+    return RunOutcome::kInterrupted;
   }
   if (!request_.quiet) progress.Finish("");
   if (day_.steps > 0) EndDay();  // a partial last day (run.max_steps)

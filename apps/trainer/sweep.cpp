@@ -15,6 +15,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <thread>
 
 #include "config.h"
@@ -24,6 +25,7 @@
 #include "sweep_process.h"
 #include "sweep_spec.h"
 #include "vvc/core/atomic_file.h"
+#include "vvc/core/dir_lock.h"
 #include "vvc/core/error.h"
 #include "yaml_reader.h"
 
@@ -239,7 +241,9 @@ void SweepRunner::Start(int i) {
   const Trial& t = trials_[i];
   TrialState& s = states_[i];
   const fs::path dir = trials_dir_ / t.name;
-  if (!s.resume) fs::remove_all(dir);  // a stale start without checkpoint
+  // A stale start without checkpoint is cleared, unless a process holds the
+  // directory (the trial's trainer then refuses it, and the trial fails).
+  if (!s.resume && !core::DirectoryLock::Holder(dir.string())) fs::remove_all(dir);
   ProcessSpec p{exe_, TrialArgs(t, dir, s.resume), env_, (logs_dir_ / (t.name + ".txt")).string()};
   {
     std::ofstream log(p.log_path, std::ios::app);
@@ -269,9 +273,11 @@ void SweepRunner::Finish(const Running& run, int exit_code, bool interrupted) {
   s.wall_seconds = wall_seconds;
   s.resume = InspectRunDir(dir.string()) == RunDirState::kResumable;
   const std::string log = (logs_dir_ / (t.name + ".txt")).string();
-  if (interrupted) {
+  if (interrupted || status_line == "interrupted") {
+    // Stopped by the sweep, or by a signal sent to the trial itself: its
+    // checkpoint was written at the stop, and the next sweep resumes it.
     s.status = TrialStatus::kInterrupted;
-    s.message = "stopped by the sweep";
+    s.message = interrupted ? "stopped by the sweep" : "interrupted (" + ExitDescription(exit_code) + ")";
     std::cerr << Prefix() << "stopped " << t.name << std::endl;
   } else if (exit_code == 0 && status_line == "done") {
     s.status = TrialStatus::kDone;
@@ -390,9 +396,19 @@ int SweepRunner::Run() {
         s.message = "found done";
         s.wall_seconds = ReadSummaryWallSeconds(dir);
         break;
-      case RunDirState::kResumable:
+      case RunDirState::kResumable: {
         s.resume = true;
+        // "running" with nobody holding the directory: killed or crashed.
+        const std::string status = ReadStatusLine(dir);
+        if (status == "interrupted") {
+          s.status = TrialStatus::kInterrupted;
+          s.message = "interrupted; resumes from its checkpoint";
+        } else if (status == "running" && !core::DirectoryLock::Holder(dir)) {
+          s.status = TrialStatus::kInterrupted;
+          s.message = "interrupted (status said running, no process held it); resumes from its checkpoint";
+        }
         break;
+      }
       case RunDirState::kFresh:
         break;
     }
@@ -411,6 +427,13 @@ int SweepRunner::Run() {
               << " (under mpirun add --bind-to none, see docs/SWEEPS.md)" << std::endl;
   }
   StopSignals signals;
+  // One sweep at a time in a directory (rank 0 holds it for all ranks);
+  // each trial's trainer holds its own trial directory.
+  std::optional<core::DirectoryLock> lock;
+  if (cluster_.rank() == 0) {
+    fs::create_directories(out_);
+    lock = core::DirectoryLock::Acquire(out_.string(), "sweep directory");
+  }
   for (const auto& d : {trials_dir_, logs_dir_, warmup_dir_, cache_dir_}) fs::create_directories(d);
   if (cluster_.rank() == 0) {
     WriteIndex();

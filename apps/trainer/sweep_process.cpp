@@ -87,6 +87,7 @@ ChildProcess ChildProcess::Launch(const ProcessSpec& spec) {
     throw core::IoError("fork failed for " + spec.exe + ": " + std::strerror(err));
   }
   if (child.pid_ == 0) {
+    ::setpgid(0, 0);  // out of the terminal's foreground group: the driver forwards stops
     ::prctl(PR_SET_PDEATHSIG, SIGTERM);
     if (::getppid() != parent) ::_exit(126);  // the driver died before prctl
     const int null_fd = ::open("/dev/null", O_RDONLY);
@@ -121,12 +122,13 @@ bool ChildProcess::Poll(int* exit_code) {
 
 void ChildProcess::Signal(int signal) const {
   if (!ended_ && pid_ > 0) ::kill(pid_, signal);
+  if (signal == SIGTERM) terminated_ = true;
 }
 
 int ChildProcess::Stop(std::chrono::milliseconds grace) {
   int code = -1;
   if (Poll(&code)) return code;
-  Signal(SIGTERM);
+  if (!terminated_) Signal(SIGTERM);
   const auto deadline = std::chrono::steady_clock::now() + grace;
   while (!Poll(&code)) {
     if (std::chrono::steady_clock::now() > deadline) {

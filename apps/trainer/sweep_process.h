@@ -32,6 +32,9 @@ class ChildProcess {
   // Starts the process; throws core::IoError when the log cannot be opened or
   // fork fails. The child gets SIGTERM if the driver dies (PR_SET_PDEATHSIG);
   // if execve fails the child exits with 127 after writing why to the log.
+  // The child runs in a process group of its own, so a terminal's Ctrl-C
+  // reaches the driver only, which passes one SIGTERM on (a trainer takes a
+  // second stop signal as "exit at once").
   static ChildProcess Launch(const ProcessSpec& spec);
 
   // Non-blocking: true once the process has ended; *exit_code is its exit
@@ -39,7 +42,8 @@ class ChildProcess {
   bool Poll(int* exit_code);
   // Sends `signal` (no-op after the process ended).
   void Signal(int signal) const;
-  // SIGTERM, then SIGKILL after `grace`; returns the exit code.
+  // SIGTERM (once: not again if Signal(SIGTERM) was sent already), then
+  // SIGKILL after `grace`; returns the exit code.
   int Stop(std::chrono::milliseconds grace);
 
   pid_t pid() const { return pid_; }
@@ -48,6 +52,7 @@ class ChildProcess {
  private:
   pid_t pid_ = -1;
   bool ended_ = false;
+  mutable bool terminated_ = false;  // SIGTERM sent
   int exit_code_ = -1;
   std::chrono::steady_clock::time_point start_;
 };

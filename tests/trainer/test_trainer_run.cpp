@@ -14,6 +14,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -323,6 +324,194 @@ TEST(Trainer, DivergingPowerFlowAndFailedOpfAreCountedNotFatal) {
   EXPECT_EQ(DayColumn(dir, "pf_failures"), (std::vector<double>{0, 1}));
   fs::remove_all(dir);
   fs::remove(csv);
+}
+
+// ---------------------------------------------------------------------------
+// Run directories that cannot be lost: ownership, no silent overwrite,
+// graceful stops (docs/RUN_DIRECTORY.md).
+
+// Starts `trainer <args>` in the background (its output appended to `log`).
+pid_t StartTrainer(const std::string& args, const std::string& log) {
+  return vvc::test::Spawn({"/bin/sh", "-c", "exec " + kTrainer + args + " >>" + log + " 2>&1"}, "/dev/null");
+}
+
+// True once `pid` has ended (it stays waitable: WNOWAIT).
+bool Exited(pid_t pid) {
+  siginfo_t info{};
+  return ::waitid(P_PID, static_cast<id_t>(pid), &info, WEXITED | WNOHANG | WNOWAIT) == 0 &&
+         info.si_pid == pid;
+}
+
+// Lines of metrics.csv so far (header included), 0 when there is none yet.
+long MetricsLines(const std::string& run_dir) {
+  const std::string text = ReadAll(run_dir + "/metrics.csv");
+  return std::count(text.begin(), text.end(), '\n');
+}
+
+// Waits (up to three minutes) until `done` holds; a condition, not a timing check.
+template <typename F>
+bool WaitUntil(F done) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(3);
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return true;
+}
+
+TEST(RunDirectory, ASecondProcessIsRefusedAndChangesNothing) {
+  const std::string dir = TempDir("owned"), log = dir + "_first.log";
+  const std::string args = SmallArgs(100, "sac") + " --out " + dir;  // runs until stopped below
+  const pid_t first = StartTrainer(args, log);
+  ASSERT_TRUE(WaitUntil([&] { return MetricsLines(dir) > 50; }));
+  for (const std::string& second : {args, " --resume " + dir + " -q", args + " --overwrite"}) {
+    const std::string log_before = ReadAll(dir + "/log.txt");
+    const CommandRun r = RunCommand(kTrainer + second);
+    EXPECT_EQ(r.exit_code, 2) << second << "\n" << r.output;
+    EXPECT_NE(r.output.find("run directory " + dir + " is in use by process " + std::to_string(first)),
+              std::string::npos)
+        << r.output;
+    // Nothing of the second process reached the directory (the first one
+    // keeps appending its own lines).
+    const std::string log_after = ReadAll(dir + "/log.txt");
+    EXPECT_EQ(log_after.compare(0, log_before.size(), log_before), 0);
+    EXPECT_EQ(log_after.find("starting", log_before.size()), std::string::npos);
+  }
+  ::kill(first, SIGTERM);
+  EXPECT_EQ(vvc::test::WaitExit(first), 128 + SIGTERM) << ReadAll(log);
+  EXPECT_EQ(ReadAll(dir + "/status.txt"), "interrupted\n");
+  fs::remove_all(dir);
+  fs::remove(log);
+}
+
+TEST(RunDirectory, ANewRunIntoAFinishedOneNeedsOverwrite) {
+  const std::string dir = TempDir("finished");
+  ASSERT_EQ(RunCommand(kTrainer + SmallArgs(1, "wmbo") + " --out " + dir).exit_code, 0);
+  const std::string metrics = ReadAll(dir + "/metrics.csv");
+  const CommandRun refused = RunCommand(kTrainer + SmallArgs(1, "sac") + " --out " + dir);
+  EXPECT_EQ(refused.exit_code, 2) << refused.output;
+  for (const std::string& words :
+       {dir + " already holds a run (status: done)", "--resume " + dir, std::string("--overwrite")})
+    EXPECT_NE(refused.output.find(words), std::string::npos) << refused.output;
+  EXPECT_EQ(ReadAll(dir + "/metrics.csv"), metrics);
+  const CommandRun replaced = RunCommand(kTrainer + SmallArgs(1, "sac") + " --overwrite --out " + dir);
+  ASSERT_EQ(replaced.exit_code, 0) << replaced.output;
+  EXPECT_NE(ReadAll(dir + "/config.yaml").find("name: sac"), std::string::npos);
+  EXPECT_NE(ReadAll(dir + "/metrics.csv"), metrics);
+  EXPECT_EQ(ReadAll(dir + "/log.txt").find("wmbo"), std::string::npos) << "the old run's log was kept";
+  // An empty directory takes a new run; --overwrite and --resume exclude each other.
+  const std::string empty = TempDir("empty");
+  fs::create_directories(empty);
+  EXPECT_EQ(RunCommand(kTrainer + SmallArgs(1, "wmbo") + " --out " + empty).exit_code, 0);
+  EXPECT_EQ(RunCommand(kTrainer + " --resume " + dir + " --overwrite").exit_code, 2);
+  fs::remove_all(dir);
+  fs::remove_all(empty);
+}
+
+TEST(RunDirectory, SigtermAndSigintCheckpointAndResumeBitForBit) {
+  const std::string reference = TempDir("sig_ref");
+  const std::string args = SmallArgs(4, "sac");  // checkpoints every 10 days: none before the signal
+  ASSERT_EQ(RunCommand(kTrainer + args + " --out " + reference).exit_code, 0);
+  for (int signal : {SIGTERM, SIGINT}) {
+    const std::string dir = TempDir("sig" + std::to_string(signal)), log = dir + ".log";
+    const pid_t trainer = StartTrainer(args + " --out " + dir, log);
+    ASSERT_TRUE(WaitUntil([&] { return MetricsLines(dir) > 150; }));  // mid-day 2, learning
+    ::kill(trainer, signal);
+    const auto sent = std::chrono::steady_clock::now();
+    EXPECT_EQ(vvc::test::WaitExit(trainer), 128 + signal) << ReadAll(log);
+    EXPECT_LT(std::chrono::steady_clock::now() - sent,
+              std::chrono::seconds(20));  // a loose bound, not a timing test
+    EXPECT_EQ(ReadAll(dir + "/status.txt"), "interrupted\n");
+    EXPECT_TRUE(fs::exists(dir + "/checkpoint.bin"));
+    EXPECT_NE(ReadAll(log).find("trainer --resume " + dir), std::string::npos) << ReadAll(log);
+    EXPECT_NE(ReadAll(dir + "/summary.yaml").find("status: interrupted"), std::string::npos);
+    const CommandRun resumed = RunCommand(kTrainer + " --resume " + dir + " -q");
+    ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+    EXPECT_EQ(MetricsWithoutTiming(dir), MetricsWithoutTiming(reference)) << "signal " << signal;
+    EXPECT_EQ(ReadAll(dir + "/days.csv"), ReadAll(reference + "/days.csv"));
+    fs::remove_all(dir);
+    fs::remove(log);
+  }
+  fs::remove_all(reference);
+}
+
+// The chaos test: one run killed again and again at random moments (SIGKILL
+// and SIGTERM mixed, some of them while a checkpoint is being written), each
+// time resumed, ends with the metrics of a run never interrupted.
+TEST(RunDirectory, ChaosKillsAndResumesLoseNothing) {
+  const std::string reference = TempDir("chaos_ref"), dir = TempDir("chaos"), log = dir + ".log";
+  const std::string args = SmallArgs(12, "sac") + " --set run.checkpoint_every_days=1";
+  ASSERT_EQ(RunCommand(kTrainer + args + " --out " + reference).exit_code, 0);
+  std::mt19937 rng(2026);
+  int kills = 0, terms = 0, during_checkpoint = 0, stale_reported = 0, rounds = 0;
+  bool done = false;
+  while (!done && rounds < 60) {
+    ++rounds;
+    const bool fresh = !fs::exists(dir + "/checkpoint.bin");
+    const pid_t trainer =
+        StartTrainer(fresh ? args + " --overwrite --out " + dir : " --resume " + dir + " -q", log);
+    const int mode =
+        static_cast<int>(rng() % 3);  // 0: at a random time, 1: during a checkpoint write, 2: SIGTERM
+    bool exited = false;              // by itself, before a signal was sent
+    if (mode == 1) {
+      // Kill as soon as a temporary checkpoint file shows up.
+      ASSERT_TRUE(WaitUntil([&] {
+        if (Exited(trainer)) {
+          exited = true;
+          return true;
+        }
+        std::error_code ec;
+        for (const auto& e : fs::directory_iterator(dir, ec))
+          if (e.path().string().find("checkpoint.bin.tmp.") != std::string::npos) return true;
+        return false;
+      }));
+      if (!exited) {
+        ::kill(trainer, SIGKILL);
+        ++during_checkpoint;
+      }
+    } else {
+      // SIGKILL at any moment, start-up included; SIGTERM once the run steps
+      // (before its handler exists a SIGTERM simply kills, like a SIGKILL).
+      if (mode == 2) {
+        const long lines = MetricsLines(dir);
+        ASSERT_TRUE(WaitUntil([&] { return MetricsLines(dir) > lines + 1 || Exited(trainer); }));
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(rng() % 900));
+      ::kill(trainer, mode == 2 ? SIGTERM : SIGKILL);
+    }
+    {
+      const int code = vvc::test::WaitExit(trainer);
+      done = code == 0;  // it may have finished just before the signal
+      EXPECT_TRUE(!exited || done) << "exited by itself with " << code << "\n" << ReadAll(log);
+      if (!done) {
+        EXPECT_TRUE(code == 128 + SIGKILL || code == 128 + SIGTERM) << code << "\n" << ReadAll(log);
+        (mode == 2 ? terms : kills) += 1;
+        if (mode == 2 && code == 128 + SIGTERM) {
+          EXPECT_EQ(ReadAll(dir + "/status.txt"), "interrupted\n");
+        }
+        if (code == 128 + SIGKILL && ReadAll(dir + "/status.txt") == "running\n") ++stale_reported;
+      }
+    }
+  }
+  ASSERT_TRUE(done) << "the run did not finish in " << rounds << " rounds";
+  std::printf("chaos: %d rounds, %d SIGKILL (%d during a checkpoint write), %d SIGTERM\n", rounds, kills,
+              during_checkpoint, terms);
+  EXPECT_GE(kills + terms, 8);
+  EXPECT_GE(during_checkpoint, 1);
+  EXPECT_GE(terms, 1);
+  EXPECT_EQ(MetricsWithoutTiming(dir), MetricsWithoutTiming(reference));
+  EXPECT_EQ(ReadAll(dir + "/days.csv"), ReadAll(reference + "/days.csv"));
+  EXPECT_EQ(ReadAll(dir + "/status.txt"), "done\n");
+  for (const auto& e :
+       fs::directory_iterator(dir)) {  // killed writers' temporary files are cleared on resume
+    EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << "left-over " << e.path();
+  }
+  if (stale_reported > 0) {  // a SIGKILL left "running": the resume said it was interrupted
+    EXPECT_NE(ReadAll(log).find("was interrupted"), std::string::npos);
+  }
+  fs::remove_all(reference);
+  fs::remove_all(dir);
+  fs::remove(log);
 }
 
 }  // namespace
