@@ -2,8 +2,11 @@
 // on synthetic run directories: the figures are valid PNG files and every
 // number of summary.md matches final-window means computed here from the
 // same synthetic days.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/file.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdint>
@@ -228,6 +231,26 @@ TEST_F(ReportTest, FiguresArePngs) {
        {"comparison_ieee33.png", "lambda_ieee33.png", "lambda_days_ieee33.png", "error_ieee33.png"}) {
     ExpectPng(dir_ / ("out/" + std::string(f)), 1000, 400);
   }
+}
+
+// status.txt "running" with nobody holding the run's lock (.lock, see
+// core/dir_lock.h) is a run that was killed: the report says interrupted.
+TEST_F(ReportTest, StaleRunningStatusIsReportedInterrupted) {
+  WriteText(dir_ / "runs/sac-seed0/status.txt", "running\n");
+  WriteText(dir_ / "runs/sac-seed1/status.txt", "running\n");
+  const std::string held = dir_ / "runs/sac-seed1/.lock";
+  WriteText(held, "1\n");
+  const int fd = ::open(held.c_str(), O_RDWR);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);  // as a live trainer holds it
+  ASSERT_EQ(Report(), 0) << ReadText(dir_ / "report.log");
+  ::close(fd);
+  const std::string md = ReadText(dir_ / "out/summary.md");
+  const auto stale = Row(md, "### Runs", "sac-seed0"), live = Row(md, "### Runs", "sac-seed1");
+  ASSERT_GE(stale.size(), 5u);
+  ASSERT_GE(live.size(), 5u);
+  EXPECT_EQ(stale[4], "interrupted");
+  EXPECT_EQ(live[4], "running");
 }
 
 TEST_F(ReportTest, SummaryNumbersMatchTheFinalWindowMeans) {

@@ -277,6 +277,27 @@ TEST_F(SweepRunTest, SigtermStopsRunningTrialsAndMarksThemInterrupted) {
   EXPECT_EQ(index.at("seed2").at("status"), "pending");
 }
 
+TEST_F(SweepRunTest, ASecondSweepIntoTheSameDirectoryIsRefused) {
+  WriteText(dir_ / "spec.yaml", "base: base.yaml\nset: {fake.sleep: 120}\nseed: [0, 1, 2]\n");
+  const pid_t first =
+      SpawnDriver({VVC_SWEEP_DRIVER, dir_ / "spec.yaml", "2", out_, VVC_FAKE_TRAINER}, dir_ / "first.log");
+  KillOnExit guard{first};
+  ASSERT_TRUE(WaitFor([&] { return Starts(ReadInvocations(log_), false).size() == 2; }));
+  const std::string index = ReadText(out_ + "/index.csv");
+  const pid_t second =
+      SpawnDriver({VVC_SWEEP_DRIVER, dir_ / "spec.yaml", "2", out_, VVC_FAKE_TRAINER}, dir_ / "second.log");
+  KillOnExit guard2{second};
+  EXPECT_EQ(WaitExit(second), 2);
+  const std::string said = ReadText(dir_ / "second.log");
+  EXPECT_NE(said.find("sweep directory " + out_ + " is in use by process " + std::to_string(first)),
+            std::string::npos)
+      << said;
+  EXPECT_EQ(Starts(ReadInvocations(log_), false).size(), 2u) << "the second sweep started trials";
+  EXPECT_EQ(ReadText(out_ + "/index.csv"), index);
+  ::kill(first, SIGTERM);
+  EXPECT_EQ(WaitExit(first), 128 + SIGTERM);
+}
+
 TEST_F(SweepRunTest, OpenMpiTwoRanksShareTheTrials) {
   WriteText(dir_ / "spec.yaml",
             "base: base.yaml\nset: {fake.sleep: 0.2}\nlambda: [0.0, 0.5, 1.0]\nseed: [0, 1]\n");
