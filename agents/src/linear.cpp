@@ -15,29 +15,29 @@ namespace vvc::agents::nets {
 
 const char* ToString(Gemm gemm) { return gemm == Gemm::kOneDnn ? "onednn" : "blas"; }
 
-void OneDnnGemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const float* a, const float* b,
-                float* c) {
-  // Row-major leading dimensions: op(A) is [m, k], stored [m, k] or [k, m].
+namespace {
+
+// C = op(A) op(B) + beta C for row-major matrices (beta 0 or 1): op(A) is
+// [m, k], stored [m, k] or, transposed, [k, m]; the leading dimensions follow.
+void Sgemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const float* a, const float* b,
+           float beta, float* c) {
   const dnnl_status_t status =
       dnnl_sgemm(trans_a ? 'T' : 'N', trans_b ? 'T' : 'N', m, n, k, /*alpha=*/1.0f, a,
-                 /*lda=*/trans_a ? m : k, b, /*ldb=*/trans_b ? k : n,
-                 /*beta=*/0.0f, c, /*ldc=*/n);
+                 /*lda=*/trans_a ? m : k, b, /*ldb=*/trans_b ? k : n, beta, c,
+                 /*ldc=*/n);
   if (status != dnnl_success) {
     throw core::InputError("dnnl_sgemm failed with status " + std::to_string(static_cast<int>(status)));
   }
+}
+
+}  // namespace
+
+void OneDnnGemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const float* a, const float* b,
+                float* c) {
+  Sgemm(trans_a, trans_b, m, n, k, a, b, /*beta=*/0.0f, c);
 }
 
 namespace {
-
-// C (+)= op(A) op(B) with beta 0 or 1; see OneDnnGemm.
-void Sgemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const float* a, const float* b,
-           float beta, float* c) {
-  const dnnl_status_t status = dnnl_sgemm(trans_a ? 'T' : 'N', trans_b ? 'T' : 'N', m, n, k, 1.0f, a,
-                                          trans_a ? m : k, b, trans_b ? k : n, beta, c, n);
-  if (status != dnnl_success) {
-    throw core::InputError("dnnl_sgemm failed with status " + std::to_string(static_cast<int>(status)));
-  }
-}
 
 void CheckFloat32(const at::Tensor& t, const char* what) {
   if (t.scalar_type() != at::kFloat) {

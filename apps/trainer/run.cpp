@@ -414,6 +414,8 @@ class Run {
   grid::Scenario pending_scenario_;  // built by Prepare, moved into scenario_ by Setup
 };
 
+// The files of a run directory (docs/RUN_DIRECTORY.md) besides the lock:
+// what --overwrite removes, and what makes a directory "hold a run".
 const char* const kRunFiles[] = {"config.yaml", "log.txt",        "metrics.csv", "days.csv", "summary.yaml",
                                  "status.txt",  "checkpoint.bin", "policy.pt",   nullptr};
 
@@ -448,6 +450,7 @@ void Run::TakeDirectory() {
     std::ifstream in(Path("status.txt"));
     std::string status;
     std::getline(in, status);
+    if (status == "running") status += ", but no process holds it: it was interrupted";
     throw InputError(dir_ + " already holds a run" + (status.empty() ? "" : " (status: " + status + ")") +
                      "; continue it with --resume " + dir_ + ", or replace it with --overwrite");
   }

@@ -25,10 +25,6 @@ struct RunRequest {
   bool quiet = false;      // no progress output
 };
 
-// The files of a run directory (docs/RUN_DIRECTORY.md) besides the lock:
-// what --overwrite removes, and what makes a directory "hold a run".
-extern const char* const kRunFiles[];
-
 // Runs to the end (or to a failure or a stop signal). The run directory is
 // held (core::DirectoryLock) for the whole run. Bad input throws
 // core::InputError before anything is written: a directory in use by another
