@@ -96,6 +96,13 @@ void Td3Options::Validate() const {
   }
 }
 
+GemmBackend ParseGemmBackend(const std::string& name) {
+  if (name == "auto") return GemmBackend::kAuto;
+  if (name == "blas") return GemmBackend::kBlas;
+  if (name == "onednn") return GemmBackend::kOneDnn;
+  throw InputError("gemm must be auto, blas or onednn, got '" + name + "'");
+}
+
 const char* ToString(UpdateStatus status) {
   switch (status) {
     case UpdateStatus::kOk:

@@ -75,21 +75,6 @@ double MedianOf(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-// Median milliseconds of `reps` runs of the GEMM list through one library
-// (the first `warmup` runs untimed).
-template <typename Fn>
-double TimeGemms(int warmup, int reps, Fn&& run_all) {
-  using Clock = std::chrono::steady_clock;
-  std::vector<double> samples;
-  for (int rep = 0; rep < warmup + reps; ++rep) {
-    const auto t0 = Clock::now();
-    run_all();
-    const auto t1 = Clock::now();
-    if (rep >= warmup) samples.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
-  }
-  return MedianOf(samples);
-}
-
 // --processes N: N copies of this bench at once (one per core, as a sweep's
 // trials run), each printing its own figures; returns their sac_update_ms.
 std::vector<double> RunCopies(int processes, const std::vector<std::string>& child_args) {
@@ -168,9 +153,7 @@ void AddSacBench(CLI::App& app) {
     options.batch_size = a.batch;
     options.threads = a.threads;
     options.seed = 1;
-    options.gemm = a.gemm == "blas"     ? agents::GemmBackend::kBlas
-                   : a.gemm == "onednn" ? agents::GemmBackend::kOneDnn
-                                        : agents::GemmBackend::kAuto;
+    options.gemm = agents::ParseGemmBackend(a.gemm);
     std::unique_ptr<agents::Learner> sac = agents::MakeSac(options);
 
     // Pre-drawn batches in rotation (drawing is not timed).

@@ -57,7 +57,6 @@ DAY_METRICS = [  # (days.csv column, axis label, scale)
 ]
 
 
-
 def lock_held(run_dir):
     """True while a trainer holds run_dir (flock on its .lock, core/dir_lock.h)."""
     try:
@@ -71,6 +70,7 @@ def lock_held(run_dir):
         return True
     finally:
         os.close(fd)
+
 
 class InputError(Exception):
     pass

@@ -20,6 +20,7 @@
 #include "binary_io.h"
 #include "progress.h"
 #include "stop_signals.h"
+#include "sweep_index.h"
 #include "vvc/agents/action_map.h"
 #include "vvc/agents/learner.h"
 #include "vvc/core/append_file.h"
@@ -169,9 +170,7 @@ Options CommonLearnerOptions(const TrainerConfig& c, int state_dim, int action_d
   o.tau = g.tau;
   o.seed = c.run.seed;
   o.threads = g.threads;
-  o.gemm = g.gemm == "blas"     ? agents::GemmBackend::kBlas
-           : g.gemm == "onednn" ? agents::GemmBackend::kOneDnn
-                                : agents::GemmBackend::kAuto;
+  o.gemm = agents::ParseGemmBackend(g.gemm);
   return o;
 }
 
@@ -425,19 +424,16 @@ void Run::TakeDirectory() {
   lock_ = core::DirectoryLock::Acquire(dir_, "run directory");
   // Temporary files of atomic writes cut short by a kill (core::WriteFileAtomically's
   // "<file>.tmp.<pid>"): with the lock held, no live process owns them.
-  for (const char* const* f = kRunFiles; *f; ++f) {
-    const std::string prefix = std::string(*f) + ".tmp.";
-    for (const auto& entry : fs::directory_iterator(dir_)) {
-      if (entry.path().filename().string().rfind(prefix, 0) == 0) fs::remove(entry.path());
+  for (const auto& entry : fs::directory_iterator(dir_)) {
+    const std::string name = entry.path().filename().string();
+    const size_t tmp = name.find(".tmp.");
+    if (tmp == std::string::npos) continue;
+    for (const char* const* f = kRunFiles; *f; ++f) {
+      if (name.compare(0, tmp, *f) == 0) fs::remove(entry.path());
     }
   }
+  const std::string status = ReadStatusLine(dir_);
   if (request_.resume) {
-    const std::string status = [&] {
-      std::ifstream in(Path("status.txt"));
-      std::string line;
-      std::getline(in, line);
-      return line;
-    }();
     if (status == "running") stale_status_ = status;  // we hold the lock, so nobody else runs it
     return;
   }
@@ -447,11 +443,9 @@ void Run::TakeDirectory() {
   }
   if (present.empty()) return;
   if (!request_.overwrite) {
-    std::ifstream in(Path("status.txt"));
-    std::string status;
-    std::getline(in, status);
-    if (status == "running") status += ", but no process holds it: it was interrupted";
-    throw InputError(dir_ + " already holds a run" + (status.empty() ? "" : " (status: " + status + ")") +
+    const std::string said =
+        status == "running" ? status + ", but no process holds it: it was interrupted" : status;
+    throw InputError(dir_ + " already holds a run" + (said.empty() ? "" : " (status: " + said + ")") +
                      "; continue it with --resume " + dir_ + ", or replace it with --overwrite");
   }
   for (const std::string& f : present) fs::remove(Path(f));

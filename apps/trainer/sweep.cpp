@@ -40,17 +40,20 @@ using Clock = std::chrono::steady_clock;
 volatile std::sig_atomic_t g_stop_signal = 0;
 extern "C" void OnStopSignal(int signal) { g_stop_signal = signal; }
 
-// Installs the stop handlers for the lifetime of the object.
-class StopSignals {
+// Installs the driver's stop handlers for the lifetime of the object. The
+// driver runs no compute threads, so a plain handler on any thread is safe
+// here (the trainer's, stop_signals.h, must keep signals off its compute
+// threads); a second signal does not skip the trials' graceful stop.
+class SweepStopSignals {
  public:
-  StopSignals() {
+  SweepStopSignals() {
     g_stop_signal = 0;
     struct sigaction action {};
     action.sa_handler = OnStopSignal;
     sigemptyset(&action.sa_mask);
     for (int i = 0; i < 3; ++i) sigaction(kSignals[i], &action, &old_[i]);
   }
-  ~StopSignals() {
+  ~SweepStopSignals() {
     for (int i = 0; i < 3; ++i) sigaction(kSignals[i], &old_[i], nullptr);
   }
 
@@ -426,7 +429,7 @@ int SweepRunner::Run() {
               << " core(s) only, fewer than --jobs " << args_.jobs
               << " (under mpirun add --bind-to none, see docs/SWEEPS.md)" << std::endl;
   }
-  StopSignals signals;
+  SweepStopSignals signals;
   // One sweep at a time in a directory (rank 0 holds it for all ranks);
   // each trial's trainer holds its own trial directory.
   std::optional<core::DirectoryLock> lock;

@@ -42,6 +42,8 @@ enum class Precision { kFloat32, kFloat64 };
 // Both give the same values to float rounding, not bit for bit: a run
 // resumes bit-exactly only on the library it started with.
 enum class GemmBackend { kAuto, kBlas, kOneDnn };
+// "auto", "blas", "onednn" (the configuration's spelling); InputError otherwise.
+GemmBackend ParseGemmBackend(const std::string& name);
 // What the oneDNN check found, one line for a log ("oneDNN sgemm in use: ...").
 std::string GemmCheckMessage();
 
