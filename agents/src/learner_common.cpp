@@ -130,9 +130,10 @@ at::Tensor ActWith(const nets::Mlp& actor, const ActorPolicy::Config& config, in
   const at::Tensor out = actor.Forward(s);
   const auto topt = at::TensorOptions().dtype(out.scalar_type());
   if (config.head == ActorPolicy::Head::kSquashedGaussian) {
-    const nets::GaussianHead head = nets::SplitGaussian(out, config.log_std_min, config.log_std_max);
-    if (deterministic) return at::tanh(head.mean);
-    return nets::SampleSquashed(head, at::randn({s.size(0), action_dim}, gen, topt)).action;
+    if (deterministic) return at::tanh(nets::SplitGaussian(out, config.log_std_min, config.log_std_max).mean);
+    return nets::SampleSquashedFused(out, at::randn({s.size(0), action_dim}, gen, topt), config.log_std_min,
+                                     config.log_std_max)
+        .action;
   }
   at::Tensor a = at::tanh(out);
   if (!deterministic && config.exploration_noise > 0.0) {

@@ -158,9 +158,9 @@ class Sac final : public Learner {
       y = b.rewards;
     } else {
       at::NoGradGuard no_grad;
-      const nets::GaussianHead head =
-          nets::SplitGaussian(actor_.Forward(b.next_states), o_.log_std_min, o_.log_std_max);
-      const nets::SquashedSample next = nets::SampleSquashed(head, at::randn({n, o_.action_dim}, gen_, topt));
+      const nets::SquashedSample next =
+          nets::SampleSquashedFused(actor_.Forward(b.next_states), at::randn({n, o_.action_dim}, gen_, topt),
+                                    o_.log_std_min, o_.log_std_max);
       const at::Tensor sa = nets::CriticInput(b.next_states, next.action);
       const at::Tensor q_targ = at::minimum(q1_targ_.Forward(sa), q2_targ_.Forward(sa));
       y = b.rewards + o_.gamma * (1.0 - b.dones) * (q_targ - alpha * next.log_prob.unsqueeze(1));

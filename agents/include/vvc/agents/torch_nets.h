@@ -57,7 +57,9 @@ struct GaussianHead {
 };
 GaussianHead SplitGaussian(const at::Tensor& actor_out, double log_std_min, double log_std_max);
 
-// Reparameterised sample a = tanh(mean + std * eps) and its log density.
+// Reparameterised sample a = tanh(mean + std * eps) and its log density,
+// composed of tensor operations: the reference the learners' fused head
+// (SampleSquashedFused, below) is tested against.
 struct SquashedSample {
   at::Tensor action;    // [batch, A]
   at::Tensor log_prob;  // [batch]
@@ -68,7 +70,9 @@ SquashedSample SampleSquashed(const GaussianHead& head, const at::Tensor& eps);
 // (to float rounding) and gradients in actor_out, with the backward written
 // out (du = da (1 - a^2) + dlogp 2a; dmean = du; dlog_std = (du std eps -
 // dlogp) where the clamp is inactive), so the update's head costs two passes
-// over [batch, A] instead of ~20 small operations each way. actor_out:
+// over [batch, A] instead of ~20 small operations each way. The learners'
+// one implementation of the head: the actor loss, acting and the gamma > 0
+// target all use it. actor_out:
 // [batch, 2A] float32 or float64; eps [batch, A] a constant.
 SquashedSample SampleSquashedFused(const at::Tensor& actor_out, const at::Tensor& eps, double log_std_min,
                                    double log_std_max);
