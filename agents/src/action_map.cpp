@@ -60,9 +60,9 @@ ActionMap::ActionMap(std::vector<double> a_min, std::vector<double> a_max, Actio
                            " components but a_max has " + std::to_string(a_max_.size()));
   }
   for (size_t i = 0; i < a_min_.size(); ++i) {
-    if (!std::isfinite(a_min_[i]) || !std::isfinite(a_max_[i]) || !(a_min_[i] < a_max_[i])) {
+    if (!std::isfinite(a_min_[i]) || !std::isfinite(a_max_[i]) || !(a_min_[i] <= a_max_[i])) {
       throw core::InputError("action map: component " + std::to_string(i) +
-                             " needs finite a_min < a_max, got [" + std::to_string(a_min_[i]) + ", " +
+                             " needs finite a_min <= a_max, got [" + std::to_string(a_min_[i]) + ", " +
                              std::to_string(a_max_[i]) + "]");
     }
   }
@@ -88,6 +88,14 @@ void ActionMap::Map(const double* pre_action, const double* reference, double* a
       a = a_m + MapToInterval(p, r.lo, r.hi);
     }
     action[i] = std::clamp(a, lo, hi);
+  }
+}
+
+void ActionMap::LinearPreAction(const double* action, double* pre_action) const {
+  for (int i = 0; i < dim(); ++i) {
+    const double lo = a_min_[i], hi = a_max_[i];
+    const double k = (hi - lo) / 2.0, b = (hi + lo) / 2.0;
+    pre_action[i] = k > 0.0 ? std::clamp((std::clamp(action[i], lo, hi) - b) / k, -1.0, 1.0) : 0.0;
   }
 }
 

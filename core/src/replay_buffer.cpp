@@ -3,6 +3,7 @@
 #include <string>
 #include <thread>
 
+#include "vvc/core/binary_record.h"
 #include "vvc/core/error.h"
 
 namespace vvc::core {
@@ -177,6 +178,35 @@ void ReplayBuffer::Import(const Snapshot& s) {
   copy(s.next_obs, next_obs_);
   copy(s.done, done_);
   std::atomic_thread_fence(std::memory_order_release);
+}
+
+std::string ReplayBuffer::SaveState() const {
+  const Snapshot snap = Export();
+  RecordWriter w;
+  w.I64(snap.capacity);
+  w.I32(snap.obs_dim);
+  w.I32(snap.action_dim);
+  w.U64(snap.next_ticket);
+  w.Vector(snap.sequence);
+  for (const std::vector<float>* v : {&snap.obs, &snap.action, &snap.reward, &snap.next_obs, &snap.done}) {
+    w.Vector(*v);
+  }
+  return w.Take();
+}
+
+void ReplayBuffer::LoadState(const std::string& bytes) {
+  RecordReader r(bytes, "replay buffer state");
+  Snapshot snap;
+  snap.capacity = r.I64();
+  snap.obs_dim = r.I32();
+  snap.action_dim = r.I32();
+  snap.next_ticket = r.U64();
+  snap.sequence = r.Vector<std::uint64_t>();
+  for (std::vector<float>* v : {&snap.obs, &snap.action, &snap.reward, &snap.next_obs, &snap.done}) {
+    *v = r.Vector<float>();
+  }
+  r.ExpectEnd();
+  Import(snap);
 }
 
 }  // namespace vvc::core

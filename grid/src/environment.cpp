@@ -4,7 +4,7 @@
 #include <cmath>
 #include <string>
 
-#include "state_io.h"
+#include "vvc/core/binary_record.h"
 #include "vvc/core/error.h"
 #include "vvc/grid/profiles.h"
 
@@ -59,49 +59,12 @@ std::shared_ptr<const QSensitivity> BuildQSensitivity(const Network& net, const 
   return out;
 }
 
-// The reference table resolved for fast lookup: fallbacks filled in, clipped.
-struct ResolvedReference {
-  int num_devices = 0;
-  std::vector<double> q_mvar;
-  std::vector<std::uint8_t> fallback;
-  int fallback_steps = 0;
-};
-
 }  // namespace
 
-ActionMap::ActionMap(std::vector<double> lo, std::vector<double> hi)
-    : lo_(std::move(lo)), hi_(std::move(hi)) {
-  if (lo_.size() != hi_.size()) throw InputError("action map: lo and hi differ in size");
-  for (size_t i = 0; i < lo_.size(); ++i) {
-    if (!std::isfinite(lo_[i]) || !std::isfinite(hi_[i]) || lo_[i] > hi_[i]) {
-      throw InputError("action map: device " + std::to_string(i) + " has bounds [" + std::to_string(lo_[i]) +
-                       ", " + std::to_string(hi_[i]) + "]");
-    }
-  }
-}
-
-ActionMap ActionMap::FromDevices(const Network& network) {
-  std::vector<double> lo, hi;
-  for (const Device& d : network.devices) {
-    lo.push_back(d.q_min_mvar);
-    hi.push_back(d.q_max_mvar);
-  }
-  return ActionMap(std::move(lo), std::move(hi));
-}
-
-void ActionMap::PreToMvar(const double* pre, double* mvar) const {
-  for (int i = 0; i < size(); ++i) mvar[i] = std::clamp(k(i) * pre[i] + b(i), lo_[i], hi_[i]);
-}
-
-void ActionMap::MvarToPre(const double* mvar, double* pre) const {
-  for (int i = 0; i < size(); ++i) {
-    const double kk = k(i);
-    pre[i] = kk > 0.0 ? (std::clamp(mvar[i], lo_[i], hi_[i]) - b(i)) / kk : 0.0;
-  }
-}
-
-void ActionMap::Clip(const double* in, double* out) const {
-  for (int i = 0; i < size(); ++i) out[i] = std::clamp(in[i], lo_[i], hi_[i]);
+// Clips each device's set-point into [lo, hi].
+void ClipToBounds(const std::vector<double>& lo, const std::vector<double>& hi, const double* in,
+                  double* out) {
+  for (size_t i = 0; i < lo.size(); ++i) out[i] = std::clamp(in[i], lo[i], hi[i]);
 }
 
 PowerFlowOptions EnvironmentOptions::DefaultPowerFlowOptions() {
@@ -144,10 +107,9 @@ struct Environment::Impl {
   Network net;
   std::shared_ptr<const Scenario> scenario;
   EnvironmentOptions options;
-  ActionMap map;
-  std::shared_ptr<const ResolvedReference> reference;
-  PowerFlow pf;       // the trajectory (reward and state solves)
-  PowerFlow eval_pf;  // Evaluate only
+  std::vector<double> action_lo, action_hi;  // device bounds, MVAr
+  PowerFlow pf;                              // the trajectory (reward and state solves)
+  PowerFlow eval_pf;                         // Evaluate only
 
   int n = 0, m = 0, slack = 0;
   double base_mva = 1.0;
@@ -184,7 +146,6 @@ struct Environment::Impl {
       : net(network),
         scenario(std::move(sc)),
         options(opts),
-        map(ActionMap::FromDevices(network)),
         pf(network, WithoutBranchFlows(opts.power_flow)),
         eval_pf(network, WithoutBranchFlows(opts.power_flow)) {
     options.Validate();
@@ -211,6 +172,12 @@ struct Environment::Impl {
     }
     int k = 0;
     for (const Device& d : net.devices) {
+      if (!std::isfinite(d.q_min_mvar) || !std::isfinite(d.q_max_mvar) || d.q_min_mvar > d.q_max_mvar) {
+        throw InputError("environment: device " + std::to_string(action_lo.size()) + " has bounds [" +
+                         std::to_string(d.q_min_mvar) + ", " + std::to_string(d.q_max_mvar) + "] MVAr");
+      }
+      action_lo.push_back(d.q_min_mvar);
+      action_hi.push_back(d.q_max_mvar);
       device_bus.push_back(d.bus);
       device_iber.push_back(d.kind == DeviceKind::kIber ? k++ : -1);
       const double s = std::max(std::fabs(d.q_min_mvar), std::fabs(d.q_max_mvar));
@@ -223,7 +190,7 @@ struct Environment::Impl {
     }
     initial_action.assign(m, 0.0);
     if (!options.initial_action_mvar.empty()) initial_action = options.initial_action_mvar;
-    map.Clip(initial_action.data(), initial_action.data());
+    ClipToBounds(action_lo, action_hi, initial_action.data(), initial_action.data());
     action = initial_action;
     scratch_action.assign(m, 0.0);
     state.assign(3 * n + m, 0.0);
@@ -388,7 +355,7 @@ struct Environment::Impl {
     SolveState();
   }
 
-  StepInfo StepMvar(const double* a_in) {
+  StepInfo Step(const double* a_in) {
     for (int d = 0; d < m; ++d) {
       if (!std::isfinite(a_in[d]))
         throw InputError("environment: non-finite action for device " + std::to_string(d));
@@ -396,7 +363,7 @@ struct Environment::Impl {
     if (scenario_ended) {
       throw InputError("environment: the scenario ended at step " + std::to_string(t) + "; call Reset");
     }
-    map.Clip(a_in, action.data());
+    ClipToBounds(action_lo, action_hi, a_in, action.data());
     // Reward: step t's loads with the new action.
     Specify(t, action.data(), p_spec, q_spec);
     Predict(pf, action.data());
@@ -426,7 +393,7 @@ struct Environment::Impl {
       if (!std::isfinite(a_in[d]))
         throw InputError("environment: non-finite action for device " + std::to_string(d));
     }
-    map.Clip(a_in, scratch_action.data());
+    ClipToBounds(action_lo, action_hi, a_in, scratch_action.data());
     Specify(t, scratch_action.data(), eval_p_spec, eval_q_spec);
     Predict(eval_pf, scratch_action.data());
     const PowerFlowResult& r = eval_pf.Solve(eval_p_spec, eval_q_spec);
@@ -448,7 +415,6 @@ Environment& Environment::operator=(Environment&&) noexcept = default;
 Environment Environment::Clone() const {
   const Impl& a = *impl_;
   auto copy = std::make_unique<Impl>(a.net, a.scenario, a.options, &a.sensitivity);
-  copy->reference = a.reference;
   copy->t = a.t;
   copy->episode_step = a.episode_step;
   copy->scenario_ended = a.scenario_ended;
@@ -483,7 +449,8 @@ std::vector<std::string> Environment::StateNames() const {
   return names;
 }
 
-const ActionMap& Environment::action_map() const { return impl_->map; }
+const std::vector<double>& Environment::action_low_mvar() const { return impl_->action_lo; }
+const std::vector<double>& Environment::action_high_mvar() const { return impl_->action_hi; }
 void Environment::Reset(int start_step) { impl_->Reset(start_step); }
 int Environment::step() const { return impl_->t; }
 int Environment::episode_step() const { return impl_->episode_step; }
@@ -491,80 +458,8 @@ const std::vector<double>& Environment::state() const { return impl_->state; }
 const std::vector<double>& Environment::applied_action() const { return impl_->action; }
 PowerFlowStatus Environment::state_status() const { return impl_->state_status; }
 
-StepInfo Environment::Step(const double* pre_action) {
-  Impl& s = *impl_;
-  for (int d = 0; d < s.m; ++d) {
-    if (!std::isfinite(pre_action[d])) {
-      throw InputError("environment: non-finite pre-action for device " + std::to_string(d));
-    }
-  }
-  s.map.PreToMvar(pre_action, s.scratch_action.data());
-  return s.StepMvar(s.scratch_action.data());
-}
-
-StepInfo Environment::StepMvar(const double* action_mvar) { return impl_->StepMvar(action_mvar); }
+StepInfo Environment::Step(const double* action_mvar) { return impl_->Step(action_mvar); }
 StepInfo Environment::Evaluate(const double* action_mvar) { return impl_->Evaluate(action_mvar); }
-
-void Environment::SetReferenceActions(std::shared_ptr<const ReferenceActions> table) {
-  Impl& s = *impl_;
-  if (!table) {
-    s.reference.reset();
-    return;
-  }
-  const ReferenceActions& ref = *table;
-  if (ref.num_steps != s.scenario->num_steps || ref.num_devices != s.m ||
-      ref.q_mvar.size() != static_cast<size_t>(ref.num_steps) * ref.num_devices ||
-      (!ref.ok.empty() && ref.ok.size() != static_cast<size_t>(ref.num_steps))) {
-    throw InputError("reference actions: table of " + std::to_string(ref.num_steps) + " steps x " +
-                     std::to_string(ref.num_devices) + " devices does not match the environment's " +
-                     std::to_string(s.scenario->num_steps) + " steps x " + std::to_string(s.m) + " devices");
-  }
-  auto resolved = std::make_shared<ResolvedReference>();
-  resolved->num_devices = s.m;
-  resolved->q_mvar.resize(ref.q_mvar.size());
-  resolved->fallback.assign(ref.num_steps, 0);
-  const double* last = s.initial_action.data();
-  for (int t = 0; t < ref.num_steps; ++t) {
-    const bool ok = ref.ok.empty() || ref.ok[t] != 0;
-    const double* row = &ref.q_mvar[static_cast<size_t>(t) * s.m];
-    double* out = &resolved->q_mvar[static_cast<size_t>(t) * s.m];
-    if (ok) {
-      for (int d = 0; d < s.m; ++d) {
-        if (!std::isfinite(row[d])) {
-          throw InputError("reference actions: non-finite value at step " + std::to_string(t) + ", device " +
-                           std::to_string(d));
-        }
-      }
-      s.map.Clip(row, out);
-      last = out;
-    } else {
-      std::copy(last, last + s.m, out);
-      resolved->fallback[t] = 1;
-      ++resolved->fallback_steps;
-    }
-  }
-  s.reference = std::move(resolved);
-}
-
-bool Environment::has_reference_actions() const { return impl_->reference != nullptr; }
-
-const double* Environment::ReferenceAction(int t) const {
-  const Impl& s = *impl_;
-  if (!s.reference) return nullptr;
-  if (t < 0 || t >= s.scenario->num_steps) {
-    throw InputError("reference action: step " + std::to_string(t) + " is outside the scenario");
-  }
-  return &s.reference->q_mvar[static_cast<size_t>(t) * s.m];
-}
-
-bool Environment::ReferenceFallback(int t) const {
-  const Impl& s = *impl_;
-  return s.reference && t >= 0 && t < s.scenario->num_steps && s.reference->fallback[t] != 0;
-}
-
-int Environment::ReferenceFallbackSteps() const {
-  return impl_->reference ? impl_->reference->fallback_steps : 0;
-}
 
 const Network& Environment::network() const { return impl_->net; }
 const Scenario& Environment::scenario() const { return *impl_->scenario; }
@@ -572,55 +467,62 @@ const EnvironmentOptions& Environment::options() const { return impl_->options; 
 
 std::string Environment::SaveState() const {
   const Impl& a = *impl_;
-  detail::StateWriter w;
-  w.Pod(static_cast<std::int32_t>(a.n));
-  w.Pod(static_cast<std::int32_t>(a.m));
-  w.Pod(static_cast<std::int32_t>(a.t));
-  w.Pod(static_cast<std::int32_t>(a.episode_step));
-  w.Pod(static_cast<std::uint8_t>(a.scenario_ended));
-  w.Pod(static_cast<std::int32_t>(a.state_status));
-  w.Doubles(a.action);
-  w.Doubles(a.state);
-  w.Doubles(a.good_vm);
-  w.Pod(a.good_slack_p_mw);
-  w.Pod(a.good_slack_q_mvar);
-  w.Pod(a.good_vmin);
-  w.Pod(a.good_vmax);
+  core::RecordWriter w;
+  w.I32(a.n);
+  w.I32(a.m);
+  w.I32(a.t);
+  w.I32(a.episode_step);
+  w.Bool(a.scenario_ended);
+  w.I32(static_cast<std::int32_t>(a.state_status));
+  w.Vector(a.action);
+  w.Vector(a.state);
+  w.Array(a.good_vm.data(), static_cast<size_t>(a.good_vm.size()));
+  w.F64(a.good_slack_p_mw);
+  w.F64(a.good_slack_q_mvar);
+  w.F64(a.good_vmin);
+  w.F64(a.good_vmax);
   for (const PowerFlow* pf : {&a.pf, &a.eval_pf}) {
     const PowerFlow::WarmStart ws = pf->GetWarmStart();
-    w.Pod(static_cast<std::uint8_t>(ws.valid));
-    w.Doubles(ws.vm_pu);
-    w.Doubles(ws.va_rad);
+    w.Bool(ws.valid);
+    w.Array(ws.vm_pu.data(), static_cast<size_t>(ws.vm_pu.size()));
+    w.Array(ws.va_rad.data(), static_cast<size_t>(ws.va_rad.size()));
   }
   return w.Take();
 }
 
+namespace {
+Eigen::VectorXd ReadVector(core::RecordReader& r) {
+  const std::vector<double> v = r.Vector<double>();
+  return Eigen::Map<const Eigen::VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+}
+}  // namespace
+
 void Environment::LoadState(const std::string& bytes) {
   Impl& a = *impl_;
-  detail::StateReader r(bytes, "environment");
-  if (r.Pod<std::int32_t>() != a.n || r.Pod<std::int32_t>() != a.m) r.Fail();
-  const int t = r.Pod<std::int32_t>();
-  if (t < 0 || t >= a.scenario->num_steps) r.Fail();
+  core::RecordReader r(bytes, "environment state");
+  if (r.I32() != a.n || r.I32() != a.m) r.Fail("saved for another network");
+  const int t = r.I32();
+  if (t < 0 || t >= a.scenario->num_steps) r.Fail("a step outside the scenario");
   a.t = t;
-  a.episode_step = r.Pod<std::int32_t>();
-  a.scenario_ended = r.Pod<std::uint8_t>() != 0;
-  a.state_status = static_cast<PowerFlowStatus>(r.Pod<std::int32_t>());
-  std::vector<double> action = r.Doubles(), state = r.Doubles();
-  Eigen::VectorXd good_vm = r.Vector();
+  a.episode_step = r.I32();
+  a.scenario_ended = r.Bool();
+  a.state_status = static_cast<PowerFlowStatus>(r.I32());
+  std::vector<double> action = r.Vector<double>(), state = r.Vector<double>();
+  Eigen::VectorXd good_vm = ReadVector(r);
   if (static_cast<int>(action.size()) != a.m || state.size() != a.state.size() || good_vm.size() != a.n)
-    r.Fail();
+    r.Fail("vectors of the wrong size");
   a.action = std::move(action);
   a.state = std::move(state);
   a.good_vm = std::move(good_vm);
-  a.good_slack_p_mw = r.Pod<double>();
-  a.good_slack_q_mvar = r.Pod<double>();
-  a.good_vmin = r.Pod<double>();
-  a.good_vmax = r.Pod<double>();
+  a.good_slack_p_mw = r.F64();
+  a.good_slack_q_mvar = r.F64();
+  a.good_vmin = r.F64();
+  a.good_vmax = r.F64();
   for (PowerFlow* pf : {&a.pf, &a.eval_pf}) {
     PowerFlow::WarmStart ws;
-    ws.valid = r.Pod<std::uint8_t>() != 0;
-    ws.vm_pu = r.Vector();
-    ws.va_rad = r.Vector();
+    ws.valid = r.Bool();
+    ws.vm_pu = ReadVector(r);
+    ws.va_rad = ReadVector(r);
     pf->SetWarmStart(ws);
   }
   r.ExpectEnd();

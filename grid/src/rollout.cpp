@@ -4,7 +4,7 @@
 #include <cmath>
 #include <exception>
 
-#include "state_io.h"
+#include "vvc/core/binary_record.h"
 #include "vvc/core/error.h"
 
 namespace vvc::grid {
@@ -15,13 +15,6 @@ using core::WaitStatus;
 
 }  // namespace
 
-void UniformRandomActions::Act(const ActInput& in, ActOutput& out, core::Rng& rng) {
-  const int m = in.action_map->size();
-  for (int d = 0; d < m; ++d) out.stored_action[d] = rng.Uniform(-1.0, 1.0);
-  in.action_map->PreToMvar(out.stored_action, out.applied_mvar);
-  out.evaluate = false;
-}
-
 void RolloutOptions::Validate() const {
   if (num_envs < 1) throw InputError("rollout num_envs must be >= 1, got " + std::to_string(num_envs));
   if (num_threads < 1 || num_threads > num_envs) {
@@ -31,51 +24,47 @@ void RolloutOptions::Validate() const {
   if (days.first_day < 0 || days.num_days < 0) {
     throw InputError("rollout days must have first_day >= 0 and num_days >= 0");
   }
-  if (poll_interval.count() <= 0) throw InputError("rollout poll_interval must be > 0");
 }
 
-// Per-environment worker state; touched only by its thread while a job runs.
+// Per-environment worker state; touched only by its thread while a round runs.
 struct EnvSlot {
   Environment env;
-  core::Rng policy_rng;
   core::Rng schedule_rng;
   std::int64_t episode = 0;
-  std::vector<double> obs, stored, applied, eval, next_obs;
+  std::vector<double> obs, next_obs;
   StepRecord record;
   // Counters: written by the owning thread only, read by anyone.
   std::atomic<std::int64_t> steps{0}, pf_failures{0}, violated{0};
   std::atomic<double> reward_sum{0.0}, loss_sum{0.0};
 
-  EnvSlot(Environment e, std::uint64_t seed)
-      : env(std::move(e)), policy_rng(seed), schedule_rng(seed, /*stream=*/1) {}
+  EnvSlot(Environment e, std::uint64_t seed) : env(std::move(e)), schedule_rng(seed, /*stream=*/1) {}
 };
 
 struct RolloutPool::Impl {
   RolloutOptions options;
-  ActionSource& policy;
-  core::ReplayBuffer& buffer;
+  core::ReplayBuffer* buffer;
+  int state_dim = 0, action_dim = 0;
   std::vector<std::unique_ptr<EnvSlot>> slots;
   DayRange days;
   core::ThreadPool threads;
   core::ThreadPool::Task round_task;
-  core::ThreadPool::Task async_task;
+  ActionBatch actions;  // of the round in progress
+  std::vector<double> states;
+  std::vector<int> state_steps;
 
-  std::atomic<bool> stop{false};
   std::atomic<bool> failed{false};
-  bool async_running = false;
-  core::RateLimiter* limiter = nullptr;
-  std::int64_t max_steps = -1;
-  std::atomic<std::int64_t> reserved_steps{0};
+  bool closed = false;
   mutable std::mutex error_mutex;
   std::string error;
 
-  Impl(const Environment& prototype, ActionSource& p, core::ReplayBuffer& b, const RolloutOptions& o)
-      : options(o), policy(p), buffer(b), threads(ThreadOptions(o)) {
+  Impl(const Environment& prototype, core::ReplayBuffer* b, const RolloutOptions& o)
+      : options(o), buffer(b), threads(ThreadOptions(o)) {
     options.Validate();
-    const int state_dim = prototype.StateDim(), action_dim = prototype.ActionDim();
-    if (buffer.obs_dim() != state_dim || buffer.action_dim() != action_dim) {
-      throw InputError("rollout: replay buffer has obs_dim/action_dim " + std::to_string(buffer.obs_dim()) +
-                       "/" + std::to_string(buffer.action_dim()) + ", the environment " +
+    state_dim = prototype.StateDim();
+    action_dim = prototype.ActionDim();
+    if (buffer != nullptr && (buffer->obs_dim() != state_dim || buffer->action_dim() != action_dim)) {
+      throw InputError("rollout: replay buffer has obs_dim/action_dim " + std::to_string(buffer->obs_dim()) +
+                       "/" + std::to_string(buffer->action_dim()) + ", the environment " +
                        std::to_string(state_dim) + "/" + std::to_string(action_dim));
     }
     const int scenario_days = prototype.scenario().NumDays();
@@ -91,15 +80,14 @@ struct RolloutPool::Impl {
           std::make_unique<EnvSlot>(prototype.Clone(), options.base_seed + static_cast<std::uint64_t>(e));
       slot->obs.assign(state_dim, 0.0);
       slot->next_obs.assign(state_dim, 0.0);
-      slot->stored.assign(action_dim, 0.0);
-      slot->applied.assign(action_dim, 0.0);
-      slot->eval.assign(action_dim, 0.0);
       slot->record.env_id = e;
       slot->env.Reset(EpisodeStart(*slot, e));
       slots.push_back(std::move(slot));
     }
+    states.assign(static_cast<size_t>(options.num_envs) * state_dim, 0.0);
+    state_steps.assign(options.num_envs, 0);
+    GatherStates();
     round_task = [this](int thread) { RoundTask(thread); };
-    async_task = [this](int thread) { AsyncTask(thread); };
   }
 
   static core::ThreadPoolOptions ThreadOptions(const RolloutOptions& o) {
@@ -124,13 +112,20 @@ struct RolloutPool::Impl {
     return day * kStepsPerDay;
   }
 
+  void GatherStates() {
+    for (int e = 0; e < options.num_envs; ++e) {
+      const Environment& env = slots[e]->env;
+      std::copy(env.state().begin(), env.state().end(), states.begin() + static_cast<size_t>(e) * state_dim);
+      state_steps[e] = env.step();
+    }
+  }
+
   void Fail(const std::string& message) {
     {
       std::lock_guard<std::mutex> lock(error_mutex);
       if (error.empty()) error = message;
     }
     failed.store(true);
-    stop.store(true);
   }
 
   std::string Error() const {
@@ -144,24 +139,15 @@ struct RolloutPool::Impl {
     EnvSlot& s = *slots[e];
     try {
       Environment& env = s.env;
-      std::copy(env.state().begin(), env.state().end(), s.obs.begin());
-      ActInput in;
-      in.env_id = e;
-      in.step = env.step();
-      in.state = s.obs.data();
-      in.reference_mvar = env.ReferenceAction(env.step());
-      in.action_map = &env.action_map();
-      ActOutput out;
-      out.stored_action = s.stored.data();
-      out.applied_mvar = s.applied.data();
-      out.eval_mvar = s.eval.data();
-      policy.Act(in, out, s.policy_rng);
-      for (double v : s.stored) {
-        if (!std::isfinite(v)) throw InputError("the policy returned a non-finite action to store");
+      const size_t row = static_cast<size_t>(e) * action_dim;
+      for (int d = 0; d < action_dim; ++d) {
+        if (!std::isfinite(actions.stored[row + d]))
+          throw InputError("the policy returned a non-finite action to store");
       }
-      s.record.evaluated = out.evaluate;
-      if (out.evaluate) s.record.eval = env.Evaluate(s.eval.data());
-      s.record.info = env.StepMvar(s.applied.data());
+      std::copy(env.state().begin(), env.state().end(), s.obs.begin());
+      s.record.evaluated = actions.eval_mvar != nullptr;
+      if (s.record.evaluated) s.record.eval = env.Evaluate(actions.eval_mvar + row);
+      s.record.info = env.Step(actions.applied_mvar + row);
       std::copy(env.state().begin(), env.state().end(), s.next_obs.begin());
       if (s.record.info.done) {
         const int next = EpisodeStart(s, e);
@@ -188,131 +174,74 @@ struct RolloutPool::Impl {
     return false;
   }
 
-  std::uint64_t InsertSlot(int e) {
+  void InsertSlot(int e) {
     EnvSlot& s = *slots[e];
+    s.record.ticket = 0;
+    if (buffer == nullptr) return;
     core::TransitionIn t;
     t.obs = s.obs.data();
-    t.action = s.stored.data();
+    t.action = actions.stored + static_cast<size_t>(e) * action_dim;
     t.reward = s.record.info.reward;
     t.next_obs = s.next_obs.data();
     t.done = s.record.info.done;
-    s.record.ticket = buffer.Insert(t);
-    return s.record.ticket;
+    s.record.ticket = buffer->Insert(t);
   }
 
   void RoundTask(int thread) {
     const int t = threads.size();
     for (int e = thread; e < options.num_envs; e += t) {
-      if (!StepEnv(e)) return;
+      if (failed.load(std::memory_order_relaxed) || !StepEnv(e)) return;
     }
-  }
-
-  void AsyncTask(int thread) {
-    const int t = threads.size();
-    while (!stop.load(std::memory_order_relaxed)) {
-      for (int e = thread; e < options.num_envs; e += t) {
-        if (stop.load(std::memory_order_relaxed)) return;
-        if (max_steps >= 0 && reserved_steps.fetch_add(1) >= max_steps) {
-          stop.store(true);
-          return;
-        }
-        if (!StepEnv(e)) return;
-        if (limiter != nullptr) {
-          for (;;) {
-            const WaitStatus w = limiter->AwaitInsert(1, options.poll_interval);
-            if (w == WaitStatus::kOk) break;
-            if (w == WaitStatus::kClosed) {
-              stop.store(true);
-              return;
-            }
-            if (stop.load(std::memory_order_relaxed)) return;
-          }
-        }
-        InsertSlot(e);
-      }
-    }
-  }
-
-  RolloutResult Finish(WaitStatus w, const core::JobResult& job) {
-    RolloutResult r;
-    r.wait = w;
-    if (!job.ok()) Fail(job.error);
-    r.error = Error();
-    return r;
   }
 };
 
-RolloutPool::RolloutPool(const Environment& prototype, ActionSource& policy, core::ReplayBuffer& buffer,
+RolloutPool::RolloutPool(const Environment& prototype, core::ReplayBuffer* buffer,
                          const RolloutOptions& options)
-    : impl_(std::make_unique<Impl>(prototype, policy, buffer, options)) {}
+    : impl_(std::make_unique<Impl>(prototype, buffer, options)) {}
 
 RolloutPool::~RolloutPool() { Close(); }
 
 int RolloutPool::num_envs() const { return impl_->options.num_envs; }
 int RolloutPool::num_threads() const { return impl_->threads.size(); }
+int RolloutPool::state_dim() const { return impl_->state_dim; }
+int RolloutPool::action_dim() const { return impl_->action_dim; }
 bool RolloutPool::pinning_ok() const { return impl_->threads.pinning_ok(); }
 Environment& RolloutPool::env(int e) { return impl_->slots.at(e)->env; }
-core::Rng& RolloutPool::rng(int e) { return impl_->slots.at(e)->policy_rng; }
+const std::vector<double>& RolloutPool::states() const { return impl_->states; }
+const std::vector<int>& RolloutPool::state_steps() const { return impl_->state_steps; }
 
-RolloutResult RolloutPool::RunRound(std::chrono::nanoseconds timeout, std::vector<StepRecord>* records) {
+RolloutResult RolloutPool::RunRound(const ActionBatch& actions, std::chrono::nanoseconds timeout,
+                                    std::vector<StepRecord>* records) {
   Impl& p = *impl_;
   RolloutResult r;
+  if (p.closed) {
+    r.wait = WaitStatus::kClosed;
+    return r;
+  }
   if (p.failed.load()) {
     r.error = p.Error();
     return r;
   }
-  if (p.async_running) {
-    r.error = "RunRound while the asynchronous mode is running";
-    return r;
+  if (actions.stored == nullptr || actions.applied_mvar == nullptr) {
+    throw InputError("rollout: RunRound needs the stored and the applied actions");
   }
+  p.actions = actions;
   core::JobResult job;
   const WaitStatus w = p.threads.Run(p.round_task, timeout, &job);
-  if (w == WaitStatus::kTimeout) p.Fail("a synchronous round did not finish within its timeout");
-  r = p.Finish(w, job);
+  if (w == WaitStatus::kTimeout) p.Fail("a round did not finish within its timeout");
+  if (!job.ok()) p.Fail(job.error);
+  r.wait = w;
+  r.error = p.Error();
   if (!r.ok()) return r;
   if (records != nullptr) records->resize(p.options.num_envs);
   for (int e = 0; e < p.options.num_envs; ++e) {
     p.InsertSlot(e);
     if (records != nullptr) (*records)[e] = p.slots[e]->record;
   }
+  p.GatherStates();
+  p.actions = ActionBatch{};
   return r;
 }
-
-RolloutResult RolloutPool::StartAsync(core::RateLimiter* limiter, std::int64_t max_steps) {
-  Impl& p = *impl_;
-  RolloutResult r;
-  if (p.failed.load()) {
-    r.error = p.Error();
-    return r;
-  }
-  if (p.async_running) {
-    r.error = "StartAsync while the asynchronous mode is running";
-    return r;
-  }
-  p.limiter = limiter;
-  p.max_steps = max_steps;
-  p.reserved_steps.store(0);
-  p.stop.store(false);
-  r.wait = p.threads.Launch(p.async_task, std::chrono::seconds(0));
-  p.async_running = r.wait == WaitStatus::kOk;
-  return r;
-}
-
-RolloutResult RolloutPool::WaitAsync(std::chrono::nanoseconds timeout) {
-  Impl& p = *impl_;
-  if (!p.async_running) return RolloutResult{WaitStatus::kOk, p.Error()};
-  core::JobResult job;
-  const WaitStatus w = p.threads.Wait(timeout, &job);
-  if (w != WaitStatus::kTimeout) p.async_running = false;
-  return p.Finish(w, job);
-}
-
-RolloutResult RolloutPool::StopAsync(std::chrono::nanoseconds timeout) {
-  impl_->stop.store(true);
-  return WaitAsync(timeout);
-}
-
-bool RolloutPool::async_running() const { return impl_->async_running; }
 
 RolloutCounters RolloutPool::counters() const {
   RolloutCounters c;
@@ -327,49 +256,44 @@ RolloutCounters RolloutPool::counters() const {
 }
 
 void RolloutPool::Close() {
-  impl_->stop.store(true);
+  impl_->closed = true;
   impl_->threads.Close();
-  impl_->async_running = false;
 }
 
 std::string RolloutPool::SaveState() const {
-  detail::StateWriter w;
-  w.Pod(static_cast<std::int32_t>(impl_->slots.size()));
+  core::RecordWriter w;
+  w.I32(static_cast<std::int32_t>(impl_->slots.size()));
   for (const auto& slot : impl_->slots) {
     w.Bytes(slot->env.SaveState());
-    for (const core::Rng* rng : {&slot->policy_rng, &slot->schedule_rng}) {
-      for (std::uint64_t word : rng->GetState()) w.Pod(word);
-    }
-    w.Pod(slot->episode);
-    w.Pod(slot->steps.load());
-    w.Pod(slot->pf_failures.load());
-    w.Pod(slot->violated.load());
-    w.Pod(slot->reward_sum.load());
-    w.Pod(slot->loss_sum.load());
+    for (std::uint64_t word : slot->schedule_rng.GetState()) w.U64(word);
+    w.I64(slot->episode);
+    w.I64(slot->steps.load());
+    w.I64(slot->pf_failures.load());
+    w.I64(slot->violated.load());
+    w.F64(slot->reward_sum.load());
+    w.F64(slot->loss_sum.load());
   }
-  w.Pod(impl_->reserved_steps.load());
   return w.Take();
 }
 
 void RolloutPool::LoadState(const std::string& bytes) {
-  detail::StateReader r(bytes, "rollout pool");
-  if (r.Pod<std::int32_t>() != static_cast<std::int32_t>(impl_->slots.size())) r.Fail();
+  core::RecordReader r(bytes, "rollout pool state");
+  if (r.I32() != static_cast<std::int32_t>(impl_->slots.size()))
+    r.Fail("saved for another number of environments");
   for (auto& slot : impl_->slots) {
     slot->env.LoadState(r.Bytes());
-    for (core::Rng* rng : {&slot->policy_rng, &slot->schedule_rng}) {
-      core::Rng::State state;
-      for (std::uint64_t& word : state) word = r.Pod<std::uint64_t>();
-      rng->SetState(state);
-    }
-    slot->episode = r.Pod<std::int64_t>();
-    slot->steps = r.Pod<std::int64_t>();
-    slot->pf_failures = r.Pod<std::int64_t>();
-    slot->violated = r.Pod<std::int64_t>();
-    slot->reward_sum = r.Pod<double>();
-    slot->loss_sum = r.Pod<double>();
+    core::Rng::State state;
+    for (std::uint64_t& word : state) word = r.U64();
+    slot->schedule_rng.SetState(state);
+    slot->episode = r.I64();
+    slot->steps = r.I64();
+    slot->pf_failures = r.I64();
+    slot->violated = r.I64();
+    slot->reward_sum = r.F64();
+    slot->loss_sum = r.F64();
   }
-  impl_->reserved_steps = r.Pod<std::int64_t>();
   r.ExpectEnd();
+  impl_->GatherStates();
 }
 
 }  // namespace vvc::grid

@@ -3,6 +3,7 @@
 // values and their stated guarantees.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "vvc/agents/action_map.h"
@@ -161,6 +162,51 @@ TEST(ActionMap, ClampsOutOfRangeInputs) {
   EXPECT_DOUBLE_EQ(a, 1.0);
 }
 
+// The paper's eq. (linear_map) on the 33-bus feeder's bounds (IB-ERs [-2, 2],
+// SVC [0, 2]): k = 2, b = 0 and k = 1, b = 1, and its inverse.
+TEST(ActionMap, LinearMapAtTheBoundsAndItsInverse) {
+  const ActionMap map({-2, -2, -2, 0}, {2, 2, 2, 2}, {});
+  double out[4];
+  const double lower[4] = {-1, -1, -1, -1}, upper[4] = {1, 1, 1, 1}, mid[4] = {0, 0, 0, 0};
+  map.Map(lower, nullptr, out);
+  EXPECT_EQ(std::vector<double>(out, out + 4), (std::vector<double>{-2, -2, -2, 0}));
+  map.Map(upper, nullptr, out);
+  EXPECT_EQ(std::vector<double>(out, out + 4), (std::vector<double>{2, 2, 2, 2}));
+  map.Map(mid, nullptr, out);
+  EXPECT_EQ(std::vector<double>(out, out + 4), (std::vector<double>{0, 0, 0, 1}));
+  const double beyond[4] = {1.5, -7, 0.25, -1.0000001};
+  map.Map(beyond, nullptr, out);
+  EXPECT_EQ(std::vector<double>(out, out + 4), (std::vector<double>{2, -2, 0.5, 0}));
+  const double mvar[4] = {0.6, -1.4, 2.0, 0.5}, outside[4] = {3.0, -2.5, 0.0, 7.0};
+  double pre[4];
+  map.LinearPreAction(mvar, pre);
+  EXPECT_EQ(std::vector<double>(pre, pre + 4), (std::vector<double>{0.3, -0.7, 1.0, -0.5}));
+  map.LinearPreAction(outside, pre);
+  EXPECT_EQ(std::vector<double>(pre, pre + 4), (std::vector<double>{1.0, -1.0, 0.0, 1.0}));
+}
+
+// A device without reactive range (a_min == a_max) is allowed by every kind
+// and always gets its one value; its pre-action is 0.
+TEST(ActionMap, ComponentWithoutRangeMapsToItsOnlyValue) {
+  for (ActionMapKind kind :
+       {ActionMapKind::kLinear, ActionMapKind::kResidual, ActionMapKind::kResidualWide}) {
+    const ActionMap map({-1.0, 0.5}, {1.0, 0.5}, {kind, 0.3});
+    for (double p : {-1.0, -0.3, 0.0, 0.8, 1.0}) {
+      const double pre[2] = {p, p}, a_m[2] = {0.2, 0.5};
+      double a[2];
+      map.Map(pre, a_m, a);
+      EXPECT_EQ(a[1], 0.5) << ToString(kind);
+      EXPECT_GE(a[0], -1.0);
+      EXPECT_LE(a[0], 1.0);
+    }
+    const double action[2] = {0.4, 0.5};
+    double pre[2];
+    map.LinearPreAction(action, pre);
+    EXPECT_EQ(pre[1], 0.0);
+    EXPECT_DOUBLE_EQ(pre[0], 0.4);
+  }
+}
+
 TEST(ActionMap, BatchMatchesSingle) {
   const ActionMap map({-2.0, 0.0}, {2.0, 1.0}, {ActionMapKind::kResidual, 0.4});
   const double p[6] = {0.1, -0.2, 0.9, 0.3, -1.0, 1.0}, a_m[6] = {0.0, 0.5, 1.9, 0.9, -2.0, 0.1};
@@ -186,7 +232,8 @@ TEST(ActionMap, BadInputsNameTheProblem) {
               ActionMap({-1.0}, {1.0}, {ActionMapKind::kResidual, 1.5});
             }).find("lambda"),
             std::string::npos);
-  EXPECT_NE(message([] { ActionMap({-1.0, 2.0}, {1.0, 2.0}, {}); }).find("component 1"), std::string::npos);
+  EXPECT_NE(message([] { ActionMap({-1.0, 2.5}, {1.0, 2.0}, {}); }).find("component 1"), std::string::npos);
+  EXPECT_NE(message([] { ActionMap({-1.0, NAN}, {1.0, 2.0}, {}); }).find("component 1"), std::string::npos);
   EXPECT_NE(message([] { ActionMap({-1.0}, {1.0, 2.0}, {}); }).find("a_max has 2"), std::string::npos);
   EXPECT_NE(message([] { ParseActionMapKind("clipped"); }).find("clipped"), std::string::npos);
   EXPECT_EQ(ParseActionMapKind("residual_wide"), ActionMapKind::kResidualWide);

@@ -1,8 +1,14 @@
 // The MDP: state, reward and next state against hand computation with the
-// grid library, the action mapping, failures, episodes, reference actions.
+// grid library, set-point clipping, failures, episodes, clones and saved
+// states. The environment takes set-points in MVAr; tests that drive it with
+// pre-actions in [-1, 1] map them with Linear below, the paper's linear map
+// written out as the test's oracle (the library's one is agents::ActionMap,
+// tested in tests/agents).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "alloc_counter.h"
 #include "env_test_util.h"
@@ -58,30 +64,15 @@ void ExpectState(const std::vector<double>& state, const PowerFlowResult& r, con
   for (size_t d = 0; d < q.size(); ++d) EXPECT_EQ(state[3 * n + d], q[d]);
 }
 
-TEST(ActionMap, LinearMapAtTheBoundsAndInverse) {
-  const Network net = BuiltinFeeder("ieee33");  // IB-ERs [-2, 2], SVC [0, 2]
-  const ActionMap map = ActionMap::FromDevices(net);
-  ASSERT_EQ(map.size(), 4);
-  EXPECT_EQ(map.k(0), 2.0);
-  EXPECT_EQ(map.b(0), 0.0);
-  EXPECT_EQ(map.k(3), 1.0);
-  EXPECT_EQ(map.b(3), 1.0);
-  double out[4];
-  const double lower[4] = {-1, -1, -1, -1}, upper[4] = {1, 1, 1, 1}, mid[4] = {0, 0, 0, 0};
-  map.PreToMvar(lower, out);
-  EXPECT_EQ(std::vector<double>(out, out + 4), (std::vector<double>{-2, -2, -2, 0}));
-  map.PreToMvar(upper, out);
-  EXPECT_EQ(std::vector<double>(out, out + 4), (std::vector<double>{2, 2, 2, 2}));
-  map.PreToMvar(mid, out);
-  EXPECT_EQ(std::vector<double>(out, out + 4), (std::vector<double>{0, 0, 0, 1}));
-  const double beyond[4] = {1.5, -7, 0.25, -1.0000001};
-  map.PreToMvar(beyond, out);
-  EXPECT_EQ(std::vector<double>(out, out + 4), (std::vector<double>{2, -2, 0.5, 0}));
-  const double mvar[4] = {0.6, -1.4, 2.0, 0.5};
-  double pre[4];
-  map.MvarToPre(mvar, pre);
-  EXPECT_EQ(std::vector<double>(pre, pre + 4), (std::vector<double>{0.3, -0.7, 1.0, -0.5}));
-  EXPECT_THROW(ActionMap({1.0}, {0.0}), core::InputError);
+// The paper's linear map (eq. linear_map) of pre-actions p onto the
+// environment's device bounds: a = k p + b, k = (hi - lo) / 2,
+// b = (hi + lo) / 2 (MVAr, ActionDim() values).
+std::vector<double> Linear(const Environment& env, const double* pre) {
+  const std::vector<double>& lo = env.action_low_mvar();
+  const std::vector<double>& hi = env.action_high_mvar();
+  std::vector<double> a(lo.size());
+  for (size_t d = 0; d < a.size(); ++d) a[d] = 0.5 * (hi[d] - lo[d]) * pre[d] + 0.5 * (hi[d] + lo[d]);
+  return a;
 }
 
 TEST(Environment, DimensionsAndStateNames) {
@@ -95,6 +86,9 @@ TEST(Environment, DimensionsAndStateNames) {
   EXPECT_EQ(names[33], "q_mvar[0]");
   EXPECT_EQ(names[66], "vm_pu[0]");
   EXPECT_EQ(names[99], "qc_mvar[0]");
+  // The device bounds: IB-ERs [-2, 2] MVAr, SVC [0, 2].
+  EXPECT_EQ(env.action_low_mvar(), (std::vector<double>{-2, -2, -2, 0}));
+  EXPECT_EQ(env.action_high_mvar(), (std::vector<double>{2, 2, 2, 2}));
 }
 
 TEST(Environment, ResetStepAndNextStateMatchHandComputation) {
@@ -107,11 +101,14 @@ TEST(Environment, ResetStepAndNextStateMatchHandComputation) {
   const std::vector<double> zeros(4, 0.0);
   ExpectState(env.state(), HandSolve(net, *scenario, 40, zeros), zeros, 1e-9);
 
-  // a = k a_p + b: IB-ERs k = 2, b = 0; SVC k = 1, b = 1.
+  // a = k a_p + b: IB-ERs k = 2, b = 0; SVC k = 1, b = 1 (checks the test's
+  // own Linear against hand numbers).
   const double pre[4] = {0.3, -0.7, 1.0, -0.4};
   const std::vector<double> a = {0.6, -1.4, 2.0, 0.6};
-  const StepInfo info = env.Step(pre);
-  for (int d = 0; d < 4; ++d) EXPECT_NEAR(env.applied_action()[d], a[d], 1e-15);
+  const std::vector<double> mapped = Linear(env, pre);
+  for (int d = 0; d < 4; ++d) EXPECT_NEAR(mapped[d], a[d], 1e-15);
+  const StepInfo info = env.Step(a.data());
+  EXPECT_EQ(env.applied_action(), a);  // within the bounds: applied as given
   const PowerFlowResult at40 = HandSolve(net, *scenario, 40, env.applied_action());
   EXPECT_EQ(info.step, 40);
   EXPECT_TRUE(info.pf_ok());
@@ -136,13 +133,36 @@ TEST(Environment, RewardWithViolationsOnAHeavyStep) {
   Environment env(net, scenario, TightOptions());
   env.Reset(44);  // about 11:00, near the load peak
   const std::vector<double> a = {-2.0, -2.0, -1.0, 0.0};
-  const StepInfo info = env.StepMvar(a.data());
+  const StepInfo info = env.Step(a.data());
   const PowerFlowResult r = HandSolve(net, *scenario, 44, a);
   ASSERT_GT(HandViolation(r), 0.01);
   EXPECT_TRUE(info.violated);
   EXPECT_NEAR(info.violation_pu, HandViolation(r), 1e-9);
   EXPECT_NEAR(info.reward, -r.loss_mw - 50.0 * HandViolation(r), 1e-8);
   EXPECT_LT(info.vmin_pu, 0.95);
+}
+
+TEST(Environment, OutOfRangeSetPointsAreClippedToTheDeviceBounds) {
+  const Network net = BuiltinFeeder("ieee33");  // IB-ERs [-2, 2], SVC [0, 2]
+  const auto scenario = NoisyScenario(net, 1, 2);
+  Environment env(net, scenario, TightOptions());
+  env.Reset(30);
+  const double beyond[4] = {5.0, -7.0, 0.5, -1e-7};
+  const std::vector<double> clipped = {2.0, -2.0, 0.5, 0.0};
+  // Evaluate clips the same way: bit-identical to the clipped set-points.
+  const StepInfo e_beyond = env.Evaluate(beyond), e_clipped = env.Evaluate(clipped.data());
+  EXPECT_EQ(e_beyond.reward, e_clipped.reward);
+  EXPECT_EQ(e_beyond.loss_mw, e_clipped.loss_mw);
+  Environment twin = env.Clone();
+  const StepInfo info = env.Step(beyond);
+  EXPECT_EQ(env.applied_action(), clipped);
+  const StepInfo twin_info = twin.Step(clipped.data());
+  EXPECT_EQ(info.reward, twin_info.reward);
+  EXPECT_EQ(env.state(), twin.state());
+  // Against the hand computation with the clipped set-points.
+  const PowerFlowResult r = HandSolve(net, *scenario, 30, clipped);
+  EXPECT_NEAR(info.loss_mw, r.loss_mw, 1e-9);
+  ExpectState(env.state(), HandSolve(net, *scenario, 31, clipped), clipped, 1e-9);
 }
 
 TEST(Environment, NormalisedStateIsTheDocumentedAffineMap) {
@@ -154,8 +174,8 @@ TEST(Environment, NormalisedStateIsTheDocumentedAffineMap) {
   o.state_power_scale_mva = 2.5;
   Environment norm(net, scenario, o);
   const double pre[4] = {0.1, 0.2, -0.9, 0.5};
-  raw.Step(pre);
-  norm.Step(pre);
+  raw.Step(Linear(raw, pre).data());
+  norm.Step(Linear(norm, pre).data());
   const int n = 33;
   const auto& s = raw.state();
   const auto& z = norm.state();
@@ -182,9 +202,10 @@ TEST(Environment, EvaluateDoesNotDisturbTheTrajectory) {
     EXPECT_EQ(e.step, b.step());
     // The evaluation equals a step with that action from the same state.
     Environment probe = b.Clone();
-    const StepInfo stepped = probe.StepMvar(eval);
+    const StepInfo stepped = probe.Step(eval);
     EXPECT_NEAR(e.reward, stepped.reward, 1e-6);
-    const StepInfo sa = a.Step(pre), sb = b.Step(pre);
+    const std::vector<double> mvar = Linear(a, pre);
+    const StepInfo sa = a.Step(mvar.data()), sb = b.Step(mvar.data());
     EXPECT_EQ(sa.reward, sb.reward);  // bit-identical: Evaluate used its own power flow
     EXPECT_EQ(a.state(), b.state());
   }
@@ -194,7 +215,9 @@ TEST(Environment, EpisodesEndAfterEpisodeStepsAndAtTheScenarioEnd) {
   const Network net = BuiltinFeeder("ieee33");
   const auto scenario = NoisyScenario(net, 2, 6);
   Environment env(net, scenario);
-  const double pre[4] = {0, 0, 0, 0};
+  const double zeros[4] = {0, 0, 0, 0};
+  const std::vector<double> mid = Linear(env, zeros);  // mid-range: {0, 0, 0, 1}
+  const double* pre = mid.data();
   env.Reset(0);
   for (int k = 1; k <= 96; ++k) {
     const StepInfo info = env.Step(pre);
@@ -227,7 +250,7 @@ TEST(Environment, NonConvergingPowerFlowIsFlaggedPenalisedAndFinite) {
   EXPECT_NE(env.state_status(), PowerFlowStatus::kConverged);
   for (double v : env.state()) ASSERT_TRUE(std::isfinite(v));
   const double pre[4] = {0.5, 0.5, 0.5, 0.5};
-  const StepInfo info = env.Step(pre);
+  const StepInfo info = env.Step(Linear(env, pre).data());
   EXPECT_FALSE(info.pf_ok());
   EXPECT_NE(info.next_pf_status, PowerFlowStatus::kConverged);
   EXPECT_TRUE(info.violated);
@@ -251,7 +274,7 @@ TEST(Environment, NonConvergingPowerFlowIsFlaggedPenalisedAndFinite) {
   o.power_flow.max_iterations = 1;
   o.power_flow.tolerance_pu = 1e-14;
   Environment limited(ok_net, NoisyScenario(ok_net, 1, 7), o);
-  const StepInfo li = limited.Step(pre);
+  const StepInfo li = limited.Step(Linear(limited, pre).data());
   EXPECT_EQ(li.pf_status, PowerFlowStatus::kMaxIterations);
   EXPECT_TRUE(std::isfinite(li.reward));
 }
@@ -263,7 +286,9 @@ TEST(Environment, ConvergesAgainAfterAFailure) {
   for (int i = 0; i < 33; ++i) s->load_multiplier[static_cast<size_t>(11) * 33 + i] = 50.0;
   Environment env(net, s);
   env.Reset(10);
-  const double pre[4] = {0, 0, 0, 0};
+  const double zeros[4] = {0, 0, 0, 0};
+  const std::vector<double> mid = Linear(env, zeros);
+  const double* pre = mid.data();
   const StepInfo a = env.Step(pre);  // step 10 fine, next state (step 11) fails
   EXPECT_TRUE(a.pf_ok());
   EXPECT_NE(a.next_pf_status, PowerFlowStatus::kConverged);
@@ -279,56 +304,14 @@ TEST(Environment, NonFiniteActionIsAnInputErrorAndChangesNothing) {
   Environment env(net, NoisyScenario(net, 1, 9));
   const std::vector<double> before = env.state();
   const double bad[4] = {0.0, std::nan(""), 0.0, 0.0};
+  const double inf[4] = {0.0, 0.0, 0.0, -HUGE_VAL};  // not clipped to the bound: an error
   EXPECT_THROW(env.Step(bad), core::InputError);
-  EXPECT_THROW(env.StepMvar(bad), core::InputError);
   EXPECT_THROW(env.Evaluate(bad), core::InputError);
+  EXPECT_THROW(env.Step(inf), core::InputError);
+  EXPECT_THROW(env.Evaluate(inf), core::InputError);
   EXPECT_EQ(env.state(), before);
   EXPECT_EQ(env.step(), 0);
-}
-
-TEST(Environment, ReferenceActionsWithFallbacks) {
-  const Network net = BuiltinFeeder("ieee33");
-  Environment env(net, NoisyScenario(net, 1, 10));
-  EXPECT_FALSE(env.has_reference_actions());
-  EXPECT_EQ(env.ReferenceAction(3), nullptr);
-  auto table = std::make_shared<ReferenceActions>();
-  table->num_steps = 96;
-  table->num_devices = 4;
-  table->q_mvar.resize(96 * 4);
-  for (int t = 0; t < 96; ++t) {
-    for (int d = 0; d < 4; ++d) table->q_mvar[t * 4 + d] = 0.01 * t - 0.1 * d;
-  }
-  table->ok.assign(96, 1);
-  table->ok[0] = 0;                 // no good row before: the initial action (0, clipped)
-  table->ok[7] = table->ok[8] = 0;  // fall back to step 6
-  table->q_mvar[20 * 4 + 0] = 5.0;  // out of bounds: clipped to 2
-  table->q_mvar[30 * 4 + 1] = std::nan("");
-  table->ok[30] = 0;  // a NaN on a failed step is ignored
-  env.SetReferenceActions(table);
-  EXPECT_TRUE(env.has_reference_actions());
-  EXPECT_EQ(env.ReferenceFallbackSteps(), 4);
-  EXPECT_TRUE(env.ReferenceFallback(7));
-  EXPECT_FALSE(env.ReferenceFallback(6));
-  EXPECT_EQ(env.ReferenceAction(0)[0], 0.0);
-  EXPECT_EQ(env.ReferenceAction(0)[3], 0.0);  // the SVC's lower bound is 0
-  EXPECT_DOUBLE_EQ(env.ReferenceAction(5)[2], -0.15);
-  for (int d = 0; d < 4; ++d) {
-    EXPECT_EQ(env.ReferenceAction(8)[d], env.ReferenceAction(6)[d]);
-    EXPECT_EQ(env.ReferenceAction(30)[d], env.ReferenceAction(29)[d]);
-  }
-  EXPECT_EQ(env.ReferenceAction(20)[0], 2.0);
-  EXPECT_EQ(env.ReferenceAction(21)[3], 0.0);  // 0.21 - 0.3 < 0: clipped to the SVC's 0
-  // Clones share the table.
-  EXPECT_EQ(env.Clone().ReferenceAction(12), env.ReferenceAction(12));
-
-  auto wrong = std::make_shared<ReferenceActions>(*table);
-  wrong->num_devices = 3;
-  EXPECT_THROW(env.SetReferenceActions(wrong), core::InputError);
-  auto nan = std::make_shared<ReferenceActions>(*table);
-  nan->ok[30] = 1;
-  EXPECT_THROW(env.SetReferenceActions(nan), core::InputError);
-  env.SetReferenceActions(nullptr);
-  EXPECT_FALSE(env.has_reference_actions());
+  EXPECT_EQ(env.episode_step(), 0);
 }
 
 TEST(Environment, AuthorsProfilesDriveAWholeEpisode) {
@@ -349,7 +332,7 @@ TEST(Environment, AuthorsProfilesDriveAWholeEpisode) {
     for (;;) {
       double pre[4];
       for (double& x : pre) x = rng.Uniform(-1, 1);
-      const StepInfo info = env.Step(pre);
+      const StepInfo info = env.Step(Linear(env, pre).data());
       ASSERT_TRUE(info.pf_ok()) << "day " << start_day << " step " << info.step;
       ASSERT_EQ(info.next_pf_status, PowerFlowStatus::kConverged);
       ASSERT_TRUE(std::isfinite(info.reward));
@@ -370,13 +353,21 @@ TEST(Environment, StepAndEvaluateAllocateNothing) {
   double pre[5];
   for (int k = 0; k < 10; ++k) {  // warm up
     for (double& x : pre) x = rng.Uniform(-1, 1);
-    env.Step(pre);
+    env.Step(Linear(env, pre).data());
+  }
+  // The set-points are mapped before counting: Linear allocates, Step must not.
+  const int kSteps = 150;
+  std::vector<double> eval(5 * kSteps), mvar(5 * kSteps);
+  for (int k = 0; k < kSteps; ++k) {
+    for (double& x : pre) x = rng.Uniform(-1, 1);
+    const std::vector<double> a = Linear(env, pre);
+    for (int d = 0; d < 5; ++d) eval[5 * k + d] = pre[d];  // taken as MVAr (clipped where out of range)
+    std::copy(a.begin(), a.end(), mvar.begin() + 5 * k);
   }
   const long before = test::AllocationCount();
-  for (int k = 0; k < 150; ++k) {
-    for (double& x : pre) x = rng.Uniform(-1, 1);
-    env.Evaluate(pre);
-    env.Step(pre);
+  for (int k = 0; k < kSteps; ++k) {
+    env.Evaluate(&eval[5 * k]);
+    env.Step(&mvar[5 * k]);
   }
   EXPECT_EQ(test::AllocationCount() - before, 0);
 }
@@ -388,7 +379,7 @@ TEST(Environment, CloneAndSavedStateContinueBitForBit) {
   double pre[4];
   for (int k = 0; k < 37; ++k) {
     for (double& x : pre) x = rng.Uniform(-1, 1);
-    a.Step(pre);
+    a.Step(Linear(a, pre).data());
     a.Evaluate(pre);
   }
   Environment b = a.Clone();
@@ -400,7 +391,8 @@ TEST(Environment, CloneAndSavedStateContinueBitForBit) {
     const StepInfo ea = a.Evaluate(eval), eb = b.Evaluate(eval), ec = c.Evaluate(eval);
     EXPECT_EQ(ea.reward, eb.reward);
     EXPECT_EQ(ea.reward, ec.reward);
-    const StepInfo sa = a.Step(pre), sb = b.Step(pre), sc = c.Step(pre);
+    const std::vector<double> mvar = Linear(a, pre);
+    const StepInfo sa = a.Step(mvar.data()), sb = b.Step(mvar.data()), sc = c.Step(mvar.data());
     ASSERT_EQ(sa.reward, sb.reward) << k;
     ASSERT_EQ(sa.reward, sc.reward) << k;
     ASSERT_EQ(sa.pf_iterations, sb.pf_iterations);
@@ -422,10 +414,9 @@ TEST(Environment, WarmStartPredictorSavesNewtonIterations) {
     const int kSteps = 400;
     for (int k = 0; k < kSteps; ++k) {
       for (double& x : pre) x = rng.Uniform(-1, 1);
-      std::vector<double> mvar(pre.size());
-      env.action_map().PreToMvar(pre.data(), mvar.data());
+      const std::vector<double> mvar = Linear(env, pre.data());
       eval_iterations += env.Evaluate(mvar.data()).pf_iterations;
-      const StepInfo info = env.Step(pre.data());
+      const StepInfo info = env.Step(mvar.data());
       ASSERT_TRUE(info.pf_ok());
       iterations += info.pf_iterations;
     }

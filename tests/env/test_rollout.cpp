@@ -1,31 +1,34 @@
-// The rollout pool: synchronous rounds bit-identical across runs and thread
-// counts, the paper's sequential algorithm with one environment, per-env
-// trajectories under random day order, asynchronous mode with the rate
-// limiter, and errors reported instead of escaping worker threads.
+// The rollout pool (EnvPool style: the caller acts on the batch of states):
+// rounds bit-identical across runs and thread counts, the paper's sequential
+// algorithm with one environment, per-env trajectories under random day
+// order, evaluation records, and errors reported instead of escaping worker
+// threads.
 //
 // "Across worker counts" means: for a fixed number of environments (each with
 // its seed base_seed + id) and a fixed number of rounds, the replay buffer
 // (every slot, every ticket) and the step records are bit-identical whatever
 // the number of threads; and under DayOrder::kRandom environment e's own
 // sequence of transitions is identical whatever the number of environments.
+// The actions here come from a caller-side policy of the states (random
+// streams per environment plus a state-dependent term), so a pool that mixed
+// up states or rows would show.
 #include <gtest/gtest.h>
 
-#include <atomic>
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <stdexcept>
-#include <thread>
 
 #include "env_test_util.h"
 #include "vvc/core/error.h"
-#include "vvc/core/rate_limiter.h"
 #include "vvc/core/replay_buffer.h"
+#include "vvc/core/rng.h"
 #include "vvc/grid/rollout.h"
 
 namespace vvc::grid {
 namespace {
 
-using std::chrono::milliseconds;
+using std::chrono::nanoseconds;
 using std::chrono::seconds;
 
 core::ReplayBufferOptions BufferFor(const Environment& env, std::int64_t capacity) {
@@ -43,6 +46,44 @@ Environment MakeEnv(int days = 3, int episode_steps = 96, const std::string& fee
   return Environment(net, test::NoisyScenario(net, days, 21), o);
 }
 
+// The paper's linear map of a pre-action onto the device bounds (the test's
+// own copy: the oracle).
+void Linear(const Environment& env, const double* pre, double* mvar) {
+  for (int d = 0; d < env.ActionDim(); ++d) {
+    const double lo = env.action_low_mvar()[d], hi = env.action_high_mvar()[d];
+    mvar[d] = std::clamp(0.5 * (hi - lo) * pre[d] + 0.5 * (hi + lo), lo, hi);
+  }
+}
+
+// A caller-side policy: environment e's pre-action is a draw from its own
+// stream Rng(1000 + e), nudged by its state's first voltage.
+class CallerPolicy {
+ public:
+  CallerPolicy(const Environment& proto, int envs) : m_(proto.ActionDim()), n_(proto.BusCount()) {
+    for (int e = 0; e < envs; ++e) rngs_.emplace_back(1000 + e);
+    pre_.resize(static_cast<size_t>(envs) * m_);
+    mvar_.resize(pre_.size());
+  }
+  ActionBatch Act(const RolloutPool& pool, const Environment& proto) {
+    const std::vector<double>& states = pool.states();
+    const int dim = pool.state_dim();
+    for (int e = 0; e < pool.num_envs(); ++e) {
+      const double v = states[static_cast<size_t>(e) * dim + 2 * n_ + 5];
+      for (int d = 0; d < m_; ++d) {
+        double& p = pre_[static_cast<size_t>(e) * m_ + d];
+        p = std::clamp(0.8 * rngs_[e].Uniform(-1.0, 1.0) + 2.0 * (v - 1.0), -1.0, 1.0);
+      }
+      Linear(proto, &pre_[static_cast<size_t>(e) * m_], &mvar_[static_cast<size_t>(e) * m_]);
+    }
+    return ActionBatch{pre_.data(), mvar_.data(), nullptr};
+  }
+
+ private:
+  int m_, n_;
+  std::vector<core::Rng> rngs_;
+  std::vector<double> pre_, mvar_;
+};
+
 struct SyncRun {
   core::ReplayBuffer::Snapshot snapshot;
   std::vector<StepRecord> records;
@@ -50,17 +91,17 @@ struct SyncRun {
 
 SyncRun RunSync(const Environment& proto, int envs, int threads, int rounds, DayOrder order) {
   core::ReplayBuffer buffer(BufferFor(proto, 4096));
-  UniformRandomActions policy;
+  CallerPolicy policy(proto, envs);
   RolloutOptions o;
   o.num_envs = envs;
   o.num_threads = threads;
   o.base_seed = 1000;
   o.day_order = order;
-  RolloutPool pool(proto, policy, buffer, o);
+  RolloutPool pool(proto, &buffer, o);
   SyncRun run;
   std::vector<StepRecord> round;
   for (int r = 0; r < rounds; ++r) {
-    const RolloutResult res = pool.RunRound(seconds(120), &round);
+    const RolloutResult res = pool.RunRound(policy.Act(pool, proto), seconds(120), &round);
     EXPECT_TRUE(res.ok()) << res.error;
     run.records.insert(run.records.end(), round.begin(), round.end());
   }
@@ -126,14 +167,15 @@ TEST(RolloutSync, OneEnvironmentIsThePapersSequentialAlgorithm) {
   Environment env = proto.Clone();
   env.Reset(0);
   core::Rng rng(1000);
-  UniformRandomActions policy;
-  std::vector<double> obs(env.StateDim()), stored(4), applied(4), eval(4);
+  const int n = env.BusCount();
+  std::vector<double> obs(env.StateDim()), stored(4), applied(4);
   for (int k = 0; k < kSteps; ++k) {
     obs = env.state();
-    ActInput in{0, env.step(), obs.data(), nullptr, &env.action_map()};
-    ActOutput out{stored.data(), applied.data(), eval.data(), false};
-    policy.Act(in, out, rng);
-    const StepInfo info = env.StepMvar(applied.data());
+    for (int d = 0; d < 4; ++d) {
+      stored[d] = std::clamp(0.8 * rng.Uniform(-1.0, 1.0) + 2.0 * (obs[2 * n + 5] - 1.0), -1.0, 1.0);
+    }
+    Linear(env, stored.data(), applied.data());
+    const StepInfo info = env.Step(applied.data());
     EXPECT_EQ(info.reward, pooled.records[k].info.reward);
     buffer.Insert(core::TransitionIn{obs.data(), stored.data(), info.reward, env.state().data(), info.done});
   }
@@ -174,219 +216,152 @@ TEST(RolloutSync, RandomDayOrderTrajectoryDoesNotDependOnTheNumberOfEnvironments
   EXPECT_GT(starts.size(), 1u);
 }
 
-// Applies the reference action and asks for an evaluation of half of it.
-class ReferencePolicy : public ActionSource {
- public:
-  void Act(const ActInput& in, ActOutput& out, core::Rng&) override {
-    if (in.reference_mvar == nullptr) throw std::runtime_error("no reference action");
-    const int m = in.action_map->size();
-    for (int j = 0; j < m; ++j) {
-      out.applied_mvar[j] = in.reference_mvar[j];
-      out.eval_mvar[j] = 0.5 * in.reference_mvar[j];
-    }
-    in.action_map->MvarToPre(out.applied_mvar, out.stored_action);
-    out.evaluate = true;
-  }
-};
-
-TEST(RolloutSync, ReferenceActionsAndEvaluationReachThePolicyAndRecords) {
-  Environment proto = MakeEnv(/*days=*/1);
-  auto table = std::make_shared<ReferenceActions>();
-  table->num_steps = 96;
-  table->num_devices = 4;
-  for (int t = 0; t < 96; ++t) {
-    for (int d = 0; d < 4; ++d) table->q_mvar.push_back(std::sin(0.1 * t + d));
-  }
-  proto.SetReferenceActions(table);
+// The evaluation action reaches Environment::Evaluate on the state acted on,
+// before the step, and the stored row is the caller's.
+TEST(RolloutSync, EvaluationAndStoredActionsReachTheRecordsAndTheBuffer) {
+  const Environment proto = MakeEnv(/*days=*/1);
   core::ReplayBuffer buffer(BufferFor(proto, 256));
-  ReferencePolicy policy;
   RolloutOptions o;
   o.num_envs = 2;
   o.num_threads = 2;
-  RolloutPool pool(proto, policy, buffer, o);
+  RolloutPool pool(proto, &buffer, o);
   std::vector<StepRecord> records;
   for (int r = 0; r < 5; ++r) {
     Environment probe = pool.env(1).Clone();
-    ASSERT_TRUE(pool.RunRound(seconds(60), &records).ok());
+    std::vector<double> stored(8), applied(8), eval(8);
+    for (int i = 0; i < 8; ++i) {
+      applied[i] = std::sin(0.1 * r + i);
+      eval[i] = 0.5 * applied[i];
+      stored[i] = 0.25 * i - 0.9;
+    }
+    ASSERT_EQ(pool.state_steps()[1], r);
+    ASSERT_TRUE(
+        pool.RunRound(ActionBatch{stored.data(), applied.data(), eval.data()}, seconds(60), &records).ok());
     const StepRecord& rec = records[1];
-    const int t = rec.info.step;
-    EXPECT_EQ(t, r);
+    EXPECT_EQ(rec.info.step, r);
     ASSERT_TRUE(rec.evaluated);
-    EXPECT_EQ(rec.eval.step, t);
-    std::vector<double> half(4);
-    for (int d = 0; d < 4; ++d) half[d] = 0.5 * proto.ReferenceAction(t)[d];
-    EXPECT_NEAR(rec.eval.reward, probe.Evaluate(half.data()).reward, 1e-7);
-    // The buffer holds the pre-action of the reference action.
+    EXPECT_EQ(rec.eval.step, r);
+    EXPECT_NEAR(rec.eval.reward, probe.Evaluate(eval.data() + 4).reward, 1e-7);
+    EXPECT_NEAR(rec.info.reward, probe.Step(applied.data() + 4).reward, 1e-7);
     std::vector<float> o1(proto.StateDim()), a1(4), r1(1), n1(proto.StateDim()), d1(1);
     core::BatchOut one{o1.data(), a1.data(), r1.data(), n1.data(), d1.data(), nullptr};
     ASSERT_TRUE(buffer.Read(rec.ticket, one));
-    double pre[4];
-    proto.action_map().MvarToPre(proto.ReferenceAction(t), pre);
-    for (int d = 0; d < 4; ++d) EXPECT_EQ(a1[d], static_cast<float>(pre[d]));
+    for (int d = 0; d < 4; ++d) EXPECT_EQ(a1[d], static_cast<float>(stored[4 + d]));
+    // The next round's states are the environments' states after the step.
+    for (int j = 0; j < proto.StateDim(); ++j) {
+      ASSERT_EQ(pool.states()[proto.StateDim() + j], pool.env(1).state()[j]);
+    }
   }
+  // Without a buffer nothing is stored, and rounds still run.
+  RolloutPool bufferless(proto, nullptr, o);
+  std::vector<double> zeros(8, 0.0);
+  EXPECT_TRUE(
+      bufferless.RunRound(ActionBatch{zeros.data(), zeros.data(), nullptr}, seconds(60), &records).ok());
+  EXPECT_FALSE(records[0].evaluated);
+  EXPECT_EQ(bufferless.counters().steps, 2);
 }
-
-// Throws from one environment on its n-th call.
-class FailingPolicy : public ActionSource {
- public:
-  FailingPolicy(int env, int call) : env_(env), call_(call), calls_(8, 0) {}
-  void Act(const ActInput& in, ActOutput& out, core::Rng& rng) override {
-    if (in.env_id == env_ && ++calls_[in.env_id] == call_) throw std::runtime_error("policy exploded");
-    UniformRandomActions().Act(in, out, rng);
-  }
-
- private:
-  int env_, call_;
-  std::vector<int> calls_;  // one counter per environment: no two threads share one
-};
 
 TEST(RolloutErrors, AnExceptionInAWorkerIsReportedAndStopsThePool) {
   const Environment proto = MakeEnv(/*days=*/1);
   core::ReplayBuffer buffer(BufferFor(proto, 256));
-  FailingPolicy policy(/*env=*/1, /*call=*/3);
   RolloutOptions o;
   o.num_envs = 3;
   o.num_threads = 2;
-  RolloutPool pool(proto, policy, buffer, o);
-  EXPECT_TRUE(pool.RunRound(seconds(60)).ok());
-  EXPECT_TRUE(pool.RunRound(seconds(60)).ok());
+  RolloutPool pool(proto, &buffer, o);
+  std::vector<double> good(12, 0.1);
+  EXPECT_TRUE(pool.RunRound(ActionBatch{good.data(), good.data(), nullptr}, seconds(60)).ok());
+  EXPECT_TRUE(pool.RunRound(ActionBatch{good.data(), good.data(), nullptr}, seconds(60)).ok());
   EXPECT_EQ(buffer.inserted(), 6u);
-  const RolloutResult bad = pool.RunRound(seconds(60));
+  std::vector<double> bad_row = good;
+  bad_row[4 + 2] = NAN;  // environment 1, device 2
+  const RolloutResult bad = pool.RunRound(ActionBatch{good.data(), bad_row.data(), nullptr}, seconds(60));
   EXPECT_FALSE(bad.ok());
-  EXPECT_NE(bad.error.find("environment 1: policy exploded"), std::string::npos) << bad.error;
+  EXPECT_NE(bad.error.find("environment 1: environment: non-finite action for device 2"), std::string::npos)
+      << bad.error;
   EXPECT_EQ(buffer.inserted(), 6u);  // nothing of the failed round
-  EXPECT_EQ(pool.RunRound(seconds(60)).error, bad.error);
-  EXPECT_FALSE(pool.StartAsync(nullptr).ok());
+  EXPECT_EQ(pool.RunRound(ActionBatch{good.data(), good.data(), nullptr}, seconds(60)).error, bad.error);
 
-  // Asynchronous mode: the error ends the run and is reported.
-  core::ReplayBuffer buffer2(BufferFor(proto, 256));
-  FailingPolicy policy2(/*env=*/0, /*call=*/40);
-  RolloutPool pool2(proto, policy2, buffer2, o);
-  ASSERT_TRUE(pool2.StartAsync(nullptr).ok());
-  const RolloutResult done = pool2.WaitAsync(seconds(120));
-  EXPECT_NE(done.error.find("environment 0: policy exploded"), std::string::npos) << done.error;
-  EXPECT_FALSE(pool2.async_running());
+  // A non-finite action to store is refused before the environment steps.
+  RolloutPool pool2(proto, &buffer, o);
+  std::vector<double> bad_stored = good;
+  bad_stored[0] = INFINITY;
+  const RolloutResult bad2 =
+      pool2.RunRound(ActionBatch{bad_stored.data(), good.data(), nullptr}, seconds(60));
+  EXPECT_NE(bad2.error.find("environment 0: the policy returned a non-finite action"), std::string::npos)
+      << bad2.error;
+  EXPECT_EQ(pool2.env(0).step(), 0);
 }
-
-// Blocks every call until released.
-class StuckPolicy : public ActionSource {
- public:
-  std::atomic<bool> release{false};
-  void Act(const ActInput& in, ActOutput& out, core::Rng& rng) override {
-    while (!release.load()) std::this_thread::yield();
-    UniformRandomActions().Act(in, out, rng);
-  }
-};
 
 TEST(RolloutErrors, ARoundPastItsTimeoutFailsThePool) {
-  const Environment proto = MakeEnv(/*days=*/1);
-  core::ReplayBuffer buffer(BufferFor(proto, 64));
-  StuckPolicy policy;
+  // 32 118-bus environments take about a millisecond a round: far past 1 ns.
+  // (A descheduled caller may still find a round finished: up to 5 tries.)
+  const Environment proto = MakeEnv(/*days=*/1, /*episode_steps=*/96, "ieee118");
+  core::ReplayBuffer buffer(BufferFor(proto, 1024));
   RolloutOptions o;
-  o.num_envs = 2;
+  o.num_envs = 32;
   o.num_threads = 2;
-  RolloutPool pool(proto, policy, buffer, o);
-  const RolloutResult r = pool.RunRound(milliseconds(10));
-  EXPECT_EQ(r.wait, core::WaitStatus::kTimeout);
-  EXPECT_NE(r.error.find("timeout"), std::string::npos) << r.error;
-  policy.release.store(true);
-  EXPECT_FALSE(pool.RunRound(seconds(60)).ok());
-  EXPECT_EQ(buffer.inserted(), 0u);
-  pool.Close();  // joins once the stuck round has returned
-}
-
-TEST(RolloutAsync, MaxStepsIsExact) {
-  const Environment proto = MakeEnv(/*days=*/2);
-  core::ReplayBuffer buffer(BufferFor(proto, 1000));
-  UniformRandomActions policy;
-  RolloutOptions o;
-  o.num_envs = 3;
-  o.num_threads = 2;
-  RolloutPool pool(proto, policy, buffer, o);
-  ASSERT_TRUE(pool.StartAsync(nullptr, 333).ok());
-  const RolloutResult r = pool.WaitAsync(seconds(120));
-  EXPECT_TRUE(r.ok()) << r.error;
-  EXPECT_EQ(pool.counters().steps, 333);
-  EXPECT_EQ(buffer.inserted(), 333u);
-  EXPECT_EQ(pool.counters().pf_failures, 0);
-  // Synchronous rounds work again afterwards.
-  EXPECT_TRUE(pool.RunRound(seconds(60)).ok());
-  EXPECT_EQ(buffer.inserted(), 336u);
-}
-
-TEST(RolloutAsync, RateLimiterFixesSamplesPerInsert) {
-  const Environment proto = MakeEnv(/*days=*/2);
-  core::ReplayBuffer buffer(BufferFor(proto, 2000));
-  UniformRandomActions policy;
-  RolloutOptions o;
-  o.num_envs = 3;
-  o.num_threads = 2;
-  o.poll_interval = milliseconds(5);
-  RolloutPool pool(proto, policy, buffer, o);
-  const double spi = 2.0;
-  core::RateLimiter limiter(core::RateLimiterOptions::FromRatio(spi, /*min_size=*/20, /*error_buffer=*/4.0));
-  ASSERT_TRUE(pool.StartAsync(&limiter).ok());
-  // The learner: 400 admitted samples (each a batch of 8 transitions).
-  const int d = proto.StateDim();
-  std::vector<float> obs(8 * d), act(8 * 4), rew(8), next(8 * d), done(8);
-  core::BatchOut out{obs.data(), act.data(), rew.data(), next.data(), done.data(), nullptr};
-  core::Rng rng(5);
-  int samples = 0;
-  bool finite = true;
-  while (samples < 400) {
-    if (limiter.AwaitSample(1, milliseconds(100)) != core::WaitStatus::kOk) continue;
-    ASSERT_TRUE(buffer.Sample(8, rng, out));
-    for (float v : obs) finite = finite && std::isfinite(v);
-    ++samples;
+  RolloutPool pool(proto, &buffer, o);
+  std::vector<double> zeros(static_cast<size_t>(32) * proto.ActionDim(), 0.0);
+  const ActionBatch actions{zeros.data(), zeros.data(), nullptr};
+  RolloutResult r;
+  std::uint64_t stored_before = 0;
+  for (int attempt = 0; attempt < 5 && r.wait != core::WaitStatus::kTimeout; ++attempt) {
+    stored_before = buffer.inserted();
+    r = pool.RunRound(actions, nanoseconds(1));
   }
-  // With nobody sampling the workers block in AwaitInsert; stopping wakes them.
-  const RolloutResult stopped = pool.StopAsync(seconds(120));
-  EXPECT_TRUE(stopped.ok()) << stopped.error;
-  EXPECT_TRUE(finite);
-  const double inserts = static_cast<double>(limiter.inserts());
-  EXPECT_EQ(buffer.inserted(), static_cast<std::uint64_t>(limiter.inserts()));
-  // I * spi - S stays in [min_diff, max_diff] = [36, 44]: I in [218, 222].
-  EXPECT_GE(inserts * spi - samples, 36.0 - 1e-9);
-  EXPECT_LE(inserts * spi - samples, 44.0 + 1e-9);
-  EXPECT_GE(pool.counters().steps, limiter.inserts());
-  EXPECT_LE(pool.counters().steps, limiter.inserts() + pool.num_envs());
+  ASSERT_EQ(r.wait, core::WaitStatus::kTimeout);
+  EXPECT_NE(r.error.find("timeout"), std::string::npos) << r.error;
+  pool.Close();  // joins once the late round has returned
+  EXPECT_FALSE(pool.RunRound(actions, seconds(60)).ok());
+  EXPECT_EQ(buffer.inserted(), stored_before);  // nothing of the round that timed out
 }
 
-TEST(RolloutAsync, CloseStopsBlockedWorkers) {
-  const Environment proto = MakeEnv(/*days=*/1);
-  core::ReplayBuffer buffer(BufferFor(proto, 100));
-  UniformRandomActions policy;
+TEST(RolloutPool, SaveAndLoadContinueBitForBit) {
+  const Environment proto = MakeEnv(/*days=*/3, /*episode_steps=*/24);
   RolloutOptions o;
-  o.num_envs = 2;
+  o.num_envs = 3;
   o.num_threads = 2;
-  RolloutPool pool(proto, policy, buffer, o);
-  core::RateLimiter limiter(core::RateLimiterOptions::FromRatio(1.0, 10, 2.0));
-  ASSERT_TRUE(pool.StartAsync(&limiter).ok());
-  while (limiter.inserts() < 12) std::this_thread::yield();  // the window is full: workers block
-  limiter.Close();  // wakes them with kClosed: they stop by themselves
-  const RolloutResult r = pool.WaitAsync(seconds(120));
-  EXPECT_TRUE(r.ok()) << r.error;
-  EXPECT_EQ(buffer.inserted(), 12u);
-  pool.Close();
-  EXPECT_FALSE(pool.RunRound(seconds(1)).ok());
+  o.day_order = DayOrder::kRandom;
+  CallerPolicy policy_a(proto, 3);
+  RolloutPool a(proto, nullptr, o);
+  std::vector<StepRecord> ra, rb;
+  for (int r = 0; r < 30; ++r) ASSERT_TRUE(a.RunRound(policy_a.Act(a, proto), seconds(60)).ok());
+  RolloutPool c(proto, nullptr, o);
+  c.LoadState(a.SaveState());
+  EXPECT_EQ(c.states(), a.states());
+  EXPECT_EQ(c.state_steps(), a.state_steps());
+  for (int r = 0; r < 40; ++r) {  // episodes end and restart on random days meanwhile
+    const ActionBatch actions = policy_a.Act(a, proto);
+    ASSERT_TRUE(a.RunRound(actions, seconds(60), &ra).ok());
+    ASSERT_TRUE(c.RunRound(actions, seconds(60), &rb).ok());
+    for (int e = 0; e < 3; ++e) {
+      ASSERT_EQ(ra[e].info.step, rb[e].info.step);
+      ASSERT_EQ(ra[e].info.reward, rb[e].info.reward);
+    }
+  }
+  EXPECT_EQ(c.counters().steps, a.counters().steps);
+  EXPECT_THROW(c.LoadState(a.SaveState().substr(10)), core::InputError);
+  RolloutOptions two = o;
+  two.num_envs = 2;
+  RolloutPool d(proto, nullptr, two);
+  EXPECT_THROW(d.LoadState(a.SaveState()), core::InputError);
 }
 
 TEST(RolloutOptions, RejectsBadConfiguration) {
   const Environment proto = MakeEnv(/*days=*/2);
   core::ReplayBuffer buffer(BufferFor(proto, 100));
-  UniformRandomActions policy;
   RolloutOptions o;
   o.num_envs = 2;
   o.num_threads = 3;
-  EXPECT_THROW(RolloutPool(proto, policy, buffer, o), core::InputError);
+  EXPECT_THROW(RolloutPool(proto, &buffer, o), core::InputError);
   o.num_threads = 1;
   o.days = DayRange{1, 2};  // days 1..2 of a 2-day scenario
-  EXPECT_THROW(RolloutPool(proto, policy, buffer, o), core::InputError);
+  EXPECT_THROW(RolloutPool(proto, &buffer, o), core::InputError);
   o.days = DayRange{};
   core::ReplayBufferOptions wrong = BufferFor(proto, 100);
   wrong.obs_dim += 1;
   core::ReplayBuffer other(wrong);
-  EXPECT_THROW(RolloutPool(proto, policy, other, o), core::InputError);
+  EXPECT_THROW(RolloutPool(proto, &other, o), core::InputError);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
-// Pre-action -> action mappings of the paper, in plain doubles (no LibTorch), so
-// the trainer, the environment glue and the exported policy share one
-// definition.
+// Pre-action -> action mappings of the paper, in plain doubles (no LibTorch):
+// the one definition of them in the code base (the environment takes
+// set-points in MVAr; the residual policy, the trainer and the exported
+// policy map through this class).
 //
 //  - kLinear (paper eq. linear_map): a = k a_p + b, k = (a_max - a_min)/2,
 //    b = (a_max + a_min)/2. Used by SAC and TD3.
@@ -22,10 +23,11 @@
 // a_m is clamped to [a_min, a_max] first (an OPF solution may overshoot its
 // bounds by the solver's tolerance); the returned action is clamped to
 // [a_min, a_max] to absorb rounding (the formulas already guarantee the box up
-// to rounding). NaN inputs propagate to the output (the learner reports
-// non-finite networks as a status before they act). Units are those of a_min/a_max (MVAr for this project).
-// Thread-safety: an ActionMap is immutable after construction; any number of
-// threads may call its const methods.
+// to rounding). A component with a_min == a_max (a device without reactive
+// range) always maps to a_min, and its LinearPreAction is 0. NaN inputs propagate to the output (the learner
+// reports non-finite networks as a status before they act). Units are those of a_min/a_max (MVAr for this
+// project). Thread-safety: an ActionMap is immutable after construction; any number of threads may call its
+// const methods.
 #pragma once
 
 #include <string>
@@ -61,7 +63,7 @@ double MapToInterval(double p, double lo, double hi);
 
 class ActionMap {
  public:
-  // a_min and a_max: one entry per action component, finite, a_min < a_max.
+  // a_min and a_max: one entry per action component, finite, a_min <= a_max.
   // Throws core::InputError naming the component otherwise.
   ActionMap(std::vector<double> a_min, std::vector<double> a_max, ActionMapOptions options);
 
@@ -75,6 +77,10 @@ class ActionMap {
   // One action: pre_action and action have dim() entries; reference (a_m) too
   // when NeedsReference(), else it is ignored and may be null.
   void Map(const double* pre_action, const double* reference, double* action) const;
+  // The pre-action that the LINEAR map takes to `action` (clamped to the box
+  // first): (a - b) / k, 0 where k = 0. How a model-based action (MBO, WMBO)
+  // is stored as a pre-action.
+  void LinearPreAction(const double* action, double* pre_action) const;
   // n actions, row-major [n][dim()] arrays.
   void MapBatch(int n, const double* pre_actions, const double* references, double* actions) const;
 

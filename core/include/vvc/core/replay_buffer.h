@@ -45,6 +45,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "vvc/core/rng.h"
@@ -117,6 +118,10 @@ class ReplayBuffer {
   // Replaces the content; throws InputError if the dimensions differ or the
   // snapshot is inconsistent.
   void Import(const Snapshot& snapshot);
+  // The snapshot as bytes (core/binary_record.h) and back, for checkpoints.
+  // LoadState throws InputError on a record that does not fit this buffer.
+  std::string SaveState() const;
+  void LoadState(const std::string& bytes);
 
  private:
   // Copies slot `slot` into row `row` of `out` once its sequence is stable and

@@ -12,11 +12,12 @@
 // V_i becomes (V_i - 1) / 0.05 and Qc_d is divided by max(|q_min|, |q_max|) of
 // device d (1 when both are 0).
 //
-// Action: device reactive set-points a (MVAr, device order). Step() takes a
-// pre-action a_p in (-1, 1) and maps it with the paper's eq. (linear_map),
-// a = k a_p + b, k = (a_max - a_min) / 2, b = (a_max + a_min) / 2, then clips
-// to [a_min, a_max]; StepMvar() takes a in MVAr and clips. A non-finite action
-// is a core::InputError (a broken policy), thrown before anything changes.
+// Action: device reactive set-points a (MVAr, device order), clipped to each
+// device's [q_min_mvar, q_max_mvar] (action_low_mvar / action_high_mvar). The
+// environment takes physical set-points only: mapping a learner's
+// pre-action onto them (the paper's linear or residual maps) is the job of
+// agents::ActionMap. A non-finite action is a core::InputError (a broken
+// policy), thrown before anything changes.
 //
 // Reward: r = r_p + c_v r_v, r_p = -(total active loss, MW),
 // r_v = -sum over all buses of (max(V_i - v_max, 0) + max(v_min - V_i, 0)), pu.
@@ -45,11 +46,8 @@
 //    before any), and the applied set-points.
 // Either way every number returned is finite. The next solve starts flat.
 //
-// Reference actions: the environment knows nothing of the OPF; it can hold a
-// per-step table of reference actions a_m (MVAr), computed elsewhere (the opf
-// library's cache), and returns row t on request. Steps the table marks as
-// failed fall back to the last good row before them, or to the initial
-// action when there is none; rows are clipped to the device bounds.
+// The environment knows nothing of the OPF or of reference actions: the
+// residual method composes its actions outside (agents/residual_policy.h).
 //
 // Evaluate(a) solves the current state's loads with another action and
 // returns the reward and info without advancing or changing anything Step
@@ -67,7 +65,7 @@
 //
 // Cost: Step and Evaluate allocate no memory.
 // Thread-safety: one thread per Environment; Clone() one per worker (the
-// scenario and the reference table are shared, immutable).
+// scenario and the warm-start sensitivity are shared, immutable).
 #pragma once
 
 #include <cstdint>
@@ -80,40 +78,6 @@
 #include "vvc/grid/scenario.h"
 
 namespace vvc::grid {
-
-// The paper's linear map between pre-actions in (-1, 1) and set-points in
-// [lo, hi] (eq. linear_map), per device.
-class ActionMap {
- public:
-  ActionMap() = default;
-  // Throws core::InputError unless lo and hi have the same size and lo <= hi.
-  ActionMap(std::vector<double> lo, std::vector<double> hi);
-  // [q_min_mvar, q_max_mvar] of every device of the network.
-  static ActionMap FromDevices(const Network& network);
-
-  int size() const { return static_cast<int>(lo_.size()); }
-  const std::vector<double>& lo() const { return lo_; }
-  const std::vector<double>& hi() const { return hi_; }
-  double k(int i) const { return 0.5 * (hi_[i] - lo_[i]); }
-  double b(int i) const { return 0.5 * (hi_[i] + lo_[i]); }
-
-  // mvar = clip(k * pre + b, lo, hi).
-  void PreToMvar(const double* pre, double* mvar) const;
-  // pre = (clip(mvar) - b) / k (0 for a device with lo == hi).
-  void MvarToPre(const double* mvar, double* pre) const;
-  void Clip(const double* in, double* out) const;
-
- private:
-  std::vector<double> lo_, hi_;
-};
-
-// Reference actions for every step of a scenario (plain data).
-struct ReferenceActions {
-  int num_steps = 0;
-  int num_devices = 0;
-  std::vector<double> q_mvar;    // [t * num_devices + d]
-  std::vector<std::uint8_t> ok;  // per step, 1 = solved; empty means all solved
-};
 
 struct EnvironmentOptions {
   double cv = 50.0;  // c_v, weight of the voltage violation
@@ -165,15 +129,17 @@ class Environment {
   Environment& operator=(Environment&&) noexcept;
 
   // An independent copy in the same position (step, state, applied action,
-  // power-flow warm starts), sharing the scenario, the reference table and the
-  // warm-start sensitivity: it continues bit for bit as the original would.
+  // power-flow warm starts), sharing the scenario and the warm-start
+  // sensitivity: it continues bit for bit as the original would.
   Environment Clone() const;
 
   int BusCount() const;
   int ActionDim() const;
   int StateDim() const;
   std::vector<std::string> StateNames() const;
-  const ActionMap& action_map() const;
+  // Device bounds (MVAr), device order: [q_min_mvar, q_max_mvar] of each.
+  const std::vector<double>& action_low_mvar() const;
+  const std::vector<double>& action_high_mvar() const;
 
   // Starts an episode at scenario step `start_step` with the initial action.
   void Reset(int start_step);
@@ -183,18 +149,9 @@ class Environment {
   const std::vector<double>& applied_action() const;  // MVAr
   PowerFlowStatus state_status() const;               // of the solve behind state()
 
-  StepInfo Step(const double* pre_action);
-  StepInfo StepMvar(const double* action_mvar);
+  // Applies the set-points (ActionDim() values, MVAr; clipped) and moves on.
+  StepInfo Step(const double* action_mvar);
   StepInfo Evaluate(const double* action_mvar);
-
-  // Throws core::InputError if the table does not match (steps, devices) or
-  // holds a non-finite value on a solved step. nullptr removes the table.
-  void SetReferenceActions(std::shared_ptr<const ReferenceActions> table);
-  bool has_reference_actions() const;
-  // Row t of the table (MVAr, ActionDim() values) or nullptr without a table.
-  const double* ReferenceAction(int t) const;
-  bool ReferenceFallback(int t) const;  // row t was not solved and fell back
-  int ReferenceFallbackSteps() const;
 
   const Network& network() const;
   const Scenario& scenario() const;

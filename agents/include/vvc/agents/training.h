@@ -1,0 +1,195 @@
+// The paper's training loop as a library (Algorithm 1 of the paper, with the
+// baselines beside it): options in, a result out, an observer for the
+// per-step and per-day records, and the whole training state as bytes.
+//
+// A round: the rollout pool hands over every environment's state; this
+// thread acts on the whole batch (the learner's batched forward pass: the
+// exploration action, and the deterministic action that is evaluated on the
+// same state, the paper's testing); the pool steps the environments in
+// parallel and stores the transitions; then `updates_per_step` learner
+// updates per environment step. With num_envs = 1 this is the paper's
+// sequential algorithm. Methods:
+//   mbo, wmbo      the reference OPF's own action every step (accurate model /
+//                  reference model: which one is the caller's choice of table)
+//   sac, td3       the learner's pre-action through the linear map
+//   wm_sac, wm_td3 the residual over a_m in the dynamic space of half-width
+//                  lambda (a_max - a_min) / 2
+//   wm_sac_w       the residual in the full-size space (the paper's ablation)
+// Before `initial_random_steps` steps the learner's methods act uniformly at
+// random in pre-action space, environment e from Rng(seed + e).
+//
+// Determinism: no caller or learner code runs on the pool's threads, so for
+// the same prototype, reference table and options a run is bit-identical for
+// any num_threads and from run to run (on the same kind of machine: see
+// learner.h on GEMM libraries), and SaveState / LoadState in the middle
+// continues bit for bit.
+//
+// Errors: bad options and inputs throw core::InputError before anything
+// runs. During Run, numerical trouble is a status, never an exception: a
+// learner update that is not ok (NaN loss, gradient, input) or a failed
+// rollout (e.g. a non-finite action) ends the run with kFailed and the
+// message; the state is then that of the last good round only up to the
+// failing round (a caller that checkpoints keeps its last checkpoint).
+// Thread-safety: one thread drives a Training (it owns a thread pool).
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "vvc/agents/learner.h"
+#include "vvc/agents/residual_policy.h"
+#include "vvc/grid/environment.h"
+#include "vvc/grid/profiles.h"
+#include "vvc/opf/reference_cache.h"
+
+namespace vvc::agents {
+
+enum class Method { kMbo, kWmbo, kSac, kWmSac, kWmSacW, kTd3, kWmTd3 };
+// "mbo", "wmbo", "sac", "wm_sac", "wm_sac_w", "td3", "wm_td3".
+const char* ToString(Method method);
+// Throws core::InputError naming the allowed values.
+Method ParseMethod(const std::string& name);
+const std::vector<std::string>& MethodNames();
+bool UsesLearner(Method method);
+bool UsesReference(Method method);  // needs the reference actions a_m
+bool IsTd3(Method method);
+ActionMapKind MapKindOf(Method method);
+
+struct TrainingOptions {
+  Method method = Method::kWmSac;
+  double lambda = 0.3;               // residual half-width factor of wm_sac / wm_td3, in [0, 1]
+  std::int64_t total_steps = 28800;  // environment steps to train for (300 days of 96 steps)
+  std::int64_t initial_random_steps = 960;
+  int updates_per_step = 4;          // learner updates after each environment step
+  std::int64_t buffer_size = 30000;  // replay capacity, transitions
+  std::uint64_t seed = 0;            // exploration Rng(seed + e); batches Rng(seed, stream 7)
+  int num_envs = 1;                  // environments stepped per round
+  int num_threads = 1;               // threads stepping them (results do not depend on it)
+  grid::DayRange train_days;         // days the episodes are drawn from; {0, 0}: every day
+  // The learner's options (SAC for sac / wm_sac / wm_sac_w, TD3 for td3 /
+  // wm_td3); state_dim and action_dim are set from the environment.
+  SacOptions sac;
+  Td3Options td3;
+  std::chrono::nanoseconds round_timeout = std::chrono::minutes(10);
+  // Testing hook, off (0) for every user run: poisons the batch of this
+  // update (1-based) with NaN rewards, to exercise the NaN handling end to end.
+  std::int64_t test_nan_at_update = 0;
+
+  // Throws core::InputError naming the bad field.
+  void Validate() const;
+};
+
+// One environment step of a round, as training saw it.
+struct TrainingStep {
+  int env_id = 0;
+  int step = 0;          // scenario step t of the state acted on
+  grid::StepInfo train;  // the step with the exploration action
+  grid::StepInfo test;   // the deterministic action evaluated on the same state (= train for mbo / wmbo)
+  bool reference_fallback = false;  // a_m of this step is an OPF fallback (methods that use a_m)
+};
+
+struct TrainingRound {
+  std::int64_t first_row = 0;        // index of steps[0] among all steps of the run
+  std::vector<TrainingStep> steps;   // one per environment, id order
+  std::vector<UpdateStats> updates;  // the round's learner updates (ok ones only)
+  double update_ms = 0.0;            // wall time of those updates
+  // Non-empty when an update of this round failed: Run ends with kFailed
+  // after this round (whose steps did happen); do not checkpoint it.
+  std::string failure;
+};
+
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// The per-day summary the paper plots: `steps` consecutive step records
+// (96, a day; fewer for a run's partial last day).
+struct TrainingDay {
+  int day = 0;  // 0-based count of days recorded
+  int steps = 0;
+  double train_reward = 0, test_reward = 0, loss_mw = 0, test_loss_mw = 0;  // sums over the day
+  double violation_rate = 0, test_violation_rate = 0;  // fraction of steps with a violation
+  double vmin = 0, vmax = 0, test_vmin = 0, test_vmax = 0;
+  double critic_loss = kNaN, actor_loss = kNaN, alpha = kNaN;  // means of the day's updates
+  int pf_failures = 0;
+};
+
+class TrainingObserver {
+ public:
+  virtual ~TrainingObserver() = default;
+  // After each round; the Training is between rounds (SaveState is allowed).
+  // OnDay comes first for a day the round completed.
+  virtual void OnRound(const TrainingRound& round) {}
+  virtual void OnDay(const TrainingDay& day) {}
+};
+
+enum class TrainingStatus { kDone, kStopped, kFailed };
+const char* ToString(TrainingStatus status);
+
+struct TrainingResult {
+  TrainingStatus status = TrainingStatus::kDone;
+  std::string message;  // why it failed (kFailed)
+  std::int64_t steps = 0, updates = 0;
+  int days = 0;          // days recorded (a partial last day included when kDone)
+  double seconds = 0.0;  // wall time of this Run call
+};
+
+struct TrainingCounters {
+  std::int64_t steps = 0;          // environment steps done
+  std::int64_t updates = 0;        // learner updates done
+  std::int64_t pf_failures = 0;    // steps whose reward power flow failed
+  std::int64_t ref_fallbacks = 0;  // steps acted on with a fallback a_m
+  int days = 0;                    // days recorded
+};
+
+class Training {
+ public:
+  // `prototype`: the environment (network, scenario, options) every worker
+  // clones. `reference`: the reference OPF's actions for the prototype's
+  // scenario (opf::LoadOrComputeReferenceActions on the reference model for
+  // wm_* and wmbo, on the accurate one for mbo); required when
+  // UsesReference(method), ignored otherwise. Throws core::InputError.
+  Training(const grid::Environment& prototype, const opf::ReferenceActions* reference,
+           const TrainingOptions& options);
+  ~Training();
+  Training(const Training&) = delete;
+  Training& operator=(const Training&) = delete;
+
+  // Rounds until total_steps, a failure, or `stop` returns true (checked
+  // between rounds: the round in progress finishes). The day in progress
+  // stays in the state when stopped; when done, a partial last day is
+  // reported (OnDay) and counted.
+  TrainingResult Run(TrainingObserver* observer = nullptr, const std::function<bool()>& stop = {});
+
+  const TrainingOptions& options() const;
+  TrainingCounters counters() const;
+  const Learner* learner() const;  // null for mbo / wmbo
+  const ResidualPolicy& policy() const;
+  const grid::Environment& environment() const;  // the prototype's copy
+  bool done() const;
+
+  // TorchScript policy (Learner::ExportPolicy) that takes physical states:
+  // the environment's state normalisation is its input transform. Throws
+  // core::InputError for mbo / wmbo (no learner).
+  void ExportPolicy(const std::string& path) const;
+
+  // Everything that decides the rest of the run (counters, the day in
+  // progress, random streams, learner, replay buffer, environments) as
+  // bytes; LoadState on a Training built from the same inputs continues bit
+  // for bit. Throws core::InputError on a state that does not fit.
+  std::string SaveState() const;
+  void LoadState(const std::string& bytes);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The environment's state normalisation (environment.h) as a policy's input
+// transform: input = (state - shift) / scale. Identity without normalisation.
+StateTransform StateNormalisation(const grid::Environment& env);
+
+}  // namespace vvc::agents

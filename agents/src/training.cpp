@@ -1,0 +1,430 @@
+#include "vvc/agents/training.h"
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+
+#include "vvc/core/binary_record.h"
+#include "vvc/core/error.h"
+#include "vvc/core/replay_buffer.h"
+#include "vvc/core/rng.h"
+#include "vvc/grid/rollout.h"
+
+namespace vvc::agents {
+namespace {
+
+using core::InputError;
+
+constexpr char kStateMagic[] = "VVCTRAIN1";
+
+const std::vector<std::string> kMethodNames = {"mbo", "wmbo", "sac", "wm_sac", "wm_sac_w", "td3", "wm_td3"};
+
+// Sums of one day's step records and update statistics.
+struct DayAccumulator {
+  int steps = 0, violated = 0, test_violated = 0, pf_failures = 0;
+  double train_reward = 0, test_reward = 0, loss = 0, test_loss = 0;
+  double vmin = INFINITY, vmax = -INFINITY, test_vmin = INFINITY, test_vmax = -INFINITY;
+  double critic = 0, actor = 0, alpha = 0;
+  int critic_n = 0, actor_n = 0, alpha_n = 0;
+
+  void Add(const TrainingStep& s, const std::vector<UpdateStats>& updates) {
+    const grid::StepInfo &tr = s.train, &te = s.test;
+    ++steps;
+    train_reward += tr.reward;
+    test_reward += te.reward;
+    loss += tr.loss_mw;
+    test_loss += te.loss_mw;
+    violated += tr.violated ? 1 : 0;
+    test_violated += te.violated ? 1 : 0;
+    pf_failures += tr.pf_ok() ? 0 : 1;
+    vmin = std::min(vmin, tr.vmin_pu);
+    vmax = std::max(vmax, tr.vmax_pu);
+    test_vmin = std::min(test_vmin, te.vmin_pu);
+    test_vmax = std::max(test_vmax, te.vmax_pu);
+    // A round's updates count once per step of the round, as the per-step
+    // records show them (their mean is the same either way).
+    for (const UpdateStats& u : updates) {
+      if (std::isfinite(u.critic_loss)) critic += u.critic_loss, ++critic_n;
+      if (u.actor_updated && std::isfinite(u.actor_loss)) actor += u.actor_loss, ++actor_n;
+      if (std::isfinite(u.alpha)) alpha += u.alpha, ++alpha_n;
+    }
+  }
+
+  TrainingDay Day(int day) const {
+    TrainingDay d;
+    d.day = day;
+    d.steps = steps;
+    d.train_reward = train_reward;
+    d.test_reward = test_reward;
+    d.loss_mw = loss;
+    d.test_loss_mw = test_loss;
+    d.violation_rate = steps ? static_cast<double>(violated) / steps : 0.0;
+    d.test_violation_rate = steps ? static_cast<double>(test_violated) / steps : 0.0;
+    d.vmin = vmin;
+    d.vmax = vmax;
+    d.test_vmin = test_vmin;
+    d.test_vmax = test_vmax;
+    d.critic_loss = critic_n ? critic / critic_n : kNaN;
+    d.actor_loss = actor_n ? actor / actor_n : kNaN;
+    d.alpha = alpha_n ? alpha / alpha_n : kNaN;
+    d.pf_failures = pf_failures;
+    return d;
+  }
+
+  void Save(core::RecordWriter& w) const {
+    for (int v : {steps, violated, test_violated, pf_failures, critic_n, actor_n, alpha_n}) w.I64(v);
+    for (double v :
+         {train_reward, test_reward, loss, test_loss, vmin, vmax, test_vmin, test_vmax, critic, actor, alpha})
+      w.F64(v);
+  }
+  void Load(core::RecordReader& r) {
+    for (int* v : {&steps, &violated, &test_violated, &pf_failures, &critic_n, &actor_n, &alpha_n})
+      *v = static_cast<int>(r.I64());
+    for (double* v : {&train_reward, &test_reward, &loss, &test_loss, &vmin, &vmax, &test_vmin, &test_vmax,
+                      &critic, &actor, &alpha})
+      *v = r.F64();
+  }
+};
+
+// The learner's options with the environment's dimensions.
+template <typename Options>
+Options WithDims(Options o, const grid::Environment& env) {
+  o.state_dim = env.StateDim();
+  o.action_dim = env.ActionDim();
+  return o;
+}
+
+}  // namespace
+
+const char* ToString(Method method) { return kMethodNames[static_cast<int>(method)].c_str(); }
+const std::vector<std::string>& MethodNames() { return kMethodNames; }
+
+Method ParseMethod(const std::string& name) {
+  for (size_t i = 0; i < kMethodNames.size(); ++i) {
+    if (kMethodNames[i] == name) return static_cast<Method>(i);
+  }
+  std::string all;
+  for (const std::string& n : kMethodNames) all += (all.empty() ? "" : ", ") + n;
+  throw InputError("unknown method '" + name + "' (one of " + all + ")");
+}
+
+bool UsesLearner(Method m) { return m != Method::kMbo && m != Method::kWmbo; }
+bool UsesReference(Method m) { return m != Method::kSac && m != Method::kTd3; }
+bool IsTd3(Method m) { return m == Method::kTd3 || m == Method::kWmTd3; }
+
+ActionMapKind MapKindOf(Method m) {
+  switch (m) {
+    case Method::kWmSac:
+    case Method::kWmTd3:
+      return ActionMapKind::kResidual;
+    case Method::kWmSacW:
+      return ActionMapKind::kResidualWide;
+    default:
+      return ActionMapKind::kLinear;
+  }
+}
+
+const char* ToString(TrainingStatus status) {
+  switch (status) {
+    case TrainingStatus::kDone:
+      return "done";
+    case TrainingStatus::kStopped:
+      return "stopped";
+    case TrainingStatus::kFailed:
+      return "failed";
+  }
+  return "?";
+}
+
+void TrainingOptions::Validate() const {
+  if (total_steps < 1) throw InputError("training total_steps must be >= 1");
+  if (initial_random_steps < 0) throw InputError("training initial_random_steps must be >= 0");
+  if (updates_per_step < 0) throw InputError("training updates_per_step must be >= 0");
+  if (buffer_size < 1) throw InputError("training buffer_size must be >= 1");
+  if (num_envs < 1) throw InputError("training num_envs must be >= 1");
+  if (num_threads < 1 || num_threads > num_envs)
+    throw InputError("training num_threads must be in [1, num_envs]");
+  if (!(lambda >= 0.0 && lambda <= 1.0))
+    throw InputError("training lambda must be in [0, 1], got " + std::to_string(lambda));
+  if (test_nan_at_update < 0) throw InputError("training test_nan_at_update must be >= 0");
+  if (round_timeout.count() <= 0) throw InputError("training round_timeout must be > 0");
+}
+
+StateTransform StateNormalisation(const grid::Environment& env) {
+  StateTransform t;
+  const grid::EnvironmentOptions& o = env.options();
+  if (!o.normalize_state) return t;
+  const int n = env.BusCount();
+  const int m = env.ActionDim();
+  t.shift.assign(3 * n + m, 0.0);
+  t.scale.assign(3 * n + m, o.state_power_scale_mva);
+  for (int i = 0; i < n; ++i) {
+    t.shift[2 * n + i] = 1.0;
+    t.scale[2 * n + i] = 0.05;
+  }
+  for (int d = 0; d < m; ++d) {
+    const double s = std::max(std::fabs(env.action_low_mvar()[d]), std::fabs(env.action_high_mvar()[d]));
+    t.scale[3 * n + d] = s > 0.0 ? s : 1.0;
+  }
+  return t;
+}
+
+struct Training::Impl {
+  TrainingOptions options;
+  grid::Environment env;
+  std::unique_ptr<ResidualPolicy> policy;
+  std::unique_ptr<Learner> learner;
+  std::unique_ptr<core::ReplayBuffer> buffer;
+  std::unique_ptr<grid::RolloutPool> pool;
+  std::vector<core::Rng> explore_rngs;  // environment e's uniform initial actions
+  core::Rng sample_rng;                 // the learner's batches
+  TrainingCounters counters;
+  DayAccumulator day;
+
+  // Round buffers (sized once).
+  int num_envs = 0, state_dim = 0, action_dim = 0, batch = 0;
+  std::vector<double> stored, applied, deterministic, eval;
+  std::vector<grid::StepRecord> records;
+  std::vector<float> obs, act, rew, next_obs, done;
+
+  Impl(const grid::Environment& prototype, const opf::ReferenceActions* reference, const TrainingOptions& o)
+      : options(o), env(prototype.Clone()), sample_rng(o.seed, /*stream=*/7) {
+    options.Validate();
+    num_envs = options.num_envs;
+    state_dim = env.StateDim();
+    action_dim = env.ActionDim();
+    std::shared_ptr<const ReferenceTable> table;
+    if (UsesReference(options.method)) {
+      if (reference == nullptr) {
+        throw InputError(std::string("method ") + ToString(options.method) + " needs reference actions");
+      }
+      if (reference->num_steps != env.scenario().num_steps) {
+        throw InputError("reference actions cover " + std::to_string(reference->num_steps) +
+                         " steps, the scenario has " + std::to_string(env.scenario().num_steps));
+      }
+      table = std::make_shared<ReferenceTable>(
+          ReferenceTable::FromOpf(*reference, env.action_low_mvar(), env.action_high_mvar()));
+    }
+    ActionMapOptions mo;
+    mo.kind = MapKindOf(options.method);
+    mo.lambda = options.lambda;
+    policy = std::make_unique<ResidualPolicy>(ActionMap(env.action_low_mvar(), env.action_high_mvar(), mo),
+                                              std::move(table));
+    if (UsesLearner(options.method)) {
+      if (IsTd3(options.method)) {
+        learner = MakeTd3(WithDims(options.td3, env));
+      } else {
+        learner = MakeSac(WithDims(options.sac, env));
+      }
+      batch = learner->batch_size();
+    }
+    core::ReplayBufferOptions bo;
+    bo.capacity = options.buffer_size;
+    bo.obs_dim = state_dim;
+    bo.action_dim = action_dim;
+    buffer = std::make_unique<core::ReplayBuffer>(bo);
+    grid::RolloutOptions ro;
+    ro.num_envs = options.num_envs;
+    ro.num_threads = options.num_threads;
+    ro.base_seed = options.seed;
+    ro.days = options.train_days;
+    pool = std::make_unique<grid::RolloutPool>(env, buffer.get(), ro);
+    for (int e = 0; e < num_envs; ++e)
+      explore_rngs.emplace_back(options.seed + static_cast<std::uint64_t>(e));
+    const size_t actions = static_cast<size_t>(num_envs) * action_dim;
+    stored.resize(actions);
+    applied.resize(actions);
+    deterministic.resize(actions);
+    eval.resize(actions);
+    obs.resize(static_cast<size_t>(batch) * state_dim);
+    next_obs.resize(obs.size());
+    act.resize(static_cast<size_t>(batch) * action_dim);
+    rew.resize(batch);
+    done.resize(batch);
+  }
+
+  // Fills the round's actions from the pool's states (this thread only).
+  void Act() {
+    const double* states = pool->states().data();
+    const int* steps = pool->state_steps().data();
+    if (!learner) {
+      policy->ReferenceActions(num_envs, steps, stored.data(), applied.data());
+      return;
+    }
+    if (counters.steps < options.initial_random_steps) {
+      for (int e = 0; e < num_envs; ++e) {
+        for (int d = 0; d < action_dim; ++d) {
+          stored[static_cast<size_t>(e) * action_dim + d] = explore_rngs[e].Uniform(-1.0, 1.0);
+        }
+      }
+    } else {
+      learner->Act(num_envs, states, /*deterministic=*/false, stored.data());
+    }
+    policy->Compose(num_envs, steps, stored.data(), applied.data());
+    learner->Act(num_envs, states, /*deterministic=*/true, deterministic.data());
+    policy->Compose(num_envs, steps, deterministic.data(), eval.data());
+  }
+
+  // The paper's N updates per environment step; false (and why) on a bad one.
+  bool Update(TrainingRound& round, std::string* failure) {
+    if (!learner || counters.steps < options.initial_random_steps || buffer->size() < batch) return true;
+    for (int u = 0; u < options.updates_per_step * num_envs; ++u) {
+      core::BatchOut out{obs.data(), act.data(), rew.data(), next_obs.data(), done.data(), nullptr};
+      buffer->Sample(batch, sample_rng, out);
+      if (options.test_nan_at_update > 0 && counters.updates + 1 == options.test_nan_at_update) {
+        std::fill(rew.begin(), rew.end(), std::numeric_limits<float>::quiet_NaN());
+      }
+      const TransitionBatch<float> b{batch, obs.data(), act.data(), rew.data(), next_obs.data(), done.data()};
+      const UpdateStats stats = learner->Update(b);
+      ++counters.updates;
+      round.update_ms += stats.seconds * 1000.0;
+      if (!stats.ok()) {
+        *failure = std::string("training stopped: ") + ToString(stats.status) + ": " + stats.message +
+                   " (update " + std::to_string(counters.updates) + ", step " +
+                   std::to_string(counters.steps) + ")";
+        return false;
+      }
+      round.updates.push_back(stats);
+    }
+    return true;
+  }
+};
+
+Training::Training(const grid::Environment& prototype, const opf::ReferenceActions* reference,
+                   const TrainingOptions& options)
+    : impl_(std::make_unique<Impl>(prototype, reference, options)) {}
+
+Training::~Training() = default;
+
+TrainingResult Training::Run(TrainingObserver* observer, const std::function<bool()>& stop) {
+  Impl& p = *impl_;
+  const auto t0 = std::chrono::steady_clock::now();
+  TrainingResult result;
+  TrainingRound round;
+  round.steps.resize(p.num_envs);
+  auto finish = [&](TrainingStatus status, std::string message) {
+    result.status = status;
+    result.message = std::move(message);
+    result.steps = p.counters.steps;
+    result.updates = p.counters.updates;
+    result.days = p.counters.days;
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return result;
+  };
+  while (p.counters.steps < p.options.total_steps) {
+    if (stop && stop()) return finish(TrainingStatus::kStopped, "");
+    p.Act();
+    const grid::ActionBatch actions{p.stored.data(), p.applied.data(), p.learner ? p.eval.data() : nullptr};
+    const grid::RolloutResult rr = p.pool->RunRound(actions, p.options.round_timeout, &p.records);
+    if (!rr.ok()) {
+      return finish(
+          TrainingStatus::kFailed,
+          "rollout failed: " + (rr.error.empty() ? std::string(core::ToString(rr.wait)) : rr.error));
+    }
+    round.first_row = p.counters.steps;
+    p.counters.steps += p.num_envs;
+    round.updates.clear();
+    round.update_ms = 0.0;
+    round.failure.clear();
+    const bool updated = p.Update(round, &round.failure);
+    for (int e = 0; e < p.num_envs; ++e) {
+      const grid::StepRecord& rec = p.records[e];
+      TrainingStep& s = round.steps[e];
+      s.env_id = e;
+      s.step = rec.info.step;
+      s.train = rec.info;
+      s.test = rec.evaluated ? rec.eval : rec.info;
+      s.reference_fallback = UsesReference(p.options.method) && p.policy->Fallback(rec.info.step);
+    }
+    // The round's steps are recorded even when an update failed: they happened.
+    for (const TrainingStep& s : round.steps) {
+      if (!s.train.pf_ok()) ++p.counters.pf_failures;
+      if (s.reference_fallback) ++p.counters.ref_fallbacks;
+      p.day.Add(s, round.updates);
+      if (p.day.steps == grid::kStepsPerDay) {
+        const TrainingDay day = p.day.Day(p.counters.days++);
+        p.day = DayAccumulator{};
+        if (observer) observer->OnDay(day);
+      }
+    }
+    if (observer) observer->OnRound(round);
+    if (!updated) return finish(TrainingStatus::kFailed, round.failure);
+  }
+  if (p.day.steps > 0) {  // a partial last day (total_steps not a whole number of days)
+    const TrainingDay day = p.day.Day(p.counters.days++);
+    p.day = DayAccumulator{};
+    if (observer) observer->OnDay(day);
+  }
+  return finish(TrainingStatus::kDone, "");
+}
+
+const TrainingOptions& Training::options() const { return impl_->options; }
+TrainingCounters Training::counters() const { return impl_->counters; }
+const Learner* Training::learner() const { return impl_->learner.get(); }
+const ResidualPolicy& Training::policy() const { return *impl_->policy; }
+const grid::Environment& Training::environment() const { return impl_->env; }
+bool Training::done() const { return impl_->counters.steps >= impl_->options.total_steps; }
+
+void Training::ExportPolicy(const std::string& path) const {
+  if (!impl_->learner) {
+    throw InputError(std::string("method ") + ToString(impl_->options.method) + " has no policy to export");
+  }
+  impl_->learner->ExportPolicy(path, impl_->policy->map(), StateNormalisation(impl_->env));
+}
+
+std::string Training::SaveState() const {
+  const Impl& p = *impl_;
+  core::RecordWriter w;
+  w.Bytes(kStateMagic);
+  w.I64(p.counters.steps);
+  w.I64(p.counters.updates);
+  w.I64(p.counters.pf_failures);
+  w.I64(p.counters.ref_fallbacks);
+  w.I32(p.counters.days);
+  p.day.Save(w);
+  for (std::uint64_t word : p.sample_rng.GetState()) w.U64(word);
+  w.I32(p.num_envs);
+  for (const core::Rng& rng : p.explore_rngs) {
+    for (std::uint64_t word : rng.GetState()) w.U64(word);
+  }
+  w.Bytes(p.learner ? p.learner->SaveState() : std::string());
+  w.Bytes(p.buffer->SaveState());
+  w.Bytes(p.pool->SaveState());
+  return w.Take();
+}
+
+void Training::LoadState(const std::string& bytes) {
+  Impl& p = *impl_;
+  core::RecordReader r(bytes, "training state");
+  if (r.Bytes() != kStateMagic) r.Fail("not a training state of this version");
+  TrainingCounters c;
+  c.steps = r.I64();
+  c.updates = r.I64();
+  c.pf_failures = r.I64();
+  c.ref_fallbacks = r.I64();
+  c.days = r.I32();
+  DayAccumulator day;
+  day.Load(r);
+  core::Rng::State sample;
+  for (std::uint64_t& word : sample) word = r.U64();
+  if (r.I32() != p.num_envs) r.Fail("saved with another number of environments");
+  std::vector<core::Rng::State> explore(p.num_envs);
+  for (core::Rng::State& s : explore) {
+    for (std::uint64_t& word : s) word = r.U64();
+  }
+  const std::string learner_state = r.Bytes();
+  if (p.learner) {
+    p.learner->LoadState(learner_state);
+  } else if (!learner_state.empty()) {
+    r.Fail("holds a learner, this method has none");
+  }
+  p.buffer->LoadState(r.Bytes());
+  p.pool->LoadState(r.Bytes());
+  r.ExpectEnd();
+  p.counters = c;
+  p.day = day;
+  p.sample_rng.SetState(sample);
+  for (int e = 0; e < p.num_envs; ++e) p.explore_rngs[e].SetState(explore[e]);
+}
+
+}  // namespace vvc::agents
