@@ -12,7 +12,7 @@ cd ..
 # ThreadSanitizer build of the concurrent tests only (CTest label
 # "concurrent"): replay buffer, rate limiter, thread pool, rollout pool.
 # A data race makes the test binary exit non-zero, failing the run.
-TSAN_TARGETS=(env_concurrent_tests)
+TSAN_TARGETS=(core_concurrent_tests env_concurrent_tests)
 cmake -S . -B build-tsan -G Ninja -DVVC_SANITIZER=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DVVC_WITH_TORCH=OFF -DVVC_BUILD_BENCH=OFF >/dev/null
 ninja -C build-tsan -j "${VVC_JOBS:-2}" "${TSAN_TARGETS[@]}"
