@@ -2,8 +2,6 @@
 // interface. Ipopt headers stay in this file.
 #include "vvc/opf/ipopt_solver.h"
 
-#include <pthread.h>
-
 #include <IpIpoptApplication.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
@@ -26,12 +24,6 @@ using Ipopt::Number;
 // Process-wide lock of every Ipopt call (sequential MUMPS is not thread-safe).
 std::mutex& IpoptMutex() {
   static std::mutex mutex;
-  static std::once_flag fork_handlers;
-  std::call_once(fork_handlers, [] {
-    // A fork while another thread solves would hand the child a locked mutex
-    // (and MUMPS state mid-solve): make fork() wait for the running solve.
-    pthread_atfork([] { mutex.lock(); }, [] { mutex.unlock(); }, [] { mutex.unlock(); });
-  });
   return mutex;
 }
 

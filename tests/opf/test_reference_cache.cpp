@@ -4,10 +4,18 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
+#include <mutex>
+#include <optional>
 #include <random>
+#include <thread>
 
 #include "test_util.h"
 #include "vvc/core/atomic_file.h"
@@ -75,10 +83,37 @@ void ExpectSameActions(const ReferenceActions& a, const ReferenceActions& b, dou
   }
 }
 
+// Bit for bit: the same doubles (memcmp) and statuses.
+void ExpectIdenticalActions(const ReferenceActions& a, const ReferenceActions& b) {
+  ExpectSameActions(a, b, 0.0);
+  ASSERT_EQ(a.q_mvar.size(), b.q_mvar.size());
+  EXPECT_EQ(std::memcmp(a.q_mvar.data(), b.q_mvar.data(), a.q_mvar.size() * sizeof(double)), 0)
+      << "the actions differ in their bits";
+}
+
+// No child process is left (running or unreaped).
+bool NoChildren() { return ::waitpid(-1, nullptr, WNOHANG) == -1 && errno == ECHILD; }
+
+// An executable shell script standing in for the worker program.
+std::string WriteScript(const std::string& dir, const std::string& name, const std::string& body) {
+  const std::string path = dir + "/" + name;
+  std::ofstream(path) << "#!/bin/sh\n" << body << "\n";
+  std::filesystem::permissions(path, std::filesystem::perms::owner_all);
+  return path;
+}
+
 class ReferenceCache : public testing::Test {
  protected:
   vvc::grid::Network net_ = vvc::grid::BuiltinFeeder("ieee33");
   vvc::grid::Scenario scenario_ = MakeScenario(net_, /*steps=*/30, /*seed=*/5);
+
+  // Three warm-start blocks of 10 steps, so that jobs > 1 starts workers.
+  static ReferenceCacheOptions Blocks(int jobs) {
+    ReferenceCacheOptions o;
+    o.block_steps = 10;
+    o.jobs = jobs;
+    return o;
+  }
 };
 
 TEST_F(ReferenceCache, ActionsAreTheSoftOpfOnTheScaledModel) {
@@ -98,31 +133,206 @@ TEST_F(ReferenceCache, ActionsAreTheSoftOpfOnTheScaledModel) {
   }
 }
 
-TEST_F(ReferenceCache, MultiProcessBuildEqualsSingleProcessAndReportsProgress) {
-  ReferenceCacheOptions options;
+TEST_F(ReferenceCache, BlocksStartColdAndWarmStartWithin) {
+  // Oracle: a fresh OpfSolver per block of 10 steps, run by hand.
+  const ReferenceCacheOptions options = Blocks(/*jobs=*/1);
+  const ReferenceActions a = vvc::opf::ComputeReferenceActions(net_, scenario_, options);
+  const vvc::grid::Network model = vvc::grid::WithScaledImpedance(net_, options.rx_scale);
+  vvc::grid::Network step = model;
+  std::optional<vvc::opf::OpfSolver> solver;
+  for (int t = 0; t < scenario_.num_steps; ++t) {
+    if (t % 10 == 0) solver.emplace(options.opf);
+    vvc::grid::ApplyScenarioStep(model, scenario_, t, step);
+    const vvc::opf::OpfSummary& s = solver->Solve(step);
+    ASSERT_EQ(s.warm_started, t % 10 != 0) << "step " << t;
+    ASSERT_EQ(a.status[t], s.status) << "step " << t;
+    for (int d = 0; d < a.num_devices; ++d) ASSERT_EQ(a.Q(t, d), s.q_mvar[d]) << "step " << t;
+  }
+  // The default block is one day: 30 steps are one block, warm-started throughout.
+  EXPECT_EQ(ReferenceCacheOptions{}.block_steps, 96);
+}
+
+TEST_F(ReferenceCache, MultiProcessBuildEqualsSingleProcessBitForBitAndReportsProgress) {
   std::vector<int> seen;
-  options.progress = [&](int done, int total) {
+  auto record = [&](int done, int total) {
     EXPECT_EQ(total, 30);
     seen.push_back(done);
   };
+  ReferenceCacheOptions options = Blocks(/*jobs=*/1);
+  options.progress = record;
   const ReferenceActions single = vvc::opf::ComputeReferenceActions(net_, scenario_, options);
   ASSERT_FALSE(seen.empty());
   EXPECT_EQ(seen.back(), 30);
-  seen.clear();
-  options.jobs = 3;
-  const ReferenceActions multi = vvc::opf::ComputeReferenceActions(net_, scenario_, options);
-  ASSERT_FALSE(seen.empty());
-  EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
-  EXPECT_EQ(seen.back(), 30);
-  // Warm starts differ at the chunk boundaries: equal to the solver's accuracy.
-  ExpectSameActions(single, multi, 1e-5);
+  // 3 workers of one block each; 2 workers of 1 + 2 blocks; 8 jobs for 3
+  // blocks start 3 workers; uneven blocks (7 steps: 7+7+7+7+2).
+  for (int jobs : {3, 2, 8}) {
+    SCOPED_TRACE("jobs " + std::to_string(jobs));
+    seen.clear();
+    options.jobs = jobs;
+    const ReferenceActions multi = vvc::opf::ComputeReferenceActions(net_, scenario_, options);
+    ASSERT_FALSE(seen.empty());
+    EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
+    EXPECT_EQ(seen.back(), 30);
+    ExpectIdenticalActions(single, multi);
+  }
+  options.block_steps = 7;
+  options.jobs = 1;
+  const ReferenceActions single7 = vvc::opf::ComputeReferenceActions(net_, scenario_, options);
+  options.jobs = 2;
+  ExpectIdenticalActions(single7, vvc::opf::ComputeReferenceActions(net_, scenario_, options));
+  EXPECT_NE(single7.key, single.key);
+  EXPECT_TRUE(NoChildren());
+}
+
+TEST_F(ReferenceCache, WorkersStartFromAProcessThatRunsThreads) {
+  const ReferenceActions single = vvc::opf::ComputeReferenceActions(net_, scenario_, Blocks(/*jobs=*/1));
+  // Threads that, at any moment, hold a mutex, the allocator's locks or the
+  // process's Ipopt lock: a fork without exec would copy them locked.
+  std::atomic<bool> stop{false};
+  std::atomic<long> spins{0}, allocations{0}, solves{0};
+  std::mutex held, contended;
+  std::vector<std::thread> threads;
+  threads.emplace_back([&] {
+    const std::lock_guard<std::mutex> lock(held);
+    while (!stop) spins.fetch_add(1, std::memory_order_relaxed);
+  });
+  threads.emplace_back([&] {
+    while (!stop) {
+      const std::lock_guard<std::mutex> lock(contended);
+      spins.fetch_add(1, std::memory_order_relaxed);
+    }
+  });
+  threads.emplace_back([&] {
+    std::mt19937 rng(1);
+    std::vector<std::unique_ptr<char[]>> blocks(64);
+    while (!stop) {
+      const size_t size = 16u << (rng() % 14);  // 16 B .. 128 kB: every malloc path
+      blocks[rng() % blocks.size()].reset(new char[size]);
+      allocations.fetch_add(1, std::memory_order_relaxed);
+    }
+  });
+  threads.emplace_back([&] {
+    vvc::opf::OpfSolver solver;
+    const vvc::grid::Network model = vvc::grid::WithScaledImpedance(net_, 1.5);
+    vvc::grid::Network step = model;
+    for (int t = 0; !stop; t = (t + 1) % scenario_.num_steps) {
+      vvc::grid::ApplyScenarioStep(model, scenario_, t, step);
+      solver.Solve(step);
+      solves.fetch_add(1);
+    }
+  });
+  while (spins.load() == 0 || allocations.load() == 0 || solves.load() == 0) std::this_thread::yield();
+
+  const ReferenceActions multi = vvc::opf::ComputeReferenceActions(net_, scenario_, Blocks(/*jobs=*/2));
+  const long solves_during = solves.load();
+  stop = true;
+  for (std::thread& t : threads) t.join();
+  ExpectIdenticalActions(single, multi);
+  EXPECT_GT(solves_during, 1);
+}
+
+TEST_F(ReferenceCache, MissingWorkerProgramIsAClearError) {
+  ReferenceCacheOptions options = Blocks(/*jobs=*/2);
+  options.worker_executable = "/nonexistent_vvc_dir/vvc-opf-worker";
+  try {
+    vvc::opf::ComputeReferenceActions(net_, scenario_, options);
+    FAIL() << "no error for a missing worker";
+  } catch (const vvc::core::IoError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("/nonexistent_vvc_dir/vvc-opf-worker"), std::string::npos) << what;
+    EXPECT_NE(what.find("worker_executable"), std::string::npos) << what;
+  }
+  // Also for a scenario of one block (solved in this process either way).
+  options.block_steps = 96;
+  EXPECT_THROW(vvc::opf::ComputeReferenceActions(net_, scenario_, options), vvc::core::IoError);
+  // A directory is no program.
+  options.worker_executable = "/tmp";
+  EXPECT_THROW(vvc::opf::ComputeReferenceActions(net_, scenario_, options), vvc::core::IoError);
+  // jobs = 1 never needs it.
+  options.jobs = 1;
+  EXPECT_EQ(vvc::opf::ComputeReferenceActions(net_, scenario_, options).num_steps, 30);
+  // The default: the worker beside the running executable (this test, in the build's bin).
+  EXPECT_EQ(vvc::opf::ResolveWorkerExecutable(""), std::string(VVC_BIN_DIR) + "/vvc-opf-worker");
 }
 
 TEST_F(ReferenceCache, FailedWorkerIsAnError) {
-  ReferenceCacheOptions options;
-  options.jobs = 2;
-  options.cache_dir = "/nonexistent_vvc_dir/sub";  // workers cannot write their parts
+  ReferenceCacheOptions options = Blocks(/*jobs=*/2);
+  options.cache_dir = "/nonexistent_vvc_dir/sub";  // no room for the job and part files
   EXPECT_THROW(vvc::opf::ComputeReferenceActions(net_, scenario_, options), vvc::core::IoError);
+
+  TempDir scripts;
+  TempDir scratch;
+  struct Case {
+    std::string name;
+    std::string script;
+    std::vector<std::string> message_parts;
+  };
+  const std::vector<Case> cases = {
+      {"exit status", "exit 1", {"failed (exit status 1) without a message"}},
+      {"reported error",
+       "echo 'step 1' >&3\necho 'error the fake worker gives up' >&3\nexit 7",
+       {"failed (exit status 7): the fake worker gives up"}},
+      {"signal", "kill -9 $$", {"was killed by signal 9"}},
+      {"no part", "echo done >&3", {"left no part"}},
+      {"corrupt part", "echo garbage > \"${2%.job}.part\"\necho done >&3", {"wrote a corrupt part"}},
+      {"outside the protocol", "echo hello >&3", {"outside the protocol", "hello"}},
+      {"silent exit 0", "exit 0", {"exited without reporting its part"}},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    options.worker_executable =
+        WriteScript(scripts.path(), "worker" + std::to_string(&c - cases.data()), c.script);
+    options.cache_dir = scratch.path();
+    try {
+      vvc::opf::ComputeReferenceActions(net_, scenario_, options);
+      ADD_FAILURE() << "no error";
+    } catch (const vvc::core::IoError& e) {
+      const std::string what = e.what();
+      // Worker 0 has steps 0..9 (one block), worker 1 steps 10..29 (two).
+      EXPECT_TRUE(what.find("worker 0 (steps 0..9) ") != std::string::npos ||
+                  what.find("worker 1 (steps 10..29) ") != std::string::npos)
+          << what;
+      for (const std::string& part : c.message_parts) EXPECT_NE(what.find(part), std::string::npos) << what;
+    }
+    EXPECT_EQ(scratch.FileCount(), 0) << "job or part files left behind";
+    EXPECT_TRUE(NoChildren());
+  }
+}
+
+TEST_F(ReferenceCache, AFailureKillsTheOtherWorkersAtOnce) {
+  TempDir scripts;
+  ReferenceCacheOptions options = Blocks(/*jobs=*/3);
+  // Worker 1 fails; workers 0 and 2 would take a minute (and keep the pipe open).
+  options.worker_executable =
+      WriteScript(scripts.path(), "worker",
+                  "case \"$2\" in *-1.job) echo 'error worker one fails' >&3; exit 3;; esac\nexec sleep 60");
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    vvc::opf::ComputeReferenceActions(net_, scenario_, options);
+    FAIL() << "no error";
+  } catch (const vvc::core::IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("worker 1 (steps 10..19) failed (exit status 3): worker one fails"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 30.0);
+  EXPECT_TRUE(NoChildren());
+}
+
+TEST_F(ReferenceCache, AThrowingProgressCallbackStopsTheWorkers) {
+  TempDir scratch;
+  ReferenceCacheOptions options = Blocks(/*jobs=*/2);
+  options.cache_dir = scratch.path();
+  struct Stop {};
+  int calls = 0;
+  options.progress = [&](int, int) {
+    ++calls;
+    throw Stop{};
+  };
+  EXPECT_THROW(vvc::opf::ComputeReferenceActions(net_, scenario_, options), Stop);
+  EXPECT_EQ(calls, 1);
+  EXPECT_EQ(scratch.FileCount(), 0) << "job or part files left behind";
+  EXPECT_TRUE(NoChildren());
 }
 
 TEST_F(ReferenceCache, KeyChangesWithEveryInput) {
@@ -153,6 +363,7 @@ TEST_F(ReferenceCache, KeyChangesWithEveryInput) {
   with_options([](ReferenceCacheOptions& o) { o.opf.tolerance = 1e-7; });
   with_options([](ReferenceCacheOptions& o) { o.opf.max_iterations = 100; });
   with_options([](ReferenceCacheOptions& o) { o.opf.warm_start = false; });
+  with_options([](ReferenceCacheOptions& o) { o.block_steps = 48; });
   auto with_scenario = [&](auto change) {
     vvc::grid::Scenario s = scenario_;
     change(s);
@@ -175,6 +386,7 @@ TEST_F(ReferenceCache, KeyChangesWithEveryInput) {
   same.cache_dir = "/somewhere";
   same.opf.print_level = 5;
   same.progress = [](int, int) {};
+  same.worker_executable = "/somewhere/vvc-opf-worker";
   EXPECT_EQ(vvc::opf::ReferenceCacheKey(net_, scenario_, same), k0);
 }
 
@@ -317,9 +529,17 @@ TEST(ReferenceCacheFallback, FailedStepsTakeTheLastGoodActionOrZero) {
   // The optimal steps match MATPOWER's optima (same rows as opf_points.csv).
   EXPECT_NEAR(a.Q(1, 0), 0.483918, 1e-4);
   EXPECT_NEAR(a.Q(7, 4), 0.227548, 1e-4);
-  // Chunks starting at a failed step take the fallback from the previous chunk.
+  // Blocks of 2 steps in 4 workers: blocks that start at a failed step take
+  // the fallback from the block before; bit for bit as in one process.
+  options.block_steps = 2;
+  const ReferenceActions single = vvc::opf::ComputeReferenceActions(net, s, options);
+  for (int t = 0; t < a.num_steps; ++t) EXPECT_EQ(single.status[t], expected[t]) << "step " << t;
+  for (int d = 0; d < a.num_devices; ++d) {
+    EXPECT_EQ(single.Q(4, d), single.Q(2, d));
+    EXPECT_EQ(single.Q(6, d), single.Q(5, d));
+  }
   options.jobs = 4;
-  ExpectSameActions(a, vvc::opf::ComputeReferenceActions(net, s, options), 1e-5);
+  ExpectIdenticalActions(single, vvc::opf::ComputeReferenceActions(net, s, options));
 }
 
 TEST(ReferenceCacheInput, BadInputsAreRejected) {
@@ -335,6 +555,9 @@ TEST(ReferenceCacheInput, BadInputsAreRejected) {
   EXPECT_THROW(vvc::opf::ComputeReferenceActions(net, s, options), vvc::core::InputError);
   options = ReferenceCacheOptions{};
   options.jobs = 0;
+  EXPECT_THROW(vvc::opf::ComputeReferenceActions(net, s, options), vvc::core::InputError);
+  options = ReferenceCacheOptions{};
+  options.block_steps = 0;
   EXPECT_THROW(vvc::opf::ComputeReferenceActions(net, s, options), vvc::core::InputError);
   options = ReferenceCacheOptions{};
   s.num_ibers = 2;

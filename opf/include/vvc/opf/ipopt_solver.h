@@ -4,9 +4,9 @@
 // global state is not thread-safe. Every Ipopt call of this library (solves,
 // creation and destruction of Ipopt objects) therefore takes one process-wide
 // mutex: solves from different threads are serialised, never concurrent. Use
-// several processes (reference_cache.h does) for parallel solves. The mutex is
-// also held across fork() (pthread_atfork), so a forked child never inherits
-// it locked. An OpfSolver object itself is used by one thread at a time.
+// several processes for parallel solves (reference_solver.h starts worker
+// programs; nothing here forks). An OpfSolver object itself is used by one
+// thread at a time.
 //
 // Failure is a status (OpfSummary::status), not an exception: only bad input
 // (invalid network or options) throws core::InputError.

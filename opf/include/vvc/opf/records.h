@@ -1,0 +1,40 @@
+// Binary records (core::RecordWriter / RecordReader) of the OPF's inputs: a
+// network, a scenario and the OPF options.
+//
+// One writer/reader pair per type. The reference-action cache hashes these
+// records into its key (reference_cache.h) and ships them to its worker
+// processes in job files (reference_worker.h), so whatever the actions depend
+// on is written exactly once, bit for bit (doubles as their IEEE-754 bits).
+//
+// What a record leaves out on purpose, because no solution depends on it:
+// the network's name and OpfOptions::print_level. Callers that need them
+// (the job file) write them beside the record.
+//
+// The readers throw core::InputError naming the record (RecordReader's `what`)
+// for a truncated or inconsistent record: an enum out of range, an index that
+// does not fit an int, a count larger than the record, a scenario whose arrays
+// do not have num_steps x columns entries.
+#pragma once
+
+#include "vvc/core/binary_record.h"
+#include "vvc/grid/network.h"
+#include "vvc/grid/scenario.h"
+#include "vvc/opf/options.h"
+
+namespace vvc::opf {
+
+// base_mva, then buses, branches, generators and devices (each a u64 count and
+// the elements' fields in declaration order). The name is not written.
+void WriteNetwork(core::RecordWriter& w, const grid::Network& network);
+grid::Network ReadNetwork(core::RecordReader& r);  // name left empty
+
+// num_steps, num_buses, num_ibers, load_multiplier, iber_p_mw.
+void WriteScenario(core::RecordWriter& w, const grid::Scenario& scenario);
+grid::Scenario ReadScenario(core::RecordReader& r);
+
+// mode, cv, vmin_pu, vmax_pu, tolerance, max_iterations, warm_start (not
+// print_level).
+void WriteOpfOptions(core::RecordWriter& w, const OpfOptions& options);
+OpfOptions ReadOpfOptions(core::RecordReader& r);  // print_level 0
+
+}  // namespace vvc::opf

@@ -1,0 +1,27 @@
+// Private constants and helpers of the reference-action modules.
+#pragma once
+
+#include <cstdint>
+#include <string_view>
+
+namespace vvc::opf::internal {
+
+// Version of the cache, job and part file layouts.
+inline constexpr std::uint32_t kFormatVersion = 1;
+
+// Names the solving algorithm in the cache key and in job files. Change it
+// when the solver's algorithm changes the actions it returns, so that older
+// caches are recomputed and a worker of another build is refused.
+inline constexpr char kAlgorithmTag[] = "loss-min-opf polar ipopt-3.11 warm-blocks-v2";
+
+// FNV-1a 64.
+inline std::uint64_t Fnv1a(std::string_view bytes) {
+  std::uint64_t h = 14695981039346656037ull;
+  for (unsigned char c : bytes) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+}  // namespace vvc::opf::internal
