@@ -1,11 +1,10 @@
 # Unit tests. Each library has a folder; tests may read ../shared/data.
 add_subdirectory(core)
 add_subdirectory(grid)
-foreach(dir opf env agents apps trainer)
-  if(dir STREQUAL "agents" AND NOT TARGET vvc_agents)
-    continue()  # LibTorch learners not built (VVC_WITH_TORCH=OFF)
-  endif()
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
-    add_subdirectory(${dir})
-  endif()
-endforeach()
+add_subdirectory(opf)
+add_subdirectory(env)
+if(VVC_WITH_TORCH)
+  add_subdirectory(agents)  # the LibTorch learners
+endif()
+add_subdirectory(apps)
+add_subdirectory(trainer)

@@ -1,19 +1,11 @@
 # bench: speed measurements recorded in docs/BENCHMARKS.md.
 # Each subcommand lives in its own file (bench_<name>.cpp) and is registered in
-# main.cpp when its file and library exist.
-set(VVC_BENCH_SOURCES main.cpp bench_pf.cpp)
-set(VVC_BENCH_DEPS vvc::grid CLI11::CLI11)
-set(VVC_BENCH_DEFS "")
-if(TARGET vvc_opf AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_opf.cpp)
-  list(APPEND VVC_BENCH_SOURCES bench_opf.cpp)
-  list(APPEND VVC_BENCH_DEPS vvc::opf)
-  list(APPEND VVC_BENCH_DEFS VVC_BENCH_OPF)
-endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_env.cpp)
-  list(APPEND VVC_BENCH_SOURCES bench_env.cpp)
-  list(APPEND VVC_BENCH_DEFS VVC_BENCH_ENV)
-endif()
-if(TARGET vvc_agents AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench_sac.cpp)
+# main.cpp by its definition; the SAC one needs the LibTorch learners
+# (VVC_WITH_TORCH).
+set(VVC_BENCH_SOURCES main.cpp bench_pf.cpp bench_opf.cpp bench_env.cpp)
+set(VVC_BENCH_DEPS vvc::grid vvc::opf CLI11::CLI11)
+set(VVC_BENCH_DEFS VVC_BENCH_OPF VVC_BENCH_ENV)
+if(VVC_WITH_TORCH)
   list(APPEND VVC_BENCH_SOURCES bench_sac.cpp)
   list(APPEND VVC_BENCH_DEPS vvc::agents)
   list(APPEND VVC_BENCH_DEFS VVC_BENCH_SAC)
