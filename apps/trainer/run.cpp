@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -81,7 +82,7 @@ grid::Scenario BuildScenario(const ScenarioConfig& c, const grid::Network& net) 
   if (c.source == "builtin") return grid::BuiltinScenario(net, o);
   grid::Profiles profiles =
       c.source == "npy" ? grid::ReadProfilesNpy(c.load_file, c.gen_file, net)
-                        : grid::ReadProfilesCsv(c.load_file, c.csv_load_columns, c.csv_gen_columns, net);
+                        : grid::ReadProfilesCsv(c.load_file, {c.csv_load_column}, {c.csv_gen_column}, net);
   const int profile_days = profiles.num_steps / grid::kStepsPerDay;
   // A one-day profile is a daily shape meant to repeat; a longer one is a
   // record of real days that must cover the run.
@@ -101,9 +102,11 @@ std::string DefaultCacheDir() {
   return "/tmp/vvc-refcache";
 }
 
+agents::Method MethodOf(Algorithm a) { return agents::ParseMethod(ToString(a)); }
+
 // The reference model's R/X factor: 1 for MBO (the accurate model).
 double ReferenceRxScale(const TrainerConfig& c) {
-  if (c.algorithm.name == Algorithm::kMbo) return 1.0;
+  if (MethodOf(c.algorithm.name) == agents::Method::kMbo) return 1.0;
   if (c.algorithm.rx_scale > 0.0) return c.algorithm.rx_scale;
   if (!c.network.case_file.empty()) {
     throw InputError(c.source + ": algorithm.rx_scale: required for a network.case_file (no default)");
@@ -135,7 +138,23 @@ opf::ReferenceActions BuildReferenceActions(const TrainerConfig& c, const grid::
   return ref;
 }
 
-agents::Method MethodOf(Algorithm a) { return agents::ParseMethod(ToString(a)); }
+// Testing hook, never a configuration key: VVC_TEST_NAN_AT_UPDATE=<n> poisons
+// the batch of learner update n (1-based) with NaN rewards
+// (agents::TrainingOptions::test_nan_at_update), so that tests can exercise
+// the NaN handling of the real binary end to end. Unset, empty or 0: off.
+constexpr char kTestNanVariable[] = "VVC_TEST_NAN_AT_UPDATE";
+
+std::int64_t TestNanAtUpdate() {
+  const char* text = std::getenv(kTestNanVariable);
+  if (text == nullptr || *text == '\0') return 0;
+  char* end = nullptr;
+  errno = 0;
+  const long long n = std::strtoll(text, &end, 10);
+  if (*end != '\0' || errno != 0 || n < 0) {
+    throw InputError(std::string(kTestNanVariable) + "='" + text + "': expected an update number (>= 0)");
+  }
+  return n;
+}
 
 // The library's options from the configuration.
 agents::TrainingOptions TrainingOptionsOf(const TrainerConfig& c, const grid::DayRange& train_days) {
@@ -151,7 +170,7 @@ agents::TrainingOptions TrainingOptionsOf(const TrainerConfig& c, const grid::Da
   o.num_envs = c.workers.count;
   o.num_threads = c.workers.threads;
   o.train_days = train_days;
-  o.test_nan_at_update = c.run.fault_nan_at_update;
+  o.test_nan_at_update = TestNanAtUpdate();
   auto common = [&](auto& l) {
     l.actor_hidden = l.critic_hidden = g.hidden;
     l.batch_size = g.batch_size;
@@ -342,8 +361,8 @@ void Run::Prepare() {
   pending_scenario_ = BuildScenario(c_.scenario, network_);
   grid::ValidateScenario(pending_scenario_, network_, "scenario");
   const grid::DaySplit split = grid::SplitDays(pending_scenario_, c_.scenario.train_days);
-  if (UsesReference(c_.algorithm.name)) ReferenceRxScale(c_);
   options_ = TrainingOptionsOf(c_, split.train);
+  if (agents::UsesReference(options_.method)) ReferenceRxScale(c_);
   options_.Validate();
   ValidateLearnerOptions(options_);
 }
@@ -354,11 +373,17 @@ void Run::Setup() {
   log_->info("network {}: {} buses, {} devices; scenario {} days ({} train, {} test)", network_.name,
              network_.BusCount(), network_.DeviceCount(), scenario.NumDays(), split.train.num_days,
              split.test.num_days);
+  if (options_.test_nan_at_update > 0) {
+    log_->warn("{}={} is set (a testing hook): update {} gets NaN rewards and the run will fail",
+               kTestNanVariable, options_.test_nan_at_update, options_.test_nan_at_update);
+    std::fprintf(stderr, "warning: %s=%lld is set (a testing hook): the run will fail at that update\n",
+                 kTestNanVariable, static_cast<long long>(options_.test_nan_at_update));
+  }
 
   // Reference actions first: the cache may fork worker processes, which must
   // happen before any thread (rollout pool, LibTorch) exists.
   std::optional<opf::ReferenceActions> reference;
-  if (UsesReference(c_.algorithm.name)) {
+  if (agents::UsesReference(options_.method)) {
     reference = BuildReferenceActions(c_, network_, scenario, request_.quiet, *log_);
   }
 

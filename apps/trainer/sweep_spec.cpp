@@ -9,6 +9,7 @@
 #include <map>
 #include <set>
 
+#include "config.h"
 #include "vvc/core/atomic_file.h"
 #include "vvc/core/error.h"
 #include "yaml_reader.h"
@@ -18,9 +19,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using core::InputError;
-
-const std::vector<std::string> kAlgorithms = {"mbo", "wmbo", "sac", "wm_sac", "wm_sac_w", "td3", "wm_td3"};
-const std::vector<std::string> kFeeders = {"ieee33", "ieee69", "ieee118"};
 
 // The named axes: spec key, config key, name prefix (empty: the value alone).
 struct NamedAxis {
@@ -140,10 +138,10 @@ SweepAxis NamedAxisFrom(const NamedAxis& named, const YAML::Node& node, const st
       long long x = 0;
       if (!YAML::convert<long long>::decode(v, x)) fail("'" + value + "' is not an integer");
       if (x < 0) fail("seeds must be >= 0");
-    } else if (spec_key == "algorithm" && !IsOneOf(value, kAlgorithms)) {
-      fail("'" + value + "' is not one of: " + JoinList(kAlgorithms));
-    } else if (spec_key == "feeder" && !IsOneOf(value, kFeeders)) {
-      fail("'" + value + "' is not one of: " + JoinList(kFeeders));
+    } else if (spec_key == "algorithm" && !IsOneOf(value, AlgorithmNames())) {
+      fail("'" + value + "' is not one of: " + JoinList(AlgorithmNames()));
+    } else if (spec_key == "feeder" && !IsOneOf(value, FeederNames())) {
+      fail("'" + value + "' is not one of: " + JoinList(FeederNames()));
     }
     axis.values.push_back(value);
     axis.labels.push_back(std::string(named.prefix) + Label(v));

@@ -54,6 +54,9 @@ class YamlReader {
 
   // Throws for the first key present in the document that no getter read.
   void RejectUnknown() const;
+  // Every key a getter or MarkRead declared so far (their sections included),
+  // sorted: the keys RejectUnknown accepts.
+  std::vector<std::string> ReadKeys() const { return {read_.begin(), read_.end()}; }
 
   const std::string& source() const { return source_; }
   // The document as it stands after overrides.

@@ -22,8 +22,15 @@ namespace {
 
 using test::NoisyScenario;
 
-EnvironmentOptions TightOptions() {
+// The raw state (MW, MVAr, pu), which the hand computations produce.
+EnvironmentOptions RawOptions() {
   EnvironmentOptions o;
+  o.normalize_state = false;
+  return o;
+}
+
+EnvironmentOptions TightOptions() {
+  EnvironmentOptions o = RawOptions();
   o.power_flow.tolerance_pu = 1e-12;
   return o;
 }
@@ -246,7 +253,7 @@ TEST(Environment, NonConvergingPowerFlowIsFlaggedPenalisedAndFinite) {
   Network net = BuiltinFeeder("ieee33");
   ScaleLoads(net, 40.0);
   const auto scenario = NoisyScenario(net, 1, 7);
-  Environment env(net, scenario);
+  Environment env(net, scenario, RawOptions());
   EXPECT_NE(env.state_status(), PowerFlowStatus::kConverged);
   for (double v : env.state()) ASSERT_TRUE(std::isfinite(v));
   const double pre[4] = {0.5, 0.5, 0.5, 0.5};

@@ -42,6 +42,7 @@ core::ReplayBufferOptions BufferFor(const Environment& env, std::int64_t capacit
 Environment MakeEnv(int days = 3, int episode_steps = 96, const std::string& feeder = "ieee33") {
   const Network net = BuiltinFeeder(feeder);
   EnvironmentOptions o;
+  o.normalize_state = false;  // the hand-written policy below reads raw voltages
   o.episode_steps = episode_steps;
   return Environment(net, test::NoisyScenario(net, days, 21), o);
 }

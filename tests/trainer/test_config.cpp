@@ -1,6 +1,10 @@
 #include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
 
+#include <cstdlib>
 #include <fstream>
+#include <map>
+#include <set>
 #include <sstream>
 
 #include "config.h"
@@ -54,6 +58,196 @@ TEST(TrainerConfig, ResolvedYamlRoundTrips) {
   EXPECT_EQ(b.agent.hidden, (std::vector<int>{32, 16}));
 }
 
+TEST(TrainerConfig, TextValuesRoundTripVerbatim) {
+  // A case file instead of a feeder, and strings YAML would read otherwise.
+  YamlReader r = YamlReader::FromString(
+      "run: {name: 'null'}\nnetwork: {case_file: \"a \\\"b\\\" \\\\c.m\", iber_buses: [3]}\n"
+      "algorithm: {name: sac, cache_dir: ''}\n",
+      "t.yaml");
+  const TrainerConfig a = LoadTrainerConfig(r);
+  EXPECT_EQ(a.run.name, "null");
+  EXPECT_EQ(a.network.case_file, "a \"b\" \\c.m");
+  EXPECT_EQ(a.network.feeder, "");
+  YamlReader again = YamlReader::FromString(ToYaml(a), "resolved.yaml");
+  const TrainerConfig b = LoadTrainerConfig(again);
+  EXPECT_EQ(b.run.name, "null");
+  EXPECT_EQ(b.network.case_file, a.network.case_file);
+  EXPECT_EQ(b.network.feeder, "");
+  EXPECT_EQ(b.network.iber_buses, (std::vector<int>{3}));
+}
+
+// ---------------------------------------------------------------------------
+// The schema, the writer, the loader and configs/README.md hold the same keys.
+
+std::string Join(const std::set<std::string>& keys) {
+  std::string out;
+  for (const auto& k : keys) out += (out.empty() ? "" : ", ") + k;
+  return out;
+}
+
+// Keys in `a` and not in `b`, for messages.
+std::string Missing(const std::set<std::string>& a, const std::set<std::string>& b) {
+  std::set<std::string> out;
+  for (const auto& k : a)
+    if (!b.count(k)) out.insert(k);
+  return Join(out);
+}
+
+std::set<std::string> SchemaKeys() {
+  std::set<std::string> keys;
+  for (const ConfigKey& k : ConfigSchema()) EXPECT_TRUE(keys.insert(k.key).second) << "twice: " << k.key;
+  return keys;
+}
+
+// The value of a written key as text: a scalar as is, a list as "[a, b]".
+std::string ValueText(const YAML::Node& node) {
+  if (!node.IsSequence()) return node.Scalar();
+  std::string out = "[";
+  for (size_t i = 0; i < node.size(); ++i) out += (i ? ", " : "") + node[i].Scalar();
+  return out + "]";
+}
+
+// "section.key" -> value text of the resolved YAML of the defaults.
+std::map<std::string, std::string> WrittenDefaults() {
+  YamlReader r = YamlReader::FromString("", "defaults.yaml");
+  const YAML::Node root = YAML::Load(ToYaml(LoadTrainerConfig(r)));
+  std::map<std::string, std::string> out;
+  for (const auto& section : root) {
+    EXPECT_TRUE(section.second.IsMap()) << section.first.Scalar();
+    for (const auto& kv : section.second) {
+      out[section.first.Scalar() + "." + kv.first.Scalar()] = ValueText(kv.second);
+    }
+  }
+  return out;
+}
+
+std::string Trim(const std::string& s) {
+  const size_t a = s.find_first_not_of(' ');
+  const size_t b = s.find_last_not_of(' ');
+  return a == std::string::npos ? "" : s.substr(a, b - a + 1);
+}
+
+// The key tables of configs/README.md: "section.key" -> the default cell
+// (one entry per key of a "`a`, `b`" row, the cell split at commas to match;
+// "" when it does not split into one value per key).
+std::map<std::string, std::string> ReadmeKeys() {
+  std::ifstream in(std::string(VVC_SOURCE_DIR) + "/configs/README.md");
+  EXPECT_TRUE(in.good());
+  std::map<std::string, std::string> out;
+  std::string line, section;
+  while (std::getline(in, line)) {
+    if (line.rfind("## ", 0) == 0) {
+      section = line.substr(3, line.find(' ', 3) - 3);
+      continue;
+    }
+    if (section.empty() || line.rfind("|", 0) != 0) continue;
+    std::vector<std::string> cells;
+    std::stringstream row(line.substr(1));
+    for (std::string cell; std::getline(row, cell, '|');) cells.push_back(Trim(cell));
+    if (cells.size() < 2 || cells[0] == "key" || cells[0].rfind("---", 0) == 0) continue;
+    std::vector<std::string> names;
+    for (size_t a = cells[0].find('`'); a != std::string::npos; a = cells[0].find('`', a + 1)) {
+      const size_t b = cells[0].find('`', a + 1);
+      names.push_back(cells[0].substr(a + 1, b - a - 1));
+      a = b;
+    }
+    EXPECT_FALSE(names.empty()) << line;
+    // Drop parenthesised remarks, then one value per key.
+    std::string cell;
+    int depth = 0;
+    for (char ch : cells[1]) {
+      depth += ch == '(' ? 1 : 0;
+      if (depth == 0) cell += ch;
+      depth -= ch == ')' && depth > 0 ? 1 : 0;
+    }
+    std::vector<std::string> values;
+    if (names.size() == 1) {
+      values.push_back(Trim(cell));
+    } else {
+      std::stringstream parts(cell);
+      for (std::string v; std::getline(parts, v, ',');) values.push_back(Trim(v));
+    }
+    for (size_t i = 0; i < names.size(); ++i) {
+      const std::string key = section + "." + names[i];
+      EXPECT_FALSE(out.count(key)) << "README documents " << key << " twice";
+      out[key] = values.size() == names.size() ? values[i] : "";
+    }
+  }
+  return out;
+}
+
+template <typename M>
+std::set<std::string> KeysOf(const M& map) {
+  std::set<std::string> keys;
+  for (const auto& kv : map) keys.insert(kv.first);
+  return keys;
+}
+
+TEST(TrainerConfig, SchemaWriterLoaderAndReadmeHoldTheSameKeys) {
+  const std::set<std::string> schema = SchemaKeys();
+  ASSERT_GT(schema.size(), 50u);
+
+  const std::set<std::string> written = KeysOf(WrittenDefaults());
+  EXPECT_TRUE(written == schema) << "written, not in the schema: " << Missing(written, schema)
+                                 << "; in the schema, not written: " << Missing(schema, written);
+
+  const std::set<std::string> documented = KeysOf(ReadmeKeys());
+  EXPECT_TRUE(documented == schema) << "configs/README.md documents keys the schema lacks: "
+                                    << Missing(documented, schema)
+                                    << "; schema keys configs/README.md lacks: "
+                                    << Missing(schema, documented);
+
+  // What the loader reads (and so RejectUnknown accepts), sections aside.
+  YamlReader r = YamlReader::FromString("", "empty.yaml");
+  LoadTrainerConfig(r);
+  std::set<std::string> accepted;
+  for (const std::string& k : r.ReadKeys())
+    if (k.find('.') != std::string::npos) accepted.insert(k);
+  EXPECT_TRUE(accepted == schema) << "read, not in the schema: " << Missing(accepted, schema)
+                                  << "; in the schema, not read: " << Missing(schema, accepted);
+  // Every key written loads again (and a removed key is not among them).
+  YamlReader full = YamlReader::FromString(ToYaml(LoadTrainerConfig(r)), "resolved.yaml");
+  EXPECT_NO_THROW(LoadTrainerConfig(full));
+  for (const RemovedConfigKey& k : RemovedConfigKeys()) EXPECT_FALSE(schema.count(k.key)) << k.key;
+}
+
+TEST(TrainerConfig, ReadmeDefaultsAreTheDefaults) {
+  // README cells that state a value (a number, true / false, a `word`, a
+  // [list]) must be the default ToYaml writes; prose cells are not checked.
+  const std::map<std::string, std::string> written = WrittenDefaults();
+  int checked = 0;
+  for (const auto& [key, cell] : ReadmeKeys()) {
+    if (cell.empty() || !written.count(key)) continue;
+    const std::string& value = written.at(key);
+    std::string expected;
+    if (cell[0] == '`') {
+      expected = cell.substr(1, cell.find('`', 1) - 1);
+    } else if (cell[0] == '[' || cell == "true" || cell == "false") {
+      expected = cell;
+    } else {
+      char* end = nullptr;
+      const double number = std::strtod(cell.c_str(), &end);
+      if (end == cell.c_str() || *end != '\0') continue;  // prose
+      EXPECT_EQ(number, std::strtod(value.c_str(), nullptr)) << key << ": README says " << cell;
+      ++checked;
+      continue;
+    }
+    EXPECT_EQ(expected, value) << key << ": README says " << cell;
+    ++checked;
+  }
+  EXPECT_GE(checked, 45);
+}
+
+TEST(TrainerConfig, RemovedKeysAreErrorsSayingSo) {
+  for (const char* yaml : {"workers:\n  mode: sync\n", "run:\n  fault_nan_at_update: 0\n"}) {
+    const std::string e = ErrorOf(yaml);
+    EXPECT_NE(e.find("test.yaml"), std::string::npos) << e;
+    EXPECT_NE(e.find("removed"), std::string::npos) << e;
+  }
+  EXPECT_NE(ErrorOf("workers:\n  mode: sync\n").find("workers.mode"), std::string::npos);
+  EXPECT_NE(ErrorOf("", {"run.fault_nan_at_update=400"}).find("VVC_TEST_NAN_AT_UPDATE"), std::string::npos);
+}
+
 TEST(TrainerConfig, UnknownKeyIsNamedWithTheKnownOnes) {
   const std::string e = ErrorOf("agent:\n  batchsize: 64\n");
   EXPECT_NE(e.find("test.yaml"), std::string::npos) << e;
@@ -80,6 +274,10 @@ TEST(TrainerConfig, OutOfRangeValues) {
   EXPECT_NE(ErrorOf("network:\n  feeder: ieee13\n").find("ieee118"), std::string::npos);
   EXPECT_NE(ErrorOf("scenario:\n  noise: 2\n").find("scenario.noise"), std::string::npos);
   EXPECT_NE(ErrorOf("workers:\n  count: 1\n  threads: 2\n").find("workers.threads"), std::string::npos);
+  // Values the learners and the environment refuse are refused here, by key.
+  EXPECT_NE(ErrorOf("agent:\n  tau: 0\n").find("agent.tau: = 0: must be > 0"), std::string::npos);
+  EXPECT_NE(ErrorOf("agent:\n  actor_lr: 0\n").find("agent.actor_lr"), std::string::npos);
+  EXPECT_NE(ErrorOf("env:\n  v_min_pu: 1.0\n  v_max_pu: 1.0\n").find("env.v_min_pu"), std::string::npos);
 }
 
 TEST(TrainerConfig, MalformedYamlNamesFileAndLine) {

@@ -162,17 +162,21 @@ TEST(Trainer, KillNineThenResumeLosesNothing) {
 
 TEST(Trainer, NanInTrainingStopsWithClearMessageAndKeepsCheckpoint) {
   const std::string dir = TempDir("nan");
-  // Day 1 ends at step 192 (checkpoint); update 400 is during day 2.
-  const CommandRun r = RunCommand(kTrainer + SmallArgs(4, "sac") + " --set run.checkpoint_every_days=1" +
-                                  " --set run.fault_nan_at_update=400 --out " + dir);
+  // Day 1 ends at step 192 (checkpoint); update 400 is during day 2. The
+  // fault is the trainer's testing hook, an environment variable.
+  const std::string fault = "VVC_TEST_NAN_AT_UPDATE=400 ";
+  const CommandRun r =
+      RunCommand(fault + kTrainer + SmallArgs(4, "sac") + " --set run.checkpoint_every_days=1 --out " + dir);
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("non-finite"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("warning: VVC_TEST_NAN_AT_UPDATE=400"), std::string::npos) << r.output;
+  EXPECT_EQ(ReadAll(dir + "/config.yaml").find("nan_at_update"), std::string::npos);  // not a config key
   const std::string status = ReadAll(dir + "/status.txt");
   EXPECT_EQ(status.rfind("failed:", 0), 0u) << status;
   EXPECT_TRUE(fs::exists(dir + "/checkpoint.bin"));
   // The kept checkpoint is a good one: the run resumes from it (and, the fault
-  // being configured, fails again at the same update, not earlier).
-  const CommandRun again = RunCommand(kTrainer + " --resume " + dir + " -q");
+  // being set again, fails again at the same update, not earlier).
+  const CommandRun again = RunCommand(fault + kTrainer + " --resume " + dir + " -q");
   EXPECT_EQ(again.exit_code, 1) << again.output;
   EXPECT_NE(again.output.find("update 400"), std::string::npos) << again.output;
   fs::remove_all(dir);
@@ -192,6 +196,7 @@ TEST(Trainer, BadInputIsExitTwoAndWritesNothing) {
       {" --config " + kConfig + " --set agent.buffer_size=10", "agent.buffer_size"},
       {" --config /nonexistent.yaml", "/nonexistent.yaml"},
       {" --config " + kConfig + " --set network.feeder=ieee5", "network.feeder"},
+      {" --config " + kConfig + " --set workers.mode=sync", "workers.mode: this key was removed"},
       {" --config " + kConfig +
            " --set scenario.source=npy --set scenario.load_file=/nope.npy"
            " --set scenario.gen_file=/nope.npy",

@@ -8,7 +8,7 @@
 //   [n, 2n)       Q_i   net reactive injection of bus i, MVAr
 //   [2n, 3n)      V_i   voltage magnitude of bus i, pu
 //   [3n, 3n + m)  Qc_d  reactive set-point applied to device d, MVAr (IB-ERs, then SVCs)
-// With normalize_state: P_i and Q_i are divided by state_power_scale_mva,
+// With normalize_state (the default): P_i and Q_i are divided by state_power_scale_mva,
 // V_i becomes (V_i - 1) / 0.05 and Qc_d is divided by max(|q_min|, |q_max|) of
 // device d (1 when both are 0).
 //
@@ -88,7 +88,7 @@ struct EnvironmentOptions {
   // flow, which is solver tolerance, not a violation. The reward's r_v is
   // always exact.
   double violation_tolerance_pu = 1e-6;
-  bool normalize_state = false;
+  bool normalize_state = true;         // false: the raw state (MW, MVAr, pu)
   double state_power_scale_mva = 1.0;  // divisor of P and Q when normalising
   int episode_steps = kStepsPerDay;
   double failure_violation_pu_per_bus = 0.1;
