@@ -14,7 +14,7 @@
 // oneDNN's JIT kernels corrupted the heap (seen here: about one SIGTERM in
 // six during training). Construct it before any thread is started; threads
 // that already exist get a handler that records the signal the same way.
-// Processes forked meanwhile inherit the block (the reference cache's
+// Processes started meanwhile inherit the block (the reference cache's
 // workers finish their share; their parent stops after its first step).
 #pragma once
 

@@ -486,7 +486,10 @@ TEST(RunDirectory, ChaosKillsAndResumesLoseNothing) {
     }
     {
       const int code = vvc::test::WaitExit(trainer);
-      done = code == 0;  // it may have finished just before the signal
+      // It may have finished just before the signal, or the signal may have
+      // come after the run was complete (status "done") and ended the process
+      // on its way out: both are a finished run.
+      done = code == 0 || ReadAll(dir + "/status.txt") == "done\n";
       EXPECT_TRUE(!exited || done) << "exited by itself with " << code << "\n" << ReadAll(log);
       if (!done) {
         EXPECT_TRUE(code == 128 + SIGKILL || code == 128 + SIGTERM) << code << "\n" << ReadAll(log);
