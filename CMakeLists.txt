@@ -31,9 +31,7 @@ include(VvcDependencies)
 add_subdirectory(core)
 add_subdirectory(grid)
 add_subdirectory(opf)
-if(VVC_WITH_TORCH)
-  add_subdirectory(agents)
-endif()
+add_subdirectory(agents)  # the LibTorch learners only with VVC_WITH_TORCH
 add_subdirectory(apps)
 
 if(VVC_BUILD_TESTS)

@@ -1,11 +1,21 @@
-# vvc::agents: LibTorch learners (SAC, TD3), the paper's action mappings,
-# checkpoints and TorchScript export, the residual policy and the training
-# loop (training.h). action_map.cpp, learner.cpp, residual_policy.cpp and
-# training.cpp need no LibTorch headers; the rest keep them to as few translation units as possible.
-vvc_add_library(agents
-  SOURCES src/action_map.cpp src/learner.cpp src/nets.cpp src/learner_common.cpp src/linear.cpp src/sac.cpp src/td3.cpp
-          src/export.cpp src/residual_policy.cpp src/training.cpp
-  DEPS vvc::core vvc::grid vvc::opf ${TORCH_LIBRARIES}
-  PRIVATE_DEPS ${CMAKE_DL_LIBS} oneDNN::dnnl)
-# Lets the Adam loop's sqrt vectorise (no errno to set); results are unchanged.
-set_source_files_properties(src/nets.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+# vvc::agents_options: the LibTorch-free part of agents (the paper's action
+# maps, the methods, the learners' and the training loop's options and their
+# checks). The trainer's configuration code and the fuzzers use it without
+# LibTorch.
+vvc_add_library(agents_options
+  SOURCES src/action_map.cpp src/options.cpp
+  DEPS vvc::core vvc::grid)
+
+# vvc::agents: LibTorch learners (SAC, TD3), checkpoints and TorchScript
+# export, the residual policy and the training loop (training.h).
+# learner.cpp, residual_policy.cpp and training.cpp need no LibTorch headers;
+# the rest keep them to as few translation units as possible.
+if(VVC_WITH_TORCH)
+  vvc_add_library(agents
+    SOURCES src/learner.cpp src/nets.cpp src/learner_common.cpp src/linear.cpp src/sac.cpp src/td3.cpp
+            src/export.cpp src/residual_policy.cpp src/training.cpp
+    DEPS vvc::agents_options vvc::core vvc::grid vvc::opf ${TORCH_LIBRARIES}
+    PRIVATE_DEPS ${CMAKE_DL_LIBS} oneDNN::dnnl)
+  # Lets the Adam loop's sqrt vectorise (no errno to set); results are unchanged.
+  set_source_files_properties(src/nets.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+endif()

@@ -17,8 +17,6 @@ using core::InputError;
 
 constexpr char kStateMagic[] = "VVCTRAIN1";
 
-const std::vector<std::string> kMethodNames = {"mbo", "wmbo", "sac", "wm_sac", "wm_sac_w", "td3", "wm_td3"};
-
 // Sums of one day's step records and update statistics.
 struct DayAccumulator {
   int steps = 0, violated = 0, test_violated = 0, pf_failures = 0;
@@ -96,34 +94,6 @@ Options WithDims(Options o, const grid::Environment& env) {
 
 }  // namespace
 
-const char* ToString(Method method) { return kMethodNames[static_cast<int>(method)].c_str(); }
-const std::vector<std::string>& MethodNames() { return kMethodNames; }
-
-Method ParseMethod(const std::string& name) {
-  for (size_t i = 0; i < kMethodNames.size(); ++i) {
-    if (kMethodNames[i] == name) return static_cast<Method>(i);
-  }
-  std::string all;
-  for (const std::string& n : kMethodNames) all += (all.empty() ? "" : ", ") + n;
-  throw InputError("unknown method '" + name + "' (one of " + all + ")");
-}
-
-bool UsesLearner(Method m) { return m != Method::kMbo && m != Method::kWmbo; }
-bool UsesReference(Method m) { return m != Method::kSac && m != Method::kTd3; }
-bool IsTd3(Method m) { return m == Method::kTd3 || m == Method::kWmTd3; }
-
-ActionMapKind MapKindOf(Method m) {
-  switch (m) {
-    case Method::kWmSac:
-    case Method::kWmTd3:
-      return ActionMapKind::kResidual;
-    case Method::kWmSacW:
-      return ActionMapKind::kResidualWide;
-    default:
-      return ActionMapKind::kLinear;
-  }
-}
-
 const char* ToString(TrainingStatus status) {
   switch (status) {
     case TrainingStatus::kDone:
@@ -134,20 +104,6 @@ const char* ToString(TrainingStatus status) {
       return "failed";
   }
   return "?";
-}
-
-void TrainingOptions::Validate() const {
-  if (total_steps < 1) throw InputError("training total_steps must be >= 1");
-  if (initial_random_steps < 0) throw InputError("training initial_random_steps must be >= 0");
-  if (updates_per_step < 0) throw InputError("training updates_per_step must be >= 0");
-  if (buffer_size < 1) throw InputError("training buffer_size must be >= 1");
-  if (num_envs < 1) throw InputError("training num_envs must be >= 1");
-  if (num_threads < 1 || num_threads > num_envs)
-    throw InputError("training num_threads must be in [1, num_envs]");
-  if (!(lambda >= 0.0 && lambda <= 1.0))
-    throw InputError("training lambda must be in [0, 1], got " + std::to_string(lambda));
-  if (test_nan_at_update < 0) throw InputError("training test_nan_at_update must be >= 0");
-  if (round_timeout.count() <= 0) throw InputError("training round_timeout must be > 0");
 }
 
 StateTransform StateNormalisation(const grid::Environment& env) {

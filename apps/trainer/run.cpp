@@ -52,33 +52,23 @@ constexpr int kFinalDays = 50;                      // the paper averages result
 grid::Network BuildNetwork(const NetworkConfig& c) {
   grid::Network net =
       c.case_file.empty() ? grid::BuiltinNetwork(c.feeder) : grid::ReadMatpowerCase(c.case_file);
-  grid::DeviceOptions d;
-  d.iber_p_max_mw = c.iber_p_max_mw;
-  d.iber_q_max_mvar = c.iber_q_max_mvar;
-  d.svc_q_min_mvar = c.svc_q_min_mvar;
-  d.svc_q_max_mvar = c.svc_q_max_mvar;
-  d.q_limit = c.q_limit == "capability" ? grid::QLimitMode::kCapability : grid::QLimitMode::kBox;
-  d.iber_s_rating_mva = c.iber_s_rating_mva;
   std::vector<int> ibers = c.iber_buses, svcs = c.svc_buses;
   if (ibers.empty() && svcs.empty()) {
     const grid::DevicePlacement p = grid::PaperPlacement(c.feeder);
     ibers = p.iber_buses;
     svcs = p.svc_buses;
   }
-  grid::PlaceDevices(net, ibers, svcs, d);
+  grid::PlaceDevices(net, ibers, svcs, c.devices);
   if (net.DeviceCount() == 0)
     throw InputError("network.iber_buses / network.svc_buses: no devices to control");
   return net;
 }
 
 grid::Scenario BuildScenario(const ScenarioConfig& c, const grid::Network& net) {
-  grid::ScenarioOptions o;
+  grid::ScenarioOptions o = c.options;
   o.num_days = c.train_days + c.test_days;
   o.noise_low = 1.0 - c.noise;
   o.noise_high = 1.0 + c.noise;
-  o.seed = c.seed;
-  o.seasonal_load_amplitude = c.seasonal_amplitude;
-  o.cloudiness = c.cloudiness;
   if (c.source == "builtin") return grid::BuiltinScenario(net, o);
   grid::Profiles profiles =
       c.source == "npy" ? grid::ReadProfilesNpy(c.load_file, c.gen_file, net)
@@ -102,11 +92,9 @@ std::string DefaultCacheDir() {
   return "/tmp/vvc-refcache";
 }
 
-agents::Method MethodOf(Algorithm a) { return agents::ParseMethod(ToString(a)); }
-
 // The reference model's R/X factor: 1 for MBO (the accurate model).
 double ReferenceRxScale(const TrainerConfig& c) {
-  if (MethodOf(c.algorithm.name) == agents::Method::kMbo) return 1.0;
+  if (c.training.method == agents::Method::kMbo) return 1.0;
   if (c.algorithm.rx_scale > 0.0) return c.algorithm.rx_scale;
   if (!c.network.case_file.empty()) {
     throw InputError(c.source + ": algorithm.rx_scale: required for a network.case_file (no default)");
@@ -156,38 +144,13 @@ std::int64_t TestNanAtUpdate() {
   return n;
 }
 
-// The library's options from the configuration.
+// The library's options: the configuration's, plus what a run decides.
 agents::TrainingOptions TrainingOptionsOf(const TrainerConfig& c, const grid::DayRange& train_days) {
-  const AgentConfig& g = c.agent;
-  agents::TrainingOptions o;
-  o.method = MethodOf(c.algorithm.name);
-  o.lambda = c.algorithm.lambda;
+  agents::TrainingOptions o = c.training;
   o.total_steps = c.TotalSteps();
-  o.initial_random_steps = g.initial_random_steps;
-  o.updates_per_step = g.updates_per_step;
-  o.buffer_size = g.buffer_size;
-  o.seed = c.run.seed;
-  o.num_envs = c.workers.count;
-  o.num_threads = c.workers.threads;
+  o.seed = o.sac.seed = o.td3.seed = c.run.seed;
   o.train_days = train_days;
   o.test_nan_at_update = TestNanAtUpdate();
-  auto common = [&](auto& l) {
-    l.actor_hidden = l.critic_hidden = g.hidden;
-    l.batch_size = g.batch_size;
-    l.actor_lr = g.actor_lr;
-    l.critic_lr = g.critic_lr;
-    l.gamma = g.gamma;
-    l.tau = g.tau;
-    l.seed = c.run.seed;
-    l.threads = g.threads;
-    l.gemm = agents::ParseGemmBackend(g.gemm);
-  };
-  common(o.sac);
-  common(o.td3);
-  o.sac.alpha_lr = g.alpha_lr;
-  o.sac.initial_alpha = g.initial_alpha;
-  o.td3.policy_delay = g.td3_policy_delay;
-  o.td3.exploration_noise = g.td3_exploration_noise;
   return o;
 }
 
@@ -387,18 +350,12 @@ void Run::Setup() {
     reference = BuildReferenceActions(c_, network_, scenario, request_.quiet, *log_);
   }
 
-  grid::EnvironmentOptions eo;
-  eo.cv = c_.env.cv;
-  eo.v_min_pu = c_.env.v_min_pu;
-  eo.v_max_pu = c_.env.v_max_pu;
-  eo.normalize_state = c_.env.normalize_state;
-  eo.state_power_scale_mva = c_.env.state_power_scale_mva;
-  const grid::Environment env(network_, std::make_shared<const grid::Scenario>(std::move(scenario)), eo);
+  const grid::Environment env(network_, std::make_shared<const grid::Scenario>(std::move(scenario)), c_.env);
   training_ = std::make_unique<agents::Training>(env, reference ? &*reference : nullptr, options_);
   if (const agents::Learner* learner = training_->learner()) {
     log_->info("learner {}: state {}, action {}, hidden {}x{}, GEMM {}, BLAS {}", learner->name(),
-               env.StateDim(), env.ActionDim(), c_.agent.hidden.size(), c_.agent.hidden.front(),
-               learner->gemm(), agents::BlasDescription());
+               env.StateDim(), env.ActionDim(), options_.sac.actor_hidden.size(),
+               options_.sac.actor_hidden.front(), learner->gemm(), agents::BlasDescription());
     log_->info("{}", agents::GemmCheckMessage());
   }
 }
@@ -529,9 +486,9 @@ void Run::WriteSummary(const std::string& status, double wall_seconds) {
   };
   std::ostringstream y;
   y.precision(10);
-  y << "status: " << status << "\nalgorithm: " << ToString(c_.algorithm.name)
+  y << "status: " << status << "\nalgorithm: " << agents::ToString(options_.method)
     << "\nfeeder: " << (c_.network.feeder.empty() ? c_.network.case_file : c_.network.feeder)
-    << "\nlambda: " << c_.algorithm.lambda << "\nseed: " << c_.run.seed << "\nsteps: " << counted.steps
+    << "\nlambda: " << options_.lambda << "\nseed: " << c_.run.seed << "\nsteps: " << counted.steps
     << "\ndays: " << n << "\nupdates: " << counted.updates << "\npf_failures: " << counted.pf_failures
     << "\nref_fallbacks: " << counted.ref_fallbacks << "\nwall_seconds: " << wall_seconds
     << "\nfinal_days: " << (n - first);

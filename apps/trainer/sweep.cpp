@@ -325,7 +325,8 @@ void SweepRunner::EstimateTrialSteps() {
       for (const auto& [key, value] : trials_[i].overrides) reader.Override(key + "=" + value);
       const TrainerConfig config = LoadTrainerConfig(reader);
       trial_steps_[i] = config.TotalSteps();
-      if (UsesLearner(config.algorithm.name)) trial_free_steps_[i] = config.agent.initial_random_steps;
+      if (agents::UsesLearner(config.training.method))
+        trial_free_steps_[i] = config.training.initial_random_steps;
     } catch (const std::exception&) {
       // The trial itself will report its configuration error; no estimate.
     }

@@ -138,8 +138,8 @@ SweepAxis NamedAxisFrom(const NamedAxis& named, const YAML::Node& node, const st
       long long x = 0;
       if (!YAML::convert<long long>::decode(v, x)) fail("'" + value + "' is not an integer");
       if (x < 0) fail("seeds must be >= 0");
-    } else if (spec_key == "algorithm" && !IsOneOf(value, AlgorithmNames())) {
-      fail("'" + value + "' is not one of: " + JoinList(AlgorithmNames()));
+    } else if (spec_key == "algorithm" && !IsOneOf(value, agents::MethodNames())) {
+      fail("'" + value + "' is not one of: " + JoinList(agents::MethodNames()));
     } else if (spec_key == "feeder" && !IsOneOf(value, FeederNames())) {
       fail("'" + value + "' is not one of: " + JoinList(FeederNames()));
     }

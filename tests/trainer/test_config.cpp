@@ -29,18 +29,53 @@ std::string ErrorOf(const std::string& yaml, const std::vector<std::string>& ove
 TEST(TrainerConfig, DefaultsAreThePapers) {
   YamlReader r = YamlReader::FromString("network:\n  feeder: ieee33\n", "t.yaml");
   const TrainerConfig c = LoadTrainerConfig(r);
-  EXPECT_EQ(c.agent.hidden, (std::vector<int>{512, 512}));
-  EXPECT_EQ(c.agent.batch_size, 128);
-  EXPECT_EQ(c.agent.buffer_size, 30000);
-  EXPECT_DOUBLE_EQ(c.agent.actor_lr, 1e-4);
-  EXPECT_DOUBLE_EQ(c.agent.critic_lr, 3e-4);
-  EXPECT_DOUBLE_EQ(c.agent.alpha_lr, 3e-4);
-  EXPECT_EQ(c.agent.initial_random_steps, 960);
-  EXPECT_EQ(c.agent.updates_per_step, 4);
+  EXPECT_EQ(c.training.sac.actor_hidden, (std::vector<int>{512, 512}));
+  EXPECT_EQ(c.training.sac.batch_size, 128);
+  EXPECT_EQ(c.training.buffer_size, 30000);
+  EXPECT_DOUBLE_EQ(c.training.sac.actor_lr, 1e-4);
+  EXPECT_DOUBLE_EQ(c.training.sac.critic_lr, 3e-4);
+  EXPECT_DOUBLE_EQ(c.training.sac.alpha_lr, 3e-4);
+  EXPECT_EQ(c.training.initial_random_steps, 960);
+  EXPECT_EQ(c.training.updates_per_step, 4);
   EXPECT_DOUBLE_EQ(c.env.cv, 50.0);
   EXPECT_EQ(c.scenario.train_days, 300);
-  EXPECT_DOUBLE_EQ(c.agent.gamma, 0.0);
+  EXPECT_DOUBLE_EQ(c.training.sac.gamma, 0.0);
   EXPECT_EQ(c.TotalSteps(), 300 * 96);
+  // The libraries' own defaults, not copies of them.
+  EXPECT_EQ(c.env.normalize_state, grid::EnvironmentOptions{}.normalize_state);
+  EXPECT_EQ(c.training.sac.actor_hidden, agents::SacOptions{}.actor_hidden);
+  EXPECT_EQ(c.training.td3.critic_hidden, agents::Td3Options{}.critic_hidden);
+  EXPECT_EQ(c.network.devices.iber_q_max_mvar, grid::DeviceOptions{}.iber_q_max_mvar);
+  // scenario.noise is the half-width of the library's default band.
+  EXPECT_EQ(1.0 - c.scenario.noise, grid::ScenarioOptions{}.noise_low);
+  EXPECT_EQ(1.0 + c.scenario.noise, grid::ScenarioOptions{}.noise_high);
+}
+
+// Keys read into a library's Options are checked by that library's
+// Validate(), and the message names the file and the key.
+TEST(TrainerConfig, LibraryChecksNameTheFileAndKey) {
+  const std::string tau = ErrorOf("agent: {tau: 0}\n");
+  EXPECT_NE(tau.find("test.yaml"), std::string::npos) << tau;
+  EXPECT_NE(tau.find("agent.tau"), std::string::npos) << tau;
+  EXPECT_NE(tau.find("tau must be in (0, 1]"), std::string::npos) << tau;  // the library's own words
+  const std::string hidden = ErrorOf("agent: {hidden: [64, 0]}\n");
+  EXPECT_NE(hidden.find("agent.hidden"), std::string::npos) << hidden;
+  const std::string vmin = ErrorOf("env: {v_min_pu: 1.2}\n");
+  EXPECT_NE(vmin.find("env.v_min_pu"), std::string::npos) << vmin;
+  const std::string cloud = ErrorOf("scenario: {cloudiness: 1.5}\n");
+  EXPECT_NE(cloud.find("scenario.cloudiness"), std::string::npos) << cloud;
+  const std::string lambda = ErrorOf("algorithm: {lambda: 2}\n");
+  EXPECT_NE(lambda.find("algorithm.lambda"), std::string::npos) << lambda;
+  const std::string noise = ErrorOf("agent: {td3_exploration_noise: -1}\n");
+  EXPECT_NE(noise.find("agent.td3_exploration_noise"), std::string::npos) << noise;
+  EXPECT_EQ(ErrorOf("agent: {gemm: blas, tau: 1}\nenv: {v_min_pu: 0.9, v_max_pu: 1.1}\n"), "");
+  // The shared learner keys reach both learners.
+  YamlReader r = YamlReader::FromString("agent: {hidden: [7, 9], batch_size: 33, gemm: blas}\n", "t.yaml");
+  const TrainerConfig c = LoadTrainerConfig(r);
+  EXPECT_EQ(c.training.td3.actor_hidden, (std::vector<int>{7, 9}));
+  EXPECT_EQ(c.training.sac.critic_hidden, (std::vector<int>{7, 9}));
+  EXPECT_EQ(c.training.td3.batch_size, 33);
+  EXPECT_EQ(c.training.td3.gemm, agents::GemmBackend::kBlas);
 }
 
 TEST(TrainerConfig, ResolvedYamlRoundTrips) {
@@ -53,9 +88,9 @@ TEST(TrainerConfig, ResolvedYamlRoundTrips) {
   auto body = [](const std::string& yaml) { return yaml.substr(yaml.find('\n')); };  // minus the source line
   EXPECT_EQ(body(ToYaml(b)), body(ToYaml(a)));
   EXPECT_EQ(b.network.feeder, "ieee69");
-  EXPECT_EQ(b.algorithm.name, Algorithm::kWmSacW);
-  EXPECT_DOUBLE_EQ(b.algorithm.lambda, 0.7);
-  EXPECT_EQ(b.agent.hidden, (std::vector<int>{32, 16}));
+  EXPECT_EQ(b.training.method, agents::Method::kWmSacW);
+  EXPECT_DOUBLE_EQ(b.training.lambda, 0.7);
+  EXPECT_EQ(b.training.sac.actor_hidden, (std::vector<int>{32, 16}));
 }
 
 TEST(TrainerConfig, TextValuesRoundTripVerbatim) {
@@ -275,7 +310,9 @@ TEST(TrainerConfig, OutOfRangeValues) {
   EXPECT_NE(ErrorOf("scenario:\n  noise: 2\n").find("scenario.noise"), std::string::npos);
   EXPECT_NE(ErrorOf("workers:\n  count: 1\n  threads: 2\n").find("workers.threads"), std::string::npos);
   // Values the learners and the environment refuse are refused here, by key.
-  EXPECT_NE(ErrorOf("agent:\n  tau: 0\n").find("agent.tau: = 0: must be > 0"), std::string::npos);
+  EXPECT_NE(ErrorOf("agent:\n  tau: 0\n").find("test.yaml: agent.tau: sac tau must be in (0, 1], got 0"),
+            std::string::npos)
+      << ErrorOf("agent:\n  tau: 0\n");
   EXPECT_NE(ErrorOf("agent:\n  actor_lr: 0\n").find("agent.actor_lr"), std::string::npos);
   EXPECT_NE(ErrorOf("env:\n  v_min_pu: 1.0\n  v_max_pu: 1.0\n").find("env.v_min_pu"), std::string::npos);
 }
@@ -317,9 +354,9 @@ TEST(TrainerConfig, OverridesApplyAndAreChecked) {
   r.Override("agent.hidden=[8, 8]");
   r.Override("algorithm.name=sac");
   const TrainerConfig c = LoadTrainerConfig(r);
-  EXPECT_EQ(c.agent.batch_size, 64);
-  EXPECT_EQ(c.agent.hidden, (std::vector<int>{8, 8}));
-  EXPECT_EQ(c.algorithm.name, Algorithm::kSac);
+  EXPECT_EQ(c.training.sac.batch_size, 64);
+  EXPECT_EQ(c.training.sac.actor_hidden, (std::vector<int>{8, 8}));
+  EXPECT_EQ(c.training.method, agents::Method::kSac);
   EXPECT_NE(ErrorOf("", {"agent.nope=1"}).find("agent.nope"), std::string::npos);
   EXPECT_NE(ErrorOf("", {"no_equals_sign"}).find("key=value"), std::string::npos);
 }
