@@ -111,12 +111,12 @@ ConfigKey Flag(const std::string& key, Place<bool> place, std::string field = ""
 
 ConfigKey Text(const std::string& key, Place<std::string> place) {
   return {key, [key, place](YamlReader& r, C& c) { place(c) = r.GetString(key, place(c)); },
-          [place](const C& c) { return Quoted(Get(place, c)); }};
+          [place](const C& c) { return Quoted(Get(place, c)); }, ""};
 }
 
 ConfigKey Choice(const std::string& key, Place<std::string> place, const std::vector<std::string>& allowed) {
   return {key, [key, place, allowed](YamlReader& r, C& c) { place(c) = r.GetChoice(key, place(c), allowed); },
-          [place](const C& c) { return Word(Get(place, c)); }};
+          [place](const C& c) { return Word(Get(place, c)); }, ""};
 }
 
 // An enum field spelled as one of `names` (in enum order).
@@ -134,7 +134,7 @@ ConfigKey EnumChoice(const std::string& key, Place<E> place, std::vector<std::st
 
 ConfigKey Ints(const std::string& key, Place<std::vector<int>> place) {
   return {key, [key, place](YamlReader& r, C& c) { place(c) = r.GetIntList(key, place(c)); },
-          [place](const C& c) { return IntList(Get(place, c)); }};
+          [place](const C& c) { return IntList(Get(place, c)); }, ""};
 }
 
 // The libraries' checks, after every key is read: each Options struct's own
@@ -208,7 +208,7 @@ std::vector<ConfigKey> MakeSchema() {
          allowed.push_back("");
          n.feeder = r.GetChoice("network.feeder", n.case_file.empty() ? n.feeder : "", allowed);
        },
-       [](const C& c) { return Word(c.network.feeder); }},
+       [](const C& c) { return Word(c.network.feeder); }, ""},
       Ints("network.iber_buses", [](C& c) -> std::vector<int>& { return c.network.iber_buses; }),
       Ints("network.svc_buses", [](C& c) -> std::vector<int>& { return c.network.svc_buses; }),
       Number(
