@@ -9,7 +9,7 @@ PACKAGES=(
   libeigen3-dev libsuitesparse-dev coinor-libipopt-dev libtorch-dev
   libspdlog-dev libfmt-dev libcli11-dev libyaml-cpp-dev libdnnl-dev
   libgtest-dev libgmock-dev libbenchmark-dev libopenblas-dev
-  libopenmpi-dev openmpi-bin
+  libopenmpi-dev openmpi-bin libprotobuf-dev protobuf-compiler
   python3 python3-numpy python3-matplotlib python3-yaml
   clang libclang-rt-14-dev clang-format
 )

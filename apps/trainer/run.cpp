@@ -21,6 +21,7 @@
 #include "progress.h"
 #include "stop_signals.h"
 #include "sweep_index.h"
+#include "tensorboard.h"
 #include "vvc/agents/learner.h"
 #include "vvc/agents/training.h"
 #include "vvc/core/append_file.h"
@@ -239,6 +240,7 @@ class Run : private agents::TrainingObserver {
   // agents::TrainingObserver: the CSV rows, the log, checkpoints, progress.
   void OnRound(const agents::TrainingRound& round) override;
   void OnDay(const agents::TrainingDay& day) override;
+  void AddDayScalars(const agents::TrainingDay& day);
   void WriteSummary(const std::string& status, double wall_seconds);
   void SetStatus(const std::string& status) {
     core::WriteFileAtomically(dir_ + "/status.txt", status + "\n");
@@ -276,6 +278,7 @@ class Run : private agents::TrainingObserver {
   std::unique_ptr<Progress> progress_;
   core::AppendFile metrics_;
   core::AppendFile days_csv_;
+  std::unique_ptr<TensorBoardWriter> tb_;  // tb/: a new event file per session (docs/RUN_DIRECTORY.md)
   std::chrono::steady_clock::time_point started_;
   grid::Scenario pending_scenario_;  // built by Prepare, moved into the environment by Setup
 };
@@ -383,6 +386,13 @@ void Run::OnRound(const agents::TrainingRound& round) {
     metrics_.Append(row.str());
     ++counters_.metrics_rows;
   }
+  if (!round.updates.empty()) {  // the round's means (as the metrics.csv rows), step = updates so far
+    const std::int64_t updates = training_->counters().updates;
+    const double now = UnixSeconds();
+    if (critic_n) tb_->Add("update/critic_loss", updates, critic / critic_n, now);
+    if (actor_n) tb_->Add("update/actor_loss", updates, actor / actor_n, now);
+    if (alpha_n) tb_->Add("update/alpha", updates, alpha / alpha_n, now);
+  }
   if (!round.failure.empty()) return;  // the run ends; its last good checkpoint stays
   const std::int64_t day_count = static_cast<std::int64_t>(days_.size());
   if (c_.run.checkpoint_every_days > 0 && day_count - last_checkpoint_day_ >= c_.run.checkpoint_every_days) {
@@ -402,9 +412,36 @@ void Run::OnDay(const agents::TrainingDay& row) {
   days_csv_.Append(DayCsv(row));
   days_csv_.Flush();
   metrics_.Flush();
+  AddDayScalars(row);
+  tb_->Flush();
   log_->info(
       "day {}: train reward {:.4f}, test reward {:.4f}, loss {:.4f} MW-step, violation rate {:.3f}/{:.3f}",
       row.day, row.train_reward, row.test_reward, row.loss_mw, row.violation_rate, row.test_violation_rate);
+}
+
+// tb/: each days.csv column but `day` (the step) as `day/<column>`; empty
+// cells (non-finite values) are left out, as in the CSV.
+void Run::AddDayScalars(const agents::TrainingDay& d) {
+  using Day = agents::TrainingDay;
+  const std::pair<const char*, double Day::*> fields[] = {
+      {"day/train_reward", &Day::train_reward},
+      {"day/test_reward", &Day::test_reward},
+      {"day/loss_mw", &Day::loss_mw},
+      {"day/test_loss_mw", &Day::test_loss_mw},
+      {"day/violation_rate", &Day::violation_rate},
+      {"day/test_violation_rate", &Day::test_violation_rate},
+      {"day/vmin", &Day::vmin},
+      {"day/vmax", &Day::vmax},
+      {"day/test_vmin", &Day::test_vmin},
+      {"day/test_vmax", &Day::test_vmax},
+      {"day/critic_loss", &Day::critic_loss},
+      {"day/actor_loss", &Day::actor_loss},
+      {"day/alpha", &Day::alpha}};
+  const double now = UnixSeconds();
+  for (const auto& [tag, field] : fields) {
+    if (std::isfinite(d.*field)) tb_->Add(tag, d.day, d.*field, now);
+  }
+  tb_->Add("day/pf_failures", d.day, d.pf_failures, now);
 }
 
 void Run::WriteCheckpoint() {
@@ -417,6 +454,7 @@ void Run::WriteCheckpoint() {
   // The CSVs are on disk first: the checkpoint never counts rows that are not.
   metrics_.Sync();
   days_csv_.Sync();
+  if (tb_) tb_->Flush();
   core::WriteFileAtomically(Path("checkpoint.bin"), w.bytes());
 }
 
@@ -544,6 +582,7 @@ RunOutcome Run::Execute() {
     core::WriteFileAtomically(Path("days.csv"), kDaysHeader);
     fs::remove(Path("checkpoint.bin"));
     fs::remove(Path("summary.yaml"));
+    fs::remove_all(Path("tb"));  // a new run's curves only
   }
   SetStatus("running");
   try {
@@ -563,9 +602,16 @@ RunOutcome Run::Train() {
   if (request_.resume) {
     LoadCheckpoint();
     log_->info("resumed at step {} (day {})", training_->counters().steps, days_.size());
+    // tb/: what a session that died wrote after its last checkpoint comes again.
+    const std::int64_t days = static_cast<std::int64_t>(days_.size()),
+                       updates = training_->counters().updates;
+    DropEvents(dir_, [&](const std::string& tag, std::int64_t step) {
+      return tag.rfind("day/", 0) == 0 ? step < days : step <= updates;
+    });
   }
   metrics_ = core::AppendFile(Path("metrics.csv"));
   days_csv_ = core::AppendFile(Path("days.csv"));
+  tb_ = std::make_unique<TensorBoardWriter>(dir_);
   if (!request_.quiet) {
     progress_ = std::make_unique<Progress>(options_.total_steps, c_.run.name, c_.run.log_every_steps);
   }
@@ -580,6 +626,7 @@ RunOutcome Run::Train() {
   const double wall = WallSeconds();
   metrics_.Flush();
   days_csv_.Flush();
+  tb_->Flush();
   switch (result.status) {
     case agents::TrainingStatus::kFailed: {
       const std::string failure =

@@ -5,3 +5,10 @@ if(TARGET trainer)
   vvc_add_test(trainer_run_tests SOURCES test_trainer_run.cpp DEPS vvc::core LABELS trainer)
   add_dependencies(trainer_run_tests trainer)
 endif()
+if(TARGET vvc_trainer_tensorboard)
+  # TensorBoard event files: CRC32C, framing, the writer, and a run's tb/ read
+  # back by the test's own wire-format reader.
+  vvc_add_test(trainer_tensorboard_tests SOURCES test_tensorboard.cpp
+    DEPS vvc_trainer_tensorboard vvc::core LABELS trainer)
+  add_dependencies(trainer_tensorboard_tests trainer)
+endif()

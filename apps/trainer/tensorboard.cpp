@@ -1,0 +1,147 @@
+#include "tensorboard.h"
+
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <ctime>
+#include <filesystem>
+#include <system_error>
+#include <vector>
+
+#include "proto/tensorboard_event.pb.h"
+#include "vvc/core/atomic_file.h"
+#include "vvc/core/error.h"
+
+namespace vvc::apps {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr std::uint32_t kCrc32cPolynomial = 0x82F63B78u;  // reflected Castagnoli
+constexpr std::uint32_t kCrcMaskDelta = 0xa282ead8u;
+
+std::array<std::uint32_t, 256> Crc32cTable() {
+  std::array<std::uint32_t, 256> table{};
+  for (std::uint32_t i = 0; i < 256; ++i) {
+    std::uint32_t c = i;
+    for (int k = 0; k < 8; ++k) c = (c & 1u) ? (c >> 1) ^ kCrc32cPolynomial : c >> 1;
+    table[i] = c;
+  }
+  return table;
+}
+
+void PutLittleEndian(std::string& out, std::uint64_t v, int bytes) {
+  for (int i = 0; i < bytes; ++i) out.push_back(static_cast<char>((v >> (8 * i)) & 0xffu));
+}
+
+std::string HostName() {
+  char name[256] = "";
+  if (::gethostname(name, sizeof(name) - 1) != 0 || name[0] == '\0') return "localhost";
+  return name;
+}
+
+// A name in `dir` that no file has yet (a resume within the same second).
+std::string NewEventFilePath(const std::string& dir) {
+  const std::string base =
+      dir + "/events.out.tfevents." + std::to_string(std::time(nullptr)) + "." + HostName();
+  std::string path = base;
+  for (int n = 1; fs::exists(path); ++n) path = base + "." + std::to_string(n);
+  return path;
+}
+
+std::uint64_t GetLittleEndian(std::string_view bytes, int n) {
+  std::uint64_t v = 0;
+  for (int i = n - 1; i >= 0; --i) v = (v << 8) | static_cast<unsigned char>(bytes[i]);
+  return v;
+}
+
+}  // namespace
+
+std::uint32_t Crc32c(std::string_view data) {
+  static const std::array<std::uint32_t, 256> table = Crc32cTable();
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (const char ch : data) c = table[(c ^ static_cast<unsigned char>(ch)) & 0xffu] ^ (c >> 8);
+  return c ^ 0xFFFFFFFFu;
+}
+
+std::uint32_t MaskCrc(std::uint32_t crc) { return ((crc >> 15) | (crc << 17)) + kCrcMaskDelta; }
+
+std::string TfRecord(std::string_view data) {
+  std::string out;
+  out.reserve(data.size() + 16);
+  PutLittleEndian(out, data.size(), 8);
+  PutLittleEndian(out, MaskCrc(Crc32c(out)), 4);
+  out.append(data);
+  PutLittleEndian(out, MaskCrc(Crc32c(data)), 4);
+  return out;
+}
+
+double UnixSeconds() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+TensorBoardWriter::TensorBoardWriter(const std::string& run_dir) {
+  const std::string dir = run_dir + "/tb";
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec || !fs::is_directory(dir)) {
+    throw core::IoError("cannot create the TensorBoard directory " + dir + ": " +
+                        (ec ? ec.message() : "not a directory"));
+  }
+  file_ = core::AppendFile(NewEventFilePath(dir));
+  tb::Event event;
+  event.set_wall_time(UnixSeconds());
+  event.set_file_version("brain.Event:2");
+  file_.Append(TfRecord(event.SerializeAsString()));
+}
+
+void TensorBoardWriter::Add(const std::string& tag, std::int64_t step, double value, double wall_time) {
+  tb::Event event;
+  event.set_wall_time(wall_time);
+  event.set_step(step);
+  tb::Summary::Value* v = event.mutable_summary()->add_value();
+  v->set_tag(tag);
+  v->set_simple_value(static_cast<float>(value));
+  file_.Append(TfRecord(event.SerializeAsString()));
+}
+
+void DropEvents(const std::string& run_dir,
+                const std::function<bool(const std::string& tag, std::int64_t step)>& keep) {
+  const std::string dir = run_dir + "/tb";
+  if (!fs::is_directory(dir)) return;
+  std::vector<std::string> files;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind("events.out.tfevents.", 0) != 0) continue;
+    if (name.find(".tmp.") != std::string::npos) {
+      fs::remove(entry.path());  // a rewrite cut short (the caller holds the run directory)
+    } else {
+      files.push_back(entry.path().string());
+    }
+  }
+  for (const std::string& path : files) {
+    const std::string bytes = core::ReadFile(path);
+    const std::string_view all(bytes);
+    std::string kept;
+    size_t at = 0;
+    while (all.size() - at >= 12) {
+      const std::string_view header = all.substr(at, 8);
+      if (MaskCrc(Crc32c(header)) != GetLittleEndian(all.substr(at + 8, 4), 4)) break;
+      const std::uint64_t length = GetLittleEndian(header, 8);
+      if (all.size() - at < 16 || length > all.size() - at - 16) break;
+      const std::string_view data = all.substr(at + 12, length);
+      if (MaskCrc(Crc32c(data)) != GetLittleEndian(all.substr(at + 12 + length, 4), 4)) break;
+      tb::Event event;
+      if (!event.ParseFromArray(data.data(), static_cast<int>(data.size()))) break;
+      bool wanted = true;
+      for (const tb::Summary::Value& v : event.summary().value())
+        wanted = wanted && keep(v.tag(), event.step());
+      if (wanted) kept.append(all.substr(at, 16 + length));
+      at += 16 + length;
+    }
+    if (kept.size() != bytes.size()) core::WriteFileAtomically(path, kept);
+  }
+}
+
+}  // namespace vvc::apps

@@ -1,0 +1,62 @@
+// TensorBoard event files: scalars as TensorFlow Event records, framed as
+// TFRecords, written without TensorFlow (docs/RUN_DIRECTORY.md, `tb/`).
+//
+// A TFRecord is: uint64 length (little-endian), uint32 masked CRC32C of those
+// 8 bytes, the data, uint32 masked CRC32C of the data; masked(crc) =
+// ((crc >> 15) | (crc << 17)) + 0xa282ead8. The data is one serialised Event
+// (proto/tensorboard_event.proto).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <string_view>
+
+#include "vvc/core/append_file.h"
+
+namespace vvc::apps {
+
+// CRC-32C (Castagnoli, reflected polynomial 0x82F63B78, initial value and
+// final xor 0xFFFFFFFF): Crc32c("123456789") = 0xE3069283.
+std::uint32_t Crc32c(std::string_view data);
+// TFRecord's masking of a CRC32C (stored CRCs of CRC-bearing data stay sound).
+std::uint32_t MaskCrc(std::uint32_t crc);
+// One TFRecord around `data`.
+std::string TfRecord(std::string_view data);
+
+// Seconds since the Unix epoch (an Event's wall_time).
+double UnixSeconds();
+
+// Appends scalar events to a new event file of `<run_dir>/tb/`. Records are
+// buffered in memory and reach the file on Flush() (or past 64 KiB); a
+// crash may leave a partial last record, which TensorBoard's reader drops.
+// Errors: core::IoError naming the path. Not thread-safe.
+class TensorBoardWriter {
+ public:
+  // Creates `<run_dir>/tb/` if needed and a new file in it,
+  // `events.out.tfevents.<unix seconds>.<hostname>` (with `.<n>` appended if
+  // that name is taken), whose first record is the Event with file_version
+  // "brain.Event:2".
+  explicit TensorBoardWriter(const std::string& run_dir);
+
+  // A scalar Event: Summary{Value{tag, simple_value = float(value)}}.
+  void Add(const std::string& tag, std::int64_t step, double value, double wall_time);
+  void Flush() { file_.Flush(); }
+  const std::string& path() const { return file_.path(); }
+
+ private:
+  core::AppendFile file_;
+};
+
+// Rewrites the event files of `<run_dir>/tb/` (atomically, each that
+// changes) without the scalar events for which `keep(tag, step)` is false,
+// and without anything from the first damaged record on (a torn last record
+// of a crash; a CRC or length that does not fit). A resume calls it with the
+// checkpoint's counts, so that steps recorded after the last checkpoint of a
+// session that died are not there twice. Removes leftovers of rewrites cut
+// short (`<file>.tmp.<pid>`): the caller holds the run directory. No `tb/`:
+// nothing to do. IoError on a file that cannot be read or rewritten.
+void DropEvents(const std::string& run_dir,
+                const std::function<bool(const std::string& tag, std::int64_t step)>& keep);
+
+}  // namespace vvc::apps
