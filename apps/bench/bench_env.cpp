@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "vvc/agents/action_map.h"
 #include "vvc/core/replay_buffer.h"
 #include "vvc/core/rng.h"
 #include "vvc/grid/builtin.h"
@@ -39,11 +40,6 @@ namespace {
 
 constexpr int kDefaultEnvsPerThread = 8;
 constexpr std::uint64_t kBaseSeed = 7;
-
-// The paper's linear map of a pre-action p in [-1, 1] onto [lo, hi]:
-// k p + b, k = (hi - lo) / 2, b = (hi + lo) / 2. (agents::ActionMap holds the
-// library's definition; the bench does not always link the agents library.)
-double LinearMvar(double p, double lo, double hi) { return 0.5 * (hi - lo) * p + 0.5 * (hi + lo); }
 
 }  // namespace
 
@@ -86,8 +82,7 @@ void AddEnvBench(CLI::App& app) {
 
     const int num_envs = pool.num_envs();
     const int m = pool.action_dim();
-    const std::vector<double>& lo = prototype.action_low_mvar();
-    const std::vector<double>& hi = prototype.action_high_mvar();
+    const agents::ActionMap map(prototype.action_low_mvar(), prototype.action_high_mvar(), {});  // linear
     std::vector<core::Rng> rngs;
     rngs.reserve(num_envs);
     for (int e = 0; e < num_envs; ++e) rngs.emplace_back(kBaseSeed + static_cast<std::uint64_t>(e));
@@ -100,12 +95,9 @@ void AddEnvBench(CLI::App& app) {
     long long taken = 0;
     while (taken < args->steps) {
       for (int e = 0; e < num_envs; ++e) {
-        for (int d = 0; d < m; ++d) {
-          const size_t i = static_cast<size_t>(e) * m + d;
-          pre[i] = rngs[e].Uniform(-1.0, 1.0);
-          mvar[i] = LinearMvar(pre[i], lo[d], hi[d]);
-        }
+        for (int d = 0; d < m; ++d) pre[static_cast<size_t>(e) * m + d] = rngs[e].Uniform(-1.0, 1.0);
       }
+      map.MapBatch(num_envs, pre.data(), /*references=*/nullptr, mvar.data());
       const grid::RolloutResult r = pool.RunRound(batch, std::chrono::minutes(5));
       if (!r.ok()) throw std::runtime_error("bench env: rollout failed: " + r.error);
       taken += num_envs;
