@@ -146,6 +146,14 @@ void TrainingOptions::Validate() const {
     throw InputError("training lambda must be in [0, 1], got " + std::to_string(lambda));
   if (test_nan_at_update < 0) throw InputError("training test_nan_at_update must be >= 0");
   if (round_timeout.count() <= 0) throw InputError("training round_timeout must be > 0");
+  // Both learners' options (a configuration sets their shared fields alike),
+  // with the dimensions the environment will give them.
+  SacOptions s = sac;
+  s.state_dim = s.action_dim = 1;
+  s.Validate();
+  Td3Options t = td3;
+  t.state_dim = t.action_dim = 1;
+  t.Validate();
 }
 
 }  // namespace vvc::agents

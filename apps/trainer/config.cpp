@@ -162,16 +162,8 @@ void CheckWithLibraries(const YamlReader& r, const C& c, const std::vector<Confi
     o.noise_high = 1.0 + c.scenario.noise;
     o.Validate();
   });
+  // TrainingOptions checks both learners' options too.
   run("algorithm.workers.agent.", [&] { c.training.Validate(); });
-  // The learners' options with the environment's dimensions still unknown.
-  run("agent.", [&] {
-    agents::SacOptions sac = c.training.sac;
-    sac.state_dim = sac.action_dim = 1;
-    sac.Validate();
-    agents::Td3Options td3 = c.training.td3;
-    td3.state_dim = td3.action_dim = 1;
-    td3.Validate();
-  });
 }
 
 const std::vector<std::string> kGemmNames = {"auto", "blas", "onednn"};  // agents::GemmBackend order

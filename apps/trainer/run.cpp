@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -155,20 +156,6 @@ agents::TrainingOptions TrainingOptionsOf(const TrainerConfig& c, const grid::Da
   return o;
 }
 
-// Checks the learner's options as the library will (dimensions aside).
-void ValidateLearnerOptions(const agents::TrainingOptions& o) {
-  if (!agents::UsesLearner(o.method)) return;
-  if (agents::IsTd3(o.method)) {
-    agents::Td3Options t = o.td3;
-    t.state_dim = t.action_dim = 1;
-    t.Validate();
-  } else {
-    agents::SacOptions t = o.sac;
-    t.state_dim = t.action_dim = 1;
-    t.Validate();
-  }
-}
-
 // ---------------------------------------------------------------------------
 // Metrics: the library's records as CSV rows.
 
@@ -182,24 +169,57 @@ std::string Num(double v) {
 const char kMetricsHeader[] =
     "step,day,train_reward,test_reward,loss_mw,test_loss_mw,violation,test_violation,violated,test_violated,"
     "vmin,vmax,test_vmin,test_vmax,critic_loss,actor_loss,alpha,update_ms,pf_ok,ref_fallback\n";
-const char kDaysHeader[] =
-    "day,train_reward,test_reward,loss_mw,test_loss_mw,violation_rate,test_violation_rate,vmin,vmax,test_"
-    "vmin,"
-    "test_vmax,critic_loss,actor_loss,alpha,pf_failures\n";
+// days.csv: `day`, these columns (a TrainingDay field each, empty when not
+// finite), then `pf_failures`. The one list behind the header, the rows, the
+// reader of --resume and the TensorBoard tags (`day/<column>`).
+using Day = agents::TrainingDay;
+const std::pair<const char*, double Day::*> kDayColumns[] = {
+    {"train_reward", &Day::train_reward},
+    {"test_reward", &Day::test_reward},
+    {"loss_mw", &Day::loss_mw},
+    {"test_loss_mw", &Day::test_loss_mw},
+    {"violation_rate", &Day::violation_rate},
+    {"test_violation_rate", &Day::test_violation_rate},
+    {"vmin", &Day::vmin},
+    {"vmax", &Day::vmax},
+    {"test_vmin", &Day::test_vmin},
+    {"test_vmax", &Day::test_vmax},
+    {"critic_loss", &Day::critic_loss},
+    {"actor_loss", &Day::actor_loss},
+    {"alpha", &Day::alpha}};
 
-std::string DayCsv(const agents::TrainingDay& d) {
-  std::ostringstream s;
-  s << d.day << ',' << Num(d.train_reward) << ',' << Num(d.test_reward) << ',' << Num(d.loss_mw) << ','
-    << Num(d.test_loss_mw) << ',' << Num(d.violation_rate) << ',' << Num(d.test_violation_rate) << ','
-    << Num(d.vmin) << ',' << Num(d.vmax) << ',' << Num(d.test_vmin) << ',' << Num(d.test_vmax) << ','
-    << Num(d.critic_loss) << ',' << Num(d.actor_loss) << ',' << Num(d.alpha) << ',' << d.pf_failures << '\n';
-  return s.str();
+std::string DaysHeader() {
+  std::string h = "day";
+  for (const auto& [name, field] : kDayColumns) h += std::string(",") + name;
+  return h + ",pf_failures\n";
+}
+const std::string kDaysHeader = DaysHeader();
+
+std::string DayCsv(const Day& d) {
+  std::string s = std::to_string(d.day);
+  for (const auto& [name, field] : kDayColumns) s += "," + Num(d.*field);
+  return s + "," + std::to_string(d.pf_failures) + "\n";
+}
+
+// A days.csv row back into a TrainingDay; InputError naming the file otherwise.
+Day ParseDayCsv(const std::string& line, const std::string& path) {
+  std::vector<double> v;
+  std::stringstream ss(line);
+  std::string cell;
+  while (std::getline(ss, cell, ',')) v.push_back(cell.empty() ? NAN : std::stod(cell));
+  constexpr size_t kColumns = std::size(kDayColumns) + 2;
+  if (v.size() < kColumns) throw InputError(path + ": malformed row '" + line + "'");
+  Day d;
+  d.day = static_cast<int>(v[0]);
+  for (size_t i = 0; i < std::size(kDayColumns); ++i) d.*kDayColumns[i].second = v[i + 1];
+  d.pf_failures = static_cast<int>(v[kColumns - 1]);
+  return d;
 }
 
 // Keeps the header and the first `rows` data rows of a CSV file (atomically):
 // rows written after the checkpoint are dropped. A file holding fewer rows than
 // the checkpoint counted has lost data, which is an error.
-void TruncateCsv(const std::string& path, std::int64_t rows, const char* header) {
+void TruncateCsv(const std::string& path, std::int64_t rows, const std::string& header) {
   std::string kept = header;
   std::istringstream in(core::ReadFile(path));
   std::string line;
@@ -330,7 +350,6 @@ void Run::Prepare() {
   options_ = TrainingOptionsOf(c_, split.train);
   if (agents::UsesReference(options_.method)) ReferenceRxScale(c_);
   options_.Validate();
-  ValidateLearnerOptions(options_);
 }
 
 void Run::Setup() {
@@ -346,8 +365,7 @@ void Run::Setup() {
                  kTestNanVariable, static_cast<long long>(options_.test_nan_at_update));
   }
 
-  // Reference actions first: the cache may fork worker processes, which must
-  // happen before any thread (rollout pool, LibTorch) exists.
+  // Reference actions (from the cache, or solved by its worker processes).
   std::optional<opf::ReferenceActions> reference;
   if (agents::UsesReference(options_.method)) {
     reference = BuildReferenceActions(c_, network_, scenario, request_.quiet, *log_);
@@ -422,24 +440,9 @@ void Run::OnDay(const agents::TrainingDay& row) {
 // tb/: each days.csv column but `day` (the step) as `day/<column>`; empty
 // cells (non-finite values) are left out, as in the CSV.
 void Run::AddDayScalars(const agents::TrainingDay& d) {
-  using Day = agents::TrainingDay;
-  const std::pair<const char*, double Day::*> fields[] = {
-      {"day/train_reward", &Day::train_reward},
-      {"day/test_reward", &Day::test_reward},
-      {"day/loss_mw", &Day::loss_mw},
-      {"day/test_loss_mw", &Day::test_loss_mw},
-      {"day/violation_rate", &Day::violation_rate},
-      {"day/test_violation_rate", &Day::test_violation_rate},
-      {"day/vmin", &Day::vmin},
-      {"day/vmax", &Day::vmax},
-      {"day/test_vmin", &Day::test_vmin},
-      {"day/test_vmax", &Day::test_vmax},
-      {"day/critic_loss", &Day::critic_loss},
-      {"day/actor_loss", &Day::actor_loss},
-      {"day/alpha", &Day::alpha}};
   const double now = UnixSeconds();
-  for (const auto& [tag, field] : fields) {
-    if (std::isfinite(d.*field)) tb_->Add(tag, d.day, d.*field, now);
+  for (const auto& [name, field] : kDayColumns) {
+    if (std::isfinite(d.*field)) tb_->Add(std::string("day/") + name, d.day, d.*field, now);
   }
   tb_->Add("day/pf_failures", d.day, d.pf_failures, now);
 }
@@ -481,28 +484,7 @@ void Run::LoadCheckpoint() {
   std::string line;
   std::getline(in, line);
   while (std::getline(in, line)) {
-    std::vector<double> v;
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) v.push_back(cell.empty() ? NAN : std::stod(cell));
-    if (v.size() < 15) throw InputError(Path("days.csv") + ": malformed row '" + line + "'");
-    agents::TrainingDay d;
-    d.day = static_cast<int>(v[0]);
-    d.train_reward = v[1];
-    d.test_reward = v[2];
-    d.loss_mw = v[3];
-    d.test_loss_mw = v[4];
-    d.violation_rate = v[5];
-    d.test_violation_rate = v[6];
-    d.vmin = v[7];
-    d.vmax = v[8];
-    d.test_vmin = v[9];
-    d.test_vmax = v[10];
-    d.critic_loss = v[11];
-    d.actor_loss = v[12];
-    d.alpha = v[13];
-    d.pf_failures = static_cast<int>(v[14]);
-    days_.push_back(d);
+    days_.push_back(ParseDayCsv(line, Path("days.csv")));
   }
   if (static_cast<std::int64_t>(days_.size()) != day_rows) {
     throw InputError(Path("days.csv") + ": holds fewer days than the checkpoint counted");
@@ -530,7 +512,6 @@ void Run::WriteSummary(const std::string& status, double wall_seconds) {
     << "\ndays: " << n << "\nupdates: " << counted.updates << "\npf_failures: " << counted.pf_failures
     << "\nref_fallbacks: " << counted.ref_fallbacks << "\nwall_seconds: " << wall_seconds
     << "\nfinal_days: " << (n - first);
-  using Day = agents::TrainingDay;
   const std::pair<const char*, double Day::*> fields[] = {
       {"final_train_reward", &Day::train_reward},
       {"final_test_reward", &Day::test_reward},

@@ -47,7 +47,8 @@ struct TrainingOptions {
   // update (1-based) with NaN rewards, to exercise the NaN handling end to end.
   std::int64_t test_nan_at_update = 0;
 
-  // Throws core::InputError naming the bad field.
+  // Throws core::InputError naming the bad field; checks sac and td3 too
+  // (their state_dim and action_dim aside, which the environment sets).
   void Validate() const;
 };
 
