@@ -14,6 +14,7 @@ if(VVC_WITH_TORCH)
   vvc_add_library(agents
     SOURCES src/learner.cpp src/nets.cpp src/learner_common.cpp src/linear.cpp src/sac.cpp src/td3.cpp
             src/export.cpp src/residual_policy.cpp src/training.cpp
+            src/baselines.cpp src/evaluation.cpp src/scripted_policy.cpp
     DEPS vvc::agents_options vvc::core vvc::grid vvc::opf ${TORCH_LIBRARIES}
     PRIVATE_DEPS ${CMAKE_DL_LIBS} oneDNN::dnnl)
   # Lets the Adam loop's sqrt vectorise (no errno to set); results are unchanged.

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <optional>
 
+#include "day_accumulator.h"
 #include "vvc/core/binary_record.h"
 #include "vvc/core/error.h"
 #include "vvc/core/replay_buffer.h"
@@ -15,74 +16,7 @@ namespace {
 
 using core::InputError;
 
-constexpr char kStateMagic[] = "VVCTRAIN1";
-
-// Sums of one day's step records and update statistics.
-struct DayAccumulator {
-  int steps = 0, violated = 0, test_violated = 0, pf_failures = 0;
-  double train_reward = 0, test_reward = 0, loss = 0, test_loss = 0;
-  double vmin = INFINITY, vmax = -INFINITY, test_vmin = INFINITY, test_vmax = -INFINITY;
-  double critic = 0, actor = 0, alpha = 0;
-  int critic_n = 0, actor_n = 0, alpha_n = 0;
-
-  void Add(const TrainingStep& s, const std::vector<UpdateStats>& updates) {
-    const grid::StepInfo &tr = s.train, &te = s.test;
-    ++steps;
-    train_reward += tr.reward;
-    test_reward += te.reward;
-    loss += tr.loss_mw;
-    test_loss += te.loss_mw;
-    violated += tr.violated ? 1 : 0;
-    test_violated += te.violated ? 1 : 0;
-    pf_failures += tr.pf_ok() ? 0 : 1;
-    vmin = std::min(vmin, tr.vmin_pu);
-    vmax = std::max(vmax, tr.vmax_pu);
-    test_vmin = std::min(test_vmin, te.vmin_pu);
-    test_vmax = std::max(test_vmax, te.vmax_pu);
-    // A round's updates count once per step of the round, as the per-step
-    // records show them (their mean is the same either way).
-    for (const UpdateStats& u : updates) {
-      if (std::isfinite(u.critic_loss)) critic += u.critic_loss, ++critic_n;
-      if (u.actor_updated && std::isfinite(u.actor_loss)) actor += u.actor_loss, ++actor_n;
-      if (std::isfinite(u.alpha)) alpha += u.alpha, ++alpha_n;
-    }
-  }
-
-  TrainingDay Day(int day) const {
-    TrainingDay d;
-    d.day = day;
-    d.steps = steps;
-    d.train_reward = train_reward;
-    d.test_reward = test_reward;
-    d.loss_mw = loss;
-    d.test_loss_mw = test_loss;
-    d.violation_rate = steps ? static_cast<double>(violated) / steps : 0.0;
-    d.test_violation_rate = steps ? static_cast<double>(test_violated) / steps : 0.0;
-    d.vmin = vmin;
-    d.vmax = vmax;
-    d.test_vmin = test_vmin;
-    d.test_vmax = test_vmax;
-    d.critic_loss = critic_n ? critic / critic_n : kNaN;
-    d.actor_loss = actor_n ? actor / actor_n : kNaN;
-    d.alpha = alpha_n ? alpha / alpha_n : kNaN;
-    d.pf_failures = pf_failures;
-    return d;
-  }
-
-  void Save(core::RecordWriter& w) const {
-    for (int v : {steps, violated, test_violated, pf_failures, critic_n, actor_n, alpha_n}) w.I64(v);
-    for (double v :
-         {train_reward, test_reward, loss, test_loss, vmin, vmax, test_vmin, test_vmax, critic, actor, alpha})
-      w.F64(v);
-  }
-  void Load(core::RecordReader& r) {
-    for (int* v : {&steps, &violated, &test_violated, &pf_failures, &critic_n, &actor_n, &alpha_n})
-      *v = static_cast<int>(r.I64());
-    for (double* v : {&train_reward, &test_reward, &loss, &test_loss, &vmin, &vmax, &test_vmin, &test_vmax,
-                      &critic, &actor, &alpha})
-      *v = r.F64();
-  }
-};
+constexpr char kStateMagic[] = "VVCTRAIN2";  // 2: the day in progress holds the baselines
 
 // The learner's options with the environment's dimensions.
 template <typename Options>
@@ -135,7 +69,8 @@ struct Training::Impl {
   std::vector<core::Rng> explore_rngs;  // environment e's uniform initial actions
   core::Rng sample_rng;                 // the learner's batches
   TrainingCounters counters;
-  DayAccumulator day;
+  std::optional<BaselineEvaluator> mbo, wmbo;
+  detail::DayAccumulator day;
 
   // Round buffers (sized once).
   int num_envs = 0, state_dim = 0, action_dim = 0, batch = 0;
@@ -143,9 +78,15 @@ struct Training::Impl {
   std::vector<grid::StepRecord> records;
   std::vector<float> obs, act, rew, next_obs, done;
 
-  Impl(const grid::Environment& prototype, const opf::ReferenceActions* reference, const TrainingOptions& o)
-      : options(o), env(prototype.Clone()), sample_rng(o.seed, /*stream=*/7) {
+  Impl(const grid::Environment& prototype, const opf::ReferenceActions* reference, const TrainingOptions& o,
+       const BaselineActions& baselines)
+      : options(o),
+        env(prototype.Clone()),
+        sample_rng(o.seed, /*stream=*/7),
+        day(baselines.mbo != nullptr, baselines.wmbo != nullptr) {
     options.Validate();
+    if (baselines.mbo) mbo.emplace(env, *baselines.mbo);
+    if (baselines.wmbo) wmbo.emplace(env, *baselines.wmbo);
     num_envs = options.num_envs;
     state_dim = env.StateDim();
     action_dim = env.ActionDim();
@@ -247,8 +188,8 @@ struct Training::Impl {
 };
 
 Training::Training(const grid::Environment& prototype, const opf::ReferenceActions* reference,
-                   const TrainingOptions& options)
-    : impl_(std::make_unique<Impl>(prototype, reference, options)) {}
+                   const TrainingOptions& options, const BaselineActions& baselines)
+    : impl_(std::make_unique<Impl>(prototype, reference, options, baselines)) {}
 
 Training::~Training() = default;
 
@@ -291,24 +232,26 @@ TrainingResult Training::Run(TrainingObserver* observer, const std::function<boo
       s.train = rec.info;
       s.test = rec.evaluated ? rec.eval : rec.info;
       s.reference_fallback = UsesReference(p.options.method) && p.policy->Fallback(rec.info.step);
+      if (p.mbo) s.mbo = p.mbo->At(s.step);
+      if (p.wmbo) s.wmbo = p.wmbo->At(s.step);
     }
     // The round's steps are recorded even when an update failed: they happened.
     for (const TrainingStep& s : round.steps) {
       if (!s.train.pf_ok()) ++p.counters.pf_failures;
       if (s.reference_fallback) ++p.counters.ref_fallbacks;
       p.day.Add(s, round.updates);
-      if (p.day.steps == grid::kStepsPerDay) {
+      if (p.day.steps() == grid::kStepsPerDay) {
         const TrainingDay day = p.day.Day(p.counters.days++);
-        p.day = DayAccumulator{};
+        p.day.Clear();
         if (observer) observer->OnDay(day);
       }
     }
     if (observer) observer->OnRound(round);
     if (!updated) return finish(TrainingStatus::kFailed, round.failure);
   }
-  if (p.day.steps > 0) {  // a partial last day (total_steps not a whole number of days)
+  if (p.day.steps() > 0) {  // a partial last day (total_steps not a whole number of days)
     const TrainingDay day = p.day.Day(p.counters.days++);
-    p.day = DayAccumulator{};
+    p.day.Clear();
     if (observer) observer->OnDay(day);
   }
   return finish(TrainingStatus::kDone, "");
@@ -359,7 +302,7 @@ void Training::LoadState(const std::string& bytes) {
   c.pf_failures = r.I64();
   c.ref_fallbacks = r.I64();
   c.days = r.I32();
-  DayAccumulator day;
+  detail::DayAccumulator day = p.day;
   day.Load(r);
   core::Rng::State sample;
   for (std::uint64_t& word : sample) word = r.U64();

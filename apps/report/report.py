@@ -146,6 +146,32 @@ class Run:
         return self.days.get(column, [])
 
 
+class BaselineView(Run):
+    """A baseline evaluated beside a run (days.csv's mbo_* or wmbo_* columns,
+    run.baselines), seen as a run of that method: testing (= training) reward,
+    loss and violation rate per day. Stands in for MBO / WMBO runs a report
+    was not given, so that one run's figure still shows where it stands."""
+
+    def __init__(self, run, algorithm):  # noqa: super().__init__ reads files; a view reads none
+        self.path = run.path
+        self.name = f"{run.name} [{DISPLAY[algorithm]} baseline]"
+        self.algorithm = algorithm
+        self.lam = 0.0
+        self.feeder = run.feeder
+        self.seed = run.seed
+        self.status = run.status
+        self.days = {"day": run.days.get("day", [])}
+        for suffix, columns in (("reward", ("train_reward", "test_reward")), ("loss_mw", ("loss_mw", "test_loss_mw")),
+                                ("violation_rate", ("violation_rate", "test_violation_rate"))):
+            for column in columns:
+                self.days[column] = run.days.get(f"{algorithm}_{suffix}", [])
+        self.num_days = run.num_days
+
+    @staticmethod
+    def available(run, algorithm):
+        return any(math.isfinite(v) for v in run.days.get(f"{algorithm}_reward", []))
+
+
 def find_runs(inputs):
     runs = []
     for top in inputs:
@@ -233,9 +259,18 @@ class FeederReport:
         self.by_method = {}
         for r in runs:
             self.by_method.setdefault(r.method, []).append(r)
+        self.notes = []
+        for baseline in ("mbo", "wmbo"):  # from the runs' own baseline columns when no such run was given
+            if (baseline, None) in self.by_method:
+                continue
+            having = [r for r in runs if BaselineView.available(r, baseline)]
+            if having:
+                longest = max(having, key=lambda r: r.num_days)
+                self.by_method[(baseline, None)] = [BaselineView(longest, baseline)]
+                self.notes.append(f"{DISPLAY[baseline]} is the baseline evaluated beside run {longest.name} "
+                                  f"on the same steps (its days.csv's {baseline}_* columns), not a run of its own.")
         self.lambdas = sorted({r.lam for r in runs if r.algorithm == "wm_sac"})
         self.figures = []  # (file, description)
-        self.notes = []
         self.wm_lam = self.choose_wm_lambda()
 
     def final(self, runs, column, scale=1.0):
@@ -487,16 +522,20 @@ def main(argv):
              "Rewards and power losses are daily sums over the day's 96 steps (reward in MW-equivalent: "
              "−loss − c_v·violation); violation rates are the % of steps with a bus outside [0.95, 1.05] pu; "
              "testing = the deterministic policy evaluated on the training state at every step.", ""]
+    figures = []
     for feeder in sorted(feeders):
         report = FeederReport(feeder, feeders[feeder], args)
         report.make_figures(args.out)
         lines += report.markdown()
+        figures += [f for f, _ in report.figures]
     summary = os.path.join(args.out, "summary.md")
     tmp = summary + ".tmp"
     with open(tmp, "w") as f:
         f.write("\n".join(lines))
     os.replace(tmp, summary)
     print(f"report: {len(runs)} runs -> {summary}")
+    for f in figures:
+        print(f"report: figure {os.path.join(args.out, f)}")
     return 0
 
 

@@ -186,6 +186,7 @@ std::vector<ConfigKey> MakeSchema() {
       Integer<int>(
           "run.checkpoint_every_days", [](C& c) -> int& { return c.run.checkpoint_every_days; }, 0, 1e6),
       Flag("run.export_policy", [](C& c) -> bool& { return c.run.export_policy; }),
+      Flag("run.baselines", [](C& c) -> bool& { return c.run.baselines; }),
       Integer<int>(
           "run.log_every_steps", [](C& c) -> int& { return c.run.log_every_steps; }, 1, 1e9),
       Integer<int>(

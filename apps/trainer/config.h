@@ -74,6 +74,9 @@ struct RunConfig {
   std::uint64_t seed = 0;  // the training's seed (TrainingOptions::seed and the learners')
   int checkpoint_every_days = 10;
   bool export_policy = true;
+  // MBO and WMBO evaluated beside every step (agents/baselines.h): days.csv's
+  // mbo_* / wmbo_* columns, summary.yaml's baselines and the closing table.
+  bool baselines = true;
   int log_every_steps = 96;
   int max_steps = 0;  // stop after this many steps (0: train_days * 96), for quick runs
 };

@@ -3,6 +3,7 @@
 //   trainer --config configs/<name>.yaml [--set key=value ...] [--out <dir>] [--overwrite]
 //   trainer --resume <run dir>
 //   trainer --sweep <spec.yaml> --jobs N --out <dir>
+//   trainer --evaluate <run dir> --out <dir> [--set key=value ...] [--overwrite]
 //
 // Exit codes: 0 done, 1 the run failed (NaN in training, rollout error),
 // 2 bad input (configuration, files, command line, a directory in use or
@@ -26,7 +27,7 @@ constexpr int kExitBadInput = 2;
 
 int main(int argc, char** argv) {
   CLI::App app{"Train Volt-Var control policies (SAC, WM-SAC, ...) on distribution feeders"};
-  std::string config_path, out_dir, resume_dir, sweep_path;
+  std::string config_path, out_dir, resume_dir, sweep_path, evaluate_dir;
   std::vector<std::string> overrides;
   int jobs = 1;
   bool quiet = false;
@@ -37,6 +38,9 @@ int main(int argc, char** argv) {
   app.add_option("--out", out_dir, "run directory (default runs/<run.name>)");
   app.add_option("--resume", resume_dir, "continue a run from its last checkpoint");
   app.add_option("--sweep", sweep_path, "run a sweep spec (see docs/SWEEPS.md)");
+  app.add_option("--evaluate", evaluate_dir,
+                 "run a finished run's policy, without learning, on the test days of its configuration "
+                 "with the --set overrides; writes --out");
   app.add_option("--jobs", jobs, "trials run at once by a sweep")->check(CLI::Range(1, 1024));
   app.add_flag("--overwrite", overwrite, "replace the run already in --out (default: refuse, exit 2)");
   app.add_flag("--quiet,-q", quiet, "no progress output");
@@ -61,6 +65,22 @@ int main(int argc, char** argv) {
       std::cerr << "error: this build has no sweep support\n";
       return kExitBadInput;
 #endif
+    }
+    if (!evaluate_dir.empty()) {
+      if (out_dir.empty() || !config_path.empty() || !resume_dir.empty()) {
+        std::cerr << "error: --evaluate <run dir> takes --out <dir> (and --set overrides), not --config or "
+                     "--resume\n";
+        return kExitBadInput;
+      }
+      vvc::apps::EvaluateRequest request;
+      request.run_dir = evaluate_dir;
+      request.overrides = overrides;
+      request.out_dir = out_dir;
+      request.overwrite = overwrite;
+      request.quiet = quiet;
+      vvc::apps::RunEvaluation(request);
+      std::printf("evaluation written: %s/days.csv, %s/summary.yaml\n", out_dir.c_str(), out_dir.c_str());
+      return 0;
     }
     // SIGINT/SIGTERM from here on: the run finishes its step, checkpoints and
     // exits with 128 + signal (a signal during set-up stops it after step 1).

@@ -23,7 +23,9 @@
 #include "stop_signals.h"
 #include "sweep_index.h"
 #include "tensorboard.h"
+#include "vvc/agents/evaluation.h"
 #include "vvc/agents/learner.h"
+#include "vvc/agents/scripted_policy.h"
 #include "vvc/agents/training.h"
 #include "vvc/core/append_file.h"
 #include "vvc/core/atomic_file.h"
@@ -44,9 +46,11 @@ using core::InputError;
 
 // checkpoint.bin: a core record of kCheckpointMagic, the run directory's
 // counters (CSV rows, wall time) and the training library's state.
-constexpr char kCheckpointMagic[] = "VVCCKPT2";
-constexpr char kOldCheckpointMagic[] = "VVCCKPT1";  // before the training library (2026-12)
-constexpr int kFinalDays = 50;                      // the paper averages results over the final 50 days
+constexpr char kCheckpointMagic[] = "VVCCKPT3";
+// Older checkpoints, refused with a message: 1 before the training library,
+// 2 before the baselines (both 2026-12).
+constexpr const char* kOldCheckpointMagics[] = {"VVCCKPT1", "VVCCKPT2"};
+constexpr int kFinalDays = 50;  // the paper averages results over the final 50 days
 
 // ---------------------------------------------------------------------------
 // Building the pieces from the configuration.
@@ -94,9 +98,9 @@ std::string DefaultCacheDir() {
   return "/tmp/vvc-refcache";
 }
 
-// The reference model's R/X factor: 1 for MBO (the accurate model).
-double ReferenceRxScale(const TrainerConfig& c) {
-  if (c.training.method == agents::Method::kMbo) return 1.0;
+// The reference model's R/X factor (WMBO's and the wm_* methods'). Throws
+// for a case file without algorithm.rx_scale.
+double ReferenceModelRxScale(const TrainerConfig& c) {
   if (c.algorithm.rx_scale > 0.0) return c.algorithm.rx_scale;
   if (!c.network.case_file.empty()) {
     throw InputError(c.source + ": algorithm.rx_scale: required for a network.case_file (no default)");
@@ -104,10 +108,18 @@ double ReferenceRxScale(const TrainerConfig& c) {
   return opf::DefaultRxScale(c.network.feeder);
 }
 
+// The R/X factor of the run's own reference actions: 1 for MBO (the accurate model).
+double ReferenceRxScale(const TrainerConfig& c) {
+  return c.training.method == agents::Method::kMbo ? 1.0 : ReferenceModelRxScale(c);
+}
+
+// The reference OPF's actions for every step of the scenario on the model
+// with R and X times rx_scale (1: the accurate model), from the cache.
 opf::ReferenceActions BuildReferenceActions(const TrainerConfig& c, const grid::Network& net,
-                                            const grid::Scenario& scenario, bool quiet, spdlog::logger& log) {
+                                            const grid::Scenario& scenario, double rx_scale, bool quiet,
+                                            spdlog::logger& log) {
   opf::ReferenceCacheOptions o;
-  o.rx_scale = ReferenceRxScale(c);
+  o.rx_scale = rx_scale;
   o.opf.mode = opf::ParseVoltageMode(c.algorithm.opf_mode, "algorithm.opf_mode");
   o.opf.cv = c.env.cv;
   o.opf.vmin_pu = c.env.v_min_pu;
@@ -116,7 +128,8 @@ opf::ReferenceActions BuildReferenceActions(const TrainerConfig& c, const grid::
   o.cache_dir = c.algorithm.cache_dir.empty() ? DefaultCacheDir() : c.algorithm.cache_dir;
   std::unique_ptr<Progress> bar;
   if (!quiet) {
-    bar = std::make_unique<Progress>(scenario.num_steps, "reference OPF", scenario.num_steps / 10 + 1);
+    const std::string label = rx_scale == 1.0 ? "OPF, accurate model" : "OPF, reference model";
+    bar = std::make_unique<Progress>(scenario.num_steps, label, scenario.num_steps / 10 + 1);
     o.progress = [&bar](int done, int /*total*/) { bar->Update(done, ""); };
   }
   const auto t0 = std::chrono::steady_clock::now();
@@ -126,6 +139,123 @@ opf::ReferenceActions BuildReferenceActions(const TrainerConfig& c, const grid::
            ref.num_steps, ref.num_devices, o.rx_scale, ref.cache_note,
            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), ref.failed_steps);
   return ref;
+}
+
+// The baselines' actions (run.baselines): the accurate model's (MBO) and the
+// reference model's (WMBO). The run's own reference actions stand in for the
+// one they are. A case file without algorithm.rx_scale has no reference
+// model: its WMBO baseline is left out, with a warning.
+struct BaselineTables {
+  std::optional<opf::ReferenceActions> mbo, wmbo;
+  agents::BaselineActions Pointers() const { return {mbo ? &*mbo : nullptr, wmbo ? &*wmbo : nullptr}; }
+};
+
+BaselineTables BuildBaselines(const TrainerConfig& c, const grid::Network& net,
+                              const grid::Scenario& scenario, const opf::ReferenceActions* own,
+                              double own_rx_scale, bool quiet, spdlog::logger& log) {
+  BaselineTables b;
+  if (!c.run.baselines) return b;
+  const bool has_reference_model = c.algorithm.rx_scale > 0.0 || c.network.case_file.empty();
+  if (!has_reference_model) {
+    log.warn("baselines: no algorithm.rx_scale for this case file, so no WMBO baseline");
+    if (!quiet) std::fprintf(stderr, "note: no algorithm.rx_scale for this case file: no WMBO baseline\n");
+  }
+  auto actions = [&](double rx_scale) {
+    if (own != nullptr && own_rx_scale == rx_scale) return *own;
+    return BuildReferenceActions(c, net, scenario, rx_scale, quiet, log);
+  };
+  b.mbo = actions(1.0);
+  if (has_reference_model) b.wmbo = actions(ReferenceModelRxScale(c));
+  return b;
+}
+
+// ---------------------------------------------------------------------------
+// Results: the final days' means, of the run and of its baselines.
+
+using Day = agents::TrainingDay;
+
+// Mean of a field over days [first, end), non-finite values left out; NaN
+// when none is finite.
+double FinalMean(const std::vector<Day>& days, size_t first, double Day::*field) {
+  double sum = 0;
+  int n = 0;
+  for (size_t i = first; i < days.size(); ++i) {
+    if (std::isfinite(days[i].*field)) sum += days[i].*field, ++n;
+  }
+  return n ? sum / n : NAN;
+}
+
+// The share of the WMBO -> MBO reward gap a policy closed, in % (NaN when the
+// two baselines are within 1e-9 of each other or missing).
+double GapClosedPercent(double reward, double wmbo, double mbo) {
+  if (!std::isfinite(reward) || !std::isfinite(wmbo) || !std::isfinite(mbo) || std::fabs(mbo - wmbo) < 1e-9)
+    return NAN;
+  return 100.0 * (reward - wmbo) / (mbo - wmbo);
+}
+
+std::string YamlNumber(double v) {
+  if (!std::isfinite(v)) return ".nan";
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%.9g", v);
+  return buffer;
+}
+
+// summary.yaml's result keys over days [first, end) (docs/RUN_DIRECTORY.md).
+std::string ResultKeys(const std::vector<Day>& days, size_t first) {
+  const std::pair<const char*, double Day::*> fields[] = {
+      {"final_train_reward", &Day::train_reward},
+      {"final_test_reward", &Day::test_reward},
+      {"final_critic_loss", &Day::critic_loss},
+      {"final_loss_mw", &Day::loss_mw},
+      {"final_test_loss_mw", &Day::test_loss_mw},
+      {"final_violation_rate", &Day::violation_rate},
+      {"final_test_violation_rate", &Day::test_violation_rate},
+      {"mbo_test_reward", &Day::mbo_reward},
+      {"mbo_test_loss_mw", &Day::mbo_loss_mw},
+      {"mbo_test_violation_rate", &Day::mbo_violation_rate},
+      {"wmbo_test_reward", &Day::wmbo_reward},
+      {"wmbo_test_loss_mw", &Day::wmbo_loss_mw},
+      {"wmbo_test_violation_rate", &Day::wmbo_violation_rate}};
+  std::string y;
+  for (const auto& [key, field] : fields)
+    y += std::string(key) + ": " + YamlNumber(FinalMean(days, first, field)) + "\n";
+  const double gap =
+      GapClosedPercent(FinalMean(days, first, &Day::test_reward), FinalMean(days, first, &Day::wmbo_reward),
+                       FinalMean(days, first, &Day::mbo_reward));
+  return y + "gap_closed_percent: " + YamlNumber(gap) + "\n";
+}
+
+// The closing table: the policy's testing results and the baselines' over
+// days [first, end).
+// `over` names those days ("the final 50 days").
+std::string ResultTable(const std::string& label, const std::vector<Day>& days, size_t first,
+                        const std::string& over) {
+  std::string out =
+      "results over " + over + " (daily sums; violation: % of steps with a bus outside the band)\n";
+  char line[160];
+  std::snprintf(line, sizeof(line), "  %-22s %12s %12s %10s\n", "", "reward", "loss MW", "violation");
+  out += line;
+  auto row = [&](const std::string& name, double Day::*reward, double Day::*loss, double Day::*violation) {
+    const double r = FinalMean(days, first, reward);
+    if (!std::isfinite(r)) return;
+    std::snprintf(line, sizeof(line), "  %-22s %12.4f %12.4f %9.2f%%\n", name.c_str(), r,
+                  FinalMean(days, first, loss), 100.0 * FinalMean(days, first, violation));
+    out += line;
+  };
+  row(label, &Day::test_reward, &Day::test_loss_mw, &Day::test_violation_rate);
+  row("WMBO (reference model)", &Day::wmbo_reward, &Day::wmbo_loss_mw, &Day::wmbo_violation_rate);
+  row("MBO (accurate model)", &Day::mbo_reward, &Day::mbo_loss_mw, &Day::mbo_violation_rate);
+  const double gap =
+      GapClosedPercent(FinalMean(days, first, &Day::test_reward), FinalMean(days, first, &Day::wmbo_reward),
+                       FinalMean(days, first, &Day::mbo_reward));
+  if (std::isfinite(gap)) {
+    std::snprintf(line, sizeof(line), "  gap closed from WMBO to MBO: %.1f%% (%s)\n", gap,
+                  gap >= 100.0 ? "at or beyond the accurate model's OPF"
+                  : gap > 0.0  ? "better than the reference OPF alone"
+                               : "not yet better than the reference OPF alone");
+    out += line;
+  }
+  return out;
 }
 
 // Testing hook, never a configuration key: VVC_TEST_NAN_AT_UPDATE=<n> poisons
@@ -172,7 +302,6 @@ const char kMetricsHeader[] =
 // days.csv: `day`, these columns (a TrainingDay field each, empty when not
 // finite), then `pf_failures`. The one list behind the header, the rows, the
 // reader of --resume and the TensorBoard tags (`day/<column>`).
-using Day = agents::TrainingDay;
 const std::pair<const char*, double Day::*> kDayColumns[] = {
     {"train_reward", &Day::train_reward},
     {"test_reward", &Day::test_reward},
@@ -186,7 +315,13 @@ const std::pair<const char*, double Day::*> kDayColumns[] = {
     {"test_vmax", &Day::test_vmax},
     {"critic_loss", &Day::critic_loss},
     {"actor_loss", &Day::actor_loss},
-    {"alpha", &Day::alpha}};
+    {"alpha", &Day::alpha},
+    {"mbo_reward", &Day::mbo_reward},
+    {"mbo_loss_mw", &Day::mbo_loss_mw},
+    {"mbo_violation_rate", &Day::mbo_violation_rate},
+    {"wmbo_reward", &Day::wmbo_reward},
+    {"wmbo_loss_mw", &Day::wmbo_loss_mw},
+    {"wmbo_violation_rate", &Day::wmbo_violation_rate}};
 
 std::string DaysHeader() {
   std::string h = "day";
@@ -262,6 +397,7 @@ class Run : private agents::TrainingObserver {
   void OnDay(const agents::TrainingDay& day) override;
   void AddDayScalars(const agents::TrainingDay& day);
   void WriteSummary(const std::string& status, double wall_seconds);
+  std::string Results() const;  // the closing table
   void SetStatus(const std::string& status) {
     core::WriteFileAtomically(dir_ + "/status.txt", status + "\n");
   }
@@ -368,11 +504,15 @@ void Run::Setup() {
   // Reference actions (from the cache, or solved by its worker processes).
   std::optional<opf::ReferenceActions> reference;
   if (agents::UsesReference(options_.method)) {
-    reference = BuildReferenceActions(c_, network_, scenario, request_.quiet, *log_);
+    reference = BuildReferenceActions(c_, network_, scenario, ReferenceRxScale(c_), request_.quiet, *log_);
   }
+  const BaselineTables baselines =
+      BuildBaselines(c_, network_, scenario, reference ? &*reference : nullptr,
+                     reference ? ReferenceRxScale(c_) : 0.0, request_.quiet, *log_);
 
   const grid::Environment env(network_, std::make_shared<const grid::Scenario>(std::move(scenario)), c_.env);
-  training_ = std::make_unique<agents::Training>(env, reference ? &*reference : nullptr, options_);
+  training_ = std::make_unique<agents::Training>(env, reference ? &*reference : nullptr, options_,
+                                                 baselines.Pointers());
   if (const agents::Learner* learner = training_->learner()) {
     log_->info("learner {}: state {}, action {}, hidden {}x{}, GEMM {}, BLAS {}", learner->name(),
                env.StateDim(), env.ActionDim(), options_.sac.actor_hidden.size(),
@@ -466,9 +606,11 @@ void Run::LoadCheckpoint() {
   const std::string bytes = core::ReadFile(path);
   core::RecordReader r(bytes, path);
   const std::string magic = r.Bytes();
-  if (magic == kOldCheckpointMagic) {
-    throw InputError(path + ": a checkpoint of an older vvc version (" + magic +
-                     "), which this one cannot continue; start the run again with --overwrite");
+  for (const char* old : kOldCheckpointMagics) {
+    if (magic == old) {
+      throw InputError(path + ": a checkpoint of an older vvc version (" + magic +
+                       "), which this one cannot continue; start the run again with --overwrite");
+    }
   }
   if (magic != kCheckpointMagic) throw InputError(path + ": not a vvc checkpoint");
   counters_.metrics_rows = r.I64();
@@ -494,16 +636,8 @@ void Run::LoadCheckpoint() {
 
 void Run::WriteSummary(const std::string& status, double wall_seconds) {
   const agents::TrainingCounters counted = training_->counters();
-  const int n = static_cast<int>(days_.size());
-  const int first = std::max(0, n - kFinalDays);
-  auto mean = [&](double agents::TrainingDay::*field) {
-    double s = 0;
-    int k = 0;
-    for (int i = first; i < n; ++i) {
-      if (std::isfinite(days_[i].*field)) s += days_[i].*field, ++k;
-    }
-    return k ? s / k : NAN;
-  };
+  const size_t n = days_.size();
+  const size_t first = n > static_cast<size_t>(kFinalDays) ? n - kFinalDays : 0;
   std::ostringstream y;
   y.precision(10);
   y << "status: " << status << "\nalgorithm: " << agents::ToString(options_.method)
@@ -511,21 +645,16 @@ void Run::WriteSummary(const std::string& status, double wall_seconds) {
     << "\nlambda: " << options_.lambda << "\nseed: " << c_.run.seed << "\nsteps: " << counted.steps
     << "\ndays: " << n << "\nupdates: " << counted.updates << "\npf_failures: " << counted.pf_failures
     << "\nref_fallbacks: " << counted.ref_fallbacks << "\nwall_seconds: " << wall_seconds
-    << "\nfinal_days: " << (n - first);
-  const std::pair<const char*, double Day::*> fields[] = {
-      {"final_train_reward", &Day::train_reward},
-      {"final_test_reward", &Day::test_reward},
-      {"final_critic_loss", &Day::critic_loss},
-      {"final_loss_mw", &Day::loss_mw},
-      {"final_test_loss_mw", &Day::test_loss_mw},
-      {"final_violation_rate", &Day::violation_rate},
-      {"final_test_violation_rate", &Day::test_violation_rate}};
-  for (const auto& [key, field] : fields) {
-    const double v = mean(field);
-    y << "\n" << key << ": " << (std::isfinite(v) ? Num(v) : std::string(".nan"));
-  }
-  y << "\n";
+    << "\nfinal_days: " << (n - first) << "\n"
+    << ResultKeys(days_, first);
   core::WriteFileAtomically(Path("summary.yaml"), y.str());
+}
+
+std::string Run::Results() const {
+  const size_t n = days_.size();
+  const size_t first = n > static_cast<size_t>(kFinalDays) ? n - kFinalDays : 0;
+  return ResultTable(std::string("this run (") + agents::ToString(options_.method) + ")", days_, first,
+                     "the final " + std::to_string(n - first) + " days");
 }
 
 RunOutcome Run::Execute() {
@@ -641,6 +770,9 @@ RunOutcome Run::Train() {
   WriteSummary("done", wall);
   SetStatus("done");
   log_->info("done: {} steps, {} updates, {:.1f} s", counted.steps, counted.updates, wall);
+  const std::string results = Results();
+  log_->info("{}", results);
+  if (!request_.quiet) std::printf("%s", results.c_str());
   return RunOutcome::kDone;
 }
 
@@ -649,6 +781,97 @@ RunOutcome Run::Train() {
 RunOutcome RunTraining(const RunRequest& request) {
   Run run(request);
   return run.Execute();
+}
+
+void RunEvaluation(const EvaluateRequest& request) {
+  const std::string policy_path = request.run_dir + "/policy.pt";
+  TrainerConfig c = LoadRunConfig(request.run_dir, request.overrides);
+  if (!agents::UsesLearner(c.training.method)) {
+    throw InputError(request.run_dir + " is a " + agents::ToString(c.training.method) +
+                     " run: it has no policy to evaluate (its results are the baseline columns)");
+  }
+  if (!fs::exists(policy_path)) {
+    throw InputError(policy_path + ": no policy in the run (it has not finished, or ran with " +
+                     "run.export_policy: false)");
+  }
+  const agents::ScriptedPolicy policy = agents::ScriptedPolicy::Load(policy_path);
+  const grid::Network network = BuildNetwork(c.network);
+  grid::Scenario scenario = BuildScenario(c.scenario, network);
+  grid::ValidateScenario(scenario, network, "scenario");
+  const grid::DaySplit split = grid::SplitDays(scenario, c.scenario.train_days);
+  if (split.test.num_days < 1) {
+    throw InputError(c.source +
+                     ": scenario.test_days is 0: no days to evaluate on (--set scenario.test_days=N)");
+  }
+  // The policy normalises its input itself (Training::ExportPolicy): it takes
+  // the environment's physical state.
+  grid::EnvironmentOptions env_options = c.env;
+  env_options.normalize_state = false;
+  const grid::Environment env(network, std::make_shared<const grid::Scenario>(scenario), env_options);
+  const std::string feeder = c.network.feeder.empty() ? c.network.case_file : c.network.feeder;
+  if (env.StateDim() != policy.state_dim() || env.ActionDim() != policy.action_dim()) {
+    throw InputError(policy_path + " takes " + std::to_string(policy.state_dim()) +
+                     " state values and sets " + std::to_string(policy.action_dim()) + " devices; feeder " +
+                     feeder + " has " + std::to_string(env.StateDim()) + " state values (3 x " +
+                     std::to_string(env.BusCount()) + " buses + devices) and " +
+                     std::to_string(env.ActionDim()) + " devices");
+  }
+
+  fs::create_directories(request.out_dir);
+  const core::DirectoryLock lock = core::DirectoryLock::Acquire(request.out_dir, "evaluation directory");
+  const std::string out = request.out_dir + "/";
+  for (const char* f : {"days.csv", "summary.yaml", "config.yaml"}) {
+    if (fs::exists(out + f) && !request.overwrite) {
+      throw InputError(request.out_dir + " already holds " + f + "; choose another --out, or --overwrite");
+    }
+  }
+  auto log = std::make_shared<spdlog::logger>(
+      "evaluate", std::make_shared<spdlog::sinks::basic_file_sink_mt>(out + "log.txt", /*truncate=*/true));
+  log->set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
+  log->flush_on(spdlog::level::info);
+  log->info("evaluating {} on {} days from day {} of {} (config {})", policy_path, split.test.num_days,
+            split.test.first_day, feeder, c.source);
+  const auto t0 = std::chrono::steady_clock::now();
+
+  std::optional<opf::ReferenceActions> reference;
+  if (policy.residual()) {
+    reference = BuildReferenceActions(c, network, scenario, ReferenceModelRxScale(c), request.quiet, *log);
+  }
+  const BaselineTables baselines = BuildBaselines(c, network, scenario, reference ? &*reference : nullptr,
+                                                  ReferenceModelRxScale(c), request.quiet, *log);
+  std::optional<agents::ReferenceTable> table;
+  if (reference)
+    table = agents::ReferenceTable::FromOpf(*reference, env.action_low_mvar(), env.action_high_mvar());
+  agents::EvaluationOptions o;
+  o.days = split.test;
+  o.baselines = baselines.Pointers();
+  const std::vector<Day> days = agents::EvaluateDays(
+      env,
+      [&](const grid::Environment& e, double* q) {
+        policy.Act(e.state().data(), table ? table->Row(e.step()) : nullptr, q);
+      },
+      o);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  core::WriteFileAtomically(out + "config.yaml", ToYaml(c));
+  std::string csv = kDaysHeader;
+  for (const Day& d : days) csv += DayCsv(d);
+  core::WriteFileAtomically(out + "days.csv", csv);
+  std::ostringstream y;
+  y.precision(10);
+  y << "status: done\nevaluation_of: " << request.run_dir << "\npolicy: " << policy_path
+    << "\nalgorithm: " << agents::ToString(c.training.method) << "\nfeeder: " << feeder
+    << "\nlambda: " << c.training.lambda << "\nseed: " << c.run.seed
+    << "\nscenario_seed: " << c.scenario.options.seed << "\nfirst_day: " << split.test.first_day
+    << "\ndays: " << days.size() << "\nwall_seconds: " << wall << "\nfinal_days: " << days.size() << "\n"
+    << ResultKeys(days, 0);
+  core::WriteFileAtomically(out + "summary.yaml", y.str());
+  const std::string results = ResultTable(
+      std::string("policy (") + agents::ToString(c.training.method) + ")", days, 0,
+      std::to_string(days.size()) + " test days (scenario days " + std::to_string(split.test.first_day) +
+          " to " + std::to_string(split.test.first_day + split.test.num_days - 1) + ")");
+  log->info("{}", results);
+  if (!request.quiet) std::printf("%s", results.c_str());
 }
 
 TrainerConfig LoadRunConfig(const std::string& run_dir, const std::vector<std::string>& overrides) {

@@ -35,6 +35,24 @@ struct RunRequest {
 // kInterrupted, with a checkpoint that --resume continues bit for bit.
 RunOutcome RunTraining(const RunRequest& request);
 
+struct EvaluateRequest {
+  std::string run_dir;                 // a finished learner run (config.yaml, policy.pt)
+  std::vector<std::string> overrides;  // "key=value" onto the run's configuration
+  std::string out_dir;
+  bool overwrite = false;  // out_dir may already hold an evaluation
+  bool quiet = false;      // no progress output, no closing table
+};
+
+// `trainer --evaluate`: the run's exported policy (policy.pt), without
+// learning or exploration, on the test days (scenario.test_days after
+// scenario.train_days) of the scenario the run's configuration with the
+// overrides describes, with the MBO and WMBO baselines on the same steps.
+// Writes out_dir/config.yaml (the evaluated configuration), days.csv and
+// summary.yaml (docs/RUN_DIRECTORY.md). Bad input throws core::InputError
+// before anything is written: no policy in the run, a method without one,
+// no test days, a feeder whose state or device count does not fit the policy.
+void RunEvaluation(const EvaluateRequest& request);
+
 // Reads the configuration a run directory was started with, with optional
 // "key=value" overrides.
 TrainerConfig LoadRunConfig(const std::string& run_dir, const std::vector<std::string>& overrides = {});

@@ -463,6 +463,7 @@ StepInfo Environment::Evaluate(const double* action_mvar) { return impl_->Evalua
 
 const Network& Environment::network() const { return impl_->net; }
 const Scenario& Environment::scenario() const { return *impl_->scenario; }
+std::shared_ptr<const Scenario> Environment::shared_scenario() const { return impl_->scenario; }
 const EnvironmentOptions& Environment::options() const { return impl_->options; }
 
 std::string Environment::SaveState() const {

@@ -338,5 +338,47 @@ TEST_F(ReportTest, ChosenLambdaAndBadInput) {
   EXPECT_EQ(WEXITSTATUS(status), 2);
 }
 
+// One run alone, with the baselines it evaluated beside itself (days.csv's
+// mbo_* / wmbo_* columns): the report draws the comparison with them and
+// measures the error against MBO from its columns.
+TEST(ReportBaselines, OneRunIsComparedWithTheBaselinesBesideIt) {
+  TempDir dir;
+  const std::string run = dir / "run";
+  WriteText(run + "/config.yaml",
+            "run:\n  name: one\n  seed: 0\nnetwork:\n  feeder: ieee33\n"
+            "algorithm:\n  name: wm_sac\n  lambda: 0.1\n");
+  WriteText(run + "/status.txt", "done\n");
+  std::string csv =
+      "day,train_reward,test_reward,loss_mw,test_loss_mw,violation_rate,test_violation_rate,vmin,vmax,test_"
+      "vmin,"
+      "test_vmax,critic_loss,actor_loss,alpha,mbo_reward,mbo_loss_mw,mbo_violation_rate,wmbo_reward,wmbo_"
+      "loss_mw,"
+      "wmbo_violation_rate,pf_failures\n";
+  double mbo_error = 0;
+  const int days = 20;
+  for (int d = 0; d < days; ++d) {
+    const double test = -4.3 + 0.01 * d, mbo = -4.1 + 0.02 * std::sin(d), wmbo = -4.25 - 0.01 * std::cos(d);
+    mbo_error += (mbo - test) / days;
+    char row[512];
+    std::snprintf(row, sizeof row,
+                  "%d,%.9g,%.9g,%.9g,%.9g,0,0,0.96,1.04,0.96,1.04,0.01,,,%.9g,%.9g,0,%.9g,%.9g,0,0\n", d,
+                  test - 1, test, -test, -test, mbo, -mbo, wmbo, -wmbo);
+    csv += row;
+  }
+  WriteText(run + "/days.csv", csv);
+  const std::string cmd = kReport + " " + run + " --out " + (dir / "out") + " > " + (dir / "log") + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << ReadText(dir / "log");
+  ExpectPng(dir / "out/comparison_ieee33.png", 1000, 400);
+  EXPECT_NE(ReadText(dir / "log").find("figure " + (dir / "out/comparison_ieee33.png")), std::string::npos);
+  const std::string md = ReadText(dir / "out/summary.md");
+  EXPECT_NE(md.find("MBO is the baseline evaluated beside run"), std::string::npos) << md;
+  const auto cells = Row(md, "### Error against MBO", "WM-SAC (λ=0.1)");
+  ASSERT_EQ(cells.size(), 5u) << md;
+  ExpectNear6(mbo_error, cells[2], "reward error against the MBO column");
+  EXPECT_FALSE(Row(md, "### Error against MBO", "WMBO").empty());
+  // The runs table lists the run itself, not the baselines.
+  EXPECT_EQ(md.find("[MBO baseline]"), std::string::npos) << md;
+}
+
 }  // namespace
 }  // namespace vvc::apps

@@ -100,6 +100,19 @@ std::vector<double> DayColumn(const std::string& run_dir, const std::string& nam
   return values;
 }
 
+// The value of `key` in a run's summary.yaml (NaN when absent or .nan).
+double SummaryValue(const std::string& run_dir, const std::string& key) {
+  std::istringstream in(ReadAll(run_dir + "/summary.yaml"));
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind(key + ": ", 0) == 0) {
+      const std::string v = line.substr(key.size() + 2);
+      return v == ".nan" ? NAN : std::stod(v);
+    }
+  }
+  return NAN;
+}
+
 double MeanOfLast(const std::vector<double>& v, size_t n) {
   double s = 0;
   for (size_t i = v.size() - n; i < v.size(); ++i) s += v[i];
@@ -254,7 +267,82 @@ TEST(Trainer, ShortRunsLearn) {
   EXPECT_GE(wm_test, wmbo_reward - 0.05 * std::fabs(wmbo_reward));
   // The residual method never loses the reference's voltage safety by much.
   EXPECT_LE(MeanOfLast(DayColumn(wm, "test_violation_rate"), 2), 0.05);
+
+  // Every run evaluates WMBO beside itself (run.baselines): on each day its
+  // columns are what the WMBO run itself got (to the power flow's tolerance).
+  const std::vector<double> wmbo_days = DayColumn(wmbo, "test_reward");
+  for (const std::string& run : {sac, wm}) {
+    const std::vector<double> beside = DayColumn(run, "wmbo_reward");
+    ASSERT_EQ(beside.size(), wmbo_days.size()) << run;
+    for (size_t d = 0; d < beside.size(); ++d)
+      EXPECT_NEAR(beside[d], wmbo_days[d], 1e-5) << run << " day " << d;
+    EXPECT_NEAR(SummaryValue(run, "wmbo_test_reward"), MeanOfLast(wmbo_days, wmbo_days.size()), 1e-5);
+    // The summary's gap is (run - WMBO) / (MBO - WMBO) of its own keys.
+    const double mine = SummaryValue(run, "final_test_reward"), w = SummaryValue(run, "wmbo_test_reward"),
+                 m = SummaryValue(run, "mbo_test_reward");
+    EXPECT_GT(m, w) << "the accurate model's OPF beats the reference model's";
+    // (from the 9 digits summary.yaml prints: about 1e-5 points here)
+    const double gap = 100.0 * (mine - w) / (m - w);
+    EXPECT_NEAR(SummaryValue(run, "gap_closed_percent"), gap, 1e-6 * std::fabs(gap) + 1e-4);
+  }
   for (const auto& d : {sac, random, wm, wmbo}) fs::remove_all(d);
+}
+
+// trainer --evaluate: the run's policy.pt on the test days, with the
+// baselines; checked against a WMBO run that visits the same days, and its
+// bad input is exit 2.
+TEST(Trainer, EvaluateRunsTheExportedPolicyOnTheTestDays) {
+  const std::string run = TempDir("eval_run"), out = TempDir("eval_out"), wmbo = TempDir("eval_wmbo"),
+                    sac = TempDir("eval_noexport");
+  const std::string two_and_two =
+      " --set scenario.train_days=2 --set scenario.test_days=2 --set run.export_policy=true";
+  ASSERT_EQ(RunCommand(kTrainer + SmallArgs(2, "wm_sac") + two_and_two + " --out " + run).exit_code, 0);
+  const CommandRun eval = RunCommand(kTrainer + " --evaluate " + run + " --out " + out);
+  ASSERT_EQ(eval.exit_code, 0) << eval.output;
+  EXPECT_NE(eval.output.find("WMBO (reference model)"), std::string::npos) << eval.output;
+  EXPECT_NE(eval.output.find("2 test days (scenario days 2 to 3)"), std::string::npos) << eval.output;
+  const std::vector<double> policy = DayColumn(out, "test_reward"), beside = DayColumn(out, "wmbo_reward");
+  ASSERT_EQ(policy.size(), 2u);
+  EXPECT_EQ(DayColumn(out, "train_reward"), policy);
+  EXPECT_TRUE(fs::exists(out + "/config.yaml"));
+  EXPECT_NEAR(SummaryValue(out, "final_test_reward"), MeanOfLast(policy, 2), 1e-9);
+  EXPECT_EQ(SummaryValue(out, "first_day"), 2);
+
+  // The same 4-day scenario (2 + 2 days), all of it visited by a WMBO run.
+  ASSERT_EQ(
+      RunCommand(kTrainer + SmallArgs(4, "wmbo") + " --set scenario.test_days=0 --out " + wmbo).exit_code, 0);
+  const std::vector<double> wmbo_days = DayColumn(wmbo, "test_reward");
+  ASSERT_EQ(wmbo_days.size(), 4u);
+  EXPECT_NEAR(beside[0], wmbo_days[2], 1e-5);
+  EXPECT_NEAR(beside[1], wmbo_days[3], 1e-5);
+
+  // Another noise seed is other days: other results.
+  const CommandRun other = RunCommand(kTrainer + " --evaluate " + run + " --out " + out +
+                                      "_seed --set scenario.seed=9 -q --set algorithm.cache_dir=" + kCache);
+  ASSERT_EQ(other.exit_code, 0) << other.output;
+  EXPECT_NE(DayColumn(out + "_seed", "test_reward")[0], policy[0]);
+
+  ASSERT_EQ(RunCommand(kTrainer + SmallArgs(1, "sac") + " --out " + sac).exit_code, 0);
+  struct Case {
+    std::string args, expected;
+  } cases[] = {
+      {" --evaluate " + run + " --out " + out, "already holds"},
+      {" --evaluate " + sac + " --out " + out + "_x", "no policy in the run"},
+      {" --evaluate " + wmbo + " --out " + out + "_x", "has no policy to evaluate"},
+      {" --evaluate " + run + " --out " + out + "_x --set network.feeder=ieee69", "state values"},
+      {" --evaluate " + run + " --out " + out + "_x --set scenario.test_days=0", "scenario.test_days is 0"},
+      {" --evaluate " + run + " --out " + out + "_x --set agent.batchsize=3", "agent.batchsize"},
+      {" --evaluate " + run, "--out"},
+      {" --evaluate /nonexistent --out " + out + "_x", "not a run directory"},
+  };
+  for (const Case& c : cases) {
+    const CommandRun r = RunCommand(kTrainer + c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.expected), std::string::npos) << c.args << "\n" << r.output;
+  }
+  EXPECT_FALSE(fs::exists(out + "_x/days.csv"));
+  EXPECT_EQ(RunCommand(kTrainer + " --evaluate " + run + " --out " + out + " --overwrite -q").exit_code, 0);
+  for (const auto& d : {run, out, out + "_seed", out + "_x", wmbo, sac}) fs::remove_all(d);
 }
 
 // A full disk mid-run: the checkpoint that does not fit is not taken for a

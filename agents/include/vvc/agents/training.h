@@ -41,6 +41,7 @@
 #include <string>
 #include <vector>
 
+#include "vvc/agents/baselines.h"
 #include "vvc/agents/learner.h"
 #include "vvc/agents/options.h"
 #include "vvc/agents/residual_policy.h"
@@ -57,6 +58,9 @@ struct TrainingStep {
   grid::StepInfo train;  // the step with the exploration action
   grid::StepInfo test;   // the deterministic action evaluated on the same state (= train for mbo / wmbo)
   bool reference_fallback = false;  // a_m of this step is an OPF fallback (methods that use a_m)
+  // The baselines at the same scenario step (baselines.h), when the Training
+  // was given their actions; default-constructed otherwise.
+  grid::StepInfo mbo, wmbo;
 };
 
 struct TrainingRound {
@@ -81,6 +85,10 @@ struct TrainingDay {
   double vmin = 0, vmax = 0, test_vmin = 0, test_vmax = 0;
   double critic_loss = kNaN, actor_loss = kNaN, alpha = kNaN;  // means of the day's updates
   int pf_failures = 0;
+  // The baselines on the same scenario steps (baselines.h): reward and loss
+  // sums, violation rate; NaN when not evaluated.
+  double mbo_reward = kNaN, mbo_loss_mw = kNaN, mbo_violation_rate = kNaN;
+  double wmbo_reward = kNaN, wmbo_loss_mw = kNaN, wmbo_violation_rate = kNaN;
 };
 
 class TrainingObserver {
@@ -117,9 +125,12 @@ class Training {
   // clones. `reference`: the reference OPF's actions for the prototype's
   // scenario (opf::LoadOrComputeReferenceActions on the reference model for
   // wm_* and wmbo, on the accurate one for mbo); required when
-  // UsesReference(method), ignored otherwise. Throws core::InputError.
+  // UsesReference(method), ignored otherwise. `baselines`: the MBO and WMBO
+  // actions to evaluate beside every step (TrainingStep::mbo / wmbo,
+  // TrainingDay::mbo_* / wmbo_*), on this thread between rounds; they never
+  // change what the run learns. Throws core::InputError.
   Training(const grid::Environment& prototype, const opf::ReferenceActions* reference,
-           const TrainingOptions& options);
+           const TrainingOptions& options, const BaselineActions& baselines = {});
   ~Training();
   Training(const Training&) = delete;
   Training& operator=(const Training&) = delete;

@@ -155,6 +155,8 @@ class Environment {
 
   const Network& network() const;
   const Scenario& scenario() const;
+  // The same scenario, shared: for another environment on it (other options).
+  std::shared_ptr<const Scenario> shared_scenario() const;
   const EnvironmentOptions& options() const;
 
   // The dynamic state (position, applied action, state vector, the power

@@ -1,0 +1,120 @@
+// Sums of one day's step records and update statistics: the one place a
+// TrainingDay is made (training.cpp, evaluation.cpp). Private to agents.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "vvc/agents/training.h"
+#include "vvc/core/binary_record.h"
+
+namespace vvc::agents::detail {
+
+class DayAccumulator {
+ public:
+  // Which baselines the steps carry (TrainingStep::mbo / wmbo); the others
+  // stay NaN in the day.
+  DayAccumulator(bool has_mbo, bool has_wmbo) : has_mbo_(has_mbo), has_wmbo_(has_wmbo) {}
+
+  int steps() const { return steps_; }
+
+  void Add(const TrainingStep& s, const std::vector<UpdateStats>& updates) {
+    const grid::StepInfo &tr = s.train, &te = s.test;
+    ++steps_;
+    train_reward_ += tr.reward;
+    test_reward_ += te.reward;
+    loss_ += tr.loss_mw;
+    test_loss_ += te.loss_mw;
+    violated_ += tr.violated ? 1 : 0;
+    test_violated_ += te.violated ? 1 : 0;
+    pf_failures_ += tr.pf_ok() ? 0 : 1;
+    vmin_ = std::min(vmin_, tr.vmin_pu);
+    vmax_ = std::max(vmax_, tr.vmax_pu);
+    test_vmin_ = std::min(test_vmin_, te.vmin_pu);
+    test_vmax_ = std::max(test_vmax_, te.vmax_pu);
+    mbo_.Add(s.mbo);
+    wmbo_.Add(s.wmbo);
+    // A round's updates count once per step of the round, as the per-step
+    // records show them (their mean is the same either way).
+    for (const UpdateStats& u : updates) {
+      if (std::isfinite(u.critic_loss)) critic_ += u.critic_loss, ++critic_n_;
+      if (u.actor_updated && std::isfinite(u.actor_loss)) actor_ += u.actor_loss, ++actor_n_;
+      if (std::isfinite(u.alpha)) alpha_ += u.alpha, ++alpha_n_;
+    }
+  }
+
+  // The day so far, numbered `day`.
+  TrainingDay Day(int day) const {
+    TrainingDay d;
+    d.day = day;
+    d.steps = steps_;
+    d.train_reward = train_reward_;
+    d.test_reward = test_reward_;
+    d.loss_mw = loss_;
+    d.test_loss_mw = test_loss_;
+    d.violation_rate = Rate(violated_);
+    d.test_violation_rate = Rate(test_violated_);
+    d.vmin = vmin_;
+    d.vmax = vmax_;
+    d.test_vmin = test_vmin_;
+    d.test_vmax = test_vmax_;
+    d.critic_loss = critic_n_ ? critic_ / critic_n_ : kNaN;
+    d.actor_loss = actor_n_ ? actor_ / actor_n_ : kNaN;
+    d.alpha = alpha_n_ ? alpha_ / alpha_n_ : kNaN;
+    d.pf_failures = pf_failures_;
+    if (has_mbo_) {
+      d.mbo_reward = mbo_.reward;
+      d.mbo_loss_mw = mbo_.loss;
+      d.mbo_violation_rate = Rate(mbo_.violated);
+    }
+    if (has_wmbo_) {
+      d.wmbo_reward = wmbo_.reward;
+      d.wmbo_loss_mw = wmbo_.loss;
+      d.wmbo_violation_rate = Rate(wmbo_.violated);
+    }
+    return d;
+  }
+
+  void Clear() { *this = DayAccumulator(has_mbo_, has_wmbo_); }
+
+  void Save(core::RecordWriter& w) const {
+    for (int v : {steps_, violated_, test_violated_, pf_failures_, critic_n_, actor_n_, alpha_n_,
+                  mbo_.violated, wmbo_.violated})
+      w.I64(v);
+    for (double v : {train_reward_, test_reward_, loss_, test_loss_, vmin_, vmax_, test_vmin_, test_vmax_,
+                     critic_, actor_, alpha_, mbo_.reward, mbo_.loss, wmbo_.reward, wmbo_.loss})
+      w.F64(v);
+  }
+  void Load(core::RecordReader& r) {
+    for (int* v : {&steps_, &violated_, &test_violated_, &pf_failures_, &critic_n_, &actor_n_, &alpha_n_,
+                   &mbo_.violated, &wmbo_.violated})
+      *v = static_cast<int>(r.I64());
+    for (double* v :
+         {&train_reward_, &test_reward_, &loss_, &test_loss_, &vmin_, &vmax_, &test_vmin_, &test_vmax_,
+          &critic_, &actor_, &alpha_, &mbo_.reward, &mbo_.loss, &wmbo_.reward, &wmbo_.loss})
+      *v = r.F64();
+  }
+
+ private:
+  struct Sums {
+    double reward = 0, loss = 0;
+    int violated = 0;
+    void Add(const grid::StepInfo& s) {
+      reward += s.reward;
+      loss += s.loss_mw;
+      violated += s.violated ? 1 : 0;
+    }
+  };
+  double Rate(int count) const { return steps_ ? static_cast<double>(count) / steps_ : 0.0; }
+
+  bool has_mbo_ = false, has_wmbo_ = false;
+  int steps_ = 0, violated_ = 0, test_violated_ = 0, pf_failures_ = 0;
+  double train_reward_ = 0, test_reward_ = 0, loss_ = 0, test_loss_ = 0;
+  double vmin_ = INFINITY, vmax_ = -INFINITY, test_vmin_ = INFINITY, test_vmax_ = -INFINITY;
+  double critic_ = 0, actor_ = 0, alpha_ = 0;
+  int critic_n_ = 0, actor_n_ = 0, alpha_n_ = 0;
+  Sums mbo_, wmbo_;
+};
+
+}  // namespace vvc::agents::detail

@@ -1,0 +1,238 @@
+// The baselines beside a run (baselines.h), the fixed-policy evaluation
+// (evaluation.h) and an exported policy loaded back (scripted_policy.h).
+// Oracles: an MBO run's own steps (Step on the trajectory) against the
+// baseline's Reset + Evaluate of the same step; a run with and without
+// baselines, bit for bit; the learner's own action against its TorchScript
+// file.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <random>
+#include <vector>
+
+#include "vvc/agents/baselines.h"
+#include "vvc/agents/evaluation.h"
+#include "vvc/agents/scripted_policy.h"
+#include "vvc/agents/training.h"
+#include "vvc/core/error.h"
+#include "vvc/grid/builtin.h"
+#include "vvc/grid/environment.h"
+#include "vvc/grid/profiles.h"
+
+namespace vvc::agents {
+namespace {
+
+grid::Environment MakeEnv(int days, bool normalize = true) {
+  const grid::Network net = grid::BuiltinFeeder("ieee33");
+  grid::ScenarioOptions so;
+  so.num_days = days;
+  so.seed = 3;
+  grid::EnvironmentOptions eo;
+  eo.normalize_state = normalize;
+  return grid::Environment(net, std::make_shared<const grid::Scenario>(grid::BuiltinScenario(net, so)), eo);
+}
+
+// Synthetic OPF tables (no Ipopt): smooth set-points per step, inside and
+// (for `amplitude` > 2) partly outside the device bounds.
+opf::ReferenceActions Table(const grid::Environment& env, double amplitude, double phase) {
+  opf::ReferenceActions r;
+  r.num_steps = env.scenario().num_steps;
+  r.num_devices = env.ActionDim();
+  for (int t = 0; t < r.num_steps; ++t) {
+    for (int d = 0; d < r.num_devices; ++d) r.q_mvar.push_back(amplitude * std::sin(0.05 * t + d + phase));
+    r.status.push_back(opf::OpfStatus::kOptimal);
+  }
+  return r;
+}
+
+TrainingOptions SmallOptions(Method method, int total_steps) {
+  TrainingOptions o;
+  o.method = method;
+  o.lambda = 0.3;
+  o.total_steps = total_steps;
+  o.initial_random_steps = 48;
+  o.buffer_size = 1000;
+  o.seed = 5;
+  for (auto* hidden : {&o.sac.actor_hidden, &o.sac.critic_hidden}) *hidden = {32, 32};
+  o.sac.batch_size = 16;
+  return o;
+}
+
+struct Recorder : TrainingObserver {
+  std::vector<TrainingStep> steps;
+  std::vector<double> losses;
+  std::vector<TrainingDay> days;
+  void OnRound(const TrainingRound& round) override {
+    steps.insert(steps.end(), round.steps.begin(), round.steps.end());
+    for (const UpdateStats& u : round.updates) losses.push_back(u.critic_loss);
+  }
+  void OnDay(const TrainingDay& day) override { days.push_back(day); }
+};
+
+// An MBO run steps its table along the trajectory; the baseline evaluates
+// each step on its own. The two agree to the power flow's tolerance, and a
+// day's baseline columns are the day's sums.
+TEST(Baselines, AnMboRunsOwnStepsAreItsBaseline) {
+  const grid::Environment env = MakeEnv(1);
+  const opf::ReferenceActions accurate = Table(env, 2.5, 0.0), reference = Table(env, 1.0, 1.0);
+  Recorder rec;
+  Training(env, &accurate, SmallOptions(Method::kMbo, 96), BaselineActions{&accurate, &reference}).Run(&rec);
+  ASSERT_EQ(rec.steps.size(), 96u);
+  double wmbo_sum = 0;
+  int wmbo_violated = 0;
+  for (const TrainingStep& s : rec.steps) {
+    // The power flow's 1e-8 pu tolerance, times c_v = 50 on the violation.
+    EXPECT_NEAR(s.mbo.reward, s.train.reward, 1e-6 * std::fabs(s.train.reward)) << s.step;
+    EXPECT_NEAR(s.mbo.loss_mw, s.train.loss_mw, 1e-7) << s.step;
+    EXPECT_EQ(s.mbo.violated, s.train.violated) << s.step;
+    EXPECT_EQ(s.mbo.step, s.step);
+    wmbo_sum += s.wmbo.reward;
+    wmbo_violated += s.wmbo.violated ? 1 : 0;
+  }
+  ASSERT_EQ(rec.days.size(), 1u);
+  const TrainingDay& d = rec.days[0];
+  EXPECT_NEAR(d.mbo_reward, d.test_reward, 1e-5);
+  EXPECT_NEAR(d.mbo_loss_mw, d.test_loss_mw, 1e-5);
+  EXPECT_EQ(d.mbo_violation_rate, d.test_violation_rate);
+  EXPECT_DOUBLE_EQ(d.wmbo_reward, wmbo_sum);
+  EXPECT_DOUBLE_EQ(d.wmbo_violation_rate, wmbo_violated / 96.0);
+  EXPECT_GT(std::fabs(d.wmbo_reward - d.mbo_reward), 1e-3) << "two different tables";
+
+  Recorder none;
+  Training(env, &accurate, SmallOptions(Method::kMbo, 96)).Run(&none);
+  EXPECT_TRUE(std::isnan(none.days[0].mbo_reward));
+  EXPECT_TRUE(std::isnan(none.days[0].wmbo_violation_rate));
+}
+
+// Baselines only watch: the learner's run is the same bit for bit, and a
+// run saved and loaded mid-day with them continues bit for bit.
+TEST(Baselines, NeverChangeWhatARunLearnsAndSurviveSaveAndLoad) {
+  const grid::Environment env = MakeEnv(2);
+  const opf::ReferenceActions accurate = Table(env, 1.5, 0.0), reference = Table(env, 1.0, 1.0);
+  const BaselineActions both{&accurate, &reference};
+  Recorder plain, watched;
+  Training(env, &reference, SmallOptions(Method::kWmSac, 240)).Run(&plain);
+  Training(env, &reference, SmallOptions(Method::kWmSac, 240), both).Run(&watched);
+  ASSERT_EQ(plain.steps.size(), watched.steps.size());
+  for (size_t i = 0; i < plain.steps.size(); ++i) {
+    ASSERT_EQ(plain.steps[i].train.reward, watched.steps[i].train.reward) << i;
+    ASSERT_EQ(plain.steps[i].test.reward, watched.steps[i].test.reward) << i;
+  }
+  ASSERT_FALSE(plain.losses.empty());
+  EXPECT_EQ(plain.losses, watched.losses);
+
+  Recorder first, second;
+  Training a(env, &reference, SmallOptions(Method::kWmSac, 240), both);
+  int rounds = 0;
+  a.Run(&first, [&rounds] { return rounds++ == 130; });  // mid-day 1
+  Training b(env, &reference, SmallOptions(Method::kWmSac, 240), both);
+  b.LoadState(a.SaveState());
+  b.Run(&second);
+  first.days.insert(first.days.end(), second.days.begin(), second.days.end());
+  ASSERT_EQ(first.days.size(), watched.days.size());
+  for (size_t i = 0; i < first.days.size(); ++i) {
+    EXPECT_EQ(first.days[i].mbo_reward, watched.days[i].mbo_reward) << i;
+    EXPECT_EQ(first.days[i].wmbo_loss_mw, watched.days[i].wmbo_loss_mw) << i;
+    EXPECT_EQ(first.days[i].test_reward, watched.days[i].test_reward) << i;
+  }
+}
+
+TEST(Baselines, ActionsThatDoNotFitAreInputErrors) {
+  const grid::Environment env = MakeEnv(1);
+  opf::ReferenceActions short_table = Table(env, 1.0, 0.0);
+  short_table.num_steps -= 1;
+  short_table.q_mvar.resize(short_table.q_mvar.size() - env.ActionDim());
+  short_table.status.pop_back();
+  EXPECT_THROW(BaselineEvaluator(env, short_table), core::InputError);
+  BaselineEvaluator ok(env, Table(env, 1.0, 0.0));
+  EXPECT_THROW(ok.At(96), core::InputError);
+  EXPECT_THROW(ok.At(-1), core::InputError);
+  EXPECT_NO_THROW(ok.At(95));
+}
+
+// The reference table as a fixed policy, stepped day by day, is its own
+// baseline; rows carry the policy in both train and test columns.
+TEST(Evaluation, TheReferencePolicyEvaluatesToItsBaseline) {
+  const grid::Environment env = MakeEnv(3);
+  const opf::ReferenceActions accurate = Table(env, 2.5, 0.0);
+  const ReferenceTable table =
+      ReferenceTable::FromOpf(accurate, env.action_low_mvar(), env.action_high_mvar());
+  EvaluationOptions o;
+  o.days = grid::DayRange{1, 2};
+  o.baselines.mbo = &accurate;
+  int calls = 0;
+  const std::vector<TrainingDay> days = EvaluateDays(
+      env,
+      [&](const grid::Environment& e, double* q) {
+        ++calls;
+        const double* row = table.Row(e.step());
+        std::copy(row, row + e.ActionDim(), q);
+      },
+      o);
+  EXPECT_EQ(calls, 2 * 96);
+  ASSERT_EQ(days.size(), 2u);
+  for (const TrainingDay& d : days) {
+    EXPECT_EQ(d.steps, 96);
+    EXPECT_NEAR(d.test_reward, d.mbo_reward, 1e-5);
+    EXPECT_EQ(d.train_reward, d.test_reward);
+    EXPECT_TRUE(std::isnan(d.critic_loss));
+    EXPECT_TRUE(std::isnan(d.wmbo_reward));
+  }
+  // Another policy is worse than the OPF's optimum of its own model.
+  const std::vector<TrainingDay> idle = EvaluateDays(
+      env, [](const grid::Environment& e, double* q) { std::fill(q, q + e.ActionDim(), 0.0); }, o);
+  EXPECT_NE(idle[0].test_reward, days[0].test_reward);
+
+  o.days = grid::DayRange{2, 2};
+  EXPECT_THROW(EvaluateDays(
+                   env, [](const grid::Environment&, double*) {}, o),
+               core::InputError);
+  o.days = grid::DayRange{0, 1};
+  EXPECT_THROW(EvaluateDays(
+                   env, [](const grid::Environment& e, double* q) { q[0] = NAN; }, o),
+               core::InputError);
+}
+
+// policy.pt, loaded back, acts as the learner and its map do on the same
+// state: the file takes the physical state and normalises it itself.
+TEST(ScriptedPolicy, ActsAsTheLearnerThatExportedIt) {
+  const grid::Environment env = MakeEnv(2);
+  const grid::Environment raw_env = MakeEnv(2, /*normalize=*/false);
+  const opf::ReferenceActions reference = Table(env, 1.0, 1.0);
+  Training training(env, &reference, SmallOptions(Method::kWmSac, 150));
+  training.Run();
+  const std::string path = (std::filesystem::temp_directory_path() / "vvc_scripted_policy_test.pt").string();
+  training.ExportPolicy(path);
+  const ScriptedPolicy policy = ScriptedPolicy::Load(path);
+  std::filesystem::remove(path);
+  EXPECT_EQ(policy.state_dim(), env.StateDim());
+  EXPECT_EQ(policy.action_dim(), env.ActionDim());
+  EXPECT_TRUE(policy.residual());
+  EXPECT_EQ(policy.learner(), "sac");
+
+  // Act is not const (it uses the learner's scratch buffers); the training is done.
+  Learner& learner = const_cast<Learner&>(*training.learner());
+  grid::Environment normalised = env.Clone(), physical = raw_env.Clone();
+  const int m = env.ActionDim();
+  std::vector<double> pre(m), expected(m), got(m);
+  for (int t : {0, 17, 95, 130}) {
+    normalised.Reset(t);
+    physical.Reset(t);
+    learner.Act(1, normalised.state().data(), /*deterministic=*/true, pre.data());
+    training.policy().Compose(1, &t, pre.data(), expected.data());
+    policy.Act(physical.state().data(), training.policy().reference()->Row(t), got.data());
+    for (int d = 0; d < m; ++d) EXPECT_NEAR(got[d], expected[d], 1e-5) << t << " " << d;
+  }
+
+  EXPECT_THROW(ScriptedPolicy::Load(path), core::InputError);  // gone
+  const std::string junk = path + ".junk";
+  std::ofstream(junk) << "not a policy";
+  EXPECT_THROW(ScriptedPolicy::Load(junk), core::InputError);
+  std::filesystem::remove(junk);
+}
+
+}  // namespace
+}  // namespace vvc::agents
