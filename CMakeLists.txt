@@ -17,6 +17,7 @@ endif()
 option(VVC_BUILD_TESTS "Build the unit tests" ON)
 option(VVC_BUILD_BENCH "Build the bench app (Google Benchmark)" ON)
 option(VVC_WITH_TORCH "Build the LibTorch learners and the trainer" ON)
+option(VVC_BUILD_PYTHON "Build the Python package vvc (pybind11) into <build>/python" ON)
 set(VVC_SANITIZER "" CACHE STRING "Sanitizer build: '', address, thread")
 option(VVC_FUZZ "Build the libFuzzer harnesses (clang only; see scripts/fuzz.sh)" OFF)
 
@@ -33,6 +34,13 @@ add_subdirectory(grid)
 add_subdirectory(opf)
 add_subdirectory(agents)  # the LibTorch learners only with VVC_WITH_TORCH
 add_subdirectory(apps)
+if(VVC_BUILD_PYTHON)
+  if(NOT VVC_WITH_TORCH OR NOT VVC_SANITIZER STREQUAL "")
+    message(FATAL_ERROR "VVC_BUILD_PYTHON needs VVC_WITH_TORCH (vvc.train) and no VVC_SANITIZER (python3 "
+                        "cannot load a sanitized module); configure with -DVVC_BUILD_PYTHON=OFF")
+  endif()
+  add_subdirectory(python)  # the Python package vvc (docs/PYTHON.md)
+endif()
 
 if(VVC_BUILD_TESTS)
   enable_testing()

@@ -6,6 +6,7 @@
 add_library(vvc_trainer_config STATIC trainer/yaml_reader.cpp trainer/config.cpp trainer/progress.cpp)
 target_include_directories(vvc_trainer_config PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/trainer)
 target_link_libraries(vvc_trainer_config PUBLIC vvc::core vvc::grid vvc::agents_options yaml-cpp)
+set_target_properties(vvc_trainer_config PROPERTIES POSITION_INDEPENDENT_CODE ON)  # in the Python module too
 vvc_set_warnings(vvc_trainer_config)
 
 add_subdirectory(powerflow)

@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 SECONDS_PER=${1:-20}
 BUILD=build-fuzz
 CC=clang CXX=clang++ cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVVC_FUZZ=ON \
-  -DVVC_WITH_TORCH=OFF -DVVC_BUILD_TESTS=OFF -DVVC_BUILD_BENCH=OFF >/dev/null
+  -DVVC_WITH_TORCH=OFF -DVVC_BUILD_PYTHON=OFF -DVVC_BUILD_TESTS=OFF -DVVC_BUILD_BENCH=OFF >/dev/null
 ninja -C "$BUILD" -j "${VVC_JOBS:-2}" fuzz_matpower fuzz_npy fuzz_config
 mkdir -p "$BUILD/artifacts"
 for name in matpower npy config; do

@@ -11,6 +11,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev libopenblas-dev
   libopenmpi-dev openmpi-bin libprotobuf-dev protobuf-compiler
   python3 python3-numpy python3-matplotlib python3-yaml
+  python3-dev pybind11-dev python3-pytest python3-torch
   clang libclang-rt-14-dev clang-format
 )
 

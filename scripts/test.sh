@@ -14,7 +14,7 @@ cd ..
 # A data race makes the test binary exit non-zero, failing the run.
 TSAN_TARGETS=(core_concurrent_tests env_concurrent_tests)
 cmake -S . -B build-tsan -G Ninja -DVVC_SANITIZER=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DVVC_WITH_TORCH=OFF -DVVC_BUILD_BENCH=OFF >/dev/null
+  -DVVC_WITH_TORCH=OFF -DVVC_BUILD_PYTHON=OFF -DVVC_BUILD_BENCH=OFF >/dev/null
 ninja -C build-tsan -j "${VVC_JOBS:-2}" "${TSAN_TARGETS[@]}"
 (cd build-tsan && TSAN_OPTIONS="${TSAN_OPTIONS:-halt_on_error=1}" \
   ctest -L concurrent --output-on-failure -j 2 --timeout 600)
@@ -23,7 +23,7 @@ ninja -C build-tsan -j "${VVC_JOBS:-2}" "${TSAN_TARGETS[@]}"
 # libraries without LibTorch (core, grid, environment, OPF, trainer config).
 ASAN_TARGETS=(core_tests grid_tests env_tests opf_tests trainer_config_tests)
 cmake -S . -B build-asan -G Ninja -DVVC_SANITIZER=address -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DVVC_WITH_TORCH=OFF -DVVC_BUILD_BENCH=OFF >/dev/null
+  -DVVC_WITH_TORCH=OFF -DVVC_BUILD_PYTHON=OFF -DVVC_BUILD_BENCH=OFF >/dev/null
 ninja -C build-asan -j "${VVC_JOBS:-2}" "${ASAN_TARGETS[@]}"
 (cd build-asan && ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}" UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1" \
   ctest -L "core|grid|env|opf|trainer" --output-on-failure -j 2 --timeout 900)

@@ -8,3 +8,6 @@ if(VVC_WITH_TORCH)
 endif()
 add_subdirectory(apps)
 add_subdirectory(trainer)
+if(VVC_BUILD_PYTHON)
+  add_subdirectory(python)  # pytest, on the Python package
+endif()

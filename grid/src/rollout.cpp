@@ -15,6 +15,23 @@ using core::WaitStatus;
 
 }  // namespace
 
+int EpisodeStartStep(const DayRange& days, DayOrder order, int env_id, int num_envs, std::int64_t episode,
+                     core::Rng& schedule_rng) {
+  int day;
+  if (order == DayOrder::kStrided) {
+    day = days.first_day +
+          static_cast<int>((env_id + episode * static_cast<std::int64_t>(num_envs)) % days.num_days);
+  } else {
+    day =
+        days.first_day + static_cast<int>(schedule_rng.UniformInt(static_cast<std::uint64_t>(days.num_days)));
+  }
+  return day * kStepsPerDay;
+}
+
+bool ContinuesInto(const Environment& env, const StepInfo& last, int next_start) {
+  return next_start == env.step() && env.step() != last.step;
+}
+
 void RolloutOptions::Validate() const {
   if (num_envs < 1) throw InputError("rollout num_envs must be >= 1, got " + std::to_string(num_envs));
   if (num_threads < 1 || num_threads > num_envs) {
@@ -82,6 +99,7 @@ struct RolloutPool::Impl {
       slot->next_obs.assign(state_dim, 0.0);
       slot->record.env_id = e;
       slot->env.Reset(EpisodeStart(*slot, e));
+      std::copy(slot->env.state().begin(), slot->env.state().end(), slot->next_obs.begin());
       slots.push_back(std::move(slot));
     }
     states.assign(static_cast<size_t>(options.num_envs) * state_dim, 0.0);
@@ -99,17 +117,10 @@ struct RolloutPool::Impl {
 
   // First step of slot's next episode (advances its episode counter).
   int EpisodeStart(EnvSlot& slot, int e) {
-    int day;
-    if (options.day_order == DayOrder::kStrided) {
-      day =
-          days.first_day +
-          static_cast<int>((e + slot.episode * static_cast<std::int64_t>(options.num_envs)) % days.num_days);
-    } else {
-      day = days.first_day +
-            static_cast<int>(slot.schedule_rng.UniformInt(static_cast<std::uint64_t>(days.num_days)));
-    }
+    const int start =
+        EpisodeStartStep(days, options.day_order, e, options.num_envs, slot.episode, slot.schedule_rng);
     ++slot.episode;
-    return day * kStepsPerDay;
+    return start;
   }
 
   void GatherStates() {
@@ -153,8 +164,7 @@ struct RolloutPool::Impl {
         const int next = EpisodeStart(s, e);
         // Consecutive episodes continue (the environment already stands at
         // `next` with the last action applied); otherwise start afresh.
-        const bool continues = next == env.step() && env.step() != s.record.info.step;
-        if (!continues) env.Reset(next);
+        if (!ContinuesInto(env, s.record.info, next)) env.Reset(next);
       }
       const StepInfo& info = s.record.info;
       s.steps.store(s.steps.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
@@ -209,6 +219,17 @@ bool RolloutPool::pinning_ok() const { return impl_->threads.pinning_ok(); }
 Environment& RolloutPool::env(int e) { return impl_->slots.at(e)->env; }
 const std::vector<double>& RolloutPool::states() const { return impl_->states; }
 const std::vector<int>& RolloutPool::state_steps() const { return impl_->state_steps; }
+const double* RolloutPool::next_state(int e) const { return impl_->slots.at(e)->next_obs.data(); }
+
+void RolloutPool::StartNextEpisodes() {
+  Impl& p = *impl_;
+  for (int e = 0; e < p.options.num_envs; ++e) {
+    EnvSlot& s = *p.slots[e];
+    s.env.Reset(p.EpisodeStart(s, e));
+    std::copy(s.env.state().begin(), s.env.state().end(), s.next_obs.begin());
+  }
+  p.GatherStates();
+}
 
 RolloutResult RolloutPool::RunRound(const ActionBatch& actions, std::chrono::nanoseconds timeout,
                                     std::vector<StepRecord>* records) {

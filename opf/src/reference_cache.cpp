@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 
@@ -82,6 +83,14 @@ double DefaultRxScale(const std::string& name) {
   if (name == "ieee118" || name == "case118zh") return 1.3;
   throw core::InputError("no default reference-model R/X factor for feeder '" + name +
                          "' (known: ieee33, ieee69, ieee118); give rx_scale explicitly");
+}
+
+std::string DefaultReferenceCacheDir() {
+  const char* xdg = std::getenv("XDG_CACHE_HOME");
+  if (xdg != nullptr && *xdg != '\0') return std::string(xdg) + "/vvc/refcache";
+  const char* home = std::getenv("HOME");
+  if (home != nullptr && *home != '\0') return std::string(home) + "/.cache/vvc/refcache";
+  return "/tmp/vvc-refcache";
 }
 
 void ReferenceCacheOptions::Validate() const {

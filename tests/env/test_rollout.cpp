@@ -348,6 +348,55 @@ TEST(RolloutPool, SaveAndLoadContinueBitForBit) {
   EXPECT_THROW(d.LoadState(a.SaveState()), core::InputError);
 }
 
+// next_state(e) is the transition's s_{t+1} (the buffer's next_obs), also
+// when the step ended an episode and the environment was Reset for its next
+// one; StartNextEpisodes Resets every environment at its schedule's next day.
+TEST(RolloutPool, NextStatesAndStartNextEpisodes) {
+  const Environment proto = MakeEnv(/*days=*/3, /*episode_steps=*/4);
+  core::ReplayBuffer buffer(BufferFor(proto, 256));
+  RolloutOptions o;
+  o.num_envs = 2;
+  o.num_threads = 2;
+  CallerPolicy policy(proto, 2);
+  RolloutPool pool(proto, &buffer, o);
+  const int d = proto.StateDim();
+  for (int e = 0; e < 2; ++e) {
+    for (int j = 0; j < d; ++j) ASSERT_EQ(pool.next_state(e)[j], pool.states()[e * d + j]);
+  }
+  std::vector<StepRecord> records;
+  bool reset_seen = false;
+  for (int r = 0; r < 8; ++r) {
+    ASSERT_TRUE(pool.RunRound(policy.Act(pool, proto), seconds(60), &records).ok());
+    for (int e = 0; e < 2; ++e) {
+      std::vector<float> o1(d), a1(4), r1(1), n1(d), d1(1);
+      core::BatchOut one{o1.data(), a1.data(), r1.data(), n1.data(), d1.data(), nullptr};
+      ASSERT_TRUE(buffer.Read(records[e].ticket, one));
+      for (int j = 0; j < d; ++j) ASSERT_EQ(n1[j], static_cast<float>(pool.next_state(e)[j]));
+      // Environment 0 runs days 0, 2, 1: its episodes never continue.
+      if (records[e].info.done && e == 0) {
+        reset_seen = true;
+        EXPECT_NE(pool.state_steps()[0], records[0].info.step + 1);
+      }
+    }
+  }
+  EXPECT_TRUE(reset_seen);
+  // Episodes so far: environment 0 started days 0, 2, 1 (strided by 2 over 3
+  // days); its fourth starts on day 0, environment 1's (1 + 3 * 2) mod 3 = 1.
+  pool.StartNextEpisodes();
+  EXPECT_EQ(pool.state_steps()[0], 0);
+  EXPECT_EQ(pool.state_steps()[1], 96);
+  for (int j = 0; j < d; ++j) ASSERT_EQ(pool.next_state(1)[j], pool.states()[d + j]);
+
+  core::Rng rng(5, /*stream=*/1);
+  EXPECT_EQ(EpisodeStartStep(DayRange{2, 3}, DayOrder::kStrided, /*env_id=*/1, /*num_envs=*/2,
+                             /*episode=*/1, rng),
+            (2 + (1 + 2) % 3) * 96);
+  for (int k = 0; k < 50; ++k) {
+    const int start = EpisodeStartStep(DayRange{2, 3}, DayOrder::kRandom, 0, 1, k, rng);
+    EXPECT_TRUE(start == 192 || start == 288 || start == 384) << start;
+  }
+}
+
 TEST(RolloutOptions, RejectsBadConfiguration) {
   const Environment proto = MakeEnv(/*days=*/2);
   core::ReplayBuffer buffer(BufferFor(proto, 100));

@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -540,6 +541,22 @@ TEST(ReferenceCacheFallback, FailedStepsTakeTheLastGoodActionOrZero) {
   }
   options.jobs = 4;
   ExpectIdenticalActions(single, vvc::opf::ComputeReferenceActions(net, s, options));
+}
+
+TEST(ReferenceCacheInput, DefaultDirectoryFollowsXdgThenHome) {
+  const char* xdg = std::getenv("XDG_CACHE_HOME");
+  const char* home = std::getenv("HOME");
+  const std::string old_xdg = xdg ? xdg : "", old_home = home ? home : "";
+  ::setenv("XDG_CACHE_HOME", "/x/cache", 1);
+  ::setenv("HOME", "/h", 1);
+  EXPECT_EQ(vvc::opf::DefaultReferenceCacheDir(), "/x/cache/vvc/refcache");
+  ::setenv("XDG_CACHE_HOME", "", 1);
+  EXPECT_EQ(vvc::opf::DefaultReferenceCacheDir(), "/h/.cache/vvc/refcache");
+  ::unsetenv("XDG_CACHE_HOME");
+  ::unsetenv("HOME");
+  EXPECT_EQ(vvc::opf::DefaultReferenceCacheDir(), "/tmp/vvc-refcache");
+  if (xdg) ::setenv("XDG_CACHE_HOME", old_xdg.c_str(), 1);
+  if (home) ::setenv("HOME", old_home.c_str(), 1);
 }
 
 TEST(ReferenceCacheInput, BadInputsAreRejected) {

@@ -69,6 +69,20 @@ struct ActionBatch {
 
 enum class DayOrder { kStrided, kRandom };
 
+// The first step of the `episode`-th episode (0-based) of environment
+// `env_id` of `num_envs` under `order`, as described above; kRandom draws the
+// day from `schedule_rng` (the environment's Rng(base_seed + env_id,
+// /*stream=*/1)). The one definition of the schedule: the pool and other
+// drivers of single environments (the Python package) call it.
+int EpisodeStartStep(const DayRange& days, DayOrder order, int env_id, int num_envs, std::int64_t episode,
+                     core::Rng& schedule_rng);
+
+// After a step that ended an episode (`last.done`), whether `env` goes on
+// into the episode starting at `next_start` without a Reset: it already
+// stands there (consecutive days; the last action stays applied), which is
+// not the case after the scenario's last step.
+bool ContinuesInto(const Environment& env, const StepInfo& last, int next_start);
+
 struct RolloutOptions {
   int num_envs = 1;
   int num_threads = 1;
@@ -127,6 +141,16 @@ class RolloutPool {
   // environment e's state; and the scenario step t of each.
   const std::vector<double>& states() const;
   const std::vector<int>& state_steps() const;
+  // Environment e's state right after its step of the last round (state_dim
+  // values: the transition's s_{t+1}), before its next episode started when
+  // that step ended one; equal to row e of states() otherwise. Valid until
+  // the next round.
+  const double* next_state(int e) const;
+
+  // Ends every environment's episode where it stands and starts its next
+  // one from the schedule with a Reset (between rounds; gymnasium's reset of
+  // a vector environment).
+  void StartNextEpisodes();
 
   // One step of every environment with `actions` (see above). `records`,
   // when given, receives one record per environment in id order.

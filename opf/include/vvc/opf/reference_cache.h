@@ -40,6 +40,11 @@ namespace vvc::opf {
 // (case118zh). Throws core::InputError for any other name.
 double DefaultRxScale(const std::string& feeder_name);
 
+// A user's default cache directory: $XDG_CACHE_HOME/vvc/refcache, else
+// $HOME/.cache/vvc/refcache, else /tmp/vvc-refcache (the trainer's default
+// for algorithm.cache_dir, so that programs share one cache).
+std::string DefaultReferenceCacheDir();
+
 struct ReferenceCacheOptions {
   double rx_scale = 1.5;  // R and X factor of the reference model (> 0)
   OpfOptions opf;         // soft mode by default

@@ -1,0 +1,285 @@
+// vvc.Network and vvc.power_flow.
+#include <pybind11/stl.h>
+
+#include <cmath>
+#include <optional>
+
+#include "bindings.h"
+#include "vvc/core/error.h"
+#include "vvc/grid/builtin.h"
+#include "vvc/grid/matpower.h"
+#include "vvc/grid/powerflow.h"
+
+namespace vvc::python {
+
+namespace {
+
+using core::InputError;
+constexpr double kDegPerRad = 180.0 / M_PI;
+
+std::string PathString(const py::handle& path) {
+  py::object fs = py::module_::import("os").attr("fspath");
+  try {
+    return py::cast<std::string>(fs(path));
+  } catch (const py::error_already_set&) {
+    throw InputError("path: expected a str or os.PathLike, got " + std::string(py::repr(path)));
+  }
+}
+
+grid::DeviceOptions Devices(std::optional<double> iber_p_max_mw, std::optional<double> iber_q_max_mvar,
+                            std::optional<double> svc_q_min_mvar, std::optional<double> svc_q_max_mvar) {
+  grid::DeviceOptions o;
+  auto set = [](std::optional<double> v, double& field, const char* name) {
+    if (!v) return;
+    if (!std::isfinite(*v))
+      throw InputError(std::string(name) + " must be finite, got " + std::to_string(*v));
+    field = *v;
+  };
+  set(iber_p_max_mw, o.iber_p_max_mw, "iber_p_max_mw");
+  set(iber_q_max_mvar, o.iber_q_max_mvar, "iber_q_max_mvar");
+  set(svc_q_min_mvar, o.svc_q_min_mvar, "svc_q_min_mvar");
+  set(svc_q_max_mvar, o.svc_q_max_mvar, "svc_q_max_mvar");
+  if (o.iber_p_max_mw < 0.0) throw InputError("iber_p_max_mw must be >= 0");
+  return o;
+}
+
+py::array_t<double> EigenToArray(const Eigen::VectorXd& v, double factor = 1.0) {
+  py::array_t<double> a(v.size());
+  double* out = a.mutable_data();
+  for (Eigen::Index i = 0; i < v.size(); ++i) out[i] = v[i] * factor;
+  return a;
+}
+
+template <typename F>
+py::array_t<double> BranchArray(const grid::PowerFlowResult& r, F field) {
+  py::array_t<double> a(static_cast<py::ssize_t>(r.branch_flows.size()));
+  double* out = a.mutable_data();
+  for (size_t i = 0; i < r.branch_flows.size(); ++i) out[i] = field(r.branch_flows[i]);
+  return a;
+}
+
+std::string NetworkRepr(const grid::Network& n) {
+  return "<vvc.Network '" + n.name + "': " + std::to_string(n.BusCount()) + " buses, " +
+         std::to_string(n.branches.size()) + " branches, " + std::to_string(n.DeviceCount()) + " devices>";
+}
+
+}  // namespace
+
+grid::Network OperatingPoint(const grid::Network& network, double load_scale, const py::handle& pv_mw,
+                             const py::handle& q_mvar) {
+  if (!(load_scale >= 0.0) || !std::isfinite(load_scale)) {
+    throw InputError("load_scale must be a finite number >= 0, got " + std::to_string(load_scale));
+  }
+  grid::Network net = network;
+  grid::ScaleLoads(net, load_scale);
+  std::vector<int> ibers;
+  for (int d = 0; d < net.DeviceCount(); ++d) {
+    if (net.devices[d].kind == grid::DeviceKind::kIber) ibers.push_back(d);
+  }
+  if (!pv_mw.is_none()) {
+    std::vector<double> p;
+    if (py::isinstance<py::float_>(pv_mw) || py::isinstance<py::int_>(pv_mw)) {
+      p.assign(ibers.size(), py::cast<double>(pv_mw));
+      if (!std::isfinite(p.empty() ? 0.0 : p[0])) throw InputError("pv_mw must be finite");
+    } else {
+      p = FiniteVector(pv_mw, static_cast<int>(ibers.size()), "pv_mw (one value per IB-ER)");
+    }
+    for (size_t k = 0; k < ibers.size(); ++k) net.devices[ibers[k]].p_mw = p[k];
+  }
+  if (!q_mvar.is_none()) {
+    const std::vector<double> q = FiniteVector(q_mvar, net.DeviceCount(), "q_mvar (one value per device)");
+    for (int d = 0; d < net.DeviceCount(); ++d) {
+      grid::Device& dev = net.devices[d];
+      dev.q_mvar = std::clamp(q[d], dev.q_min_mvar, dev.q_max_mvar);
+    }
+  }
+  return net;
+}
+
+void BindGrid(py::module_& m) {
+  py::class_<grid::Network>(
+      m, "Network",
+      "A balanced distribution feeder: buses, branches, the substation and the controllable "
+      "devices (IB-ERs, then SVCs: the action order). Units: MW, MVAr, pu; 0-based indices.")
+      .def_static(
+          "builtin",
+          [](const std::string& name, std::optional<double> iber_p_max_mw,
+             std::optional<double> iber_q_max_mvar, std::optional<double> svc_q_min_mvar,
+             std::optional<double> svc_q_max_mvar) {
+            return grid::BuiltinFeeder(
+                name, Devices(iber_p_max_mw, iber_q_max_mvar, svc_q_min_mvar, svc_q_max_mvar));
+          },
+          py::arg("name"), py::kw_only(), py::arg("iber_p_max_mw") = py::none(),
+          py::arg("iber_q_max_mvar") = py::none(), py::arg("svc_q_min_mvar") = py::none(),
+          py::arg("svc_q_max_mvar") = py::none(),
+          "A built-in feeder ('ieee33', 'ieee69', 'ieee118') with the paper's devices placed.")
+      .def_static(
+          "from_matpower",
+          [](const py::object& path, const py::object& iber_buses, const py::object& svc_buses,
+             std::optional<double> iber_p_max_mw, std::optional<double> iber_q_max_mvar,
+             std::optional<double> svc_q_min_mvar, std::optional<double> svc_q_max_mvar) {
+            const std::string file = PathString(path);
+            const std::vector<int> ibers = IntList(iber_buses, "iber_buses");
+            const std::vector<int> svcs = IntList(svc_buses, "svc_buses");
+            const grid::DeviceOptions o =
+                Devices(iber_p_max_mw, iber_q_max_mvar, svc_q_min_mvar, svc_q_max_mvar);
+            py::gil_scoped_release release;
+            grid::Network net = grid::ReadMatpowerCase(file);
+            grid::PlaceDevices(net, ibers, svcs, o);
+            return net;
+          },
+          py::arg("path"), py::arg("iber_buses") = py::none(), py::arg("svc_buses") = py::none(),
+          py::kw_only(), py::arg("iber_p_max_mw") = py::none(), py::arg("iber_q_max_mvar") = py::none(),
+          py::arg("svc_q_min_mvar") = py::none(), py::arg("svc_q_max_mvar") = py::none(),
+          "A MATPOWER case file (version 2) with IB-ERs and SVCs at the given 0-based buses.")
+      .def_static("builtin_names", &grid::BuiltinFeederNames)
+      .def_readonly("name", &grid::Network::name)
+      .def_readonly("base_mva", &grid::Network::base_mva)
+      .def_property_readonly("bus_count", &grid::Network::BusCount)
+      .def_property_readonly("device_count", &grid::Network::DeviceCount)
+      .def_property_readonly("branch_count", [](const grid::Network& n) { return n.branches.size(); })
+      .def_property_readonly("slack_bus", &grid::Network::SlackBus)
+      .def_property_readonly("total_load_mw", &grid::Network::TotalLoadMw)
+      .def_property_readonly("total_load_mvar", &grid::Network::TotalLoadMvar)
+      .def_property_readonly("bus_numbers",
+                             [](const grid::Network& n) {
+                               py::array_t<std::int64_t> a(n.BusCount());
+                               for (int i = 0; i < n.BusCount(); ++i) a.mutable_data()[i] = n.buses[i].number;
+                               return a;
+                             })
+      .def_property_readonly("load_p_mw",
+                             [](const grid::Network& n) {
+                               py::array_t<double> a(n.BusCount());
+                               for (int i = 0; i < n.BusCount(); ++i) a.mutable_data()[i] = n.buses[i].pd_mw;
+                               return a;
+                             })
+      .def_property_readonly("load_q_mvar",
+                             [](const grid::Network& n) {
+                               py::array_t<double> a(n.BusCount());
+                               for (int i = 0; i < n.BusCount(); ++i)
+                                 a.mutable_data()[i] = n.buses[i].qd_mvar;
+                               return a;
+                             })
+      .def_property_readonly("device_buses",
+                             [](const grid::Network& n) {
+                               std::vector<int> b;
+                               for (const grid::Device& d : n.devices) b.push_back(d.bus);
+                               return b;
+                             })
+      .def_property_readonly("device_kinds",
+                             [](const grid::Network& n) {
+                               std::vector<std::string> k;
+                               for (const grid::Device& d : n.devices)
+                                 k.push_back(d.kind == grid::DeviceKind::kIber ? "iber" : "svc");
+                               return k;
+                             })
+      .def_property_readonly("q_min_mvar",
+                             [](const grid::Network& n) {
+                               std::vector<double> v;
+                               for (const grid::Device& d : n.devices) v.push_back(d.q_min_mvar);
+                               return CopyToArray(v);
+                             })
+      .def_property_readonly("q_max_mvar",
+                             [](const grid::Network& n) {
+                               std::vector<double> v;
+                               for (const grid::Device& d : n.devices) v.push_back(d.q_max_mvar);
+                               return CopyToArray(v);
+                             })
+      .def_property_readonly("p_max_mw",
+                             [](const grid::Network& n) {
+                               std::vector<double> v;
+                               for (const grid::Device& d : n.devices) v.push_back(d.p_max_mw);
+                               return CopyToArray(v);
+                             })
+      .def(
+          "with_scaled_impedance",
+          [](const grid::Network& n, double factor) {
+            if (!(factor > 0.0) || !std::isfinite(factor))
+              throw InputError("factor must be a finite number > 0, got " + std::to_string(factor));
+            return grid::WithScaledImpedance(n, factor);
+          },
+          py::arg("factor"),
+          "A copy with every branch's R and X times `factor` (the paper's reference model).")
+      .def(
+          "with_devices",
+          [](const grid::Network& n, const py::object& iber_buses, const py::object& svc_buses,
+             std::optional<double> iber_p_max_mw, std::optional<double> iber_q_max_mvar,
+             std::optional<double> svc_q_min_mvar, std::optional<double> svc_q_max_mvar) {
+            grid::Network copy = n;
+            grid::PlaceDevices(copy, IntList(iber_buses, "iber_buses"), IntList(svc_buses, "svc_buses"),
+                               Devices(iber_p_max_mw, iber_q_max_mvar, svc_q_min_mvar, svc_q_max_mvar));
+            return copy;
+          },
+          py::arg("iber_buses") = py::none(), py::arg("svc_buses") = py::none(), py::kw_only(),
+          py::arg("iber_p_max_mw") = py::none(), py::arg("iber_q_max_mvar") = py::none(),
+          py::arg("svc_q_min_mvar") = py::none(), py::arg("svc_q_max_mvar") = py::none(),
+          "A copy whose devices are replaced by IB-ERs and SVCs at the given 0-based buses.")
+      .def("copy", [](const grid::Network& n) { return n; })
+      .def("__copy__", [](const grid::Network& n) { return n; })
+      .def("__deepcopy__", [](const grid::Network& n, const py::object&) { return n; })
+      .def("__repr__", &NetworkRepr);
+
+  py::class_<grid::PowerFlowResult>(m, "PowerFlowResult",
+                                    "The outcome of vvc.power_flow (per-bus values as arrays).")
+      .def_property_readonly("converged", &grid::PowerFlowResult::converged)
+      .def_property_readonly("status",
+                             [](const grid::PowerFlowResult& r) { return grid::ToString(r.status); })
+      .def_readonly("iterations", &grid::PowerFlowResult::iterations)
+      .def_readonly("max_mismatch_pu", &grid::PowerFlowResult::max_mismatch_pu)
+      .def_readonly("loss_mw", &grid::PowerFlowResult::loss_mw)
+      .def_readonly("vmin_pu", &grid::PowerFlowResult::vmin_pu)
+      .def_readonly("vmax_pu", &grid::PowerFlowResult::vmax_pu)
+      .def_property_readonly("vm_pu", [](const grid::PowerFlowResult& r) { return EigenToArray(r.vm_pu); })
+      .def_property_readonly(
+          "va_deg", [](const grid::PowerFlowResult& r) { return EigenToArray(r.va_rad, kDegPerRad); })
+      .def_property_readonly("p_mw", [](const grid::PowerFlowResult& r) { return EigenToArray(r.p_mw); })
+      .def_property_readonly("q_mvar", [](const grid::PowerFlowResult& r) { return EigenToArray(r.q_mvar); })
+      .def_property_readonly("branch_p_from_mw",
+                             [](const grid::PowerFlowResult& r) {
+                               return BranchArray(r, [](const grid::BranchFlow& b) { return b.p_from_mw; });
+                             })
+      .def_property_readonly("branch_q_from_mvar",
+                             [](const grid::PowerFlowResult& r) {
+                               return BranchArray(r, [](const grid::BranchFlow& b) { return b.q_from_mvar; });
+                             })
+      .def_property_readonly("branch_p_to_mw",
+                             [](const grid::PowerFlowResult& r) {
+                               return BranchArray(r, [](const grid::BranchFlow& b) { return b.p_to_mw; });
+                             })
+      .def_property_readonly("branch_q_to_mvar",
+                             [](const grid::PowerFlowResult& r) {
+                               return BranchArray(r, [](const grid::BranchFlow& b) { return b.q_to_mvar; });
+                             })
+      .def_property_readonly("branch_loss_mw",
+                             [](const grid::PowerFlowResult& r) {
+                               return BranchArray(r, [](const grid::BranchFlow& b) { return b.loss_mw; });
+                             })
+      .def("__repr__", [](const grid::PowerFlowResult& r) {
+        return "<vvc.PowerFlowResult " + std::string(grid::ToString(r.status)) +
+               ", iterations=" + std::to_string(r.iterations) + ", loss_mw=" + std::to_string(r.loss_mw) +
+               ">";
+      });
+
+  m.def(
+      "power_flow",
+      [](const grid::Network& network, double load_scale, const py::object& q_mvar, const py::object& pv_mw,
+         std::optional<double> tolerance_pu, std::optional<int> max_iterations) {
+        const grid::Network net = OperatingPoint(network, load_scale, pv_mw, q_mvar);
+        grid::PowerFlowOptions o;
+        if (tolerance_pu) o.tolerance_pu = *tolerance_pu;
+        if (max_iterations) o.max_iterations = *max_iterations;
+        o.Validate();
+        py::gil_scoped_release release;
+        grid::PowerFlow pf(net, o);
+        return pf.Solve();
+      },
+      py::arg("net"), py::arg("load_scale") = 1.0, py::arg("q_mvar") = py::none(), py::kw_only(),
+      py::arg("pv_mw") = py::none(), py::arg("tolerance_pu") = py::none(),
+      py::arg("max_iterations") = py::none(),
+      "AC power flow (Newton-Raphson on KLU) of `net` with every load times `load_scale`, the devices at "
+      "`q_mvar` (MVAr, device order, clipped to their bounds; None: the network's set-points) and every "
+      "IB-ER at `pv_mw` MW (a number or one per IB-ER; None: as the network holds). A diverging case is "
+      "converged=False, never an exception.");
+}
+
+}  // namespace vvc::python

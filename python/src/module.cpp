@@ -1,0 +1,141 @@
+// vvc._vvc: the extension module of the Python package vvc (docs/PYTHON.md).
+#include <dlfcn.h>
+#include <pybind11/stl.h>
+
+#include <cmath>
+
+#include "bindings.h"
+#include "vvc/agents/learner.h"
+#include "vvc/core/error.h"
+
+namespace vvc::python {
+
+namespace {
+
+// OpenBLAS's thread setting, looked up in the process: LibTorch and numpy
+// load the system BLAS (OpenBLAS on Debian) as dependencies of modules that
+// Python opens RTLD_LOCAL, so a lookup in the global scope alone may miss it.
+void* OpenBlasSymbol(const char* name) {
+  if (void* f = dlsym(RTLD_DEFAULT, name)) return f;
+  for (const char* lib : {"libopenblas.so.0", "libblas.so.3", "libopenblas.so"}) {
+    if (void* handle = dlopen(lib, RTLD_LAZY | RTLD_NOLOAD)) {
+      void* f = dlsym(handle, name);
+      dlclose(handle);
+      if (f) return f;
+    }
+  }
+  return nullptr;
+}
+
+// False when the process has no OpenBLAS (nothing to set).
+bool SetBlasThreads(int threads) {
+  if (threads < 1) throw core::InputError("blas threads must be >= 1, got " + std::to_string(threads));
+  auto set = reinterpret_cast<void (*)(int)>(OpenBlasSymbol("openblas_set_num_threads"));
+  if (!set) return false;
+  set(threads);
+  return true;
+}
+
+// OpenBLAS's thread count, or 0 without OpenBLAS.
+int BlasThreads() {
+  auto get = reinterpret_cast<int (*)()>(OpenBlasSymbol("openblas_get_num_threads"));
+  return get ? get() : 0;
+}
+
+}  // namespace
+
+DoubleArray ToDoubleArray(const py::handle& value, const std::string& what) {
+  if (value.is_none()) throw core::InputError(what + ": expected an array of numbers, got None");
+  DoubleArray a = DoubleArray::ensure(value);
+  if (!a) {
+    PyErr_Clear();
+    throw core::InputError(what + ": expected an array of numbers, got " +
+                           std::string(py::str(py::type::handle_of(value).attr("__name__"))));
+  }
+  return a;
+}
+
+std::vector<double> FiniteVector(const py::handle& value, int n, const std::string& what) {
+  const DoubleArray a = ToDoubleArray(value, what);
+  if (a.ndim() != 1 || a.shape(0) != n) {
+    std::string shape = "(";
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) shape += (i ? ", " : "") + std::to_string(a.shape(i));
+    throw core::InputError(what + ": expected shape (" + std::to_string(n) + ",), got " + shape +
+                           (a.ndim() == 1 ? ",)" : ")"));
+  }
+  std::vector<double> v(a.data(), a.data() + n);
+  for (int i = 0; i < n; ++i) {
+    if (!std::isfinite(v[i]))
+      throw core::InputError(what + ": value " + std::to_string(i) + " is not finite");
+  }
+  return v;
+}
+
+std::vector<int> IntList(const py::handle& value, const std::string& what) {
+  std::vector<int> out;
+  if (value.is_none()) return out;
+  if (!py::isinstance<py::sequence>(value) && !py::isinstance<py::array>(value)) {
+    throw core::InputError(what + ": expected a list of bus indices");
+  }
+  for (const py::handle item : value) {
+    if (py::isinstance<py::bool_>(item) ||
+        !(py::isinstance<py::int_>(item) || py::hasattr(item, "__index__"))) {
+      throw core::InputError(what + ": expected integers (0-based bus indices), got " +
+                             std::string(py::repr(item)));
+    }
+    out.push_back(py::cast<int>(item));
+  }
+  return out;
+}
+
+py::array_t<double> CopyToArray(const double* data, size_t n) {
+  py::array_t<double> a(static_cast<py::ssize_t>(n));
+  std::copy(data, data + n, a.mutable_data());
+  return a;
+}
+
+py::array_t<double> CopyToArray(const std::vector<double>& v) { return CopyToArray(v.data(), v.size()); }
+
+BusyGuard::BusyGuard(std::atomic<bool>& flag, const char* what) : flag_(flag) {
+  if (flag_.exchange(true)) {
+    throw std::runtime_error(std::string(what) +
+                             " is in use by another thread; give each thread its own (or a lock)");
+  }
+}
+
+BusyGuard::~BusyGuard() { flag_.store(false); }
+
+}  // namespace vvc::python
+
+PYBIND11_MODULE(_vvc, m) {
+  namespace py = pybind11;
+  using namespace vvc;
+  using namespace vvc::python;
+  m.doc() = "vvc's C++ core: networks, power flow, OPF, the Volt-Var environments, training";
+  m.attr("__version__") = VVC_VERSION;
+  py::register_exception<vvc::core::InputError>(m, "InputError", PyExc_ValueError);
+  py::register_exception<vvc::core::IoError>(m, "IoError", PyExc_OSError);
+  // One BLAS thread, as the trainer (agents::SetComputeThreads): the
+  // environments' and OPF's work runs on its own threads, and OpenBLAS's
+  // spinning pool made a 2-core machine several times slower.
+  SetBlasThreads(1);
+  m.def("set_blas_threads", &SetBlasThreads, py::arg("threads"),
+        "Sets OpenBLAS's thread count (process-wide; numpy shares it). import vvc sets 1. "
+        "Returns False when the process has no OpenBLAS.");
+  m.def("blas_threads", &BlasThreads, "OpenBLAS's thread count (0: no OpenBLAS in the process).");
+  m.def(
+      "set_compute_threads",
+      [](int threads) {
+        agents::SetComputeThreads(threads);
+        SetBlasThreads(1);
+      },
+      py::arg("threads"),
+      "The trainer's process-wide setting for learners (agents::SetComputeThreads): LibTorch's intra-op "
+      "threads (torch.set_num_threads, shared with the torch module), OpenBLAS at one thread, and glibc "
+      "kept from returning an update's large temporaries to the kernel (which made each update page-fault, "
+      "twice as slow).");
+  BindGrid(m);
+  BindOpf(m);
+  BindEnv(m);
+  BindTrain(m);
+}

@@ -1,0 +1,63 @@
+"""vvc: inverter-based Volt-Var control of distribution networks (docs/PYTHON.md).
+
+The C++ core (networks, AC power flow on KLU, the loss-minimising OPF on Ipopt, the
+Volt-Var environment, the rollout pool, the trainer's run) with Gymnasium-style
+environments for any RL library:
+
+    import vvc
+    net = vvc.Network.builtin("ieee33")
+    pf = vvc.power_flow(net, load_scale=1.0)
+    env = vvc.make_env(feeder="ieee33", seed=0, days=300, reference="reference")
+    obs, info = env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(info["reference_mvar"])
+
+Importing vvc sets OpenBLAS to one thread, as the trainer does (set_blas_threads).
+"""
+
+from ._vvc import (
+    ActionMap,
+    InputError,
+    IoError,
+    Network,
+    OpfResult,
+    PowerFlowResult,
+    __version__,
+    blas_threads,
+    opf,
+    power_flow,
+    set_blas_threads,
+    set_compute_threads,
+)
+from .envs import ResidualAction, ResidualVecAction, VecEnv, VvcEnv, make_env, make_vec_env
+from .spaces import HAVE_GYMNASIUM, Box
+from .training import TrainingError, TrainResult, read_summary, train
+
+FEEDERS = tuple(Network.builtin_names())
+
+__all__ = [
+    "ActionMap",
+    "Box",
+    "FEEDERS",
+    "HAVE_GYMNASIUM",
+    "InputError",
+    "IoError",
+    "Network",
+    "OpfResult",
+    "PowerFlowResult",
+    "ResidualAction",
+    "ResidualVecAction",
+    "TrainResult",
+    "TrainingError",
+    "VecEnv",
+    "VvcEnv",
+    "__version__",
+    "blas_threads",
+    "make_env",
+    "make_vec_env",
+    "opf",
+    "power_flow",
+    "read_summary",
+    "set_blas_threads",
+    "set_compute_threads",
+    "train",
+]
