@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <iostream>
 #include <string>
+#include <vector>
 
 #include "vvc/core/error.h"
 #include "vvc/grid/builtin.h"
@@ -37,13 +38,35 @@ class NetworkSource {
       throw core::InputError("give exactly one of --case <file.m> or --builtin <name>");
     }
   }
+  // --ibers / --svcs: device buses (0-based); without them a built-in feeder
+  // gets the paper's placement and a case file none.
+  void AddDeviceOptions(CLI::App& app) {
+    ibers_opt_ =
+        app.add_option("--ibers", ibers_, "0-based buses of the IB-ERs, comma-separated")->delimiter(',');
+    svcs_opt_ = app.add_option("--svcs", svcs_, "0-based buses of the SVCs, comma-separated")->delimiter(',');
+  }
   grid::Network Load() const {
     return builtin_.empty() ? grid::ReadMatpowerCase(case_path_) : grid::BuiltinNetwork(builtin_);
+  }
+  // Load() with the devices of AddDeviceOptions placed (default ratings).
+  grid::Network LoadWithDevices() const {
+    grid::Network net = Load();
+    const bool given = (ibers_opt_ && ibers_opt_->count() > 0) || (svcs_opt_ && svcs_opt_->count() > 0);
+    if (given || builtin_.empty()) {
+      grid::PlaceDevices(net, ibers_, svcs_, grid::DeviceOptions{});
+    } else {
+      const grid::DevicePlacement paper = grid::PaperPlacement(builtin_);
+      grid::PlaceDevices(net, paper.iber_buses, paper.svc_buses, grid::DeviceOptions{});
+    }
+    return net;
   }
   const std::string& builtin() const { return builtin_; }
 
  private:
   std::string case_path_, builtin_;
+  std::vector<int> ibers_, svcs_;
+  CLI::Option* ibers_opt_ = nullptr;
+  CLI::Option* svcs_opt_ = nullptr;
 };
 
 // Throw InputError naming the option unless `value` is finite (and at least `min`).

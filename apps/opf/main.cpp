@@ -31,13 +31,9 @@ int main(int argc, char** argv) {
   CLI::App app{"Loss-minimising AC optimal power flow of a distribution feeder (Ipopt)"};
   vvc::apps::NetworkSource source;
   std::string mode = "soft";
-  std::vector<int> ibers, svcs;
   double load_scale = 1.0, pv_mw = 0.0, rx_scale = 0.0, cv = 50.0;
   source.AddOptions(app);
-  auto* ibers_opt =
-      app.add_option("--ibers", ibers, "0-based buses of the IB-ERs, comma-separated")->delimiter(',');
-  auto* svcs_opt =
-      app.add_option("--svcs", svcs, "0-based buses of the SVCs, comma-separated")->delimiter(',');
+  source.AddDeviceOptions(app);
   app.add_option("--load-scale", load_scale, "multiply every load (P and Q) by this factor");
   app.add_option("--pv-mw", pv_mw, "active power of every IB-ER, MW");
   auto* rx_opt = app.add_option("--rx-scale", rx_scale,
@@ -54,13 +50,7 @@ int main(int argc, char** argv) {
     options.mode = vvc::opf::ParseVoltageMode(mode, "--mode");
     options.cv = cv;
     options.Validate();
-    vvc::grid::Network net = source.Load();
-    if (ibers_opt->count() > 0 || svcs_opt->count() > 0 || source.builtin().empty()) {
-      vvc::grid::PlaceDevices(net, ibers, svcs, vvc::grid::DeviceOptions{});
-    } else {
-      const vvc::grid::DevicePlacement paper = vvc::grid::PaperPlacement(source.builtin());
-      vvc::grid::PlaceDevices(net, paper.iber_buses, paper.svc_buses, vvc::grid::DeviceOptions{});
-    }
+    vvc::grid::Network net = source.LoadWithDevices();
     vvc::grid::ScaleLoads(net, load_scale);
     for (vvc::grid::Device& d : net.devices) {
       if (d.kind == vvc::grid::DeviceKind::kIber) d.p_mw = pv_mw;

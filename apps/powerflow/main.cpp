@@ -2,6 +2,12 @@
 //
 //   powerflow --case <file.m> | --builtin ieee33|ieee69|ieee118
 //             [--load-scale X] [--out-csv <path>] [--verbose]
+//             [--copies N [--tie-r R] [--tie-x X] [--ibers ..] [--svcs ..] --write-case <out.m>]
+//
+// With --copies the feeder is replicated (grid/replicate.h: N copies hung off
+// the first copy's substation, the devices repeated in each: the paper's
+// placement on a built-in feeder, or --ibers/--svcs) and solved; --write-case
+// writes it as a MATPOWER case and prints the trainer's network keys for it.
 //
 // Output (last line): converged=<0|1> iterations=<n> loss_mw=<v> vmin=<pu> vmax=<pu>
 // Exit codes: 0 converged, 2 bad input, 3 not converged.
@@ -12,6 +18,7 @@
 #include "../common/cli.h"
 #include "vvc/core/atomic_file.h"
 #include "vvc/grid/powerflow.h"
+#include "vvc/grid/replicate.h"
 
 using vvc::apps::FormatNumber;
 
@@ -21,14 +28,33 @@ int main(int argc, char** argv) {
   std::string out_csv;
   double load_scale = 1.0;
   bool verbose = false;
+  std::string write_case;
+  vvc::grid::ReplicateOptions copies;
+  copies.copies = 1;
   source.AddOptions(app);
+  source.AddDeviceOptions(app);
+  app.add_option("--copies", copies.copies, "replicate the feeder N times (a synthetic large feeder)");
+  app.add_option("--tie-r", copies.tie_r_pu, "R of each copy's tie line, pu (default 1e-3)");
+  app.add_option("--tie-x", copies.tie_x_pu, "X of each copy's tie line, pu (default 1e-3)");
+  app.add_option("--write-case", write_case, "write the (replicated) feeder as a MATPOWER case file");
   app.add_option("--load-scale", load_scale, "multiply every load (P and Q) by this factor");
   app.add_option("--out-csv", out_csv, "write bus,vm_pu,va_deg rows to this file");
   app.add_flag("--verbose,-v", verbose, "print every bus voltage");
   return vvc::apps::RunCommandLine(app, argc, argv, [&] {
     source.Check();
     vvc::apps::CheckFiniteAtLeast(load_scale, 0.0, "--load-scale");
-    vvc::grid::Network net = source.Load();
+    vvc::grid::Network net = vvc::grid::ReplicateFeeder(source.LoadWithDevices(), copies);
+    if (!write_case.empty()) {
+      vvc::grid::WriteMatpowerCase(net, write_case);
+      std::string ibers, svcs;
+      for (const vvc::grid::Device& d : net.devices) {
+        std::string& list = d.kind == vvc::grid::DeviceKind::kIber ? ibers : svcs;
+        list += (list.empty() ? "" : ", ") + std::to_string(d.bus);
+      }
+      std::cout << "wrote " << write_case << ": " << net.BusCount() << " buses, " << net.DeviceCount()
+                << " devices. Trainer keys:\nnetwork:\n  feeder: \"\"\n  case_file: " << write_case
+                << "\n  iber_buses: [" << ibers << "]\n  svc_buses: [" << svcs << "]\n";
+    }
     vvc::grid::ScaleLoads(net, load_scale);
     vvc::grid::PowerFlow pf(net);
     const vvc::grid::PowerFlowResult& r = pf.Solve();

@@ -322,4 +322,44 @@ Network ParseMatpowerCase(const std::string& text, const std::string& source) {
 
 Network ReadMatpowerCase(const std::string& path) { return ParseMatpowerCase(core::ReadFile(path), path); }
 
+std::string FormatMatpowerCase(const Network& net) {
+  std::ostringstream out;
+  out.precision(17);
+  out << "function mpc = " << (net.name.empty() ? std::string("vvc_case") : net.name)
+      << "\n% Written by vvc (grid::FormatMatpowerCase).\n";
+  std::string ibers, svcs;
+  for (const Device& d : net.devices) {
+    std::string& list = d.kind == DeviceKind::kIber ? ibers : svcs;
+    list += (list.empty() ? "" : ", ") + std::to_string(d.bus);
+  }
+  if (!net.devices.empty()) {
+    out << "% Volt-Var devices (0-based bus indices): iber_buses: [" << ibers << "], svc_buses: [" << svcs
+        << "]\n";
+  }
+  out << "mpc.version = '2';\nmpc.baseMVA = " << net.base_mva << ";\n\n";
+  out << "%% bus_i type Pd Qd Gs Bs area Vm Va baseKV zone Vmax Vmin\nmpc.bus = [\n";
+  for (const Bus& b : net.buses) {
+    out << "\t" << b.number << "\t" << static_cast<int>(b.type) << "\t" << b.pd_mw << "\t" << b.qd_mvar
+        << "\t" << b.gs_mw << "\t" << b.bs_mvar << "\t1\t" << b.vm_pu << "\t" << b.va_deg << "\t" << b.base_kv
+        << "\t1\t" << b.vmax_pu << "\t" << b.vmin_pu << ";\n";
+  }
+  out << "];\n\n%% bus Pg Qg Qmax Qmin Vg mBase status Pmax Pmin\nmpc.gen = [\n";
+  for (const Generator& g : net.generators) {
+    out << "\t" << net.buses[g.bus].number << "\t" << g.pg_mw << "\t" << g.qg_mvar << "\t9999\t-9999\t"
+        << g.vg_pu << "\t" << net.base_mva << "\t" << (g.in_service ? 1 : 0) << "\t9999\t-9999;\n";
+  }
+  out << "];\n\n%% fbus tbus r x b rateA rateB rateC ratio angle status angmin angmax\nmpc.branch = [\n";
+  for (const Branch& br : net.branches) {
+    out << "\t" << net.buses[br.from].number << "\t" << net.buses[br.to].number << "\t" << br.r_pu << "\t"
+        << br.x_pu << "\t" << br.b_pu << "\t0\t0\t0\t" << (br.tap == 1.0 ? 0.0 : br.tap) << "\t"
+        << br.shift_deg << "\t" << (br.in_service ? 1 : 0) << "\t-360\t360;\n";
+  }
+  out << "];\n";
+  return out.str();
+}
+
+void WriteMatpowerCase(const Network& network, const std::string& path) {
+  core::WriteFileAtomically(path, FormatMatpowerCase(network));
+}
+
 }  // namespace vvc::grid

@@ -1,6 +1,7 @@
 // End-to-end checks of the powerflow command-line interface.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
@@ -56,6 +57,25 @@ TEST(PowerflowCli, ExitCodes) {
                  " --case /tmp/vvc_bad.m");
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.output.find("/tmp/vvc_bad.m"), std::string::npos) << bad.output;
+}
+
+// The feeder generator: a replicated feeder written as a case file solves
+// to the same line when read back, and the trainer's keys are printed.
+TEST(PowerflowCli, CopiesAreWrittenAsACaseThatSolvesTheSame) {
+  const std::string path = "/tmp/vvc_pf_cli_copies_" + std::to_string(::getpid()) + ".m";
+  const CommandRun made = RunCommand(kPowerflow + " --builtin ieee33 --copies 3 --write-case " + path);
+  ASSERT_EQ(made.exit_code, 0) << made.output;
+  EXPECT_NE(made.output.find("99 buses, 12 devices"), std::string::npos) << made.output;
+  EXPECT_NE(made.output.find("iber_buses: [17, 21, 24, 50, 54, 57, 83, 87, 90]"), std::string::npos)
+      << made.output;
+  EXPECT_NE(made.output.find("svc_buses: [32, 65, 98]"), std::string::npos) << made.output;
+  const CommandRun read = RunCommand(kPowerflow + " --case " + path);
+  ASSERT_EQ(read.exit_code, 0) << read.output;
+  const auto last_line = [](const std::string& s) { return s.substr(s.rfind("converged=")); };
+  EXPECT_EQ(last_line(read.output), last_line(made.output));
+  EXPECT_EQ(RunCommand(kPowerflow + " --builtin ieee33 --copies 0").exit_code, 2);
+  EXPECT_EQ(RunCommand(kPowerflow + " --case " + path + " --ibers 5000 --copies 2").exit_code, 2);
+  std::remove(path.c_str());
 }
 
 }  // namespace

@@ -20,4 +20,14 @@ Network ReadMatpowerCase(const std::string& path);
 // Parses case text; `source` names it in error messages.
 Network ParseMatpowerCase(const std::string& text, const std::string& source);
 
+// The network as MATPOWER case text (version 2: baseMVA, bus, gen, branch),
+// every number printed exactly (17 significant digits), so that
+// ParseMatpowerCase gives back the same buses, branches and generators.
+// MATPOWER has no Volt-Var devices: they are not written (a comment lists
+// their 0-based buses). Generator limits and ratings the reader ignores are
+// written as MATPOWER's "unlimited" defaults.
+std::string FormatMatpowerCase(const Network& network);
+// Writes FormatMatpowerCase atomically. Throws core::IoError.
+void WriteMatpowerCase(const Network& network, const std::string& path);
+
 }  // namespace vvc::grid
