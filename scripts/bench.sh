@@ -3,14 +3,14 @@
 # with the machine, the date and, per command, the median and range of its
 # headline figure over the repetitions.
 #
-#   scripts/bench.sh                      # power flow, OPF, environment, SAC (~10 min)
+#   scripts/bench.sh                      # power flow, OPF, environment, SAC, Python (~12 min)
 #   scripts/bench.sh --full               # plus a full-length WM-SAC run on one core and
 #                                         # the 11-lambda sweep on 2 cores (~3 h)
 # Options:
 #   --build DIR    build directory with bin/bench and bin/trainer (default: build)
 #   --out FILE     report (default: runs/bench/<date>.md)
 #   --repeat N     repetitions of each micro benchmark (default: 5)
-#   --only LIST    comma-separated sections: pf,opf,env,sac,full (default: all but full)
+#   --only LIST    comma-separated sections: pf,opf,env,sac,py,full (default: all but full)
 #
 # Figures depend on load: run it on an otherwise idle machine. The report
 # records the load average before each command so that a busy run shows.
@@ -19,7 +19,7 @@ cd "$(dirname "$0")/.."
 
 BUILD=build
 REPEAT=5
-SECTIONS=pf,opf,env,sac
+SECTIONS=pf,opf,env,sac,py
 OUT=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -27,7 +27,7 @@ while [[ $# -gt 0 ]]; do
     --out) OUT=$2; shift 2 ;;
     --repeat) REPEAT=$2; shift 2 ;;
     --only) SECTIONS=$2; shift 2 ;;
-    --full) SECTIONS=pf,opf,env,sac,full; shift ;;
+    --full) SECTIONS=pf,opf,env,sac,py,full; shift ;;
     -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
     *) echo "bench.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
@@ -130,6 +130,20 @@ pair() {
 if has_section sac; then
   micro "SAC update (flop floor in other figures)" sac_update_ms "flop_floor_ms ratio gemm_gflops" -- sac --threads 1
   pair "SAC update, two processes at once" sac_update_ms -- sac --threads 1
+fi
+
+# The Python package's two goals (scripts/bench_python.py: its own repetitions,
+# alternating with the C++ pool it is compared with).
+if has_section py; then
+  load_before=$(load)
+  echo "bench.sh: python package: scripts/bench_python.py (x$REPEAT)" >&2
+  out=$(PYTHONPATH="$BUILD/python" /usr/bin/python3 scripts/bench_python.py --build "$BUILD" --repeat "$REPEAT" 2>&1) ||
+    { echo "bench.sh: scripts/bench_python.py failed:" >&2; echo "$out" >&2; exit 1; }
+  echo "$out" > "$WORK/bench_python.txt"
+  for key in single_env_steps_per_s vec_env_steps_per_s cpp_pool_steps_per_s vec_to_cpp_ratio; do
+    printf '| python: %s | `scripts/bench_python.py --repeat %s` | %s | %s | | %s |\n' "$key" "$REPEAT" "$key" \
+      "$(echo "$out" | sed -n "s/^$key=//p" | tail -1)" "$load_before" >> "$REPORT"
+  done
 fi
 
 # timed LABEL COMMAND...: wall time of one command, in the report.

@@ -10,9 +10,10 @@ ResidualAction onto a_m + a_r inside the dynamic residual space of half-width
 lam * (a_max - a_min) / 2 around the reference OPF's action a_m (WMBO: the OPF on the
 model with line R and X x 1.5, which misjudges the feeder).
 
-Every step is also tested as in the paper: the deterministic action and a_m itself are
-evaluated on the same state (env.evaluate, which does not advance). The daily sums show
-when the learned residual beats the reference OPF alone.
+Every step is also tested as in the paper: the deterministic action, a_m itself (WMBO)
+and the accurate model's OPF action (MBO, the bound) are evaluated on the same state
+(env.evaluate, which does not advance). The daily sums show when the learned residual
+beats the reference OPF alone, and how much of the gap to MBO it closes.
 """
 
 import argparse
@@ -82,12 +83,14 @@ class Sac:
         critic_loss.backward()
         self.critic_opt.step()
 
+        self.critics.requires_grad_(False)  # the actor's loss needs no critic gradients
         new_a, logp = self.sample(obs)
         q_new, _ = self.q(self.critics, obs, new_a)
         actor_loss = (alpha * logp - q_new).mean()
         self.actor_opt.zero_grad()
         actor_loss.backward()
         self.actor_opt.step()
+        self.critics.requires_grad_(True)
 
         alpha_loss = -(self.log_alpha * (logp.detach() + self.target_entropy)).mean()
         self.alpha_opt.zero_grad()
@@ -122,7 +125,7 @@ class Replay:
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--days", type=int, default=30, help="days of training (one pass, as the paper)")
+    parser.add_argument("--days", type=int, default=40, help="days of training (one pass, as the paper)")
     parser.add_argument("--lam", type=float, default=0.1, help="residual half-width factor lambda")
     parser.add_argument("--hidden", type=int, nargs="+", default=[256, 256])
     parser.add_argument("--updates-per-step", type=int, default=4)
@@ -134,6 +137,8 @@ def main():
 
     env = vvc.make_env(feeder="ieee33", seed=args.seed, days=args.days, reference="reference", lam=args.lam)
     base = env.unwrapped  # the environment in MVAr: evaluate() and the reference action a_m
+    # MBO's actions on the same scenario (the accurate model's OPF), for the comparison only.
+    mbo = vvc.make_env(feeder="ieee33", seed=args.seed, days=args.days, reference="accurate").reference_table
     state_dim, action_dim = env.observation_space.shape[0], env.action_space.shape[0]
     agent = Sac(state_dim, action_dim, args.hidden, seed=args.seed)
     replay = Replay(state_dim, action_dim, capacity=30000, seed=args.seed)
@@ -141,14 +146,15 @@ def main():
     print(f"{base}, lambda {args.lam}; reference actions: {base.setup.cache_note}")
 
     obs, _ = env.reset(seed=args.seed)
-    steps, wins, gains, start = 0, 0, [], time.perf_counter()
+    steps, wins, days, start = 0, 0, [], time.perf_counter()
     for day in range(args.days):
-        train = test = reference = 0.0
+        train = test = reference = best = 0.0
         truncated = False
         while not truncated:
-            # The paper's testing: the deterministic action and a_m on this state.
+            # The paper's testing: the deterministic action, a_m and MBO's on this state.
             test += base.evaluate(env.action(agent.act(obs, deterministic=True)))[0]
             reference += base.evaluate(base.reference_mvar)[0]
+            best += base.evaluate(mbo[base.state_step])[0]
             if steps < args.random_steps:
                 a = rng.uniform(-1, 1, action_dim).astype(np.float32)
             else:
@@ -160,14 +166,15 @@ def main():
                 for _ in range(args.updates_per_step):
                     agent.update(*replay.sample(args.batch))
         obs, _ = env.reset()
-        gain = test - reference
-        wins += gain > 0
-        gains.append(gain)
+        wins += test > reference
+        days.append((test, reference, best))
         print(f"day {day:3d}: train {train:8.4f}  test {test:8.4f}  reference OPF {reference:8.4f}  "
-              f"test - reference {gain:+.4f}  ({time.perf_counter() - start:.0f} s)", flush=True)
-    last = gains[-10:]
-    print(f"the learned residual beat the reference OPF on {wins} of {args.days} days; "
-          f"last {len(last)} days: {np.mean(last):+.4f} reward/day ({np.mean(last) / 96:+.6f} MW per step of loss)")
+              f"MBO {best:8.4f}  test - reference {test - reference:+.4f}  ({time.perf_counter() - start:.0f} s)",
+              flush=True)
+    test, reference, best = np.mean(days[-10:], axis=0)
+    print(f"the learned residual beat the reference OPF on {wins} of {args.days} days; last "
+          f"{min(10, args.days)} days: {test - reference:+.4f} reward/day, "
+          f"{100 * (test - reference) / (best - reference):.1f} % of the gap to MBO closed")
 
 
 if __name__ == "__main__":

@@ -121,6 +121,13 @@ def _seed(value, name="seed"):
     return int(value)
 
 
+def _required_seed(value, name="seed"):
+    if value is None:
+        raise _vvc.InputError(f"{name}: expected an integer >= 0, got None (the scenario and the reference "
+                              "actions are made for one seed)")
+    return _seed(value, name)
+
+
 def _count(value, name):
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
         raise _vvc.InputError(f"{name}: expected an integer >= 1, got {value!r}")
@@ -145,7 +152,7 @@ class VvcEnv(_EnvBase):
     metadata = {"render_modes": []}
 
     def __init__(self, setup, seed=0, day_order="sequential"):
-        self._core = _vvc.Env(setup, _seed(seed), day_order)
+        self._core = _vvc.Env(setup, _required_seed(seed), day_order)
         self.setup = setup
         self.observation_space = make_box(-np.inf, np.inf, (setup.state_dim,), np.float32)
         self.action_space = make_box(setup.action_low, setup.action_high, (setup.action_dim,), np.float64)
@@ -212,7 +219,7 @@ class VecEnv:
 
     def __init__(self, setup, num_envs=16, num_threads=2, seed=0, day_order="sequential"):
         self._core = _vvc.VecEnv(setup, _count(num_envs, "num_envs"), _count(num_threads, "num_threads"),
-                                 _seed(seed), day_order)
+                                 _required_seed(seed), day_order)
         self.setup = setup
         self.num_envs = int(num_envs)
         self.single_observation_space = make_box(-np.inf, np.inf, (setup.state_dim,), np.float32)
@@ -379,7 +386,10 @@ def _make_setup(feeder, network, seed, days, reference, scenario_seed, day_range
     scenario_options = {k: v for k, v in options.items() if k in _SCENARIO_OPTIONS and v is not None}
     # The scenario's noise seed: the environment's seed unless given (the
     # trainer's scenario.seed and run.seed both default to 0).
-    scenario_options["seed"] = _seed(seed if scenario_seed is None else scenario_seed, "scenario_seed")
+    if scenario_seed is None:
+        scenario_options["seed"] = _required_seed(seed, "seed")
+    else:
+        scenario_options["seed"] = _required_seed(scenario_seed, "scenario_seed")
     if day_range is not None:
         day_range = tuple(day_range)
     return _vvc.make_setup(

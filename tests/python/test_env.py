@@ -213,6 +213,10 @@ def test_bad_input_is_a_clear_exception(env_args):
     assert env.state_step == 0  # nothing happened
     with pytest.raises(vvc.InputError, match="seed"):
         env.reset(seed=-1)
+    with pytest.raises(vvc.InputError, match="seed"):
+        env.reset(seed=1.5)
+    with pytest.raises(vvc.InputError, match="seed"):
+        vvc.make_env(days=1, reference=None, seed=None)
     with pytest.raises(vvc.InputError, match="unknown built-in feeder"):
         vvc.make_env(feeder="ieee13", days=1, reference=None)
     with pytest.raises(vvc.InputError, match="days"):
