@@ -1,10 +1,17 @@
 // Shared helpers of the bench subcommands.
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <functional>
+#include <string>
 #include <vector>
+
+#include "vvc/core/error.h"
+#include "vvc/grid/builtin.h"
+#include "vvc/grid/matpower.h"
+#include "vvc/grid/network.h"
 
 namespace vvc::bench {
 
@@ -22,5 +29,30 @@ inline double MedianMicros(const std::function<void()>& body, int warmup, int re
   std::nth_element(samples.begin(), samples.begin() + repetitions / 2, samples.end());
   return samples[repetitions / 2];
 }
+
+// The feeder of a subcommand: --builtin <name> with the paper's devices, or
+// --case <file.m> with --ibers / --svcs (0-based device buses, as the CLIs and
+// the trainer take them), e.g. a feeder of `powerflow --copies`.
+struct BenchFeeder {
+  std::string builtin = "ieee33";
+  std::string case_file;
+  std::vector<int> ibers, svcs;
+
+  void AddOptions(CLI::App* cmd) {
+    cmd->add_option("--builtin", builtin, "ieee33, ieee69 or ieee118 (the paper's devices)");
+    cmd->add_option("--case", case_file, "a MATPOWER case instead (with --ibers / --svcs)");
+    cmd->add_option("--ibers", ibers, "with --case: 0-based IB-ER buses, comma-separated")->delimiter(',');
+    cmd->add_option("--svcs", svcs, "with --case: 0-based SVC buses, comma-separated")->delimiter(',');
+  }
+  std::string Name() const { return case_file.empty() ? builtin : case_file; }
+  grid::Network Load() const {
+    if (case_file.empty()) return grid::BuiltinFeeder(builtin);
+    grid::Network net = grid::ReadMatpowerCase(case_file);
+    if (ibers.empty() && svcs.empty())
+      throw core::InputError("--case needs its devices: --ibers and/or --svcs");
+    grid::PlaceDevices(net, ibers, svcs, grid::DeviceOptions{});
+    return net;
+  }
+};
 
 }  // namespace vvc::bench

@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_common.h"
 #include "vvc/agents/action_map.h"
 #include "vvc/core/replay_buffer.h"
 #include "vvc/core/rng.h"
@@ -47,14 +48,14 @@ void AddEnvBench(CLI::App& app) {
   auto* cmd =
       app.add_subcommand("env", "environment steps per second with random actions (synchronous rounds)");
   struct Args {
-    std::string feeder = "ieee33";
+    BenchFeeder feeder;
     int threads = 1;
     int envs = 0;
     long long steps = 200000;
     int days = 30;
   };
   auto args = std::make_shared<Args>();
-  cmd->add_option("--builtin", args->feeder, "ieee33, ieee69 or ieee118");
+  args->feeder.AddOptions(cmd);
   cmd->add_option("--threads", args->threads, "worker threads")->check(CLI::PositiveNumber);
   cmd->add_option("--envs", args->envs,
                   "environments (default: 8 per thread; each round steps every one once)");
@@ -63,7 +64,7 @@ void AddEnvBench(CLI::App& app) {
   cmd->add_option("--days", args->days, "days of the built-in scenario")->check(CLI::PositiveNumber);
   cmd->footer("The asynchronous mode (--mode async) was removed with the pool's; every run is synchronous.");
   cmd->callback([args]() {
-    const grid::Network net = grid::BuiltinFeeder(args->feeder);
+    const grid::Network net = args->feeder.Load();
     grid::ScenarioOptions so;
     so.num_days = args->days;
     so.seed = 1;
@@ -110,8 +111,8 @@ void AddEnvBench(CLI::App& app) {
     std::printf(
         "feeder=%s buses=%d state_dim=%d action_dim=%d mode=sync threads=%d envs=%d steps=%lld "
         "pf_failures=%lld mean_reward=%.5f seconds=%.3f cpu_us_per_step=%.2f\n",
-        args->feeder.c_str(), net.BusCount(), prototype.StateDim(), prototype.ActionDim(), pool.num_threads(),
-        num_envs, static_cast<long long>(c.steps), static_cast<long long>(c.pf_failures),
+        args->feeder.Name().c_str(), net.BusCount(), prototype.StateDim(), prototype.ActionDim(),
+        pool.num_threads(), num_envs, static_cast<long long>(c.steps), static_cast<long long>(c.pf_failures),
         c.steps > 0 ? c.reward_sum / c.steps : 0.0, seconds, c.steps > 0 ? 1e6 * cpu_seconds / c.steps : 0.0);
     std::printf("env_steps_per_s=%.0f\n", static_cast<double>(c.steps) / seconds);
   });

@@ -11,6 +11,7 @@
 #include <ctime>
 #include <random>
 
+#include "bench_common.h"
 #include "vvc/grid/builtin.h"
 #include "vvc/grid/profiles.h"
 #include "vvc/grid/scenario.h"
@@ -51,16 +52,16 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
 void AddOpfBench(CLI::App& app) {
   {
     auto* cmd = app.add_subcommand("opf", "time one warm-started OPF (median over a day of 15-minute steps)");
-    auto feeder = std::make_shared<std::string>("ieee33");
+    auto feeder = std::make_shared<BenchFeeder>();
     auto mode = std::make_shared<std::string>("soft");
     auto days = std::make_shared<int>(3);
     auto rx = std::make_shared<double>(1.0);
-    cmd->add_option("--builtin", *feeder, "ieee33, ieee69 or ieee118");
+    feeder->AddOptions(cmd);
     cmd->add_option("--mode", *mode, "voltage limits: soft (reference actions) or hard");
     cmd->add_option("--days", *days, "timed days (after one warm-up day)")->check(CLI::PositiveNumber);
     cmd->add_option("--rx-scale", *rx, "solve on the model with R and X scaled by this factor");
     cmd->callback([feeder, mode, days, rx]() {
-      const grid::Network accurate = grid::BuiltinFeeder(*feeder);
+      const grid::Network accurate = feeder->Load();
       const grid::Network model = grid::WithScaledImpedance(accurate, *rx);
       const grid::Scenario scenario = DayScenario(accurate, *days + 1, /*seed=*/7);
       opf::OpfOptions options;
@@ -92,31 +93,36 @@ void AddOpfBench(CLI::App& app) {
       std::printf(
           "feeder=%s buses=%d mode=%s rx_scale=%g steps=%d mean_iterations=%.2f failures=%d cold_ms=%.3f "
           "opf_cpu_ms=%.3f\n",
-          feeder->c_str(), accurate.BusCount(), mode->c_str(), *rx, solves,
+          feeder->Name().c_str(), accurate.BusCount(), mode->c_str(), *rx, solves,
           static_cast<double>(iterations) / solves, failures, Median(cold_ms), Median(warm_cpu_ms));
       std::printf("opf_ms=%.3f\n", Median(warm_ms));
     });
   }
   {
     auto* cmd = app.add_subcommand("opf-cache", "time building the reference-action cache of N days");
-    auto feeder = std::make_shared<std::string>("ieee33");
+    auto feeder = std::make_shared<BenchFeeder>();
     auto days = std::make_shared<int>(300);
     auto jobs = std::make_shared<int>(1);
-    cmd->add_option("--builtin", *feeder, "ieee33, ieee69 or ieee118");
+    auto rx = std::make_shared<double>(0.0);
+    feeder->AddOptions(cmd);
+    cmd->add_option("--rx-scale", *rx,
+                    "reference model's R/X factor (default: the built-in feeder's; 1.5 for --case)");
     cmd->add_option("--days", *days, "days of 96 steps")->check(CLI::PositiveNumber);
     cmd->add_option("--jobs", *jobs, "worker processes")->check(CLI::PositiveNumber);
-    cmd->callback([feeder, days, jobs]() {
-      const grid::Network net = grid::BuiltinFeeder(*feeder);
+    cmd->callback([feeder, days, jobs, rx]() {
+      const grid::Network net = feeder->Load();
       const grid::Scenario scenario = DayScenario(net, *days, /*seed=*/11);
       opf::ReferenceCacheOptions options;
-      options.rx_scale = opf::DefaultRxScale(*feeder);
+      options.rx_scale = *rx > 0.0                   ? *rx
+                         : feeder->case_file.empty() ? opf::DefaultRxScale(feeder->builtin)
+                                                     : 1.5;
       options.jobs = *jobs;
       const auto t0 = std::chrono::steady_clock::now();
       const opf::ReferenceActions actions = opf::ComputeReferenceActions(net, scenario, options);
       const double seconds = Seconds(t0);
       std::printf("feeder=%s days=%d steps=%d jobs=%d rx_scale=%g failed_steps=%d ms_per_step=%.3f\n",
-                  feeder->c_str(), *days, actions.num_steps, *jobs, options.rx_scale, actions.failed_steps,
-                  1e3 * seconds / actions.num_steps);
+                  feeder->Name().c_str(), *days, actions.num_steps, *jobs, options.rx_scale,
+                  actions.failed_steps, 1e3 * seconds / actions.num_steps);
       std::printf("cache_s=%.2f\n", seconds);
     });
   }

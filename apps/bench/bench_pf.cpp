@@ -1,4 +1,4 @@
-// bench pf: one warm-started power flow on a built-in feeder with the paper's
+// bench pf: one warm-started power flow on a feeder (bench_common.h) with its
 // devices, loads and device set-points perturbed between calls as in an
 // environment step (so the warm start is realistic, not a no-op).
 #include <CLI/CLI.hpp>
@@ -14,12 +14,12 @@ namespace vvc::bench {
 
 void AddPowerFlowBench(CLI::App& app) {
   auto* cmd = app.add_subcommand("pf", "time one warm-started Newton power flow");
-  auto feeder = std::make_shared<std::string>("ieee33");
+  auto feeder = std::make_shared<BenchFeeder>();
   auto reps = std::make_shared<int>(20000);
-  cmd->add_option("--builtin", *feeder, "ieee33, ieee69 or ieee118");
+  feeder->AddOptions(cmd);
   cmd->add_option("--repetitions", *reps, "timed repetitions (median reported)");
   cmd->callback([feeder, reps]() {
-    grid::Network net = grid::BuiltinFeeder(*feeder);
+    grid::Network net = feeder->Load();
     grid::PowerFlowOptions options;
     options.compute_branch_flows = false;
     options.tolerance_pu = 1e-8;
@@ -49,8 +49,9 @@ void AddPowerFlowBench(CLI::App& app) {
           failures += r.converged() ? 0 : 1;
         },
         /*warmup=*/1000, *reps);
-    std::printf("feeder=%s buses=%d tolerance_pu=%g mean_iterations=%.2f failures=%d\n", feeder->c_str(),
-                net.BusCount(), options.tolerance_pu, static_cast<double>(iterations) / calls, failures);
+    std::printf("feeder=%s buses=%d tolerance_pu=%g mean_iterations=%.2f failures=%d\n",
+                feeder->Name().c_str(), net.BusCount(), options.tolerance_pu,
+                static_cast<double>(iterations) / calls, failures);
     std::printf("pf_us=%.3f\n", us);
   });
 }

@@ -23,8 +23,11 @@
 #include <string>
 #include <vector>
 
+#include "bench_common.h"
 #include "vvc/agents/learner.h"
 #include "vvc/agents/linear.h"
+#include "vvc/grid/environment.h"
+#include "vvc/grid/profiles.h"
 
 namespace vvc::bench {
 
@@ -116,11 +119,14 @@ void AddSacBench(CLI::App& app) {
     int batch = 128;
     std::string gemm = "auto";
     int processes = 1;
+    BenchFeeder feeder;  // with --case or --builtin: the dimensions of that feeder's environment
   };
   auto args = std::make_shared<Args>();
   cmd->add_option("--threads", args->threads, "LibTorch threads (OpenBLAS is always 1)");
-  cmd->add_option("--updates", args->updates, "timed updates (median reported)");
-  cmd->add_option("--warmup", args->warmup, "untimed updates first");
+  args->feeder.AddOptions(cmd);
+  cmd->add_option("--updates", args->updates, "timed updates (median reported; at least 4)")
+      ->check(CLI::Range(4, 100000000));
+  cmd->add_option("--warmup", args->warmup, "untimed updates first")->check(CLI::NonNegativeNumber);
   cmd->add_option("--state-dim", args->state_dim, "state values (33-bus: 103)");
   cmd->add_option("--action-dim", args->action_dim, "action values (33-bus: 4)");
   cmd->add_option("--hidden", args->hidden, "hidden layer width (2 layers)");
@@ -131,7 +137,16 @@ void AddSacBench(CLI::App& app) {
          "--processes", args->processes,
          "run this many copies at once and report each one's update time (a sweep's parallel trials)")
       ->check(CLI::Range(1, 64));
-  cmd->callback([args]() {
+  cmd->callback([args, cmd]() {
+    if (cmd->count("--case") + cmd->count("--builtin") > 0) {  // the state of that feeder's environment
+      const grid::Network net = args->feeder.Load();
+      grid::ScenarioOptions so;
+      so.num_days = 1;
+      const grid::Environment env(net,
+                                  std::make_shared<const grid::Scenario>(grid::BuiltinScenario(net, so)));
+      args->state_dim = env.StateDim();
+      args->action_dim = env.ActionDim();
+    }
     const Args& a = *args;
     if (a.processes > 1) {
       const std::vector<std::string> child = {
