@@ -121,21 +121,62 @@ std::string ReferenceCachePath(const std::string& cache_dir, std::uint64_t key) 
   return cache_dir + "/" + name + ".refcache";
 }
 
-ReferenceActions ComputeReferenceActions(const grid::Network& network, const grid::Scenario& scenario,
-                                         const ReferenceCacheOptions& options) {
+namespace {
+
+// The cut of the steps into `parts` runs of whole blocks: part p's [first, end).
+std::pair<int, int> PartSteps(int total, int block_steps, int part, int parts) {
+  const long long blocks = (total + block_steps - 1) / block_steps;
+  const long long first = blocks * part / parts * block_steps;
+  const long long end = std::min<long long>(blocks * (part + 1) / parts * block_steps, total);
+  return {static_cast<int>(first), static_cast<int>(std::max(first, end))};
+}
+
+}  // namespace
+
+SolvedSteps ComputeReferencePart(const grid::Network& network, const grid::Scenario& scenario,
+                                 const ReferenceCacheOptions& options, int part, int parts) {
   options.Validate();
+  if (parts < 1 || part < 0 || part >= parts) {
+    throw core::InputError("reference actions: part " + std::to_string(part) + " of " +
+                           std::to_string(parts));
+  }
   grid::ValidateNetwork(network, "reference actions network '" + network.name + "'");
   CheckScenario(network, scenario);
-  const grid::Network model = grid::WithScaledImpedance(network, options.rx_scale);
-  const std::uint64_t key = ReferenceCacheKey(network, scenario, options);
-  SolvedSteps solved = SolveReferenceSteps(model, scenario, SolverOptions(options, key));
+  const auto [first, end] = PartSteps(scenario.num_steps, options.block_steps, part, parts);
+  SolvedSteps solved;
+  solved.num_devices = network.DeviceCount();
+  solved.first_step = first;
+  if (end > first) {
+    const grid::Network model = grid::WithScaledImpedance(network, options.rx_scale);
+    // `first` starts a block, so the slice's blocks are the scenario's.
+    solved = SolveReferenceSteps(model, internal::SliceScenario(scenario, first, end - first),
+                                 SolverOptions(options, ReferenceCacheKey(network, scenario, options)));
+    solved.first_step = first;
+  }
+  return solved;
+}
 
+ReferenceActions AssembleReferenceActions(const grid::Network& network, const grid::Scenario& scenario,
+                                          const ReferenceCacheOptions& options,
+                                          const std::vector<SolvedSteps>& parts) {
   ReferenceActions a;
   a.num_steps = scenario.num_steps;
   a.num_devices = network.DeviceCount();
-  a.key = key;
-  a.q_mvar = std::move(solved.q_mvar);
-  a.status = std::move(solved.status);
+  a.key = ReferenceCacheKey(network, scenario, options);
+  for (const SolvedSteps& p : parts) {
+    if (p.first_step != static_cast<int>(a.status.size()) || p.num_devices != a.num_devices ||
+        p.status.size() != static_cast<size_t>(p.num_steps) ||
+        p.q_mvar.size() != static_cast<size_t>(p.num_steps) * a.num_devices) {
+      throw core::InputError("reference actions: a part (steps from " + std::to_string(p.first_step) +
+                             ") does not continue the parts before it");
+    }
+    a.q_mvar.insert(a.q_mvar.end(), p.q_mvar.begin(), p.q_mvar.end());
+    a.status.insert(a.status.end(), p.status.begin(), p.status.end());
+  }
+  if (a.status.size() != static_cast<size_t>(a.num_steps)) {
+    throw core::InputError("reference actions: the parts cover " + std::to_string(a.status.size()) +
+                           " steps, the scenario has " + std::to_string(a.num_steps));
+  }
   // Fallbacks, in step order.
   std::vector<double> last_good;
   for (int t = 0; t < a.num_steps; ++t) {
@@ -154,6 +195,49 @@ ReferenceActions ComputeReferenceActions(const grid::Network& network, const gri
   return a;
 }
 
+ReferenceActions ComputeReferenceActions(const grid::Network& network, const grid::Scenario& scenario,
+                                         const ReferenceCacheOptions& options) {
+  return AssembleReferenceActions(network, scenario, options,
+                                  {ComputeReferencePart(network, scenario, options, 0, 1)});
+}
+
+bool LoadCachedReferenceActions(const grid::Network& network, const grid::Scenario& scenario,
+                                const ReferenceCacheOptions& options, ReferenceActions* out,
+                                std::string* note) {
+  if (options.cache_dir.empty()) {
+    throw core::InputError("reference cache options: cache_dir must be given to use the disk cache");
+  }
+  CheckScenario(network, scenario);
+  const std::uint64_t key = ReferenceCacheKey(network, scenario, options);
+  const std::string path = ReferenceCachePath(options.cache_dir, key);
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) {
+    *note = "no cache file";
+    return false;
+  }
+  try {
+    const std::string bytes = core::ReadFile(path);
+    std::string reason;
+    if (ParseReferenceActions(bytes, key, scenario.num_steps, network.DeviceCount(), out, &reason)) {
+      out->loaded_from_disk = true;
+      out->cache_note = "loaded " + path;
+      return true;
+    }
+    *note = "invalid cache file (" + reason + ")";
+  } catch (const core::IoError& e) {
+    *note = std::string("unreadable cache file (") + e.what() + ")";
+  }
+  return false;
+}
+
+void WriteCachedReferenceActions(const ReferenceCacheOptions& options, const ReferenceActions& actions) {
+  std::error_code ec;
+  std::filesystem::create_directories(options.cache_dir, ec);
+  if (ec) throw core::IoError("cannot create cache directory " + options.cache_dir + ": " + ec.message());
+  core::WriteFileAtomically(ReferenceCachePath(options.cache_dir, actions.key),
+                            SerializeReferenceActions(actions));
+}
+
 ReferenceActions LoadOrComputeReferenceActions(const grid::Network& network, const grid::Scenario& scenario,
                                                const ReferenceCacheOptions& options) {
   if (options.cache_dir.empty()) {
@@ -168,25 +252,14 @@ ReferenceActions LoadOrComputeReferenceActions(const grid::Network& network, con
   if (ec) throw core::IoError("cannot create cache directory " + options.cache_dir + ": " + ec.message());
   // Runs that start together (a sweep) wait here for the first one's build.
   const CacheLock lock(path.substr(0, path.size() - std::string(".refcache").size()) + ".lock");
-  std::string note = "no cache file";
-  if (std::filesystem::exists(path, ec)) {
-    try {
-      const std::string bytes = core::ReadFile(path);
-      ReferenceActions cached;
-      std::string reason;
-      if (ParseReferenceActions(bytes, key, scenario.num_steps, network.DeviceCount(), &cached, &reason)) {
-        cached.loaded_from_disk = true;
-        cached.cache_note = "loaded " + path;
-        if (options.progress) options.progress(cached.num_steps, cached.num_steps);
-        return cached;
-      }
-      note = "invalid cache file (" + reason + ")";
-    } catch (const core::IoError& e) {
-      note = std::string("unreadable cache file (") + e.what() + ")";
-    }
+  ReferenceActions cached;
+  std::string note;
+  if (LoadCachedReferenceActions(network, scenario, options, &cached, &note)) {
+    if (options.progress) options.progress(cached.num_steps, cached.num_steps);
+    return cached;
   }
   ReferenceActions a = ComputeReferenceActions(network, scenario, options);
-  core::WriteFileAtomically(path, SerializeReferenceActions(a));
+  WriteCachedReferenceActions(options, a);
   a.cache_note = note + ": computed and wrote " + path;
   return a;
 }

@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <string_view>
 
+#include "vvc/grid/scenario.h"
+
 namespace vvc::opf::internal {
 
 // Version of the cache, job and part file layouts.
@@ -23,5 +25,8 @@ inline std::uint64_t Fnv1a(std::string_view bytes) {
   }
   return h;
 }
+
+// Rows [first, first + count) of `s` (reference_solver.cpp).
+grid::Scenario SliceScenario(const grid::Scenario& s, int first, int count);
 
 }  // namespace vvc::opf::internal

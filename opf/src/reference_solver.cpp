@@ -19,6 +19,7 @@
 #include <utility>
 #include <vector>
 
+#include "reference_internal.h"
 #include "vvc/core/atomic_file.h"
 #include "vvc/core/error.h"
 #include "vvc/opf/ipopt_solver.h"
@@ -41,21 +42,6 @@ bool IsExecutableFile(const std::string& path) {
 
 std::string StepRange(int first, int count) {
   return "steps " + std::to_string(first) + ".." + std::to_string(first + count - 1);
-}
-
-// Rows [first, first + count) of `s`.
-grid::Scenario SliceScenario(const grid::Scenario& s, int first, int count) {
-  grid::Scenario out;
-  out.num_steps = count;
-  out.num_buses = s.num_buses;
-  out.num_ibers = s.num_ibers;
-  const auto rows = [&](const std::vector<double>& v, int columns) {
-    const auto begin = v.begin() + static_cast<std::ptrdiff_t>(first) * columns;
-    return std::vector<double>(begin, begin + static_cast<std::ptrdiff_t>(count) * columns);
-  };
-  out.load_multiplier = rows(s.load_multiplier, s.num_buses);
-  out.iber_p_mw = rows(s.iber_p_mw, s.num_ibers);
-  return out;
 }
 
 // One worker process and its files. The destructor kills a live worker
@@ -248,7 +234,7 @@ SolvedSteps SolveInWorkers(const grid::Network& model, const grid::Scenario& sce
     job.opf = options.opf;
     job.block_steps = options.block_steps;
     job.first_step = w->first();
-    job.steps = SliceScenario(scenario, w->first(), w->count());
+    job.steps = internal::SliceScenario(scenario, w->first(), w->count());
     job.part_path = w->part_path();
     core::WriteFileAtomically(w->job_path(), SerializeReferenceJob(job));
   }
@@ -295,6 +281,25 @@ SolvedSteps SolveInWorkers(const grid::Network& model, const grid::Scenario& sce
 }
 
 }  // namespace
+
+namespace internal {
+
+// Rows [first, first + count) of `s`.
+grid::Scenario SliceScenario(const grid::Scenario& s, int first, int count) {
+  grid::Scenario out;
+  out.num_steps = count;
+  out.num_buses = s.num_buses;
+  out.num_ibers = s.num_ibers;
+  const auto rows = [&](const std::vector<double>& v, int columns) {
+    const auto begin = v.begin() + static_cast<std::ptrdiff_t>(first) * columns;
+    return std::vector<double>(begin, begin + static_cast<std::ptrdiff_t>(count) * columns);
+  };
+  out.load_multiplier = rows(s.load_multiplier, s.num_buses);
+  out.iber_p_mw = rows(s.iber_p_mw, s.num_ibers);
+  return out;
+}
+
+}  // namespace internal
 
 SolvedSteps SolveReferenceBlocks(const grid::Network& model, const grid::Scenario& steps, int first_step,
                                  const OpfOptions& options, int block_steps,

@@ -185,6 +185,53 @@ TEST_F(ReferenceCache, MultiProcessBuildEqualsSingleProcessBitForBitAndReportsPr
   EXPECT_TRUE(NoChildren());
 }
 
+// A build split into parts (trainer --build-cache under MPI): parts of
+// whole blocks, solved separately (locally with workers too), assembled in
+// order, are the single build bit for bit; more parts than blocks leaves
+// some empty; parts that do not tile the scenario are refused.
+TEST_F(ReferenceCache, PartsAssembleToTheSingleBuildBitForBit) {
+  ReferenceCacheOptions options = Blocks(/*jobs=*/1);
+  const ReferenceActions single = vvc::opf::ComputeReferenceActions(net_, scenario_, options);
+  for (int parts : {1, 2, 3, 5}) {
+    SCOPED_TRACE("parts " + std::to_string(parts));
+    options.jobs = parts == 2 ? 2 : 1;  // a part's own workers
+    std::vector<vvc::opf::SolvedSteps> solved;
+    for (int p = 0; p < parts; ++p)
+      solved.push_back(vvc::opf::ComputeReferencePart(net_, scenario_, options, p, parts));
+    if (parts == 2) {
+      EXPECT_EQ(solved[0].num_steps, 10);  // 3 blocks: 1 + 2
+      EXPECT_EQ(solved[1].first_step, 10);
+    }
+    if (parts == 5) EXPECT_EQ(solved[0].num_steps, 0);
+    const ReferenceActions assembled = vvc::opf::AssembleReferenceActions(net_, scenario_, options, solved);
+    ExpectIdenticalActions(single, assembled);
+    EXPECT_EQ(assembled.key, single.key);
+    if (parts == 3) {
+      std::swap(solved[0], solved[1]);
+      EXPECT_THROW(vvc::opf::AssembleReferenceActions(net_, scenario_, options, solved),
+                   vvc::core::InputError);
+      solved.pop_back();
+      std::swap(solved[0], solved[1]);
+      EXPECT_THROW(vvc::opf::AssembleReferenceActions(net_, scenario_, options, solved),
+                   vvc::core::InputError);
+    }
+  }
+  EXPECT_THROW(vvc::opf::ComputeReferencePart(net_, scenario_, options, 2, 2), vvc::core::InputError);
+  // The cache file written from the assembled actions is the one the cache loads.
+  TempDir dir;
+  options.cache_dir = dir.path();
+  vvc::opf::WriteCachedReferenceActions(options, single);
+  ReferenceActions loaded;
+  std::string note;
+  ASSERT_TRUE(vvc::opf::LoadCachedReferenceActions(net_, scenario_, options, &loaded, &note)) << note;
+  ExpectIdenticalActions(single, loaded);
+  EXPECT_TRUE(vvc::opf::LoadOrComputeReferenceActions(net_, scenario_, options).loaded_from_disk);
+  options.rx_scale = 1.3;
+  EXPECT_FALSE(vvc::opf::LoadCachedReferenceActions(net_, scenario_, options, &loaded, &note));
+  EXPECT_EQ(note, "no cache file");
+  EXPECT_TRUE(NoChildren());
+}
+
 TEST_F(ReferenceCache, WorkersStartFromAProcessThatRunsThreads) {
   const ReferenceActions single = vvc::opf::ComputeReferenceActions(net_, scenario_, Blocks(/*jobs=*/1));
   // Threads that, at any moment, hold a mutex, the allocator's locks or the

@@ -83,6 +83,32 @@ std::string ReferenceCachePath(const std::string& cache_dir, std::uint64_t key);
 ReferenceActions ComputeReferenceActions(const grid::Network& network, const grid::Scenario& scenario,
                                          const ReferenceCacheOptions& options);
 
+// Builds split across processes or machines (trainer --build-cache under
+// mpirun): the steps are cut into `parts` contiguous runs of whole warm-start
+// blocks (the same cut for every caller); part p (0-based) is solved by
+// ComputeReferencePart, with options.jobs local worker processes, and
+// AssembleReferenceActions puts all the parts, in order, back into exactly
+// what ComputeReferenceActions returns, bit for bit (fallbacks applied, key
+// set). A part may be empty when there are more parts than blocks. Both throw
+// as ComputeReferenceActions does; Assemble throws core::InputError for parts
+// that do not tile the scenario.
+SolvedSteps ComputeReferencePart(const grid::Network& network, const grid::Scenario& scenario,
+                                 const ReferenceCacheOptions& options, int part, int parts);
+ReferenceActions AssembleReferenceActions(const grid::Network& network, const grid::Scenario& scenario,
+                                          const ReferenceCacheOptions& options,
+                                          const std::vector<SolvedSteps>& parts);
+
+// The actions of <cache_dir>/<key>.refcache if that file is valid (no lock, no
+// solve); false otherwise, with why in *note ("no cache file", "invalid cache
+// file (...)").
+bool LoadCachedReferenceActions(const grid::Network& network, const grid::Scenario& scenario,
+                                const ReferenceCacheOptions& options, ReferenceActions* out,
+                                std::string* note);
+// Writes `actions` (of this network, scenario and options) to
+// <cache_dir>/<key>.refcache atomically (the directory is created). Throws
+// core::IoError.
+void WriteCachedReferenceActions(const ReferenceCacheOptions& options, const ReferenceActions& actions);
+
 // Returns the cached actions if <cache_dir>/<key>.refcache is valid, otherwise
 // computes them and writes the file. Requires a non-empty cache_dir. Holds an
 // exclusive flock on <cache_dir>/<key>.lock meanwhile, so processes sharing a
