@@ -350,7 +350,6 @@ class Env {
     return py::make_tuple(s.reward, info);
   }
 
-  const EnvSetup& setup() const { return *setup_; }
   std::uint64_t seed() const { return seed_; }
   std::string day_order() const { return order_ == grid::DayOrder::kStrided ? "sequential" : "random"; }
   const grid::Environment& env() const {
@@ -526,7 +525,6 @@ class VecEnv {
     closed_ = true;
   }
 
-  const EnvSetup& setup() const { return *setup_; }
   const grid::RolloutOptions& options() const { return options_; }
   const grid::RolloutPool& pool() const { return *pool_; }
 
@@ -689,8 +687,6 @@ void BindEnv(py::module_& m) {
       .def("reset", &Env::Reset, py::arg("seed") = py::none())
       .def("step", &Env::Step, py::arg("action"))
       .def("evaluate", &Env::Evaluate, py::arg("action"))
-      .def_property_readonly(
-          "setup", [](const Env& e) { return &e.setup(); }, py::return_value_policy::reference_internal)
       .def_property_readonly("seed", &Env::seed)
       .def_property_readonly("day_order", &Env::day_order)
       .def_property_readonly("state_step", [](const Env& e) { return e.env().step(); })
@@ -711,8 +707,6 @@ void BindEnv(py::module_& m) {
       .def("reset", &VecEnv::Reset, py::arg("seed") = py::none())
       .def("step", &VecEnv::Step, py::arg("actions"))
       .def("close", &VecEnv::Close)
-      .def_property_readonly(
-          "setup", [](const VecEnv& e) { return &e.setup(); }, py::return_value_policy::reference_internal)
       .def_property_readonly("num_envs", [](const VecEnv& e) { return e.options().num_envs; })
       .def_property_readonly("num_threads", [](const VecEnv& e) { return e.pool().num_threads(); })
       .def_property_readonly("seed", [](const VecEnv& e) { return e.options().base_seed; })

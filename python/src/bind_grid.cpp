@@ -78,9 +78,10 @@ grid::Network OperatingPoint(const grid::Network& network, double load_scale, co
   }
   if (!pv_mw.is_none()) {
     std::vector<double> p;
-    if (py::isinstance<py::float_>(pv_mw) || py::isinstance<py::int_>(pv_mw)) {
-      p.assign(ibers.size(), py::cast<double>(pv_mw));
-      if (!std::isfinite(p.empty() ? 0.0 : p[0])) throw InputError("pv_mw must be finite");
+    const DoubleArray a = ToDoubleArray(pv_mw, "pv_mw");
+    if (a.ndim() == 0) {  // one number for every IB-ER
+      if (!std::isfinite(*a.data())) throw InputError("pv_mw must be finite");
+      p.assign(ibers.size(), *a.data());
     } else {
       p = FiniteVector(pv_mw, static_cast<int>(ibers.size()), "pv_mw (one value per IB-ER)");
     }

@@ -128,6 +128,11 @@ def _required_seed(value, name="seed"):
     return _seed(value, name)
 
 
+def _no_options(options):
+    if options:
+        raise _vvc.InputError(f"reset: this environment takes no options, got {options!r}")
+
+
 def _count(value, name):
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
         raise _vvc.InputError(f"{name}: expected an integer >= 1, got {value!r}")
@@ -159,6 +164,7 @@ class VvcEnv(_EnvBase):
 
     def reset(self, *, seed=None, options=None):
         """Starts the next day's episode; ``seed`` restarts the schedule from its beginning with that seed."""
+        _no_options(options)
         seed = _seed(seed)
         super().reset(seed=seed)
         return self._core.reset(seed)
@@ -235,6 +241,7 @@ class VecEnv:
 
     def reset(self, *, seed=None, options=None):
         """Starts every environment's next episode; ``seed`` rebuilds them with seeds seed + i."""
+        _no_options(options)
         return self._core.reset(_seed(seed))
 
     def step(self, actions):

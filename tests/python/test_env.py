@@ -215,6 +215,9 @@ def test_bad_input_is_a_clear_exception(env_args):
         env.reset(seed=-1)
     with pytest.raises(vvc.InputError, match="seed"):
         env.reset(seed=1.5)
+    with pytest.raises(vvc.InputError, match="no options"):
+        env.reset(options={"day": 3})
+    env.reset(seed=0, options={})
     with pytest.raises(vvc.InputError, match="seed"):
         vvc.make_env(days=1, reference=None, seed=None)
     with pytest.raises(vvc.InputError, match="unknown built-in feeder"):

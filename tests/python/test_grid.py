@@ -101,6 +101,7 @@ def test_set_points_are_clipped_and_ib_er_power_is_injected():
     pv = vvc.power_flow(net, pv_mw=1.0)
     assert pv.loss_mw != base.loss_mw
     np.testing.assert_array_equal(vvc.power_flow(net, pv_mw=[1.0, 1.0, 1.0]).vm_pu, pv.vm_pu)
+    np.testing.assert_array_equal(vvc.power_flow(net, pv_mw=np.int64(1)).vm_pu, pv.vm_pu)
     assert vvc.power_flow(net, load_scale=0.0).loss_mw == pytest.approx(0.0, abs=1e-12)
 
 

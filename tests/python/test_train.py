@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import vvc
+from conftest import python_progress_during
 
 TRAIN_DAYS, TEST_DAYS = 2, 1
 
@@ -88,6 +89,17 @@ def test_train_a_learner_and_run_its_policy_on_the_python_environment(tmp_path, 
         # WM-SAC's action stays within lambda of a_m's dynamic residual space.
         assert np.all(np.abs(q - info["reference_mvar"]) <= 0.3 * (high - low) / 2 + 1e-9)
         obs, reward, _, _, info = env.step(q)
+
+
+def test_train_releases_the_gil_and_sets_the_trainers_threads(tmp_path, cache_dir):
+    torch = pytest.importorskip("torch")
+    config = write_config(tmp_path / "mbo.yaml", cache_dir, "mbo")
+    out = tmp_path / "mbo"
+    assert python_progress_during(lambda: vvc.train(config=config, out=out, quiet=True)) > 20
+    vvc.set_compute_threads(2)  # the same LibTorch as the torch module's
+    assert torch.get_num_threads() == 2 and vvc.blas_threads() in (0, 1)
+    vvc.set_compute_threads(1)
+    assert torch.get_num_threads() == 1
 
 
 def test_bad_input_and_failures(tmp_path, cache_dir):
