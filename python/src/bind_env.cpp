@@ -230,7 +230,13 @@ std::shared_ptr<EnvSetup> MakeSetup(const grid::Network& network, int days, cons
                                         ProfileArray(gen_profile, "gen_profile"), "gen_profile", network);
   }
   std::optional<std::pair<int, int>> range;
-  if (!day_range.is_none()) range = py::cast<std::pair<int, int>>(day_range);
+  if (!day_range.is_none()) {
+    try {
+      range = py::cast<std::pair<int, int>>(day_range);
+    } catch (const py::cast_error&) {
+      throw InputError("day_range: expected (first_day, num_days), got " + std::string(py::repr(day_range)));
+    }
+  }
 
   // Progress of a reference build: lines on stderr when asked, and Ctrl-C
   // (a pending KeyboardInterrupt) stops it (the library kills its workers).

@@ -241,6 +241,8 @@ def test_bad_input_is_a_clear_exception(env_args):
         vvc.make_env(days=1, reference=None, day_order="shuffled")
     with pytest.raises(vvc.InputError, match="day_range"):
         vvc.make_env(days=2, reference=None, day_range=(1, 2))
+    with pytest.raises(vvc.InputError, match="day_range"):
+        vvc.make_env(days=2, reference=None, day_range=("a", 2))
     with pytest.raises(vvc.InputError, match="opf_mode"):
         vvc.make_env(days=1, opf_mode="tight", cache_dir="")
     with pytest.raises(vvc.InputError, match="load_profile"):
