@@ -5,6 +5,7 @@
 #
 #   sbatch docs/slurm_sweep.sbatch                                   # the defaults below
 #   SPEC=configs/sweep_lambda_ieee69.yaml OUT=runs/sweep_lambda_ieee69 sbatch docs/slurm_sweep.sbatch
+#   CACHE_CONFIG=configs/wm_sac_ieee118.yaml SPEC=configs/sweep_lambda_ieee118.yaml OUT=runs/sl118 sbatch docs/slurm_sweep.sbatch
 #
 # Requirements: the checkout and <out> on a filesystem every node sees (the
 # trials, the index and the shared reference-action cache live in <out>);
@@ -31,6 +32,15 @@ TRAINER=${TRAINER:-build/bin/trainer}
 cd "${SLURM_SUBMIT_DIR:-.}"
 
 echo "vvc sweep $SPEC -> $OUT on $SLURM_JOB_NUM_NODES node(s) x $SLURM_CPUS_PER_TASK job(s) ($(date))"
+# First the reference-action caches (large feeders: the OPF of every step),
+# built by every core of the allocation, one rank each, into the sweep's own
+# cache directory; a cache already there is left alone. CACHE_CONFIG is the
+# sweep's base config (the caches depend on the feeder and scenario only).
+if [ -n "${CACHE_CONFIG:-}" ]; then
+  srun --mpi=pmix -n "$((SLURM_JOB_NUM_NODES * SLURM_CPUS_PER_TASK))" --cpus-per-task=1 \
+    "$TRAINER" --build-cache --config "$CACHE_CONFIG" --set "algorithm.cache_dir=$OUT/refcache" \
+    --set algorithm.cache_jobs=1
+fi
 # srun gives each task its --cpus-per-task cores; --mpi=pmix makes the tasks one MPI job.
 srun --mpi=pmix --cpus-per-task="$SLURM_CPUS_PER_TASK" \
   "$TRAINER" --sweep "$SPEC" --jobs "$SLURM_CPUS_PER_TASK" --out "$OUT"

@@ -27,7 +27,7 @@ vvc_set_warnings(vvc_trainer_run)
 
 file(GLOB VVC_SWEEP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/sweep*.cpp)
 list(REMOVE_ITEM VVC_SWEEP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/sweep_index.cpp)  # in vvc_trainer_run
-vvc_add_app(trainer SOURCES main.cpp ${VVC_SWEEP_SOURCES}
+vvc_add_app(trainer SOURCES main.cpp build_cache.cpp ${VVC_SWEEP_SOURCES}
   DEPS vvc_trainer_run vvc_trainer_config vvc::agents vvc::opf vvc::grid spdlog::spdlog CLI11::CLI11)
 target_compile_definitions(trainer PRIVATE VVC_TRAINER_HAS_SWEEP=1)
 find_package(MPI REQUIRED COMPONENTS CXX)  # Debian's Open MPI (scripts/setup.sh)

@@ -4,6 +4,7 @@
 //   trainer --resume <run dir>
 //   trainer --sweep <spec.yaml> --jobs N --out <dir>
 //   trainer --evaluate <run dir> --out <dir> [--set key=value ...] [--overwrite]
+//   [mpirun -np N] trainer --build-cache --config <yaml> [--set key=value ...]
 //
 // Exit codes: 0 done, 1 the run failed (NaN in training, rollout error),
 // 2 bad input (configuration, files, command line, a directory in use or
@@ -17,6 +18,7 @@
 #include "stop_signals.h"
 #include "vvc/core/error.h"
 #ifdef VVC_TRAINER_HAS_SWEEP
+#include "build_cache.h"
 #include "sweep.h"
 #endif
 
@@ -33,6 +35,7 @@ int main(int argc, char** argv) {
   bool quiet = false;
   bool dry_run = false;
   bool overwrite = false;
+  bool build_cache = false;
   app.add_option("--config", config_path, "YAML configuration (see configs/README.md)");
   app.add_option("--set", overrides, "override a key, e.g. --set agent.batch_size=64 (repeatable)");
   app.add_option("--out", out_dir, "run directory (default runs/<run.name>)");
@@ -44,6 +47,9 @@ int main(int argc, char** argv) {
   app.add_option("--jobs", jobs, "trials run at once by a sweep")->check(CLI::Range(1, 1024));
   app.add_flag("--overwrite", overwrite, "replace the run already in --out (default: refuse, exit 2)");
   app.add_flag("--quiet,-q", quiet, "no progress output");
+  app.add_flag("--build-cache", build_cache,
+               "with --config: build the run's reference-action caches and exit (under mpirun the ranks "
+               "share the work)");
   app.add_flag("--dry-run", dry_run, "with --sweep: list the trials and what would run, run nothing");
   try {
     app.parse(argc, argv);
@@ -63,6 +69,28 @@ int main(int argc, char** argv) {
       return vvc::apps::RunSweep(args);
 #else
       std::cerr << "error: this build has no sweep support\n";
+      return kExitBadInput;
+#endif
+    }
+    if (build_cache) {
+      if (config_path.empty() || !resume_dir.empty() || !evaluate_dir.empty() || !out_dir.empty()) {
+        std::cerr << "error: --build-cache takes --config <file.yaml> (and --set overrides) only\n";
+        return kExitBadInput;
+      }
+#ifdef VVC_TRAINER_HAS_SWEEP
+      vvc::apps::YamlReader reader = vvc::apps::YamlReader::FromFile(config_path);
+      for (const auto& o : overrides) reader.Override(o);
+      const vvc::apps::TrainerConfig config = vvc::apps::LoadTrainerConfig(reader);
+      vvc::apps::Cluster cluster;
+      try {
+        return vvc::apps::BuildCaches(config, cluster, quiet);
+      } catch (const std::exception& e) {
+        if (!cluster.uses_mpi()) throw;
+        std::cerr << "error (rank " << cluster.rank() << "): " << e.what() << "\n";
+        cluster.Abort(dynamic_cast<const vvc::core::InputError*>(&e) ? kExitBadInput : kExitFailed);
+      }
+#else
+      std::cerr << "error: this build has no cache-build support\n";
       return kExitBadInput;
 #endif
     }

@@ -90,14 +90,6 @@ grid::Scenario BuildScenario(const ScenarioConfig& c, const grid::Network& net) 
   return grid::BuildScenario(net, profiles, o);
 }
 
-std::string DefaultCacheDir() {
-  const char* xdg = std::getenv("XDG_CACHE_HOME");
-  if (xdg != nullptr && *xdg != '\0') return std::string(xdg) + "/vvc/refcache";
-  const char* home = std::getenv("HOME");
-  if (home != nullptr && *home != '\0') return std::string(home) + "/.cache/vvc/refcache";
-  return "/tmp/vvc-refcache";
-}
-
 // The reference model's R/X factor (WMBO's and the wm_* methods'). Throws
 // for a case file without algorithm.rx_scale.
 double ReferenceModelRxScale(const TrainerConfig& c) {
@@ -113,11 +105,9 @@ double ReferenceRxScale(const TrainerConfig& c) {
   return c.training.method == agents::Method::kMbo ? 1.0 : ReferenceModelRxScale(c);
 }
 
-// The reference OPF's actions for every step of the scenario on the model
-// with R and X times rx_scale (1: the accurate model), from the cache.
-opf::ReferenceActions BuildReferenceActions(const TrainerConfig& c, const grid::Network& net,
-                                            const grid::Scenario& scenario, double rx_scale, bool quiet,
-                                            spdlog::logger& log) {
+}  // namespace
+
+opf::ReferenceCacheOptions CacheOptions(const TrainerConfig& c, double rx_scale) {
   opf::ReferenceCacheOptions o;
   o.rx_scale = rx_scale;
   o.opf.mode = opf::ParseVoltageMode(c.algorithm.opf_mode, "algorithm.opf_mode");
@@ -125,10 +115,28 @@ opf::ReferenceActions BuildReferenceActions(const TrainerConfig& c, const grid::
   o.opf.vmin_pu = c.env.v_min_pu;
   o.opf.vmax_pu = c.env.v_max_pu;
   o.jobs = c.algorithm.cache_jobs;
-  o.cache_dir = c.algorithm.cache_dir.empty() ? DefaultCacheDir() : c.algorithm.cache_dir;
+  o.cache_dir = c.algorithm.cache_dir.empty() ? opf::DefaultReferenceCacheDir() : c.algorithm.cache_dir;
+  return o;
+}
+
+std::string CacheLabel(double rx_scale) {
+  if (rx_scale == 1.0) return "OPF, accurate model";
+  char text[64];
+  std::snprintf(text, sizeof text, "OPF, reference model (R, X x %g)", rx_scale);
+  return text;
+}
+
+namespace {
+
+// The reference OPF's actions for every step of the scenario on the model
+// with R and X times rx_scale (1: the accurate model), from the cache.
+opf::ReferenceActions BuildReferenceActions(const TrainerConfig& c, const grid::Network& net,
+                                            const grid::Scenario& scenario, double rx_scale, bool quiet,
+                                            spdlog::logger& log) {
+  opf::ReferenceCacheOptions o = CacheOptions(c, rx_scale);
   std::unique_ptr<Progress> bar;
   if (!quiet) {
-    const std::string label = rx_scale == 1.0 ? "OPF, accurate model" : "OPF, reference model";
+    const std::string label = CacheLabel(rx_scale);
     bar = std::make_unique<Progress>(scenario.num_steps, label, scenario.num_steps / 10 + 1);
     o.progress = [&bar](int done, int /*total*/) { bar->Update(done, ""); };
   }
@@ -872,6 +880,25 @@ void RunEvaluation(const EvaluateRequest& request) {
           " to " + std::to_string(split.test.first_day + split.test.num_days - 1) + ")");
   log->info("{}", results);
   if (!request.quiet) std::printf("%s", results.c_str());
+}
+
+CachePlan PlanCaches(const TrainerConfig& c) {
+  CachePlan plan;
+  plan.network = BuildNetwork(c.network);
+  plan.scenario = BuildScenario(c.scenario, plan.network);
+  grid::ValidateScenario(plan.scenario, plan.network, "scenario");
+  std::vector<double> scales;
+  if (agents::UsesReference(c.training.method)) scales.push_back(ReferenceRxScale(c));
+  if (c.run.baselines) {
+    scales.push_back(1.0);
+    if (c.algorithm.rx_scale > 0.0 || c.network.case_file.empty()) scales.push_back(ReferenceModelRxScale(c));
+  }
+  for (double rx : scales) {
+    bool seen = false;
+    for (const auto& [label, o] : plan.caches) seen = seen || o.rx_scale == rx;
+    if (!seen) plan.caches.emplace_back(CacheLabel(rx), CacheOptions(c, rx));
+  }
+  return plan;
 }
 
 TrainerConfig LoadRunConfig(const std::string& run_dir, const std::vector<std::string>& overrides) {

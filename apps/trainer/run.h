@@ -5,9 +5,13 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "config.h"
+#include "vvc/grid/network.h"
+#include "vvc/grid/scenario.h"
+#include "vvc/opf/reference_cache.h"
 
 namespace vvc::apps {
 
@@ -52,6 +56,22 @@ struct EvaluateRequest {
 // before anything is written: no policy in the run, a method without one,
 // no test days, a feeder whose state or device count does not fit the policy.
 void RunEvaluation(const EvaluateRequest& request);
+
+// The reference-action caches a run of `config` reads (`trainer
+// --build-cache`): its network and scenario, and per cache a label and the
+// cache options (the run's own reference actions, and with run.baselines the
+// accurate and reference models'; each model once). Throws core::InputError
+// for a bad configuration.
+struct CachePlan {
+  grid::Network network;
+  grid::Scenario scenario;
+  std::vector<std::pair<std::string, opf::ReferenceCacheOptions>> caches;
+};
+CachePlan PlanCaches(const TrainerConfig& config);
+// The options of the cache of the model with R and X times rx_scale (1: the
+// accurate model), and its label in progress lines.
+opf::ReferenceCacheOptions CacheOptions(const TrainerConfig& config, double rx_scale);
+std::string CacheLabel(double rx_scale);
 
 // Reads the configuration a run directory was started with, with optional
 // "key=value" overrides.

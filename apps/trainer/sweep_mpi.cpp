@@ -19,6 +19,7 @@ namespace {
 
 constexpr int kTagUpdate = 1;
 constexpr int kTagFinished = 2;
+constexpr int kTagBytes = 3;
 constexpr char kSep = '\x1f';
 
 std::string Encode(int trial, const TrialState& s) {
@@ -121,6 +122,39 @@ void Cluster::Barrier() {
   MPI_Request request;
   PMPI_Ibarrier(MPI_COMM_WORLD, &request);
   Wait(&request);
+}
+
+bool Cluster::Broadcast(bool value) {
+  if (!mpi_) return value;
+  char byte = value ? 1 : 0;
+  MPI_Request request;
+  PMPI_Ibcast(&byte, 1, MPI_CHAR, 0, MPI_COMM_WORLD, &request);
+  Wait(&request);
+  return byte != 0;
+}
+
+void Cluster::SendBytes(int to, const std::string& bytes) {
+  if (!mpi_) return;
+  MPI_Request request;
+  PMPI_Issend(bytes.data(), static_cast<int>(bytes.size()), MPI_CHAR, to, kTagBytes, MPI_COMM_WORLD,
+              &request);
+  Wait(&request);
+}
+
+std::string Cluster::ReceiveBytes(int from) {
+  if (!mpi_) return {};
+  int flag = 0;
+  MPI_Status status;
+  for (;;) {
+    PMPI_Iprobe(from, kTagBytes, MPI_COMM_WORLD, &flag, &status);
+    if (flag) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  int count = 0;
+  PMPI_Get_count(&status, MPI_CHAR, &count);
+  std::string buf(static_cast<size_t>(count), '\0');
+  PMPI_Recv(buf.data(), count, MPI_CHAR, from, kTagBytes, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+  return buf;
 }
 
 void Cluster::Abort(int exit_code) {

@@ -1,5 +1,6 @@
-// The sweep's view of an Open MPI job: which rank this process is, and the
-// messages by which the other ranks tell rank 0 about their trials.
+// The trainer's view of an Open MPI job: which rank this process is, the
+// messages by which the other ranks tell rank 0 about their sweep trials, and
+// the byte transfers of a distributed cache build (build_cache.h).
 //
 // Every wait is a non-blocking request polled with 100 ms sleeps, never MPI's
 // busy wait, so a rank that has finished its share does not steal a core from
@@ -39,6 +40,12 @@ class Cluster {
   bool PollMessage(int* trial, TrialState* state);
   // Waits until every rank has called it.
   void Barrier();
+  // Rank 0's `value` on every rank (every rank calls it).
+  bool Broadcast(bool value);
+  // Bytes from this rank to rank `to`, and their receipt there from `from`
+  // (the cache build's parts; matched in order per pair of ranks).
+  void SendBytes(int to, const std::string& bytes);
+  std::string ReceiveBytes(int from);
   // Ends every rank of the job (after an error on one rank).
   [[noreturn]] void Abort(int exit_code);
 

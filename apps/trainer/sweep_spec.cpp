@@ -105,7 +105,10 @@ std::string JoinList(const std::vector<std::string>& items) {
 }
 
 // Methods that read reference actions, by the model they come from.
-std::string CacheClass(const std::string& algorithm) {
+// Which reference-action caches a trial reads: its own reference actions,
+// and with run.baselines both models' (the MBO and WMBO baselines).
+std::string CacheClass(const std::string& algorithm, bool baselines) {
+  if (baselines) return "baselines";
   if (algorithm == "sac" || algorithm == "td3") return "";
   if (algorithm == "mbo") return "accurate";
   return "reference";
@@ -319,18 +322,21 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& source, con
 
   // The base config's algorithm (for cache groups), unless `set` overrides it.
   spec.base_algorithm = "wm_sac";
+  YAML::Node base_root;
+  try {
+    base_root = YAML::LoadFile(spec.base_config);
+  } catch (const YAML::Exception& e) {
+    throw InputError(spec.base_config + ": malformed YAML (the base config of " + source + "): " + e.what());
+  }
   if (const std::string* v = FindOverride(spec.set, "algorithm.name")) {
     spec.base_algorithm = *v;
-  } else {
-    try {
-      const YAML::Node base_root = YAML::LoadFile(spec.base_config);
-      if (base_root["algorithm"] && base_root["algorithm"]["name"]) {
-        spec.base_algorithm = NodeText(base_root["algorithm"]["name"]);
-      }
-    } catch (const YAML::Exception& e) {
-      throw InputError(spec.base_config + ": malformed YAML (the base config of " + source +
-                       "): " + e.what());
-    }
+  } else if (base_root["algorithm"] && base_root["algorithm"]["name"]) {
+    spec.base_algorithm = NodeText(base_root["algorithm"]["name"]);
+  }
+  if (const std::string* v = FindOverride(spec.set, "run.baselines")) {
+    spec.base_baselines = *v != "false";
+  } else if (base_root["run"] && base_root["run"]["baselines"]) {
+    spec.base_baselines = NodeText(base_root["run"]["baselines"]) != "false";
   }
   return spec;
 }
@@ -347,7 +353,9 @@ std::vector<Trial> ExpandTrials(const SweepSpec& spec) {
                        "' (the same values twice, or values that differ only in punctuation)");
     }
     const std::string* algorithm = FindOverride(t.overrides, "algorithm.name");
-    const std::string cache_class = CacheClass(algorithm ? *algorithm : spec.base_algorithm);
+    const std::string* baselines = FindOverride(t.overrides, "run.baselines");
+    const std::string cache_class = CacheClass(algorithm ? *algorithm : spec.base_algorithm,
+                                               baselines ? *baselines != "false" : spec.base_baselines);
     if (!cache_class.empty()) {
       std::vector<std::string> relevant;
       for (const auto& [k, v] : t.overrides) {

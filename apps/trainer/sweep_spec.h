@@ -48,6 +48,7 @@ struct SweepSpec {
   std::vector<std::string> columns;
   std::vector<std::string> column_keys;  // their config keys
   std::string base_algorithm;            // algorithm.name of the base config after `set` ("wm_sac" if absent)
+  bool base_baselines = true;            // run.baselines of the base config after `set` (true if absent)
 };
 
 struct Trial {

@@ -213,11 +213,20 @@ TEST_F(SweepRunTest, FailuresAreReportedAndOthersStillRun) {
   EXPECT_EQ(index.at("seed1-fail1").at("message"), "failed: asked to (exit code 1)");
 }
 
+// SAC and TD3 read reference actions only for the baselines: without them
+// no warm-up runs; with them (the default) one warm-up for both.
 TEST_F(SweepRunTest, MethodsWithoutReferenceActionsNeedNoWarmUp) {
-  ASSERT_EQ(Sweep("base: base.yaml\nalgorithm: [sac, td3]\n", 2), 0);
+  ASSERT_EQ(Sweep("base: base.yaml\nalgorithm: [sac, td3]\nset: {run.baselines: false}\n", 2), 0);
   const auto all = ReadInvocations(log_);
   EXPECT_TRUE(Starts(all, true).empty());
   EXPECT_EQ(Starts(all, false).size(), 2u);
+}
+
+TEST_F(SweepRunTest, TheBaselinesCachesAreWarmedUpOnceForEveryMethod) {
+  ASSERT_EQ(Sweep("base: base.yaml\nalgorithm: [sac, td3, wm_sac]\n", 2), 0);
+  const auto all = ReadInvocations(log_);
+  EXPECT_EQ(Starts(all, true).size(), 1u);
+  EXPECT_EQ(Starts(all, false).size(), 3u);
 }
 
 TEST_F(SweepRunTest, DryRunLaunchesAndWritesNothing) {

@@ -91,7 +91,7 @@ TEST_F(SweepSpecTest, ListValuedAxisAndNoAxes) {
 
 TEST_F(SweepSpecTest, ExtraEntriesAreProductsOfTheirOwn) {
   const SweepSpec spec = Parse(
-      "base: base.yaml\nlambda: [0.2, 0.4]\nseed: [0]\n"
+      "base: base.yaml\nlambda: [0.2, 0.4]\nseed: [0]\nset: {run.baselines: false}\n"
       "extra:\n  - {seed: [0, 1], algorithm: [mbo, sac]}\n  - {algorithm: wm_sac_w, agent.batch_size: 64}\n");
   EXPECT_EQ(spec.columns, (std::vector<std::string>{"lambda", "seed", "algorithm", "agent.batch_size"}));
   const auto trials = ExpandTrials(spec);
@@ -102,7 +102,7 @@ TEST_F(SweepSpecTest, ExtraEntriesAreProductsOfTheirOwn) {
   EXPECT_EQ(trials[3].column_values, (std::vector<std::string>{"", "1", "mbo", ""}));
   EXPECT_EQ(trials[6].column_values, (std::vector<std::string>{"", "", "wm_sac_w", "64"}));
   EXPECT_EQ(trials[6].index, 6);
-  EXPECT_EQ(trials[4].cache_group, "");                     // sac
+  EXPECT_EQ(trials[4].cache_group, "");                     // sac (without baselines)
   EXPECT_NE(trials[2].cache_group, trials[0].cache_group);  // mbo: the accurate model
   EXPECT_EQ(trials[6].cache_group, trials[0].cache_group);  // wm_sac_w: the reference model, like wm_sac
   EXPECT_EQ(trials[3].overrides.back(), Override("run.seed", "1"));
@@ -118,7 +118,8 @@ TEST_F(SweepSpecTest, NamesDoNotDependOnOtherAxisValues) {
 TEST_F(SweepSpecTest, CacheGroupsFollowTheReferenceModelInputs) {
   const auto trials = ExpandTrials(
       Parse("base: base.yaml\nalgorithm: [wm_sac, wm_sac_w, wmbo, mbo, sac, td3]\nfeeder: [ieee33, ieee69]\n"
-            "lambda: [0.2, 0.4]\nseed: [0, 1]\nset: {agent.batch_size: 32, scenario.train_days: 4}\n"));
+            "lambda: [0.2, 0.4]\nseed: [0, 1]\nset: {agent.batch_size: 32, scenario.train_days: 4, "
+            "run.baselines: false}\n"));
   ASSERT_EQ(trials.size(), 48u);
   auto group = [&](const std::string& name) {
     for (const auto& t : trials) {
@@ -140,9 +141,35 @@ TEST_F(SweepSpecTest, CacheGroupsFollowTheReferenceModelInputs) {
 }
 
 TEST_F(SweepSpecTest, BaseAlgorithmDecidesTheCacheGroup) {
-  EXPECT_EQ(ExpandTrials(Parse("base: sac_base.yaml\nseed: [0]\n"))[0].cache_group, "");
+  EXPECT_EQ(
+      ExpandTrials(Parse("base: sac_base.yaml\nseed: [0]\nset: {run.baselines: false}\n"))[0].cache_group,
+      "");
   EXPECT_NE(ExpandTrials(Parse("base: base.yaml\nseed: [0]\n"))[0].cache_group, "");
   EXPECT_NE(ExpandTrials(Parse("base: sac_base.yaml\nset: {algorithm.name: wmbo}\n"))[0].cache_group, "");
+}
+
+// With run.baselines (the default) every trial reads both models' caches,
+// so every method of a scenario shares one warm-up, SAC and TD3 included;
+// run.baselines: false in the base config or in an override brings back the
+// per-model groups.
+TEST_F(SweepSpecTest, BaselinesPutEveryMethodOfAScenarioInOneCacheGroup) {
+  const auto trials =
+      ExpandTrials(Parse("base: base.yaml\nalgorithm: [wm_sac, mbo, sac]\nfeeder: [ieee33, ieee69]\n"));
+  ASSERT_EQ(trials.size(), 6u);
+  auto group = [&](const std::string& algorithm, const std::string& feeder) {
+    for (const auto& t : trials) {
+      if (t.name.find(algorithm + "-") == 0 && t.name.find(feeder) != std::string::npos) return t.cache_group;
+    }
+    ADD_FAILURE() << "no trial " << algorithm << " " << feeder;
+    return std::string();
+  };
+  EXPECT_EQ(group("wm_sac", "ieee33"), group("mbo", "ieee33"));
+  EXPECT_EQ(group("wm_sac", "ieee33"), group("sac", "ieee33"));
+  EXPECT_NE(group("wm_sac", "ieee33"), group("wm_sac", "ieee69"));
+  EXPECT_NE(group("sac", "ieee69"), "");
+  WriteText(dir_ / "configs/plain.yaml", "algorithm:\n  name: sac\nrun:\n  baselines: false\n");
+  EXPECT_EQ(ExpandTrials(Parse("base: plain.yaml\nseed: [0]\n"))[0].cache_group, "");
+  EXPECT_NE(ExpandTrials(Parse("base: plain.yaml\nset: {run.baselines: true}\n"))[0].cache_group, "");
 }
 
 TEST_F(SweepSpecTest, RelativeCacheDirResolvesAgainstTheSpec) {

@@ -127,5 +127,64 @@ TEST(TrainerSweep, TwoMpiRanksRunTheirShares) {
   EXPECT_NE(log.find("[sweep rank 0] start sac "), std::string::npos) << log;
 }
 
+// trainer --build-cache: the caches a run reads, built by 2 MPI ranks, are
+// the files a single process builds, byte for byte; a second build finds
+// them and solves nothing; a run then loads them.
+TEST(TrainerBuildCache, TwoRanksWriteTheFilesOneProcessWrites) {
+  if (!fs::exists(kTrainer)) GTEST_SKIP() << kTrainer << " is not built yet";
+  TempDir dir;
+  WriteText(dir / "base.yaml",
+            "run: {name: cache, export_policy: false}\nnetwork: {feeder: ieee33}\n"
+            "scenario: {train_days: 3, test_days: 0}\nalgorithm: {name: wm_sac, cache_jobs: 1}\n"
+            "agent: {hidden: [8, 8], batch_size: 16, buffer_size: 200, initial_random_steps: 32}\n");
+  const std::string local = dir / "local", ranks = dir / "ranks";
+  const pid_t one = Spawn({kTrainer, "--build-cache", "-q", "--config", dir / "base.yaml", "--set",
+                           "algorithm.cache_dir=" + local, "--set", "algorithm.cache_jobs=2"},
+                          dir / "local.log");
+  ASSERT_EQ(WaitExit(one), 0) << ReadText(dir / "local.log");
+  const std::vector<std::string> mpi = {VVC_MPIEXEC,
+                                        "--allow-run-as-root",
+                                        "--oversubscribe",
+                                        "--bind-to",
+                                        "none",
+                                        "-np",
+                                        "2",
+                                        kTrainer,
+                                        "--build-cache",
+                                        "-q",
+                                        "--config",
+                                        dir / "base.yaml",
+                                        "--set",
+                                        "algorithm.cache_dir=" + ranks};
+  ASSERT_EQ(WaitExit(Spawn(mpi, dir / "mpirun.log")), 0) << ReadText(dir / "mpirun.log");
+  const std::string log = ReadText(dir / "mpirun.log");
+  EXPECT_NE(log.find("(2 ranks,"), std::string::npos) << log;
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(local)) {
+    if (e.path().extension() != ".refcache") continue;
+    ++files;
+    const std::string twin = ranks + "/" + e.path().filename().string();
+    ASSERT_TRUE(fs::exists(twin)) << twin;
+    EXPECT_EQ(ReadText(e.path().string()), ReadText(twin)) << twin;  // byte for byte
+  }
+  EXPECT_EQ(files, 2) << "the reference model's (wm_sac) and the accurate model's (the MBO baseline)";
+  ASSERT_EQ(WaitExit(Spawn(mpi, dir / "again.log")), 0) << ReadText(dir / "again.log");
+  const std::string again = ReadText(dir / "again.log");
+  EXPECT_NE(again.find("OPF, accurate model: already built"), std::string::npos) << again;
+  EXPECT_EQ(again.find("wrote"), std::string::npos) << again;
+  // A run reads them as they are.
+  const pid_t run = Spawn({kTrainer, "-q", "--config", dir / "base.yaml", "--set",
+                           "algorithm.cache_dir=" + ranks, "--set", "run.max_steps=96", "--out", dir / "run"},
+                          dir / "run.log");
+  ASSERT_EQ(WaitExit(run), 0) << ReadText(dir / "run.log");
+  EXPECT_NE(ReadText(dir / "run/log.txt").find("loaded " + ranks), std::string::npos);
+  // Bad input is exit 2.
+  EXPECT_EQ(
+      WaitExit(Spawn({kTrainer, "--build-cache", "--config", dir / "base.yaml", "--set", "agent.nope=1"},
+                     dir / "bad.log")),
+      2);
+  EXPECT_EQ(WaitExit(Spawn({kTrainer, "--build-cache"}, dir / "bad2.log")), 2);
+}
+
 }  // namespace
 }  // namespace vvc::apps
