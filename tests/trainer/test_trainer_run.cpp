@@ -135,6 +135,23 @@ TEST(Trainer, ResumeGivesIdenticalMetrics) {
   fs::remove_all(split);
 }
 
+// A committed record is reproducible from its own config.yaml: rerunning it
+// with run.max_steps = N gives the first N / 96 rows of its days.csv, byte
+// for byte (docs/REPRODUCTION.md relies on this).
+TEST(Trainer, AShortRerunOfARunsConfigIsAPrefixOfItsDays) {
+  const std::string whole = TempDir("prefix_whole"), prefix = TempDir("prefix_short");
+  ASSERT_EQ(RunCommand(kTrainer + SmallArgs(3, "wm_sac") + " --out " + whole).exit_code, 0);
+  const CommandRun rerun =
+      RunCommand(kTrainer + " -q --config " + whole + "/config.yaml --set run.max_steps=192 --out " + prefix);
+  ASSERT_EQ(rerun.exit_code, 0) << rerun.output;
+  const std::string a = ReadAll(whole + "/days.csv"), b = ReadAll(prefix + "/days.csv");
+  ASSERT_EQ(std::count(a.begin(), a.end(), '\n'), 4);  // header + 3 days
+  ASSERT_EQ(std::count(b.begin(), b.end(), '\n'), 3);  // header + 2 days
+  EXPECT_EQ(a.substr(0, b.size()), b);
+  fs::remove_all(whole);
+  fs::remove_all(prefix);
+}
+
 TEST(Trainer, KillNineThenResumeLosesNothing) {
   const std::string reference = TempDir("ref"), killed = TempDir("killed");
   const std::string args = SmallArgs(6, "sac") + " --set run.checkpoint_every_days=1";
