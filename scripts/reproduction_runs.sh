@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# The long runs of docs/REPRODUCTION.md, one sweep after the other on this
+# machine's 2 cores (about 12 hours in all), each resumable: run the script
+# again after a stop and finished trials are skipped, interrupted ones resume
+# from their last checkpoint. After each sweep its records are copied into
+# docs/reproduction/runs/<sweep>/ (scripts/collect_records.sh) for a commit.
+#
+#   nohup scripts/reproduction_runs.sh > runs/reproduction.log 2>&1 &
+#   kill -TERM <pid of the script>     # stops the running sweep cleanly (it checkpoints)
+#
+# Options: --build DIR (default build), --runs DIR (default runs), --only
+# LIST (comma-separated sweep names, default all, in the order below).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD=build
+RUNS=runs
+ONLY=""
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --build) BUILD=$2; shift 2 ;;
+    --runs) RUNS=$2; shift 2 ;;
+    --only) ONLY=$2; shift 2 ;;
+    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    *) echo "reproduction_runs.sh: unknown option $1" >&2; exit 2 ;;
+  esac
+done
+SWEEPS=(sweep_lambda_ieee33 sweep_compare_ieee33 sweep_compare_ieee69 sweep_compare_ieee118
+        sweep_lambda_ieee69 sweep_lambda_ieee118)
+child=0
+trap 'if [[ $child -ne 0 ]]; then kill -TERM "$child" 2>/dev/null; wait "$child"; fi; exit 143' TERM INT
+for sweep in "${SWEEPS[@]}"; do
+  if [[ -n "$ONLY" && ",$ONLY," != *",$sweep,"* ]]; then continue; fi
+  echo "reproduction_runs: $sweep ($(date -u +%FT%TZ))"
+  "$BUILD/bin/trainer" --sweep "configs/$sweep.yaml" --jobs 2 --out "$RUNS/$sweep" &
+  child=$!
+  status=0
+  wait "$child" || status=$?
+  child=0
+  if [[ $status -ne 0 ]]; then
+    echo "reproduction_runs: $sweep ended with exit $status; stopping (run the script again to resume)" >&2
+    exit "$status"
+  fi
+  scripts/collect_records.sh "$RUNS/$sweep" "docs/reproduction/runs/$sweep"
+done
+echo "reproduction_runs: all sweeps done ($(date -u +%FT%TZ))"
