@@ -7,6 +7,7 @@
 #include "vvc/core/binary_record.h"
 #include "vvc/core/error.h"
 #include "vvc/grid/profiles.h"
+#include "vvc/grid/sparse_lu.h"
 
 namespace vvc::grid {
 namespace {
@@ -46,15 +47,22 @@ std::shared_ptr<const QSensitivity> BuildQSensitivity(const Network& net, const 
     if (net.buses[i].type == BusType::kPQ) out->mag_pos[i] = k++;
   }
   if (k != pf.UnknownCount()) return nullptr;
-  const Eigen::MatrixXd jac = pf.DenseJacobian(r.vm_pu, r.va_rad);
-  Eigen::MatrixXd unit = Eigen::MatrixXd::Zero(k, net.DeviceCount());
+  // One sparse LU of the Jacobian (KLU, as Newton's), one solve per device:
+  // O(nonzeros) per solve, where a dense LU was O(n^3) (minutes at 3,300
+  // buses).
+  const PowerFlow::SparseMatrix jac = pf.SparseJacobian(r.vm_pu, r.va_rad);
+  SparseLu lu;
+  if (lu.Analyze(jac.n, jac.col_ptr, jac.row_idx) != LuStatus::kOk ||
+      lu.Factor(jac.values.data()) != LuStatus::kOk)
+    return nullptr;
+  out->dx_dq = Eigen::MatrixXd::Zero(k, net.DeviceCount());
   for (int d = 0; d < net.DeviceCount(); ++d) {
     const int row = out->mag_pos[net.devices[d].bus];
-    if (row >= 0) unit(row, d) = 1.0;
+    if (row < 0) continue;
+    double* column = out->dx_dq.col(d).data();
+    column[row] = 1.0;
+    if (lu.Solve(column) != LuStatus::kOk) return nullptr;
   }
-  Eigen::FullPivLU<Eigen::MatrixXd> lu(jac);
-  if (!lu.isInvertible()) return nullptr;
-  out->dx_dq = lu.solve(unit);
   if (!out->dx_dq.allFinite()) return nullptr;
   return out;
 }

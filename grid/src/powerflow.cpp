@@ -407,6 +407,17 @@ Eigen::MatrixXd PowerFlow::DenseJacobian(const Eigen::VectorXd& vm_pu, const Eig
   return dense;
 }
 
+PowerFlow::SparseMatrix PowerFlow::SparseJacobian(const Eigen::VectorXd& vm_pu,
+                                                  const Eigen::VectorXd& va_rad) {
+  Impl& m = *impl_;
+  m.vm = vm_pu;
+  m.va = va_rad;
+  m.ComputeInjections();
+  m.FillJacobian();
+  m.have_start = false;
+  return SparseMatrix{m.n_unknown, m.j_col, m.j_row, m.j_val};
+}
+
 int PowerFlow::UnknownCount() const { return impl_->n_unknown; }
 const Network& PowerFlow::network() const { return impl_->net; }
 const Admittance& PowerFlow::admittance() const { return impl_->adm; }

@@ -108,6 +108,13 @@ class PowerFlow {
   Eigen::VectorXd Mismatch(const Eigen::VectorXd& vm_pu, const Eigen::VectorXd& va_rad,
                            const Eigen::VectorXd& p_spec_pu, const Eigen::VectorXd& q_spec_pu);
   Eigen::MatrixXd DenseJacobian(const Eigen::VectorXd& vm_pu, const Eigen::VectorXd& va_rad);
+  // The same Jacobian in compressed sparse columns (the pattern Newton uses).
+  struct SparseMatrix {
+    int n = 0;                          // UnknownCount() rows and columns
+    std::vector<int> col_ptr, row_idx;  // CSC: n + 1 column starts, a row per entry
+    std::vector<double> values;
+  };
+  SparseMatrix SparseJacobian(const Eigen::VectorXd& vm_pu, const Eigen::VectorXd& va_rad);
   int UnknownCount() const;
 
   const Network& network() const;
