@@ -42,24 +42,28 @@ def main():
 
     policy = torch.jit.load(os.path.join(args.run_dir, "policy.pt"))
     c = run_settings(args.run_dir)
+
+    def opt(key, convert=float):  # a key of the run's config.yaml, None (the default) when absent
+        return convert(c[key]) if c.get(key, "") != "" else None
+
     residual = policy.action_map != "linear"
     train_days, test_days = int(c["scenario.train_days"]), int(c["scenario.test_days"])
     days = min(args.days or test_days, test_days)
-    if c["scenario.source"] != "builtin" or c["network.case_file"]:
+    if c.get("scenario.source", "builtin") != "builtin" or c.get("network.case_file"):
         raise SystemExit("this example rebuilds built-in feeders and scenarios only")
-    rx_scale = float(c["algorithm.rx_scale"]) if float(c["algorithm.rx_scale"]) > 0 else None
+    rx_scale = opt("algorithm.rx_scale")
     network = vvc.Network.builtin(
-        c["network.feeder"], iber_p_max_mw=float(c["network.iber_p_max_mw"]),
-        iber_q_max_mvar=float(c["network.iber_q_max_mvar"]), svc_q_min_mvar=float(c["network.svc_q_min_mvar"]),
-        svc_q_max_mvar=float(c["network.svc_q_max_mvar"]),
+        c["network.feeder"], iber_p_max_mw=opt("network.iber_p_max_mw"),
+        iber_q_max_mvar=opt("network.iber_q_max_mvar"), svc_q_min_mvar=opt("network.svc_q_min_mvar"),
+        svc_q_max_mvar=opt("network.svc_q_max_mvar"),
     )
     env = vvc.make_env(
-        network=network, seed=int(c["scenario.seed"]), days=train_days + test_days, reference="reference",
-        rx_scale=rx_scale, opf_mode=c["algorithm.opf_mode"], cache_dir=c["algorithm.cache_dir"] or None,
-        day_range=(train_days, days), normalize_state=False, noise=float(c["scenario.noise"]),
-        seasonal_load_amplitude=float(c["scenario.seasonal_amplitude"]), cloudiness=float(c["scenario.cloudiness"]),
-        cv=float(c["env.cv"]), v_min_pu=float(c["env.v_min_pu"]), v_max_pu=float(c["env.v_max_pu"]),
-        state_power_scale_mva=float(c["env.state_power_scale_mva"]),
+        network=network, seed=int(c.get("scenario.seed", 0)), days=train_days + test_days, reference="reference",
+        rx_scale=rx_scale if rx_scale else None, opf_mode=opt("algorithm.opf_mode", str),
+        cache_dir=opt("algorithm.cache_dir", str), day_range=(train_days, days), normalize_state=False,
+        noise=opt("scenario.noise"), seasonal_load_amplitude=opt("scenario.seasonal_amplitude"),
+        cloudiness=opt("scenario.cloudiness"), cv=opt("env.cv"), v_min_pu=opt("env.v_min_pu"),
+        v_max_pu=opt("env.v_max_pu"), state_power_scale_mva=opt("env.state_power_scale_mva"),
     )
     print(f"{policy.learner} policy ({policy.action_map}, lambda {policy.lambda_:.2f}) on {env}")
     obs, info = env.reset(seed=0)

@@ -127,7 +127,11 @@ def test_bad_input_is_a_clear_exception(tmp_path, shared_data):
     with pytest.raises(vvc.IoError):
         vvc.Network.from_matpower(tmp_path / "missing.m")
     bad = tmp_path / "bad.m"
-    bad.write_text("function mpc = bad\nmpc.version = '2';\nmpc.baseMVA = 10;\nmpc.bus = [\n 1 3 0 0 0 0 1 1 0 12.66 1 1.1 0.9;\n 2 1 x 0 0 0 1 1 0 12.66 1 1.1 0.9;\n];\n")
+    bad.write_text(
+        "function mpc = bad\nmpc.version = '2';\nmpc.baseMVA = 10;\nmpc.bus = [\n"
+        " 1 3 0 0 0 0 1 1 0 12.66 1 1.1 0.9;\n"
+        " 2 1 x 0 0 0 1 1 0 12.66 1 1.1 0.9;\n];\n"  # line 6: a non-numeric entry
+    )
     with pytest.raises(vvc.InputError, match="bad.m:6"):
         vvc.Network.from_matpower(bad)
     case = shared_data / "cases" / "case33bw.m"
