@@ -10,7 +10,8 @@
 #   --build DIR    build directory with bin/bench and bin/trainer (default: build)
 #   --out FILE     report (default: runs/bench/<date>.md)
 #   --repeat N     repetitions of each micro benchmark (default: 5)
-#   --only LIST    comma-separated sections: pf,opf,env,sac,py,full (default: all but full)
+#   --only LIST    comma-separated sections: pf,opf,env,sac,py,scale,full (default: all but
+#                  scale and full; scale: the feeder-size table, 33 to 3,300 buses, ~15 min)
 #
 # Figures depend on load: run it on an otherwise idle machine. The report
 # records the load average before each command so that a busy run shows.
@@ -143,6 +144,31 @@ if has_section py; then
   for key in single_env_steps_per_s vec_env_steps_per_s cpp_pool_steps_per_s vec_to_cpp_ratio; do
     printf '| python: %s | `scripts/bench_python.py --repeat %s` | %s | %s | | %s |\n' "$key" "$REPEAT" "$key" \
       "$(echo "$out" | sed -n "s/^$key=//p" | tail -1)" "$load_before" >> "$REPORT"
+  done
+fi
+
+# Scaling with the feeder (docs/BENCHMARKS.md "Large feeders"): copies of the
+# 33-bus feeder made by `powerflow --copies` (grid/replicate.h), the paper's
+# devices in each copy; every benchmark on the same case files.
+if has_section scale; then
+  POWERFLOW="$BUILD/bin/powerflow"
+  for copies in 1 10 30 100; do
+    case_file="$WORK/ieee33x$copies.m"
+    made=$("$POWERFLOW" --builtin ieee33 --copies "$copies" --write-case "$case_file")
+    ibers=$(echo "$made" | sed -n 's/^  iber_buses: \[\(.*\)\]$/\1/p' | tr -d ' ')
+    svcs=$(echo "$made" | sed -n 's/^  svc_buses: \[\(.*\)\]$/\1/p' | tr -d ' ')
+    feeder=(--case "$case_file" --ibers "$ibers" --svcs "$svcs")
+    buses=$((33 * copies))
+    micro "scale $buses buses: power flow" pf_us mean_iterations -- pf "${feeder[@]}" --repetitions $((20000 / copies))
+    micro "scale $buses buses: environment step, 1 thread" env_steps_per_s cpu_us_per_step -- \
+      env "${feeder[@]}" --threads 1 --steps $((100000 / copies)) --days 3
+    REPEAT_SAVED=$REPEAT; REPEAT=1
+    micro "scale $buses buses: OPF (warm)" opf_ms "mean_iterations cold_ms opf_cpu_ms" -- opf "${feeder[@]}" --days 1
+    micro "scale $buses buses: reference cache, 1 day, 2 jobs" cache_s ms_per_step -- \
+      opf-cache "${feeder[@]}" --days 1 --jobs 2
+    micro "scale $buses buses: SAC update" sac_update_ms "state_dim flop_floor_ms" -- \
+      sac "${feeder[@]}" --threads 1 --updates 40 --warmup 8
+    REPEAT=$REPEAT_SAVED
   done
 fi
 

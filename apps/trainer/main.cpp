@@ -10,6 +10,8 @@
 // 2 bad input (configuration, files, command line, a directory in use or
 // already holding a run), 128 + signal after a graceful stop on SIGINT (130)
 // or SIGTERM (143): checkpoint written, status.txt "interrupted".
+#include <dlfcn.h>
+
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
@@ -28,6 +30,11 @@ constexpr int kExitBadInput = 2;
 }  // namespace
 
 int main(int argc, char** argv) {
+  // One OpenBLAS thread in the whole process: the learner's GEMMs pin it too
+  // (agents::SetComputeThreads), and the reference OPF (MUMPS's BLAS, when
+  // solved in this process) is faster without threads fighting the others.
+  using SetThreads = void (*)(int);
+  if (auto set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) set(1);
   CLI::App app{"Train Volt-Var control policies (SAC, WM-SAC, ...) on distribution feeders"};
   std::string config_path, out_dir, resume_dir, sweep_path, evaluate_dir;
   std::vector<std::string> overrides;

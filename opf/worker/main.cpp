@@ -3,6 +3,8 @@
 //   vvc-opf-worker --job <job file> --progress-fd <fd>
 // The protocol (job file, part file, progress lines, exit status) is in
 // vvc/opf/reference_worker.h.
+#include <dlfcn.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -29,5 +31,11 @@ int main(int argc, char** argv) {
                  argc > 0 ? argv[0] : "vvc-opf-worker");
     return 2;
   }
+  // One OpenBLAS thread (MUMPS's BLAS): the workers are one process per core
+  // already, and OpenBLAS's own threads only fight them (measured: a 990-bus
+  // cache day 5.7 s with one thread, 8-13 s with two). A lookup, not a link:
+  // with another BLAS there is nothing to set.
+  using SetThreads = void (*)(int);
+  if (auto set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) set(1);
   return vvc::opf::RunReferenceWorker(job, fd);
 }
