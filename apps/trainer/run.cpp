@@ -100,6 +100,12 @@ double ReferenceModelRxScale(const TrainerConfig& c) {
   return opf::DefaultRxScale(c.network.feeder);
 }
 
+// A built-in feeder, or a case file with algorithm.rx_scale: there is a
+// reference model (for WMBO and the wm_* methods).
+bool HasReferenceModel(const TrainerConfig& c) {
+  return c.algorithm.rx_scale > 0.0 || c.network.case_file.empty();
+}
+
 // The R/X factor of the run's own reference actions: 1 for MBO (the accurate model).
 double ReferenceRxScale(const TrainerConfig& c) {
   return c.training.method == agents::Method::kMbo ? 1.0 : ReferenceModelRxScale(c);
@@ -163,7 +169,7 @@ BaselineTables BuildBaselines(const TrainerConfig& c, const grid::Network& net,
                               double own_rx_scale, bool quiet, spdlog::logger& log) {
   BaselineTables b;
   if (!c.run.baselines) return b;
-  const bool has_reference_model = c.algorithm.rx_scale > 0.0 || c.network.case_file.empty();
+  const bool has_reference_model = HasReferenceModel(c);
   if (!has_reference_model) {
     log.warn("baselines: no algorithm.rx_scale for this case file, so no WMBO baseline");
     if (!quiet) std::fprintf(stderr, "note: no algorithm.rx_scale for this case file: no WMBO baseline\n");
@@ -201,12 +207,15 @@ double GapClosedPercent(double reward, double wmbo, double mbo) {
   return 100.0 * (reward - wmbo) / (mbo - wmbo);
 }
 
-std::string YamlNumber(double v) {
-  if (!std::isfinite(v)) return ".nan";
+// A CSV cell: 9 significant digits, empty when not finite.
+std::string Num(double v) {
+  if (!std::isfinite(v)) return "";
   char buffer[32];
   std::snprintf(buffer, sizeof(buffer), "%.9g", v);
   return buffer;
 }
+
+std::string YamlNumber(double v) { return std::isfinite(v) ? Num(v) : ".nan"; }
 
 // summary.yaml's result keys over days [first, end) (docs/RUN_DIRECTORY.md).
 std::string ResultKeys(const std::vector<Day>& days, size_t first) {
@@ -296,13 +305,6 @@ agents::TrainingOptions TrainingOptionsOf(const TrainerConfig& c, const grid::Da
 
 // ---------------------------------------------------------------------------
 // Metrics: the library's records as CSV rows.
-
-std::string Num(double v) {
-  if (!std::isfinite(v)) return "";
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.9g", v);
-  return buffer;
-}
 
 const char kMetricsHeader[] =
     "step,day,train_reward,test_reward,loss_mw,test_loss_mw,violation,test_violation,violated,test_violated,"
@@ -891,7 +893,7 @@ CachePlan PlanCaches(const TrainerConfig& c) {
   if (agents::UsesReference(c.training.method)) scales.push_back(ReferenceRxScale(c));
   if (c.run.baselines) {
     scales.push_back(1.0);
-    if (c.algorithm.rx_scale > 0.0 || c.network.case_file.empty()) scales.push_back(ReferenceModelRxScale(c));
+    if (HasReferenceModel(c)) scales.push_back(ReferenceModelRxScale(c));
   }
   for (double rx : scales) {
     bool seen = false;

@@ -394,15 +394,10 @@ Eigen::VectorXd PowerFlow::Mismatch(const Eigen::VectorXd& vm_pu, const Eigen::V
 }
 
 Eigen::MatrixXd PowerFlow::DenseJacobian(const Eigen::VectorXd& vm_pu, const Eigen::VectorXd& va_rad) {
-  Impl& m = *impl_;
-  m.vm = vm_pu;
-  m.va = va_rad;
-  m.ComputeInjections();
-  m.FillJacobian();
-  m.have_start = false;
-  Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(m.n_unknown, m.n_unknown);
-  for (int c = 0; c < m.n_unknown; ++c) {
-    for (int p = m.j_col[c]; p < m.j_col[c + 1]; ++p) dense(m.j_row[p], c) = m.j_val[p];
+  const SparseMatrix j = SparseJacobian(vm_pu, va_rad);
+  Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(j.n, j.n);
+  for (int c = 0; c < j.n; ++c) {
+    for (int p = j.col_ptr[c]; p < j.col_ptr[c + 1]; ++p) dense(j.row_idx[p], c) = j.values[p];
   }
   return dense;
 }
