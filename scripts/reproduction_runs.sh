@@ -2,8 +2,10 @@
 # The long runs of docs/REPRODUCTION.md, one sweep after the other on this
 # machine's 2 cores (about 12 hours in all), each resumable: run the script
 # again after a stop and finished trials are skipped, interrupted ones resume
-# from their last checkpoint. After each sweep its records are copied into
-# docs/reproduction/runs/<sweep>/ (scripts/collect_records.sh) for a commit.
+# from their last checkpoint. Finished trials' records are copied into
+# docs/reproduction/runs/<sweep>/ (scripts/collect_records.sh) every 10
+# minutes and after each sweep, for a commit; in a fresh checkout those
+# committed records mark the trials done, so only the rest is run.
 #
 #   nohup scripts/reproduction_runs.sh > runs/reproduction.log 2>&1 &
 #   kill -TERM <pid of the script>     # stops the running sweep cleanly (it checkpoints)
@@ -27,15 +29,33 @@ done
 SWEEPS=(sweep_lambda_ieee33 sweep_compare_ieee33 sweep_compare_ieee69 sweep_compare_ieee118
         sweep_lambda_ieee69 sweep_lambda_ieee118)
 child=0
-trap 'if [[ $child -ne 0 ]]; then kill -TERM "$child" 2>/dev/null; wait "$child"; fi; exit 143' TERM INT
+collector=0
+trap 'if [[ $collector -ne 0 ]]; then kill "$collector" 2>/dev/null; fi
+      if [[ $child -ne 0 ]]; then kill -TERM "$child" 2>/dev/null; wait "$child"; fi; exit 143' TERM INT
 for sweep in "${SWEEPS[@]}"; do
   if [[ -n "$ONLY" && ",$ONLY," != *",$sweep,"* ]]; then continue; fi
   echo "reproduction_runs: $sweep ($(date -u +%FT%TZ))"
+  records="docs/reproduction/runs/$sweep"
+  # Trials finished in an earlier checkout: their committed records are
+  # enough for the sweep to skip them (status.txt "done") and for its report.
+  for trial in "$records"/trials/*/; do
+    [[ -d "$trial" ]] || continue
+    dest="$RUNS/$sweep/trials/$(basename "$trial")"
+    if [[ ! -e "$dest" ]]; then mkdir -p "$dest" && cp "$trial"/* "$dest"/; fi
+  done
   "$BUILD/bin/trainer" --sweep "configs/$sweep.yaml" --jobs 2 --out "$RUNS/$sweep" &
   child=$!
+  # Copy the records of finished trials every 10 minutes, so that a session
+  # ending mid-sweep leaves them in the working tree for a commit.
+  ( while sleep 600; do
+      [[ -f "$RUNS/$sweep/index.csv" ]] && scripts/collect_records.sh "$RUNS/$sweep" "$records" > /dev/null 2>&1
+    done ) &
+  collector=$!
   status=0
   wait "$child" || status=$?
   child=0
+  kill "$collector" 2>/dev/null || true
+  collector=0
   if [[ $status -ne 0 ]]; then
     echo "reproduction_runs: $sweep ended with exit $status; stopping (run the script again to resume)" >&2
     exit "$status"

@@ -261,6 +261,14 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeApplication(const OpfOptions& optio
   o.SetIntegerValue("mumps_permuting_scaling", 0);
   o.SetIntegerValue("min_refinement_steps", 0);
   o.SetNumericValue("residual_ratio_max", 1e-7);
+  // MUMPS's ordering fixed to AMF (2), the one its automatic choice (7) takes
+  // on the paper's feeders. On larger KKT systems (about 1,000 buses) the
+  // automatic choice is Scotch 7, which starts threads in every analysis and
+  // keeps a random state across calls: the same step then solved differently
+  // depending on what the process had solved before (cache files not
+  // identical run to run, nor between 1 and 2 MPI ranks), and two processes
+  // fought over the cores (docs/BENCHMARKS.md, "Large feeders").
+  o.SetIntegerValue("mumps_pivot_order", 2);
   // Initialize("") reads no options file (Initialize() would read ./ipopt.opt).
   if (app->Initialize("") != Ipopt::Solve_Succeeded) return nullptr;
   return app;

@@ -7,6 +7,7 @@
 
 #include "test_util.h"
 #include "vvc/grid/powerflow.h"
+#include "vvc/grid/replicate.h"
 #include "vvc/opf/ipopt_solver.h"
 
 namespace {
@@ -227,3 +228,23 @@ TEST(OpfSolver, ConcurrentSolvesFromThreadsAreSerialisedAndCorrect) {
 }
 
 }  // namespace
+
+// On a feeder of about 1,000 buses MUMPS's automatic ordering would be Scotch,
+// whose threads and process-wide random state made a solve depend on what the
+// process had solved before (issue 17): the same problem, solved cold before
+// and after other solves, must give the same bits.
+TEST(OpfSolver, ALargeFeedersSolveDoesNotDependOnWhatTheProcessSolvedBefore) {
+  vvc::grid::ReplicateOptions copies;
+  copies.copies = 30;
+  const auto net = vvc::grid::ReplicateFeeder(vvc::test::OperatingPoint("ieee33", 1.0, 0.75), copies);
+  const auto other = vvc::grid::ReplicateFeeder(vvc::test::OperatingPoint("ieee33", 1.1, 0.5), copies);
+  const OpfSummary first = vvc::opf::SolveOpf(net, OpfOptions{});
+  ASSERT_TRUE(first.optimal()) << first.message;
+  ASSERT_TRUE(vvc::opf::SolveOpf(other, OpfOptions{}).optimal());
+  const OpfSummary again = vvc::opf::SolveOpf(net, OpfOptions{});
+  ASSERT_TRUE(again.optimal()) << again.message;
+  EXPECT_EQ(again.iterations, first.iterations);
+  EXPECT_EQ(again.objective, first.objective);
+  ASSERT_EQ(again.q_mvar.size(), first.q_mvar.size());
+  for (size_t d = 0; d < first.q_mvar.size(); ++d) EXPECT_EQ(again.q_mvar[d], first.q_mvar[d]) << "device " << d;
+}
