@@ -246,5 +246,6 @@ TEST(OpfSolver, ALargeFeedersSolveDoesNotDependOnWhatTheProcessSolvedBefore) {
   EXPECT_EQ(again.iterations, first.iterations);
   EXPECT_EQ(again.objective, first.objective);
   ASSERT_EQ(again.q_mvar.size(), first.q_mvar.size());
-  for (size_t d = 0; d < first.q_mvar.size(); ++d) EXPECT_EQ(again.q_mvar[d], first.q_mvar[d]) << "device " << d;
+  for (size_t d = 0; d < first.q_mvar.size(); ++d)
+    EXPECT_EQ(again.q_mvar[d], first.q_mvar[d]) << "device " << d;
 }
