@@ -1,7 +1,6 @@
 // LibTorch building blocks (torch_nets.h) and the process-wide thread setting.
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>
-#include <dlfcn.h>
 #include <malloc.h>
 #include <torch/csrc/autograd/custom_function.h>
 #include <torch/serialize/archive.h>
@@ -13,26 +12,15 @@
 
 #include "vvc/agents/learner.h"
 #include "vvc/agents/torch_nets.h"
+#include "vvc/core/blas_threads.h"
 #include "vvc/core/error.h"
 
 namespace vvc::agents {
 
-namespace {
-// OpenBLAS entry points, looked up in the process (LibTorch links the system
-// BLAS; on Debian libblas.so.3 is OpenBLAS when libopenblas0 is installed).
-// A lookup rather than a link-time reference: with the reference BLAS there
-// is nothing to set and the program still runs.
-using SetThreadsFn = void (*)(int);
-using GetConfigFn = char* (*)();
-SetThreadsFn OpenBlasSetThreads() {
-  return reinterpret_cast<SetThreadsFn>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"));
-}
-}  // namespace
-
 void SetComputeThreads(int threads) {
   if (threads < 1) throw core::InputError("compute threads must be >= 1, got " + std::to_string(threads));
   at::set_num_threads(threads);
-  if (SetThreadsFn set = OpenBlasSetThreads()) set(1);
+  core::SetBlasThreads(1);
   // glibc serves blocks above M_MMAP_THRESHOLD (128 KiB at first) with fresh
   // mmaps and returns heap tops above M_TRIM_THRESHOLD to the kernel, so every
   // 256 KiB activation of an update page-faulted on first touch: twice the
@@ -43,15 +31,6 @@ void SetComputeThreads(int threads) {
     return true;
   }();
   (void)malloc_tuned;
-}
-
-std::string BlasDescription() {
-  auto get_config = reinterpret_cast<GetConfigFn>(dlsym(RTLD_DEFAULT, "openblas_get_config"));
-  auto get_core = reinterpret_cast<GetConfigFn>(dlsym(RTLD_DEFAULT, "openblas_get_corename"));
-  if (!get_config) return "unknown";
-  std::string s = std::string("openblas ") + get_config();
-  if (get_core) s += std::string(" core=") + get_core();
-  return s;
 }
 
 namespace nets {

@@ -247,7 +247,10 @@ TrainingResult Training::Run(TrainingObserver* observer, const std::function<boo
       }
     }
     if (observer) observer->OnRound(round);
-    if (!updated) return finish(TrainingStatus::kFailed, round.failure);
+    if (!updated) {
+      result.update_failed = true;
+      return finish(TrainingStatus::kFailed, round.failure);
+    }
   }
   if (p.day.steps() > 0) {  // a partial last day (total_steps not a whole number of days)
     const TrainingDay day = p.day.Day(p.counters.days++);
@@ -272,8 +275,18 @@ void Training::ExportPolicy(const std::string& path) const {
 }
 
 std::string Training::SaveState() const {
-  const Impl& p = *impl_;
   core::RecordWriter w;
+  SaveState(w);
+  return w.Take();
+}
+
+void Training::SaveState(core::RecordWriter& w) const {
+  const Impl& p = *impl_;
+  const std::string learner_state = p.learner ? p.learner->SaveState() : std::string();
+  const std::string pool_state = p.pool->SaveState();
+  // Room for all of it (the day in progress and the counters are small), so
+  // the buffer's bytes, most of the state, are written once and never moved.
+  w.Reserve(w.size() + (1 << 20) + learner_state.size() + p.buffer->StateBytes() + pool_state.size());
   w.Bytes(kStateMagic);
   w.I64(p.counters.steps);
   w.I64(p.counters.updates);
@@ -286,13 +299,14 @@ std::string Training::SaveState() const {
   for (const core::Rng& rng : p.explore_rngs) {
     for (std::uint64_t word : rng.GetState()) w.U64(word);
   }
-  w.Bytes(p.learner ? p.learner->SaveState() : std::string());
-  w.Bytes(p.buffer->SaveState());
-  w.Bytes(p.pool->SaveState());
-  return w.Take();
+  w.Bytes(learner_state);
+  const std::size_t buffer_at = w.BeginBytes();
+  p.buffer->SaveState(w);
+  w.EndBytes(buffer_at);
+  w.Bytes(pool_state);
 }
 
-void Training::LoadState(const std::string& bytes) {
+void Training::LoadState(std::string_view bytes) {
   Impl& p = *impl_;
   core::RecordReader r(bytes, "training state");
   if (r.Bytes() != kStateMagic) r.Fail("not a training state of this version");
@@ -317,7 +331,7 @@ void Training::LoadState(const std::string& bytes) {
   } else if (!learner_state.empty()) {
     r.Fail("holds a learner, this method has none");
   }
-  p.buffer->LoadState(r.Bytes());
+  p.buffer->LoadState(r.BytesView());
   p.pool->LoadState(r.Bytes());
   r.ExpectEnd();
   p.counters = c;

@@ -26,6 +26,7 @@
 #include "bench_common.h"
 #include "vvc/agents/learner.h"
 #include "vvc/agents/linear.h"
+#include "vvc/core/blas_threads.h"
 #include "vvc/grid/environment.h"
 #include "vvc/grid/profiles.h"
 
@@ -256,7 +257,7 @@ void AddSacBench(CLI::App& app) {
     const double onednn_ms = onednn ? MedianOf(onednn_samples) : 0.0;
     const double floor_ms = onednn ? std::min(blas_ms, onednn_ms) : blas_ms;
     auto gflops = [&](double ms) { return ms > 0.0 ? flops / 1e9 / (ms / 1e3) : 0.0; };
-    std::printf("blas=%s\n", agents::BlasDescription().c_str());
+    std::printf("blas=%s\n", core::BlasDescription().c_str());
     std::printf("%s\n", agents::GemmCheckMessage().c_str());
     std::printf(
         "threads=%d state_dim=%d action_dim=%d hidden=%d batch=%d updates=%d failures=%d critic_loss=%.4g "

@@ -10,14 +10,13 @@
 // 2 bad input (configuration, files, command line, a directory in use or
 // already holding a run), 128 + signal after a graceful stop on SIGINT (130)
 // or SIGTERM (143): checkpoint written, status.txt "interrupted".
-#include <dlfcn.h>
-
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
 
 #include "run.h"
 #include "stop_signals.h"
+#include "vvc/core/blas_threads.h"
 #include "vvc/core/error.h"
 #ifdef VVC_TRAINER_HAS_SWEEP
 #include "build_cache.h"
@@ -33,8 +32,7 @@ int main(int argc, char** argv) {
   // One OpenBLAS thread in the whole process: the learner's GEMMs pin it too
   // (agents::SetComputeThreads), and the reference OPF (MUMPS's BLAS, when
   // solved in this process) is faster without threads fighting the others.
-  using SetThreads = void (*)(int);
-  if (auto set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) set(1);
+  vvc::core::SetBlasThreads(1);
   CLI::App app{"Train Volt-Var control policies (SAC, WM-SAC, ...) on distribution feeders"};
   std::string config_path, out_dir, resume_dir, sweep_path, evaluate_dir;
   std::vector<std::string> overrides;
@@ -132,16 +130,7 @@ int main(int argc, char** argv) {
         std::cerr << "error: --resume takes the run's own config.yaml; do not combine it with --config\n";
         return kExitBadInput;
       }
-      // Only the run.* keys (length, logging, checkpoints) may change on
-      // resume: anything else would change the experiment mid-way.
-      for (const auto& o : overrides) {
-        if (o.rfind("run.", 0) != 0) {
-          std::cerr << "error: --set " << o
-                    << ": with --resume only run.* keys (e.g. run.max_steps) may be set\n";
-          return kExitBadInput;
-        }
-      }
-      request.config = vvc::apps::LoadRunConfig(resume_dir, overrides);
+      request.config = vvc::apps::LoadResumeConfig(resume_dir, overrides);
       request.out_dir = resume_dir;
       request.resume = true;
     } else {

@@ -30,6 +30,7 @@
 #include "vvc/core/append_file.h"
 #include "vvc/core/atomic_file.h"
 #include "vvc/core/binary_record.h"
+#include "vvc/core/blas_threads.h"
 #include "vvc/core/dir_lock.h"
 #include "vvc/core/error.h"
 #include "vvc/grid/builtin.h"
@@ -526,7 +527,7 @@ void Run::Setup() {
   if (const agents::Learner* learner = training_->learner()) {
     log_->info("learner {}: state {}, action {}, hidden {}x{}, GEMM {}, BLAS {}", learner->name(),
                env.StateDim(), env.ActionDim(), options_.sac.actor_hidden.size(),
-               options_.sac.actor_hidden.front(), learner->gemm(), agents::BlasDescription());
+               options_.sac.actor_hidden.front(), learner->gemm(), core::BlasDescription());
     log_->info("{}", agents::GemmCheckMessage());
   }
 }
@@ -603,7 +604,9 @@ void Run::WriteCheckpoint() {
   w.I64(counters_.metrics_rows);
   w.F64(WallSeconds());
   w.I64(static_cast<std::int64_t>(days_.size()));
-  w.Bytes(training_->SaveState());
+  const std::size_t state_at = w.BeginBytes();  // w.Bytes(training_->SaveState()), without the copies
+  training_->SaveState(w);
+  w.EndBytes(state_at);
   // The CSVs are on disk first: the checkpoint never counts rows that are not.
   metrics_.Sync();
   days_csv_.Sync();
@@ -626,7 +629,7 @@ void Run::LoadCheckpoint() {
   counters_.metrics_rows = r.I64();
   counters_.wall_seconds = r.F64();
   const std::int64_t day_rows = r.I64();
-  training_->LoadState(r.Bytes());
+  training_->LoadState(r.BytesView());
   r.ExpectEnd();
 
   // Cut the CSVs back to what the checkpoint counted, and reload the days.
@@ -750,8 +753,7 @@ RunOutcome Run::Train() {
   switch (result.status) {
     case agents::TrainingStatus::kFailed: {
       const std::string failure =
-          result.message +
-          (result.message.rfind("training stopped", 0) == 0 ? "; the last good checkpoint is kept" : "");
+          result.message + (result.update_failed ? "; the last good checkpoint is kept" : "");
       log_->error("{}", failure);
       WriteSummary("failed", wall);
       SetStatus("failed: " + failure);
@@ -909,6 +911,15 @@ TrainerConfig LoadRunConfig(const std::string& run_dir, const std::vector<std::s
   YamlReader reader = YamlReader::FromFile(run_dir + "/config.yaml");
   for (const auto& o : overrides) reader.Override(o);
   return LoadTrainerConfig(reader);
+}
+
+TrainerConfig LoadResumeConfig(const std::string& run_dir, const std::vector<std::string>& overrides) {
+  for (const std::string& o : overrides) {
+    if (o.rfind("run.", 0) != 0) {
+      throw InputError("override " + o + ": a resumed run takes only run.* keys (e.g. run.max_steps)");
+    }
+  }
+  return LoadRunConfig(run_dir, overrides);
 }
 
 }  // namespace vvc::apps

@@ -76,5 +76,9 @@ std::string CacheLabel(double rx_scale);
 // Reads the configuration a run directory was started with, with optional
 // "key=value" overrides.
 TrainerConfig LoadRunConfig(const std::string& run_dir, const std::vector<std::string>& overrides = {});
+// The configuration to resume a run with: LoadRunConfig, where only run.*
+// keys (length, logging, checkpoints) may be overridden, since anything else
+// would change the experiment mid-way. InputError naming the key otherwise.
+TrainerConfig LoadResumeConfig(const std::string& run_dir, const std::vector<std::string>& overrides);
 
 }  // namespace vvc::apps

@@ -27,6 +27,17 @@ void RecordWriter::Bytes(std::string_view s) {
   out_.append(s.data(), s.size());
 }
 
+std::size_t RecordWriter::BeginBytes() {
+  const std::size_t at = out_.size();
+  U64(0);
+  return at;
+}
+
+void RecordWriter::EndBytes(std::size_t at) {
+  const std::uint64_t n = out_.size() - at - 8;
+  for (int i = 0; i < 8; ++i) out_[at + i] = static_cast<char>((n >> (8 * i)) & 0xffu);
+}
+
 RecordReader::RecordReader(std::string_view bytes, std::string what) : data_(bytes), what_(std::move(what)) {}
 
 void RecordReader::Need(std::uint64_t n) const {
@@ -72,10 +83,12 @@ double RecordReader::F64() {
   return v;
 }
 
-std::string RecordReader::Bytes() {
+std::string RecordReader::Bytes() { return std::string(BytesView()); }
+
+std::string_view RecordReader::BytesView() {
   const std::uint64_t n = U64();
   Need(n);
-  std::string s(data_.substr(pos_, static_cast<std::size_t>(n)));
+  const std::string_view s = data_.substr(pos_, static_cast<std::size_t>(n));
   pos_ += static_cast<std::size_t>(n);
   return s;
 }

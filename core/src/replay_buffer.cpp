@@ -1,5 +1,6 @@
 #include "vvc/core/replay_buffer.h"
 
+#include <algorithm>
 #include <string>
 #include <thread>
 
@@ -181,20 +182,53 @@ void ReplayBuffer::Import(const Snapshot& s) {
 }
 
 std::string ReplayBuffer::SaveState() const {
-  const Snapshot snap = Export();
   RecordWriter w;
-  w.I64(snap.capacity);
-  w.I32(snap.obs_dim);
-  w.I32(snap.action_dim);
-  w.U64(snap.next_ticket);
-  w.Vector(snap.sequence);
-  for (const std::vector<float>* v : {&snap.obs, &snap.action, &snap.reward, &snap.next_obs, &snap.done}) {
-    w.Vector(*v);
-  }
+  w.Reserve(StateBytes());
+  SaveState(w);
   return w.Take();
 }
 
-void ReplayBuffer::LoadState(const std::string& bytes) {
+std::size_t ReplayBuffer::StateBytes() const {
+  const std::size_t c = static_cast<std::size_t>(options_.capacity);
+  const std::size_t floats = c * (2 * static_cast<std::size_t>(options_.obs_dim) + options_.action_dim + 2);
+  return 8 + 4 + 4 + 8 + (8 + 8 * c) + 5 * 8 + 4 * floats;
+}
+
+// The layout of Export's snapshot written field by field (what
+// w.Vector(snapshot.x) writes), each array copied out of its atomics in parts.
+void ReplayBuffer::SaveState(RecordWriter& w) const {
+  constexpr std::size_t kPart = 1 << 16;
+  const std::int64_t c = options_.capacity;
+  w.I64(c);
+  w.I32(options_.obs_dim);
+  w.I32(options_.action_dim);
+  w.U64(next_ticket_.load(std::memory_order_acquire));
+  std::vector<std::uint64_t> words;
+  w.U64(static_cast<std::uint64_t>(c));
+  for (std::int64_t i = 0; i < c; i += kPart) {
+    const std::int64_t n = std::min<std::int64_t>(kPart, c - i);
+    words.resize(static_cast<std::size_t>(n));
+    for (std::int64_t k = 0; k < n; ++k) words[k] = sequence_[i + k].load(std::memory_order_acquire);
+    w.Elements(words.data(), words.size());
+  }
+  std::vector<float> part;
+  auto write = [&](const std::unique_ptr<std::atomic<float>[]>& from, std::int64_t count) {
+    w.U64(static_cast<std::uint64_t>(count));
+    for (std::int64_t i = 0; i < count; i += kPart) {
+      const std::int64_t n = std::min<std::int64_t>(kPart, count - i);
+      part.resize(static_cast<std::size_t>(n));
+      for (std::int64_t k = 0; k < n; ++k) part[k] = from[i + k].load(kRelaxed);
+      w.Elements(part.data(), part.size());
+    }
+  };
+  write(obs_, c * options_.obs_dim);
+  write(action_, c * options_.action_dim);
+  write(reward_, c);
+  write(next_obs_, c * options_.obs_dim);
+  write(done_, c);
+}
+
+void ReplayBuffer::LoadState(std::string_view bytes) {
   RecordReader r(bytes, "replay buffer state");
   Snapshot snap;
   snap.capacity = r.I64();

@@ -3,12 +3,11 @@
 //   vvc-opf-worker --job <job file> --progress-fd <fd>
 // The protocol (job file, part file, progress lines, exit status) is in
 // vvc/opf/reference_worker.h.
-#include <dlfcn.h>
-
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 
+#include "vvc/core/blas_threads.h"
 #include "vvc/opf/reference_worker.h"
 
 int main(int argc, char** argv) {
@@ -33,9 +32,7 @@ int main(int argc, char** argv) {
   }
   // One OpenBLAS thread (MUMPS's BLAS): the workers are one process per core
   // already, and OpenBLAS's own threads only fight them (measured: a 990-bus
-  // cache day 5.7 s with one thread, 8-13 s with two). A lookup, not a link:
-  // with another BLAS there is nothing to set.
-  using SetThreads = void (*)(int);
-  if (auto set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) set(1);
+  // cache day 5.7 s with one thread, 8-13 s with two).
+  vvc::core::SetBlasThreads(1);
   return vvc::opf::RunReferenceWorker(job, fd);
 }

@@ -33,14 +33,7 @@ std::pair<std::string, std::string> Train(const std::string& config, const std::
     if (!config.empty())
       throw core::InputError("resume continues a run with its own config.yaml: give no config");
     if (overwrite) throw core::InputError("overwrite replaces a run, resume continues one: give one of them");
-    // As trainer --resume: only the run.* keys (length, logging, checkpoints)
-    // may change, anything else would change the experiment mid-way.
-    for (const std::string& o : overrides) {
-      if (o.rfind("run.", 0) != 0)
-        throw core::InputError("override " + o +
-                               ": with resume only run.* keys (e.g. run.max_steps) may be set");
-    }
-    request.config = apps::LoadRunConfig(resume, overrides);
+    request.config = apps::LoadResumeConfig(resume, overrides);
     request.out_dir = resume;
     request.resume = true;
   } else {

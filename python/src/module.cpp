@@ -1,48 +1,14 @@
 // vvc._vvc: the extension module of the Python package vvc (docs/PYTHON.md).
-#include <dlfcn.h>
 #include <pybind11/stl.h>
 
 #include <cmath>
 
 #include "bindings.h"
 #include "vvc/agents/learner.h"
+#include "vvc/core/blas_threads.h"
 #include "vvc/core/error.h"
 
 namespace vvc::python {
-
-namespace {
-
-// OpenBLAS's thread setting, looked up in the process: LibTorch and numpy
-// load the system BLAS (OpenBLAS on Debian) as dependencies of modules that
-// Python opens RTLD_LOCAL, so a lookup in the global scope alone may miss it.
-void* OpenBlasSymbol(const char* name) {
-  if (void* f = dlsym(RTLD_DEFAULT, name)) return f;
-  for (const char* lib : {"libopenblas.so.0", "libblas.so.3", "libopenblas.so"}) {
-    if (void* handle = dlopen(lib, RTLD_LAZY | RTLD_NOLOAD)) {
-      void* f = dlsym(handle, name);
-      dlclose(handle);
-      if (f) return f;
-    }
-  }
-  return nullptr;
-}
-
-// False when the process has no OpenBLAS (nothing to set).
-bool SetBlasThreads(int threads) {
-  if (threads < 1) throw core::InputError("blas threads must be >= 1, got " + std::to_string(threads));
-  auto set = reinterpret_cast<void (*)(int)>(OpenBlasSymbol("openblas_set_num_threads"));
-  if (!set) return false;
-  set(threads);
-  return true;
-}
-
-// OpenBLAS's thread count, or 0 without OpenBLAS.
-int BlasThreads() {
-  auto get = reinterpret_cast<int (*)()>(OpenBlasSymbol("openblas_get_num_threads"));
-  return get ? get() : 0;
-}
-
-}  // namespace
 
 DoubleArray ToDoubleArray(const py::handle& value, const std::string& what) {
   if (value.is_none()) throw core::InputError(what + ": expected an array of numbers, got None");
@@ -118,18 +84,13 @@ PYBIND11_MODULE(_vvc, m) {
   // One BLAS thread, as the trainer (agents::SetComputeThreads): the
   // environments' and OPF's work runs on its own threads, and OpenBLAS's
   // spinning pool made a 2-core machine several times slower.
-  SetBlasThreads(1);
-  m.def("set_blas_threads", &SetBlasThreads, py::arg("threads"),
+  core::SetBlasThreads(1);
+  m.def("set_blas_threads", &core::SetBlasThreads, py::arg("threads"),
         "Sets OpenBLAS's thread count (process-wide; numpy shares it). import vvc sets 1. "
         "Returns False when the process has no OpenBLAS.");
-  m.def("blas_threads", &BlasThreads, "OpenBLAS's thread count (0: no OpenBLAS in the process).");
+  m.def("blas_threads", &core::BlasThreads, "OpenBLAS's thread count (0: no OpenBLAS in the process).");
   m.def(
-      "set_compute_threads",
-      [](int threads) {
-        agents::SetComputeThreads(threads);
-        SetBlasThreads(1);
-      },
-      py::arg("threads"),
+      "set_compute_threads", [](int threads) { agents::SetComputeThreads(threads); }, py::arg("threads"),
       "The trainer's process-wide setting for learners (agents::SetComputeThreads): LibTorch's intra-op "
       "threads (torch.set_num_threads, shared with the torch module), OpenBLAS at one thread, and glibc "
       "kept from returning an update's large temporaries to the kernel (which made each update page-fault, "

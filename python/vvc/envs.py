@@ -139,7 +139,25 @@ def _count(value, name):
     return int(value)
 
 
-class VvcEnv(_EnvBase):
+class _SetupViews:
+    """What a single and a vector environment both show of their setup."""
+
+    @property
+    def state_names(self):
+        return self.setup.state_names
+
+    @property
+    def network(self):
+        return self.setup.network
+
+    @property
+    def reference_mvar(self):
+        """The reference OPF's action(s) for the current observation(s) in MVAr: (devices,) for
+        one environment, (num_envs, devices) for a vector of them; None without a reference."""
+        return self._core.reference_mvar
+
+
+class VvcEnv(_SetupViews, _EnvBase):
     """One Volt-Var environment (make it with vvc.make_env).
 
     Observations: the C++ environment's state as float32, in ``state_names`` order
@@ -177,19 +195,6 @@ class VvcEnv(_EnvBase):
         return self._core.evaluate(action)
 
     @property
-    def state_names(self):
-        return self.setup.state_names
-
-    @property
-    def network(self):
-        return self.setup.network
-
-    @property
-    def reference_mvar(self):
-        """The reference OPF's action for the current observation (MVAr), or None without a reference."""
-        return self._core.reference_mvar
-
-    @property
     def state_step(self):
         """The scenario step of the current observation."""
         return self._core.state_step
@@ -209,7 +214,7 @@ class VvcEnv(_EnvBase):
     __str__ = __repr__
 
 
-class VecEnv:
+class VecEnv(_SetupViews):
     """The C++ rollout pool as a vector environment (make it with vvc.make_vec_env).
 
     Environment i is seeded ``seed + i``; ``step(actions)`` steps all of them on the
@@ -255,19 +260,6 @@ class VecEnv:
         return self._core.num_threads
 
     @property
-    def state_names(self):
-        return self.setup.state_names
-
-    @property
-    def network(self):
-        return self.setup.network
-
-    @property
-    def reference_mvar(self):
-        """The reference OPF's actions for the current observations, (num_envs, devices) MVAr, or None."""
-        return self._core.reference_mvar
-
-    @property
     def state_steps(self):
         return self._core.state_steps
 
@@ -288,13 +280,17 @@ class VecEnv:
     __str__ = __repr__
 
 
-def _residual_map(setup, lam):
+def _init_residual(wrapper, base, lam):
+    """The residual map of ``base``'s setup on ``wrapper`` (both residual wrappers)."""
+    setup = base.setup
     if not setup.has_reference:
         raise _vvc.InputError(
             "ResidualAction needs reference actions: make the environment with reference='reference' "
             "(WM-SAC's reference model) or 'accurate'"
         )
-    return _vvc.ActionMap(setup.action_low, setup.action_high, "residual", lam)
+    wrapper._map = _vvc.ActionMap(setup.action_low, setup.action_high, "residual", lam)
+    wrapper._core = base._core
+    wrapper.lam = float(lam)
 
 
 class ResidualAction(_ActionWrapperBase):
@@ -314,9 +310,7 @@ class ResidualAction(_ActionWrapperBase):
         base = env.unwrapped
         if not isinstance(base, VvcEnv):
             raise TypeError(f"ResidualAction wraps a vvc environment, got {type(base).__name__}")
-        self._map = _residual_map(base.setup, lam)
-        self._core = base._core
-        self.lam = float(lam)
+        _init_residual(self, base, lam)
         self.action_space = make_box(-1.0, 1.0, (base.setup.action_dim,), np.float32)
 
     def action(self, action):
@@ -331,9 +325,7 @@ class ResidualVecAction:
         if not isinstance(base, VecEnv):
             raise TypeError(f"ResidualVecAction wraps a vvc.VecEnv, got {type(base).__name__}")
         self.venv = venv
-        self._map = _residual_map(base.setup, lam)
-        self._core = base._core
-        self.lam = float(lam)
+        _init_residual(self, base, lam)
         self.num_envs = base.num_envs
         self.single_action_space = make_box(-1.0, 1.0, (base.setup.action_dim,), np.float32)
         self.action_space = make_box(-1.0, 1.0, (base.num_envs, base.setup.action_dim), np.float32)

@@ -13,6 +13,7 @@
 #include <random>
 #include <vector>
 
+#include "training_util.h"
 #include "vvc/agents/baselines.h"
 #include "vvc/agents/evaluation.h"
 #include "vvc/agents/scripted_policy.h"
@@ -25,15 +26,9 @@
 namespace vvc::agents {
 namespace {
 
-grid::Environment MakeEnv(int days, bool normalize = true) {
-  const grid::Network net = grid::BuiltinFeeder("ieee33");
-  grid::ScenarioOptions so;
-  so.num_days = days;
-  so.seed = 3;
-  grid::EnvironmentOptions eo;
-  eo.normalize_state = normalize;
-  return grid::Environment(net, std::make_shared<const grid::Scenario>(grid::BuiltinScenario(net, so)), eo);
-}
+using test::MakeEnv;
+using test::Recorder;
+using test::SmallOptions;
 
 // Synthetic OPF tables (no Ipopt): smooth set-points per step, inside and
 // (for `amplitude` > 2) partly outside the device bounds.
@@ -47,30 +42,6 @@ opf::ReferenceActions Table(const grid::Environment& env, double amplitude, doub
   }
   return r;
 }
-
-TrainingOptions SmallOptions(Method method, int total_steps) {
-  TrainingOptions o;
-  o.method = method;
-  o.lambda = 0.3;
-  o.total_steps = total_steps;
-  o.initial_random_steps = 48;
-  o.buffer_size = 1000;
-  o.seed = 5;
-  for (auto* hidden : {&o.sac.actor_hidden, &o.sac.critic_hidden}) *hidden = {32, 32};
-  o.sac.batch_size = 16;
-  return o;
-}
-
-struct Recorder : TrainingObserver {
-  std::vector<TrainingStep> steps;
-  std::vector<double> losses;
-  std::vector<TrainingDay> days;
-  void OnRound(const TrainingRound& round) override {
-    steps.insert(steps.end(), round.steps.begin(), round.steps.end());
-    for (const UpdateStats& u : round.updates) losses.push_back(u.critic_loss);
-  }
-  void OnDay(const TrainingDay& day) override { days.push_back(day); }
-};
 
 // An MBO run steps its table along the trajectory; the baseline evaluates
 // each step on its own. The two agree to the power flow's tolerance, and a

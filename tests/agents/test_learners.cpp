@@ -14,6 +14,7 @@
 
 #include "vvc/agents/action_map.h"
 #include "vvc/agents/learner.h"
+#include "vvc/core/blas_threads.h"
 #include "vvc/core/error.h"
 
 namespace vvc::agents {
@@ -551,3 +552,19 @@ TEST(Export, SacAndTd3PoliciesMatchTheCppPolicy) {
 
 }  // namespace
 }  // namespace vvc::agents
+
+// LibTorch brings OpenBLAS into the process (Debian's libblas.so.3); the
+// learners' thread setting pins it to one thread, and the setter reaches it.
+TEST(ComputeThreads, PinOpenBlasToOneThread) {
+  vvc::agents::SetComputeThreads(1);
+  if (vvc::core::BlasThreads() == 0)
+    GTEST_SKIP() << "no OpenBLAS in this process: " << vvc::core::BlasDescription();
+  EXPECT_NE(vvc::core::BlasDescription().find("openblas"), std::string::npos);
+  EXPECT_EQ(vvc::core::BlasThreads(), 1);
+  ASSERT_TRUE(vvc::core::SetBlasThreads(2));
+  EXPECT_EQ(vvc::core::BlasThreads(), 2);
+  vvc::agents::SetComputeThreads(1);
+  EXPECT_EQ(vvc::core::BlasThreads(), 1);
+  EXPECT_THROW(vvc::core::SetBlasThreads(0), vvc::core::InputError);
+  EXPECT_THROW(vvc::agents::SetComputeThreads(0), vvc::core::InputError);
+}

@@ -9,6 +9,7 @@
 #include <memory>
 #include <vector>
 
+#include "training_util.h"
 #include "vvc/agents/residual_policy.h"
 #include "vvc/agents/training.h"
 #include "vvc/core/error.h"
@@ -20,15 +21,8 @@
 namespace vvc::agents {
 namespace {
 
-grid::Environment MakeEnv(int days) {
-  const grid::Network net = grid::BuiltinFeeder("ieee33");
-  grid::ScenarioOptions so;
-  so.num_days = days;
-  so.seed = 3;
-  grid::EnvironmentOptions eo;
-  eo.normalize_state = true;
-  return grid::Environment(net, std::make_shared<const grid::Scenario>(grid::BuiltinScenario(net, so)), eo);
-}
+using test::MakeEnv;
+using test::Recorder;
 
 // A synthetic table (no Ipopt): smooth a_m per step, step 5 failed.
 opf::ReferenceActions SyntheticReference(const grid::Environment& env) {
@@ -43,38 +37,16 @@ opf::ReferenceActions SyntheticReference(const grid::Environment& env) {
   return r;
 }
 
+// test::SmallOptions with `envs` environments on `threads` threads, 240
+// steps of one update each (seed 11).
 TrainingOptions SmallOptions(Method method, int envs, int threads) {
-  TrainingOptions o;
-  o.method = method;
-  o.lambda = 0.3;
-  o.total_steps = 240;
-  o.initial_random_steps = 48;
+  TrainingOptions o = test::SmallOptions(method, 240);
   o.updates_per_step = 1;
-  o.buffer_size = 1000;
   o.seed = 11;
   o.num_envs = envs;
   o.num_threads = threads;
-  for (auto* hidden : {&o.sac.actor_hidden, &o.sac.critic_hidden, &o.td3.actor_hidden, &o.td3.critic_hidden})
-    *hidden = {32, 32};
-  o.sac.batch_size = o.td3.batch_size = 16;
   return o;
 }
-
-// Everything a run reports, kept for bit-for-bit comparison.
-struct Recorder : TrainingObserver {
-  std::vector<TrainingStep> steps;
-  std::vector<double> losses;
-  std::vector<TrainingDay> days;
-  void OnRound(const TrainingRound& round) override {
-    steps.insert(steps.end(), round.steps.begin(), round.steps.end());
-    for (const UpdateStats& u : round.updates) {
-      losses.push_back(u.critic_loss);
-      losses.push_back(u.actor_loss);
-      losses.push_back(u.alpha);
-    }
-  }
-  void OnDay(const TrainingDay& day) override { days.push_back(day); }
-};
 
 void ExpectSameSteps(const std::vector<TrainingStep>& a, const std::vector<TrainingStep>& b,
                      size_t from = 0) {

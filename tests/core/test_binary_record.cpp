@@ -238,3 +238,36 @@ TEST(BinaryRecord, TakeHandsOverTheBytes) {
 }
 
 }  // namespace
+
+// Bytes written in place (BeginBytes ... EndBytes) and arrays written in
+// parts (U64(n), Elements ...) give the bytes of Bytes(s) and Vector(v).
+TEST(BinaryRecord, InPlaceBytesAndArraysInPartsEqualTheWholeCalls) {
+  const std::vector<float> v = {1.5f, -2.0f, 3.25f, 0.0f, 7.0f};
+  RecordWriter inner;
+  inner.I32(-7);
+  inner.Vector(v);
+  RecordWriter whole;
+  whole.U8(9);
+  whole.Bytes(inner.bytes());
+  whole.Bytes("");
+
+  RecordWriter parts;
+  parts.U8(9);
+  const std::size_t at = parts.BeginBytes();
+  parts.I32(-7);
+  parts.U64(v.size());
+  parts.Elements(v.data(), 2);
+  parts.Elements(v.data() + 2, 3);
+  parts.EndBytes(at);
+  const std::size_t empty_at = parts.BeginBytes();
+  parts.EndBytes(empty_at);
+  EXPECT_EQ(parts.bytes(), whole.bytes());
+
+  RecordReader r(parts.bytes(), "parts");
+  EXPECT_EQ(r.U8(), 9);
+  const std::string_view view = r.BytesView();
+  EXPECT_EQ(std::string(view), inner.bytes());
+  EXPECT_EQ(view.data(), parts.bytes().data() + 1 + 8);  // a view into the input, no copy
+  EXPECT_EQ(r.BytesView().size(), 0u);
+  EXPECT_TRUE(r.AtEnd());
+}

@@ -5,6 +5,7 @@
 #include <functional>
 #include <vector>
 
+#include "vvc/core/binary_record.h"
 #include "vvc/core/error.h"
 #include "vvc/core/replay_buffer.h"
 
@@ -108,6 +109,31 @@ TEST(ReplayBuffer, SnapshotRoundTripIsExact) {
   ReplayBuffer::Snapshot broken = s;
   broken.sequence[2] += 2;
   EXPECT_THROW(b.Import(broken), InputError);
+}
+
+// SaveState writes straight from the slots what Export's snapshot holds,
+// field by field as RecordWriter::Vector writes them (the oracle below), in
+// StateBytes() bytes, also when its arrays are longer than one part.
+TEST(ReplayBuffer, SaveStateIsTheSnapshotsRecord) {
+  for (const std::int64_t capacity : {std::int64_t{7}, std::int64_t{40000}}) {
+    ReplayBuffer a(Small(capacity, 3, 2));
+    for (int i = 0; i < capacity + capacity / 3; ++i) InsertX(a, 0.25 * i);
+    const ReplayBuffer::Snapshot s = a.Export();
+    RecordWriter oracle;
+    oracle.I64(s.capacity);
+    oracle.I32(s.obs_dim);
+    oracle.I32(s.action_dim);
+    oracle.U64(s.next_ticket);
+    oracle.Vector(s.sequence);
+    for (const std::vector<float>* v : {&s.obs, &s.action, &s.reward, &s.next_obs, &s.done})
+      oracle.Vector(*v);
+    const std::string state = a.SaveState();
+    EXPECT_EQ(state, oracle.bytes()) << capacity;
+    EXPECT_EQ(state.size(), a.StateBytes()) << capacity;
+    ReplayBuffer b(Small(capacity, 3, 2));
+    b.LoadState(state);
+    EXPECT_EQ(b.SaveState(), state) << capacity;
+  }
 }
 
 TEST(ReplayBuffer, RejectsBadOptions) {

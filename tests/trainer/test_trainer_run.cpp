@@ -124,6 +124,11 @@ TEST(Trainer, ResumeGivesIdenticalMetrics) {
   const std::string args = SmallArgs(4, "wm_sac") + " --set run.checkpoint_every_days=1";
   ASSERT_EQ(RunCommand(kTrainer + args + " --out " + straight).exit_code, 0);
   ASSERT_EQ(RunCommand(kTrainer + args + " --out " + split + " --set run.max_steps=192").exit_code, 0);
+  // Only run.* keys may change on resume: anything else changes the experiment.
+  const CommandRun refused = RunCommand(kTrainer + " --resume " + split + " -q --set agent.batch_size=3");
+  EXPECT_EQ(refused.exit_code, 2) << refused.output;
+  EXPECT_NE(refused.output.find("agent.batch_size=3: a resumed run takes only run.* keys"), std::string::npos)
+      << refused.output;
   const CommandRun resumed = RunCommand(kTrainer + " --resume " + split + " -q --set run.max_steps=384");
   ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
   const std::string a = MetricsWithoutTiming(straight), b = MetricsWithoutTiming(split);

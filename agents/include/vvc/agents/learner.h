@@ -58,8 +58,6 @@ std::string GemmCheckMessage();
 // which doubled the update's time. Learners call it at construction with
 // their `threads` option.
 void SetComputeThreads(int threads);
-// "openblas <config>" when OpenBLAS is the process's BLAS, else "unknown".
-std::string BlasDescription();
 
 // Soft actor-critic: tanh-squashed Gaussian actor, twin critics with clipped
 // double-Q, temperature learned through log alpha. Defaults are the paper's

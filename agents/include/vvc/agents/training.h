@@ -39,12 +39,14 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "vvc/agents/baselines.h"
 #include "vvc/agents/learner.h"
 #include "vvc/agents/options.h"
 #include "vvc/agents/residual_policy.h"
+#include "vvc/core/binary_record.h"
 #include "vvc/grid/environment.h"
 #include "vvc/grid/profiles.h"
 #include "vvc/opf/reference_cache.h"
@@ -105,7 +107,8 @@ const char* ToString(TrainingStatus status);
 
 struct TrainingResult {
   TrainingStatus status = TrainingStatus::kDone;
-  std::string message;  // why it failed (kFailed)
+  std::string message;         // why it failed (kFailed)
+  bool update_failed = false;  // kFailed by a learner update (non-finite loss or gradient), not the rollout
   std::int64_t steps = 0, updates = 0;
   int days = 0;          // days recorded (a partial last day included when kDone)
   double seconds = 0.0;  // wall time of this Run call
@@ -158,7 +161,10 @@ class Training {
   // bytes; LoadState on a Training built from the same inputs continues bit
   // for bit. Throws core::InputError on a state that does not fit.
   std::string SaveState() const;
-  void LoadState(const std::string& bytes);
+  void LoadState(std::string_view bytes);
+  // SaveState()'s bytes appended to `w` in place (a checkpoint's writer):
+  // the replay buffer, most of the state, is then held once more, not thrice.
+  void SaveState(core::RecordWriter& w) const;
 
  private:
   struct Impl;

@@ -44,6 +44,20 @@ class RecordWriter {
   }
   template <typename T>
   void Array(const T* p, std::size_t n);
+  // Array's elements without their count, for an array written in parts
+  // (U64(n), then Elements of parts adding up to n).
+  template <typename T>
+  void Elements(const T* p, std::size_t n);
+
+  // Bytes(s) written in place, for a record too large to build apart first:
+  // BeginBytes writes the u64 length as a placeholder and returns where it
+  // is; EndBytes(at) sets it to the number of bytes written since. The
+  // result is what Bytes(s) of those bytes writes.
+  std::size_t BeginBytes();
+  void EndBytes(std::size_t at);
+  // Capacity for n bytes in all (no reallocation, no copy, while writing them).
+  void Reserve(std::size_t n) { out_.reserve(n); }
+  std::size_t size() const { return out_.size(); }
 
   const std::string& bytes() const { return out_; }
   std::string Take() { return std::move(out_); }
@@ -68,6 +82,8 @@ class RecordReader {
   double F64();
   bool Bool();  // 0 or 1; anything else is corrupt
   std::string Bytes();
+  // Bytes() without the copy: a view into the reader's input.
+  std::string_view BytesView();
   template <typename T>
   std::vector<T> Vector();
 
@@ -105,8 +121,13 @@ constexpr bool kRecordElement = (std::is_integral_v<T> && !std::is_same_v<T, boo
 
 template <typename T>
 void RecordWriter::Array(const T* p, std::size_t n) {
-  static_assert(detail::kRecordElement<T>, "records hold integers, float and double");
   U64(n);
+  Elements(p, n);
+}
+
+template <typename T>
+void RecordWriter::Elements(const T* p, std::size_t n) {
+  static_assert(detail::kRecordElement<T>, "records hold integers, float and double");
   if constexpr (detail::kHostLittleEndian) {
     out_.append(reinterpret_cast<const char*>(p), n * sizeof(T));
     return;

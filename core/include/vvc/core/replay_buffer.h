@@ -46,9 +46,14 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "vvc/core/rng.h"
+
+namespace vvc::core {
+class RecordWriter;
+}
 
 namespace vvc::core {
 
@@ -121,7 +126,12 @@ class ReplayBuffer {
   // The snapshot as bytes (core/binary_record.h) and back, for checkpoints.
   // LoadState throws InputError on a record that does not fit this buffer.
   std::string SaveState() const;
-  void LoadState(const std::string& bytes);
+  void LoadState(std::string_view bytes);
+  // SaveState()'s bytes appended to `w`, straight from the slots: a
+  // checkpoint then holds the buffer's bytes once (its writer), not in
+  // three copies (snapshot, state, checkpoint). StateBytes() is their size.
+  void SaveState(RecordWriter& w) const;
+  std::size_t StateBytes() const;
 
  private:
   // Copies slot `slot` into row `row` of `out` once its sequence is stable and
