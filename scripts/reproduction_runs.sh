@@ -48,7 +48,9 @@ for sweep in "${SWEEPS[@]}"; do
   # Copy the records of finished trials every 10 minutes, so that a session
   # ending mid-sweep leaves them in the working tree for a commit.
   ( while sleep 600; do
-      [[ -f "$RUNS/$sweep/index.csv" ]] && scripts/collect_records.sh "$RUNS/$sweep" "$records" > /dev/null 2>&1
+      if [[ -f "$RUNS/$sweep/index.csv" ]]; then
+        scripts/collect_records.sh "$RUNS/$sweep" "$records" > /dev/null 2>&1 || true  # next time, then
+      fi
     done ) &
   collector=$!
   status=0

@@ -52,10 +52,8 @@
 #include "vvc/core/rng.h"
 
 namespace vvc::core {
-class RecordWriter;
-}
 
-namespace vvc::core {
+class RecordWriter;  // core/binary_record.h
 
 struct ReplayBufferOptions {
   std::int64_t capacity = 30000;
