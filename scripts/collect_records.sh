@@ -33,5 +33,15 @@ for trial in "$SRC"/trials/*/; do
   done
   copied=$((copied + 1))
 done
-cp "$SRC/index.csv" "$DEST/index.csv"
+# A trial found done came from an earlier session (or checkout), whose row in
+# the destination's index has the real exit code, attempts and wall time: keep
+# that row rather than this session's "found done".
+if [[ -f "$DEST/index.csv" ]]; then
+  awk -F, 'NR == FNR { if (FNR > 1) kept[$1] = $0; next }
+           FNR > 1 && /,found done$/ && ($1 in kept) { print kept[$1]; next }
+           { print }' "$DEST/index.csv" "$SRC/index.csv" > "$DEST/index.csv.tmp"
+  mv "$DEST/index.csv.tmp" "$DEST/index.csv"
+else
+  cp "$SRC/index.csv" "$DEST/index.csv"
+fi
 echo "collect_records: $copied finished trials copied into $DEST ($skipped not finished, left out)"

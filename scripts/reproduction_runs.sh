@@ -11,18 +11,24 @@
 #   kill -TERM <pid of the script>     # stops the running sweep cleanly (it checkpoints)
 #
 # Options: --build DIR (default build), --runs DIR (default runs), --only
-# LIST (comma-separated sweep names, default all, in the order below).
+# LIST (comma-separated sweep names, run in that order; default all, in the
+# order below), --configs DIR (where <sweep>.yaml is, default configs),
+# --records DIR (where the records go, default docs/reproduction/runs).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=build
 RUNS=runs
 ONLY=""
+CONFIGS=configs
+RECORDS=docs/reproduction/runs
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --build) BUILD=$2; shift 2 ;;
     --runs) RUNS=$2; shift 2 ;;
     --only) ONLY=$2; shift 2 ;;
-    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    --configs) CONFIGS=$2; shift 2 ;;
+    --records) RECORDS=$2; shift 2 ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     *) echo "reproduction_runs.sh: unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -32,10 +38,16 @@ child=0
 collector=0
 trap 'if [[ $collector -ne 0 ]]; then kill "$collector" 2>/dev/null; fi
       if [[ $child -ne 0 ]]; then kill -TERM "$child" 2>/dev/null; wait "$child"; fi; exit 143' TERM INT
+if [[ -n "$ONLY" ]]; then IFS=, read -r -a SWEEPS <<< "$ONLY"; fi
 for sweep in "${SWEEPS[@]}"; do
-  if [[ -n "$ONLY" && ",$ONLY," != *",$sweep,"* ]]; then continue; fi
+  if [[ ! -f "$CONFIGS/$sweep.yaml" ]]; then
+    echo "reproduction_runs.sh: no sweep $sweep ($CONFIGS/$sweep.yaml not found)" >&2
+    exit 2
+  fi
+done
+for sweep in "${SWEEPS[@]}"; do
   echo "reproduction_runs: $sweep ($(date -u +%FT%TZ))"
-  records="docs/reproduction/runs/$sweep"
+  records="$RECORDS/$sweep"
   # Trials finished in an earlier checkout: their committed records are
   # enough for the sweep to skip them (status.txt "done") and for its report.
   for trial in "$records"/trials/*/; do
@@ -43,11 +55,17 @@ for sweep in "${SWEEPS[@]}"; do
     dest="$RUNS/$sweep/trials/$(basename "$trial")"
     if [[ ! -e "$dest" ]]; then mkdir -p "$dest" && cp "$trial"/* "$dest"/; fi
   done
-  "$BUILD/bin/trainer" --sweep "configs/$sweep.yaml" --jobs 2 --out "$RUNS/$sweep" &
+  "$BUILD/bin/trainer" --sweep "$CONFIGS/$sweep.yaml" --jobs 2 --out "$RUNS/$sweep" &
   child=$!
   # Copy the records of finished trials every 10 minutes, so that a session
   # ending mid-sweep leaves them in the working tree for a commit.
-  ( while sleep 600; do
+  # Its sleep goes with it when it is stopped (no orphan left holding the log).
+  ( sleeper=0
+    trap 'kill "$sleeper" 2>/dev/null; exit 0' TERM
+    while true; do
+      sleep 600 &
+      sleeper=$!
+      wait "$sleeper"
       if [[ -f "$RUNS/$sweep/index.csv" ]]; then
         scripts/collect_records.sh "$RUNS/$sweep" "$records" > /dev/null 2>&1 || true  # next time, then
       fi
@@ -62,6 +80,6 @@ for sweep in "${SWEEPS[@]}"; do
     echo "reproduction_runs: $sweep ended with exit $status; stopping (run the script again to resume)" >&2
     exit "$status"
   fi
-  scripts/collect_records.sh "$RUNS/$sweep" "docs/reproduction/runs/$sweep"
+  scripts/collect_records.sh "$RUNS/$sweep" "$records"
 done
 echo "reproduction_runs: all sweeps done ($(date -u +%FT%TZ))"

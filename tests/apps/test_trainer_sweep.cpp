@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <thread>
 
@@ -184,6 +185,62 @@ TEST(TrainerBuildCache, TwoRanksWriteTheFilesOneProcessWrites) {
                      dir / "bad.log")),
       2);
   EXPECT_EQ(WaitExit(Spawn({kTrainer, "--build-cache"}, dir / "bad2.log")), 2);
+}
+
+// scripts/reproduction_runs.sh and scripts/collect_records.sh: a sweep's
+// records (the four files of every finished trial and index.csv, nothing
+// else) are enough, in a fresh checkout with no runs/, for the next launch
+// to count its trials done and run nothing, for their index rows to keep the
+// real attempts and wall times, and for `report` to work from them alone.
+TEST(ReproductionRuns, CommittedRecordsMarkTrialsDoneInAFreshCheckout) {
+  if (!fs::exists(kTrainer)) GTEST_SKIP() << kTrainer << " is not built yet";
+  TempDir dir;
+  fs::create_directories(dir / "configs");
+  WriteText(dir / "configs/base.yaml",
+            "run: {name: rec, export_policy: false}\nnetwork: {feeder: ieee33}\n"
+            "scenario: {train_days: 1, test_days: 1}\nalgorithm: {name: wm_sac}\n"
+            "agent: {hidden: [8, 8], batch_size: 16, buffer_size: 200, initial_random_steps: 32,"
+            " updates_per_step: 1}\n");
+  WriteText(dir / "configs/sweep_tiny.yaml", "base: base.yaml\nseed: [0, 1]\n");
+  const std::string script = std::string(VVC_SOURCE_DIR) + "/scripts/reproduction_runs.sh";
+  const std::string build = fs::path(VVC_BIN_DIR).parent_path().string();
+  const std::string records = dir / "records";
+  const auto launch = [&](const std::string& runs, const std::string& log) {
+    return WaitExit(Spawn({script, "--build", build, "--runs", runs, "--configs", dir / "configs", "--records",
+                           records, "--only", "sweep_tiny"},
+                          log));
+  };
+  ASSERT_EQ(launch(dir / "runs1", dir / "first.log"), 0) << ReadText(dir / "first.log");
+  const std::string index = ReadText(records + "/sweep_tiny/index.csv");
+  const auto rows = ParseCsv(index);
+  ASSERT_EQ(rows.size(), 3u) << index;
+  for (size_t r = 1; r < rows.size(); ++r) {
+    EXPECT_EQ(rows[r][1], "done") << index;
+    EXPECT_EQ(rows[r][rows[r].size() - 4], "1") << "attempts: " << index;
+    std::vector<std::string> files;
+    for (const auto& e : fs::directory_iterator(records + "/sweep_tiny/" + rows[r][2]))
+      files.push_back(e.path().filename().string());
+    std::sort(files.begin(), files.end());
+    EXPECT_EQ(files, (std::vector<std::string>{"config.yaml", "days.csv", "status.txt", "summary.yaml"}));
+  }
+  const std::string days = ReadText(records + "/sweep_tiny/trials/seed1/days.csv");
+  ASSERT_FALSE(days.empty());
+
+  // A fresh checkout: no runs/ at all.
+  ASSERT_EQ(launch(dir / "runs2", dir / "second.log"), 0) << ReadText(dir / "second.log");
+  const std::string second = ReadText(dir / "second.log");
+  EXPECT_NE(second.find("2/2 done, 0 running, 0 failed, 0 pending"), std::string::npos) << second;
+  EXPECT_EQ(second.find("] start "), std::string::npos) << "nothing may run again: " << second;
+  EXPECT_EQ(ReadText(records + "/sweep_tiny/index.csv"), index) << "the first session's rows are kept";
+  EXPECT_EQ(ReadText(records + "/sweep_tiny/trials/seed1/days.csv"), days);
+
+  const auto report = vvc::test::RunCommand(std::string(VVC_BIN_DIR) + "/report " + records +
+                                            "/sweep_tiny --final-days 1 --out " + (dir / "report"));
+  EXPECT_EQ(report.exit_code, 0) << report.output;
+  EXPECT_TRUE(fs::exists(dir / "report/summary.md")) << report.output;
+
+  EXPECT_EQ(WaitExit(Spawn({script, "--configs", dir / "configs", "--only", "nope"}, dir / "bad.log")), 2);
+  EXPECT_NE(ReadText(dir / "bad.log").find("no sweep nope"), std::string::npos) << ReadText(dir / "bad.log");
 }
 
 }  // namespace
