@@ -206,8 +206,8 @@ TEST(ReproductionRuns, CommittedRecordsMarkTrialsDoneInAFreshCheckout) {
   const std::string build = fs::path(VVC_BIN_DIR).parent_path().string();
   const std::string records = dir / "records";
   const auto launch = [&](const std::string& runs, const std::string& log) {
-    return WaitExit(Spawn({script, "--build", build, "--runs", runs, "--configs", dir / "configs", "--records",
-                           records, "--only", "sweep_tiny"},
+    return WaitExit(Spawn({script, "--build", build, "--runs", runs, "--configs", dir / "configs",
+                           "--records", records, "--only", "sweep_tiny"},
                           log));
   };
   ASSERT_EQ(launch(dir / "runs1", dir / "first.log"), 0) << ReadText(dir / "first.log");
