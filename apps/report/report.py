@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """report: the paper's figures and tables from trainer run directories.
 
-    report <sweep or run dirs...> --out <dir> [--final-days 50]
+    report <sweep or run dirs...> --out <dir> [--final-days 50] [--early-days 10]
            [--lambdas 0.2,0.4,0.8] [--wm-lambda [FEEDER=]LAMBDA ...]
 
 Inputs are sweep directories (their index.csv lists the trials), run
@@ -20,10 +20,16 @@ feeder that has the data:
                             violation rate), seeds as spread
   summary.md                the numbers behind the figures, as markdown tables
 
-Every number is a mean over the last --final-days days of a run (all its days
-when it has fewer) of days.csv's daily values: rewards and losses are daily
-sums over the day's 96 steps, violation rates the fraction of steps with a bus
-outside [0.95, 1.05] pu (shown in %). Seeds are shown as mean [min, max].
+Every number of the final-days tables is a mean over the last --final-days
+days of a run (all its days when it has fewer) of days.csv's daily values:
+rewards and losses are daily sums over the day's 96 steps, violation rates the
+fraction of steps with a bus outside the run's voltage band (shown in %).
+"Gap closed" is how much of the way from WMBO (the reference-model OPF) to MBO
+(the accurate-model OPF) a method's testing reward goes, in %. The whole-run
+table looks at every day instead: the first --early-days days (the random
+exploration and the untrained actor), the worst day, the steps that violated
+the band and by how much, and the day from which a method's testing reward
+stays above WMBO's (10-day means). Seeds are shown as mean [min, max].
 Uses Debian's python3-matplotlib and python3-yaml (hence /usr/bin/python3).
 """
 
@@ -47,6 +53,11 @@ DISPLAY = {"mbo": "MBO", "wmbo": "WMBO", "sac": "SAC", "wm_sac_w": "WM-SAC-W", "
 COLORS = {"mbo": "black", "wmbo": "tab:gray", "sac": "tab:blue", "wm_sac_w": "tab:orange", "wm_sac": "tab:red",
           "td3": "tab:green", "wm_td3": "tab:purple"}
 LAMBDA_METHODS = ("wm_sac", "wm_td3")  # methods whose residual space scales with lambda
+STEPS_PER_DAY = 96
+# The paper's error ratios, SAC and WM-SAC-W against WM-SAC (its Fig. "error_result"
+# and the text after it): (reward and power loss, violation rate); None: not stated.
+PAPER_RATIOS = {"ieee33": ("at least 3.6", "about 6"), "ieee69": ("at least 3.6", "about 52"),
+                "ieee118": ("29", None)}
 
 REWARD_UNIT = "daily sum, MW-equivalent"
 LOSS_UNIT = "daily sum of per-step loss, MW"
@@ -113,6 +124,8 @@ class Run:
         self.lam = float(algorithm.get("lambda", 0.0))
         self.feeder = str(network.get("feeder") or os.path.basename(str(network.get("case_file", "case"))))
         self.seed = int(run.get("seed", 0))
+        env = config.get("env", {}) or {}
+        self.v_band = (float(env.get("v_min_pu", 0.95)), float(env.get("v_max_pu", 1.05)))
         try:
             with open(os.path.join(path, "status.txt")) as f:
                 self.status = f.readline().strip() or "unknown"
@@ -145,6 +158,46 @@ class Run:
     def series(self, column):
         return self.days.get(column, [])
 
+    def first(self, column, days):
+        values = self.days.get(column, [])
+        return nan_mean(values[:days]) if values else math.nan
+
+    def worst_day(self, column):
+        vals = [v for v in self.series(column) if math.isfinite(v)]
+        return min(vals) if vals else math.nan
+
+    def violating_steps(self):
+        """Testing steps outside the band over the whole run (daily rate x steps per day)."""
+        vals = [v for v in self.series("test_violation_rate") if math.isfinite(v)]
+        return round(sum(vals) * STEPS_PER_DAY) if vals else math.nan
+
+    def largest_excursion(self):
+        """The largest testing distance outside the band over the run, pu (0 when inside)."""
+        lo, hi = self.v_band
+        out = [0.0]
+        out += [lo - v for v in self.series("test_vmin") if math.isfinite(v)]
+        out += [v - hi for v in self.series("test_vmax") if math.isfinite(v)]
+        return max(out) if self.series("test_vmax") else math.nan
+
+    def day_above(self, reference, window=10):
+        """The first day d from which every window-day mean of the testing reward
+        is above `reference`'s over the same days, by more than 1e-6 relative
+        (None if never)."""
+        mine, ref = self.series("test_reward"), reference.series("test_reward")
+        n = min(len(mine), len(ref))
+        if n < window:
+            return None
+        def is_above(d):  # by more than float noise (WM-SAC at λ = 0 is WMBO to ~1e-8)
+            r = nan_mean(ref[d:d + window])
+            return nan_mean(mine[d:d + window]) > r + 1e-6 * max(1.0, abs(r))
+        above = [is_above(d) for d in range(n - window + 1)]
+        if not above[-1]:
+            return None
+        d = len(above) - 1
+        while d > 0 and above[d - 1]:
+            d -= 1
+        return d
+
 
 class BaselineView(Run):
     """A baseline evaluated beside a run (days.csv's mbo_* or wmbo_* columns,
@@ -159,6 +212,7 @@ class BaselineView(Run):
         self.lam = 0.0
         self.feeder = run.feeder
         self.seed = run.seed
+        self.v_band = run.v_band
         self.status = run.status
         self.days = {"day": run.days.get("day", [])}
         for suffix, columns in (("reward", ("train_reward", "test_reward")), ("loss_mw", ("loss_mw", "test_loss_mw")),
@@ -276,6 +330,16 @@ class FeederReport:
     def final(self, runs, column, scale=1.0):
         return [r.final(column, self.args.final_days) * scale for r in runs]
 
+    def gap_closed(self, rewards):
+        """% of the WMBO -> MBO testing-reward gap that each reward closes (nan without both)."""
+        if ("mbo", None) not in self.by_method or ("wmbo", None) not in self.by_method:
+            return [math.nan for _ in rewards]
+        mbo = nan_mean(self.final(self.by_method[("mbo", None)], "test_reward"))
+        wmbo = nan_mean(self.final(self.by_method[("wmbo", None)], "test_reward"))
+        if not mbo > wmbo:
+            return [math.nan for _ in rewards]
+        return [100.0 * (r - wmbo) / (mbo - wmbo) for r in rewards]
+
     def choose_wm_lambda(self):
         """The WM-SAC lambda of the comparison: --wm-lambda, else the best final test reward."""
         if not self.lambdas:
@@ -321,7 +385,8 @@ class FeederReport:
             test = self.final(runs, "test_reward")
             rows.append({"lambda": lam, "seeds": len(runs), "critic_loss": self.final(runs, "critic_loss"),
                          "train_reward": train, "test_reward": test,
-                         "gap": [a - b for a, b in zip(train, test)]})
+                         "gap": [a - b for a, b in zip(train, test)], "closed": self.gap_closed(test),
+                         "early": [r.first("test_reward", self.args.early_days) for r in runs]})
         return rows
 
     def lambda_figure(self, out):
@@ -388,6 +453,7 @@ class FeederReport:
             row = {"method": m, "seeds": len(runs)}
             for key, col, scale in ERROR_METRICS:
                 row[key] = [base[key] - v for v in self.final(runs, col, scale)]
+            row["closed"] = self.gap_closed(self.final(runs, "test_reward"))
             rows.append(row)
         return rows
 
@@ -417,6 +483,35 @@ class FeederReport:
         plt.close(fig)
         self.figures.append((f, "error against MBO (reward, power loss, violation rate), seeds as spread"))
 
+    def whole_run_lines(self):
+        """Every day of the run, by method (the comparison's methods and every λ)."""
+        ed = self.args.early_days
+        wmbo = self.by_method.get(("wmbo", None))
+        lines = ["### The whole run (testing unless said; seeds as mean [min, max])", "",
+                 f"| method | seeds | days | testing reward, days 0–{ed - 1} | worst testing day "
+                 "| training reward, all days | testing steps violating, all days "
+                 "| largest testing excursion (pu) | above WMBO from day |",
+                 "|---|---|---|---|---|---|---|---|---|"]
+        for m in sorted(self.by_method, key=method_sort_key):
+            runs = self.by_method[m]
+            if m in (("mbo", None), ("wmbo", None)) and isinstance(runs[0], BaselineView):
+                continue  # a baseline column beside a run, not a run
+            days = min(r.num_days for r in runs)
+            above = "–"
+            if wmbo and m != ("wmbo", None):
+                found = [r.day_above(wmbo[0]) for r in runs]
+                above = ", ".join("never" if d is None else str(d) for d in found)
+            lines.append(f"| {method_label(m)} | {len(runs)} | {days} "
+                         f"| {fmt_spread([r.first('test_reward', ed) for r in runs])} "
+                         f"| {fmt_spread([r.worst_day('test_reward') for r in runs])} "
+                         f"| {fmt_spread([nan_mean(r.series('train_reward')) for r in runs])} "
+                         f"| {fmt_spread([r.violating_steps() for r in runs])} "
+                         f"| {fmt_spread([r.largest_excursion() for r in runs])} | {above} |")
+        lines += ["", "\"above WMBO from day\": per seed, the first day d from which every 10-day mean of the "
+                  "testing reward (days d to d+9, d+1 to d+10, ...) is above WMBO's over the same days (by more than "
+                  "1e-6 relative).", ""]
+        return lines
+
     def markdown(self):
         fd = self.args.final_days
         lines = [f"## {self.feeder}", ""]
@@ -434,28 +529,38 @@ class FeederReport:
                          f"| {fmt(100.0 * r.final('test_violation_rate', fd))} |")
         lines.append("")
         if len(self.lambdas) >= 2:
+            ed = self.args.early_days
             lines += [f"### λ sweep (WM-SAC, final {fd} days; seeds as mean [min, max])", "",
-                      "| λ | seeds | critic loss | training reward | testing reward | training − testing |",
-                      "|---|---|---|---|---|---|"]
+                      "| λ | seeds | critic loss | training reward | testing reward | training − testing "
+                      f"| gap closed (%) | testing reward, days 0–{ed - 1} |",
+                      "|---|---|---|---|---|---|---|---|"]
             for row in self.lambda_rows():
                 lines.append(f"| {row['lambda']:g} | {row['seeds']} | {fmt_spread(row['critic_loss'])} "
                              f"| {fmt_spread(row['train_reward'])} | {fmt_spread(row['test_reward'])} "
-                             f"| {fmt_spread(row['gap'])} |")
+                             f"| {fmt_spread(row['gap'])} | {fmt_spread(row['closed'])} "
+                             f"| {fmt_spread(row['early'])} |")
             lines.append("")
         methods = [m for m in self.comparison_methods() if m[0] != "mbo"]
         if ("mbo", None) in self.by_method and methods:
             rows = self.error_rows(methods)
             lines += [f"### Error against MBO (final {fd} days; error = MBO − method; seeds as mean [min, max])", "",
-                      "| method | seeds | reward error | power loss error (MW) | violation rate error (%) |",
-                      "|---|---|---|---|---|"]
+                      "| method | seeds | reward error | power loss error (MW) | violation rate error (%) "
+                      "| WMBO→MBO gap closed (%) |",
+                      "|---|---|---|---|---|---|"]
             for row in rows:
                 lines.append(f"| {method_label(row['method'])} | {row['seeds']} | {fmt_spread(row['reward'])} "
-                             f"| {fmt_spread(row['loss'])} | {fmt_spread(row['violation'])} |")
+                             f"| {fmt_spread(row['loss'])} | {fmt_spread(row['violation'])} "
+                             f"| {fmt_spread(row['closed'])} |")
             lines.append("")
             wm = [row for row in rows if row["method"][0] == "wm_sac"]
             others = [row for row in rows if row["method"][0] in ("sac", "wm_sac_w")]
             if wm and others:
-                lines.append("Ratio of mean absolute errors, method / WM-SAC (the paper: at least 3.6 on ieee33):")
+                paper = PAPER_RATIOS.get(self.feeder)
+                said = ""
+                if paper:
+                    said = f" (the paper on {self.feeder}: reward and power loss {paper[0]}" + (
+                        f", violation rate {paper[1]}" if paper[1] else "") + ")"
+                lines.append(f"Ratio of mean absolute errors, method / WM-SAC{said}:")
                 lines.append("")
                 for row in others:
                     parts = []
@@ -465,6 +570,7 @@ class FeederReport:
                         parts.append(f"{name} {fmt(num / den) if den > 0 else '∞ (WM-SAC error is 0)'}")
                     lines.append(f"- {method_label(row['method'])}: " + ", ".join(parts))
                 lines.append("")
+        lines += self.whole_run_lines()
         if self.notes:
             lines += self.notes + [""]
         if self.figures:
@@ -495,6 +601,8 @@ def main(argv):
     parser.add_argument("inputs", nargs="+", help="sweep directories, run directories or folders of runs")
     parser.add_argument("--out", required=True, help="output directory (PNG figures and summary.md)")
     parser.add_argument("--final-days", type=int, default=50, help="days averaged at the end of each run (50)")
+    parser.add_argument("--early-days", type=int, default=10,
+                        help="days at the start of each run in the whole-run table (10: the 960 random steps)")
     parser.add_argument("--lambdas", default="0.2,0.4,0.8",
                         help="λ values of the day-by-day λ figure (default 0.2,0.4,0.8; others if absent)")
     parser.add_argument("--wm-lambda", action="append",
@@ -503,6 +611,8 @@ def main(argv):
     try:
         if args.final_days < 1:
             raise InputError("--final-days must be >= 1")
+        if args.early_days < 1:
+            raise InputError("--early-days must be >= 1")
         try:
             args.lambdas = [float(x) for x in args.lambdas.split(",") if x.strip()]
         except ValueError:

@@ -36,13 +36,22 @@ struct SyntheticRun {
   int seed = 0;
   int days = 60;
   double train0 = 0, test0 = 0, loss0 = 0, viol0 = 0, critic0 = 0;
+  double ramp = 0;  // testing reward per day
   bool learner = true;
 
   double Train(int d) const { return train0 + 0.1 * std::sin(d) + 0.3 * seed; }
-  double Test(int d) const { return test0 + 0.05 * std::cos(d) - 0.2 * seed; }
+  double Test(int d) const { return test0 + ramp * d + 0.05 * std::cos(d) - 0.2 * seed; }
   double Loss(int d) const { return loss0 + 0.01 * d + 0.02 * seed; }
   double Viol(int d) const { return d % 4 == 0 ? viol0 : 0.0; }
   double Critic(int d) const { return learner ? critic0 / (1.0 + d) : NAN; }
+  double TestVmax(int d) const { return 1.04 + 0.05 * Viol(d); }  // above 1.05 on violating days
+
+  // Mean of f over the first n days.
+  double First(const std::function<double(int)>& f, int n) const {
+    double s = 0;
+    for (int d = 0; d < n; ++d) s += f(d);
+    return s / n;
+  }
 
   // Mean of f over the final window of days.
   double Final(const std::function<double(int)>& f) const {
@@ -84,8 +93,8 @@ struct SyntheticRun {
         std::snprintf(buf, sizeof buf, "%.9g", Critic(d));
         critic = buf;
       }
-      std::snprintf(buf, sizeof buf, "%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,0.96,1.04,0.96,1.04,%s,,,0\n", d,
-                    Train(d), Test(d), Loss(d) + 0.5, Loss(d), Viol(d), Viol(d), critic.c_str());
+      std::snprintf(buf, sizeof buf, "%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,0.96,1.04,0.96,%.9g,%s,,,0\n", d,
+                    Train(d), Test(d), Loss(d) + 0.5, Loss(d), Viol(d), Viol(d), TestVmax(d), critic.c_str());
       csv += buf;
     }
     WriteText(dir + "/days.csv", csv);
@@ -191,6 +200,7 @@ class ReportTest : public ::testing::Test {
     add("wmbo", "wmbo", 0.3, 0, -12, -12, 11.5, 0.02, 0, false);
     add("sac-seed0", "sac", 0.3, 0, -20, -18, 14, 0.3, 5);
     add("sac-seed1", "sac", 0.3, 1, -21, -19, 15, 0.2, 6);
+    runs_["sac-seed0"].ramp = runs_["sac-seed1"].ramp = 0.15;  // they pass WMBO (-12) mid-run
     add("wm_sac_w", "wm_sac_w", 0.3, 0, -19, -17, 13.5, 0.25, 4, true, 30);  // shorter than the window
     const double lambdas[] = {0.2, 0.4, 0.8};
     const double test0[] = {-11.5, -10.5, -13};  // lambda 0.4 is the best
@@ -214,6 +224,11 @@ class ReportTest : public ::testing::Test {
     WriteText(dir_ / "sweep/index.csv", index);
     // A trial listed but never started is ignored.
     WriteText(dir_ / "sweep/index.csv", index + "never,pending,trials/never,1,0\n");
+  }
+  // % of the WMBO -> MBO gap in final testing reward that `reward` closes.
+  double GapClosed(double reward) const {
+    const double mbo = runs_.at("mbo").FinalTest(), wmbo = runs_.at("wmbo").FinalTest();
+    return 100.0 * (reward - wmbo) / (mbo - wmbo);
   }
   int Report(const std::string& extra = "") {
     const std::string cmd = kReport + " " + (dir_ / "sweep") + " " + (dir_ / "runs") + " --out " +
@@ -281,13 +296,16 @@ TEST_F(ReportTest, SummaryNumbersMatchTheFinalWindowMeans) {
     const SyntheticRun& a = runs_.at(std::string("wm_sac-lambda") + lam + "-seed0");
     const SyntheticRun& b = runs_.at(std::string("wm_sac-lambda") + lam + "-seed1");
     const auto cells = Row(md, "### λ sweep", lam);
-    ASSERT_EQ(cells.size(), 6u);
+    ASSERT_EQ(cells.size(), 8u);
     EXPECT_EQ(cells[1], "2");
     ExpectSpread({a.FinalCritic(), b.FinalCritic()}, cells[2], std::string("critic ") + lam);
     ExpectSpread({a.FinalTrain(), b.FinalTrain()}, cells[3], std::string("train ") + lam);
     ExpectSpread({a.FinalTest(), b.FinalTest()}, cells[4], std::string("test ") + lam);
     ExpectSpread({a.FinalTrain() - a.FinalTest(), b.FinalTrain() - b.FinalTest()}, cells[5],
                  std::string("gap ") + lam);
+    ExpectSpread({GapClosed(a.FinalTest()), GapClosed(b.FinalTest())}, cells[6], std::string("closed ") + lam);
+    ExpectSpread({a.First([&](int d) { return a.Test(d); }, 10), b.First([&](int d) { return b.Test(d); }, 10)},
+                 cells[7], std::string("days 0-9 ") + lam);
   }
 
   // Error against MBO = MBO - method, per seed; WM-SAC at the best lambda (0.4).
@@ -309,10 +327,13 @@ TEST_F(ReportTest, SummaryNumbersMatchTheFinalWindowMeans) {
       {"WM-SAC (λ=0.4)", {"wm_sac-lambda0.4-seed0", "wm_sac-lambda0.4-seed1"}}};
   for (const auto& [label, names] : methods) {
     const auto cells = Row(md, "### Error against MBO", label);
-    ASSERT_EQ(cells.size(), 5u) << label;
+    ASSERT_EQ(cells.size(), 6u) << label;
     EXPECT_EQ(cells[1], std::to_string(names.size()));
     for (int m = 0; m < 3; ++m)
       ExpectSpread(errors(names, m), cells[2 + m], label + " error " + std::to_string(m));
+    std::vector<double> closed;
+    for (const auto& n : names) closed.push_back(GapClosed(runs_.at(n).FinalTest()));
+    ExpectSpread(closed, cells[5], label + " gap closed");
   }
   EXPECT_NE(md.find("WM-SAC is shown at λ = 0.4"), std::string::npos);
   // The ratio line of SAC: mean |error| of SAC / mean |error| of WM-SAC for the reward.
@@ -326,6 +347,67 @@ TEST_F(ReportTest, SummaryNumbersMatchTheFinalWindowMeans) {
   const size_t at = md.find("- SAC: reward ");
   ASSERT_NE(at, std::string::npos) << md;
   EXPECT_NEAR(std::stod(md.substr(at + 14)), ratio, 1e-5 * ratio);
+  EXPECT_NE(md.find("(the paper on ieee33: reward and power loss at least 3.6, violation rate about 6)"),
+            std::string::npos);
+}
+
+// The first day d from which every 10-day mean of r's testing reward is above
+// the reference's by more than 1e-6 relative; -1 if never (computed here
+// directly from the definition, with the synthetic closed forms).
+int DayAbove(const SyntheticRun& r, const SyntheticRun& ref) {
+  const int n = std::min(r.days, ref.days), w = 10;
+  auto above = [&](int d) {
+    double a = 0, b = 0;
+    for (int i = d; i < d + w; ++i) a += r.Test(i) / w, b += ref.Test(i) / w;
+    return a > b + 1e-6 * std::max(1.0, std::abs(b));
+  };
+  int first = -1;
+  for (int d = n - w; d >= 0 && above(d); --d) first = d;
+  return first;
+}
+
+TEST_F(ReportTest, WholeRunTableCountsEveryDay) {
+  ASSERT_EQ(Report(), 0) << ReadText(dir_ / "report.log");
+  const std::string md = ReadText(dir_ / "out/summary.md");
+  const std::map<std::string, std::vector<std::string>> methods = {
+      {"MBO", {"mbo"}},
+      {"WMBO", {"wmbo"}},
+      {"SAC", {"sac-seed0", "sac-seed1"}},
+      {"WM-SAC-W", {"wm_sac_w"}},
+      {"WM-SAC (λ=0.2)", {"wm_sac-lambda0.2-seed0", "wm_sac-lambda0.2-seed1"}},
+      {"WM-SAC (λ=0.8)", {"wm_sac-lambda0.8-seed0", "wm_sac-lambda0.8-seed1"}}};
+  int crossings = 0;
+  for (const auto& [label, names] : methods) {
+    const auto cells = Row(md, "### The whole run", label);
+    ASSERT_EQ(cells.size(), 9u) << label;
+    EXPECT_EQ(cells[1], std::to_string(names.size())) << label;
+    std::vector<double> early, worst, train, steps, excursion;
+    std::string above;
+    for (const auto& n : names) {
+      const SyntheticRun& r = runs_.at(n);
+      early.push_back(r.First([&](int d) { return r.Test(d); }, 10));
+      train.push_back(r.First([&](int d) { return r.Train(d); }, r.days));
+      double w = r.Test(0), viol = 0, exc = 0;
+      for (int d = 0; d < r.days; ++d) {
+        w = std::min(w, r.Test(d));
+        viol += r.Viol(d);
+        exc = std::max(exc, r.TestVmax(d) - 1.05);
+      }
+      worst.push_back(w);
+      steps.push_back(std::round(96 * viol));
+      excursion.push_back(exc);
+      const int day = DayAbove(r, runs_.at("wmbo"));
+      crossings += day > 0;
+      above += (above.empty() ? "" : ", ") + (day < 0 ? std::string("never") : std::to_string(day));
+    }
+    ExpectSpread(early, cells[3], label + " days 0-9");
+    ExpectSpread(worst, cells[4], label + " worst day");
+    ExpectSpread(train, cells[5], label + " training reward");
+    ExpectSpread(steps, cells[6], label + " violating steps");
+    ExpectSpread(excursion, cells[7], label + " excursion");
+    EXPECT_EQ(cells[8], label == "WMBO" ? "–" : above) << label;
+  }
+  EXPECT_EQ(crossings, 2) << "the synthetic SAC seeds pass WMBO mid-run, so the test sees a real crossing";
 }
 
 TEST_F(ReportTest, ChosenLambdaAndBadInput) {
@@ -373,7 +455,7 @@ TEST(ReportBaselines, OneRunIsComparedWithTheBaselinesBesideIt) {
   const std::string md = ReadText(dir / "out/summary.md");
   EXPECT_NE(md.find("MBO is the baseline evaluated beside run"), std::string::npos) << md;
   const auto cells = Row(md, "### Error against MBO", "WM-SAC (λ=0.1)");
-  ASSERT_EQ(cells.size(), 5u) << md;
+  ASSERT_EQ(cells.size(), 6u) << md;
   ExpectNear6(mbo_error, cells[2], "reward error against the MBO column");
   EXPECT_FALSE(Row(md, "### Error against MBO", "WMBO").empty());
   // The runs table lists the run itself, not the baselines.
