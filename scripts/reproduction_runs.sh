@@ -55,6 +55,15 @@ for sweep in "${SWEEPS[@]}"; do
     dest="$RUNS/$sweep/trials/$(basename "$trial")"
     if [[ ! -e "$dest" ]]; then mkdir -p "$dest" && cp "$trial"/* "$dest"/; fi
   done
+  # Reference-action caches another sweep built (files named by a hash of
+  # feeder, model and scenario, written whole by a rename): a sweep of the
+  # same feeder reads them instead of solving its 2 x 29,760 OPFs again.
+  mkdir -p "$RUNS/$sweep/refcache"
+  for cache in "$RUNS"/*/refcache/*.refcache; do
+    [[ -f "$cache" ]] || continue
+    dest="$RUNS/$sweep/refcache/$(basename "$cache")"
+    [[ -e "$dest" ]] || ln "$cache" "$dest" 2>/dev/null || cp "$cache" "$dest"
+  done
   "$BUILD/bin/trainer" --sweep "$CONFIGS/$sweep.yaml" --jobs 2 --out "$RUNS/$sweep" &
   child=$!
   # Copy the records of finished trials every 10 minutes, so that a session

@@ -191,7 +191,8 @@ TEST(TrainerBuildCache, TwoRanksWriteTheFilesOneProcessWrites) {
 // records (the four files of every finished trial and index.csv, nothing
 // else) are enough, in a fresh checkout with no runs/, for the next launch
 // to count its trials done and run nothing, for their index rows to keep the
-// real attempts and wall times, and for `report` to work from them alone.
+// real attempts and wall times, and for `report` to work from them alone; a
+// second sweep of the same feeder reads the first one's caches.
 TEST(ReproductionRuns, CommittedRecordsMarkTrialsDoneInAFreshCheckout) {
   if (!fs::exists(kTrainer)) GTEST_SKIP() << kTrainer << " is not built yet";
   TempDir dir;
@@ -202,15 +203,27 @@ TEST(ReproductionRuns, CommittedRecordsMarkTrialsDoneInAFreshCheckout) {
             "agent: {hidden: [8, 8], batch_size: 16, buffer_size: 200, initial_random_steps: 32,"
             " updates_per_step: 1}\n");
   WriteText(dir / "configs/sweep_tiny.yaml", "base: base.yaml\nseed: [0, 1]\n");
+  WriteText(dir / "configs/sweep_tiny2.yaml", "base: base.yaml\nseed: [2]\n");  // same feeder and scenario
   const std::string script = std::string(VVC_SOURCE_DIR) + "/scripts/reproduction_runs.sh";
   const std::string build = fs::path(VVC_BIN_DIR).parent_path().string();
   const std::string records = dir / "records";
   const auto launch = [&](const std::string& runs, const std::string& log) {
     return WaitExit(Spawn({script, "--build", build, "--runs", runs, "--configs", dir / "configs",
-                           "--records", records, "--only", "sweep_tiny"},
+                           "--records", records, "--only", "sweep_tiny,sweep_tiny2"},
                           log));
   };
   ASSERT_EQ(launch(dir / "runs1", dir / "first.log"), 0) << ReadText(dir / "first.log");
+  // The second sweep read the first one's reference-action caches: no OPF solved.
+  auto solved = [](const std::string& sweep) {
+    int n = 0;
+    for (const auto& e : fs::recursive_directory_iterator(sweep))
+      if (e.path().extension() == ".txt")
+        n += ReadText(e.path().string()).find("computed and wrote") != std::string::npos;
+    return n;
+  };
+  EXPECT_GT(solved(dir / "runs1/sweep_tiny"), 0);
+  EXPECT_EQ(solved(dir / "runs1/sweep_tiny2"), 0);
+  EXPECT_EQ(ReadStatusLine(dir / "runs1/sweep_tiny2/trials/seed2"), "done");
   const std::string index = ReadText(records + "/sweep_tiny/index.csv");
   const auto rows = ParseCsv(index);
   ASSERT_EQ(rows.size(), 3u) << index;
@@ -230,6 +243,7 @@ TEST(ReproductionRuns, CommittedRecordsMarkTrialsDoneInAFreshCheckout) {
   ASSERT_EQ(launch(dir / "runs2", dir / "second.log"), 0) << ReadText(dir / "second.log");
   const std::string second = ReadText(dir / "second.log");
   EXPECT_NE(second.find("2/2 done, 0 running, 0 failed, 0 pending"), std::string::npos) << second;
+  EXPECT_NE(second.find("1/1 done, 0 running, 0 failed, 0 pending"), std::string::npos) << second;
   EXPECT_EQ(second.find("] start "), std::string::npos) << "nothing may run again: " << second;
   EXPECT_EQ(ReadText(records + "/sweep_tiny/index.csv"), index) << "the first session's rows are kept";
   EXPECT_EQ(ReadText(records + "/sweep_tiny/trials/seed1/days.csv"), days);
