@@ -200,7 +200,7 @@ class ReportTest : public ::testing::Test {
     add("wmbo", "wmbo", 0.3, 0, -12, -12, 11.5, 0.02, 0, false);
     add("sac-seed0", "sac", 0.3, 0, -20, -18, 14, 0.3, 5);
     add("sac-seed1", "sac", 0.3, 1, -21, -19, 15, 0.2, 6);
-    runs_["sac-seed0"].ramp = runs_["sac-seed1"].ramp = 0.15;  // they pass WMBO (-12) mid-run
+    runs_["sac-seed0"].ramp = runs_["sac-seed1"].ramp = 0.15;                // they pass WMBO (-12) mid-run
     add("wm_sac_w", "wm_sac_w", 0.3, 0, -19, -17, 13.5, 0.25, 4, true, 30);  // shorter than the window
     const double lambdas[] = {0.2, 0.4, 0.8};
     const double test0[] = {-11.5, -10.5, -13};  // lambda 0.4 is the best
@@ -303,9 +303,11 @@ TEST_F(ReportTest, SummaryNumbersMatchTheFinalWindowMeans) {
     ExpectSpread({a.FinalTest(), b.FinalTest()}, cells[4], std::string("test ") + lam);
     ExpectSpread({a.FinalTrain() - a.FinalTest(), b.FinalTrain() - b.FinalTest()}, cells[5],
                  std::string("gap ") + lam);
-    ExpectSpread({GapClosed(a.FinalTest()), GapClosed(b.FinalTest())}, cells[6], std::string("closed ") + lam);
-    ExpectSpread({a.First([&](int d) { return a.Test(d); }, 10), b.First([&](int d) { return b.Test(d); }, 10)},
-                 cells[7], std::string("days 0-9 ") + lam);
+    ExpectSpread({GapClosed(a.FinalTest()), GapClosed(b.FinalTest())}, cells[6],
+                 std::string("closed ") + lam);
+    ExpectSpread(
+        {a.First([&](int d) { return a.Test(d); }, 10), b.First([&](int d) { return b.Test(d); }, 10)},
+        cells[7], std::string("days 0-9 ") + lam);
   }
 
   // Error against MBO = MBO - method, per seed; WM-SAC at the best lambda (0.4).
