@@ -207,12 +207,34 @@ class WorkerProcess {
   bool bad_protocol_ = false;
 };
 
+// Job and part files ("vvc-ref-<pid>-...") in `dir` of processes that no
+// longer exist: a caller killed mid-build (SIGKILL, or a signal it does not
+// handle) could not remove its own. Files of live processes are left alone.
+void RemoveStaleScratchFiles(const std::string& dir) {
+  const std::string prefix = "vvc-ref-";
+  std::error_code ec;
+  for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    const std::string ext = it->path().extension().string();
+    if (name.rfind(prefix, 0) != 0 || (ext != ".job" && ext != ".part")) continue;
+    const size_t dash = name.find('-', prefix.size());
+    if (dash == std::string::npos || dash == prefix.size()) continue;
+    const std::string digits = name.substr(prefix.size(), dash - prefix.size());
+    if (digits.find_first_not_of("0123456789") != std::string::npos || digits.size() > 9) continue;
+    const pid_t pid = static_cast<pid_t>(std::stol(digits));
+    if (pid == ::getpid() || pid <= 0 || ::kill(pid, 0) == 0 || errno != ESRCH) continue;
+    std::error_code remove_ec;
+    std::filesystem::remove(it->path(), remove_ec);
+  }
+}
+
 SolvedSteps SolveInWorkers(const grid::Network& model, const grid::Scenario& scenario,
                            const ReferenceSolverOptions& options, const std::string& executable, int blocks,
                            int num_workers) {
   static std::atomic<unsigned> call_counter{0};
   const std::string dir =
       options.scratch_dir.empty() ? std::filesystem::temp_directory_path().string() : options.scratch_dir;
+  RemoveStaleScratchFiles(dir);
   char tag_hex[17];
   std::snprintf(tag_hex, sizeof tag_hex, "%016llx", static_cast<unsigned long long>(options.tag));
   const std::string stem = dir + "/vvc-ref-" + std::to_string(::getpid()) + "-" +

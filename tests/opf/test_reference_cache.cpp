@@ -202,7 +202,9 @@ TEST_F(ReferenceCache, PartsAssembleToTheSingleBuildBitForBit) {
       EXPECT_EQ(solved[0].num_steps, 10);  // 3 blocks: 1 + 2
       EXPECT_EQ(solved[1].first_step, 10);
     }
-    if (parts == 5) EXPECT_EQ(solved[0].num_steps, 0);
+    if (parts == 5) {
+      EXPECT_EQ(solved[0].num_steps, 0);
+    }
     const ReferenceActions assembled = vvc::opf::AssembleReferenceActions(net_, scenario_, options, solved);
     ExpectIdenticalActions(single, assembled);
     EXPECT_EQ(assembled.key, single.key);
@@ -364,6 +366,31 @@ TEST_F(ReferenceCache, AFailureKillsTheOtherWorkersAtOnce) {
         << e.what();
   }
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 30.0);
+  EXPECT_TRUE(NoChildren());
+}
+
+// Job and part files a killed caller left in the scratch directory (its pid
+// gone) are removed by the next build there; a live process's are not, nor
+// other files.
+TEST_F(ReferenceCache, ScratchFilesOfADeadProcessAreRemoved) {
+  TempDir scratch;
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  ASSERT_GT(child, 0);
+  ASSERT_EQ(::waitpid(child, nullptr, 0), child);  // now a pid no process has
+  const std::string dead = scratch.path() + "/vvc-ref-" + std::to_string(child) + "-0-00000000000000ab-";
+  const std::string live =
+      scratch.path() + "/vvc-ref-" + std::to_string(::getppid()) + "-0-00000000000000ab-0.job";
+  const std::string other = scratch.path() + "/notes.txt";
+  for (const std::string& f : {dead + "0.job", dead + "1.part", live, other}) std::ofstream(f) << "x";
+  ReferenceCacheOptions options = Blocks(/*jobs=*/2);
+  options.cache_dir = scratch.path();
+  const ReferenceActions a = vvc::opf::ComputeReferenceActions(net_, scenario_, options);
+  EXPECT_EQ(a.failed_steps, 0);
+  EXPECT_FALSE(std::filesystem::exists(dead + "0.job"));
+  EXPECT_FALSE(std::filesystem::exists(dead + "1.part"));
+  EXPECT_TRUE(std::filesystem::exists(live));
+  EXPECT_TRUE(std::filesystem::exists(other));
   EXPECT_TRUE(NoChildren());
 }
 

@@ -23,7 +23,8 @@
 // signal mask (a caller that blocks SIGINT/SIGTERM blocks them in its workers
 // too); stdin is /dev/null and no other descriptor is passed on. Their job
 // and part files live in `scratch_dir` and are removed when the call returns,
-// also when it throws.
+// also when it throws; those of a process that no longer exists (killed
+// mid-call) are removed by the next call with that `scratch_dir`.
 //
 // Thread-safety: the functions may run in several threads at once (solves in
 // this process are serialised by the Ipopt lock; workers are per call).
