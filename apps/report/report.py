@@ -87,6 +87,105 @@ class InputError(Exception):
     pass
 
 
+MANIFEST = ".vvc-manifest"  # core/owned_files.h: the files vvc wrote in a directory
+
+
+class OutputDir:
+    """The --out directory: vvc's own (its .vvc-manifest lists what report wrote there, the
+    only files report replaces), or new, or empty. Files are written whole (a temporary
+    file, then a rename), never through a symbolic link. A directory holding anything else
+    is refused, naming it; one of an earlier report (PNG figures and a summary.md of its
+    own) is taken over."""
+
+    KIND = "report"
+
+    def __init__(self, path):
+        self.path = path
+        if os.path.lexists(path) and not os.path.isdir(path):
+            raise InputError(f"--out {path}: not a directory")
+        self.files = []
+        manifest = os.path.join(path, MANIFEST)
+        if os.path.lexists(manifest):
+            self.files = self._read_manifest(manifest)
+        elif os.path.isdir(path):
+            foreign = [e for e in sorted(os.listdir(path)) if not self._earlier_report_file(e)]
+            if foreign:
+                shown = ", ".join(foreign[:6]) + (f" and {len(foreign) - 6} more" if len(foreign) > 6 else "")
+                raise InputError(f"--out {path} holds files that vvc did not write ({shown}); report never "
+                                 "replaces those: give it a new or empty directory")
+            self.files = [e for e in sorted(os.listdir(path)) if e != ".lock"]
+        os.makedirs(path, exist_ok=True)
+        self._write_manifest()
+
+    def _read_manifest(self, manifest):
+        files, kind = [], None
+        with open(manifest) as f:
+            for number, line in enumerate(f, 1):
+                line = line.rstrip("\n")
+                if not line or line.startswith("#"):
+                    continue
+                key, _, value = line.partition(": ")
+                if key == "kind":
+                    kind = value
+                elif key == "file" and "/" not in value and value not in (".", ".."):
+                    files.append(value)
+                else:
+                    raise InputError(f"{manifest}:{number}: not a vvc manifest line")
+        if kind != self.KIND:
+            raise InputError(f"--out {self.path} holds a vvc {kind}, not a report: choose another directory")
+        return files
+
+    def _earlier_report_file(self, name):
+        full = os.path.join(self.path, name)
+        if os.path.islink(full) or not os.path.isfile(full):
+            return False
+        if name.endswith(".png") or name == ".lock":
+            return True
+        if name == "summary.md":
+            with open(full, errors="replace") as f:
+                return f.readline().startswith("# Report")
+        return False
+
+    def _write_manifest(self):
+        text = "# vvc: the files vvc wrote in this directory; it deletes or replaces only these\n"
+        text += f"kind: {self.KIND}\n" + "".join(f"file: {f}\n" for f in self.files)
+        self._write(MANIFEST, text.encode())
+
+    def _write(self, name, data):
+        final = os.path.join(self.path, name)
+        tmp = f"{final}.tmp.{os.getpid()}"
+        if os.path.lexists(tmp):
+            os.unlink(tmp)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                if callable(data):
+                    data(f)
+                else:
+                    f.write(data)
+            os.replace(tmp, final)
+        except BaseException:
+            if os.path.lexists(tmp):
+                os.unlink(tmp)
+            raise
+
+    def write(self, name, data):
+        """Writes `name` (bytes, or a function given the open binary file) whole."""
+        if name not in self.files:
+            if os.path.lexists(os.path.join(self.path, name)):
+                raise InputError(f"{os.path.join(self.path, name)} is there, and vvc did not write it")
+            self.files.append(name)
+            self._write_manifest()
+        self._write(name, data)
+
+
+OUTPUT = None  # the OutputDir of this report (main)
+
+
+def save_figure(fig, path):
+    OUTPUT.write(os.path.basename(path), lambda f: fig.savefig(f, format="png", dpi=110))
+
+
 def nan_mean(values):
     vals = [v for v in values if v is not None and math.isfinite(v)]
     return sum(vals) / len(vals) if vals else math.nan
@@ -301,7 +400,7 @@ def day_figure(path, title, curves, zoom_days=0):
     grid[0][0].legend(fontsize=9, loc="best")
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -418,7 +517,7 @@ class FeederReport:
         fig.suptitle(f"{self.feeder}: WM-SAC over the final {self.args.final_days} days against λ")
         fig.tight_layout()
         f = f"lambda_{self.feeder}.png"
-        fig.savefig(os.path.join(out, f), dpi=110)
+        save_figure(fig, os.path.join(out, f))
         plt.close(fig)
         self.figures.append((f, "critic loss, training and testing reward and their gap against λ"))
 
@@ -479,7 +578,7 @@ class FeederReport:
                      "(error = MBO − method; bars: mean, dots: seeds)")
         fig.tight_layout()
         f = f"error_{self.feeder}.png"
-        fig.savefig(os.path.join(out, f), dpi=110)
+        save_figure(fig, os.path.join(out, f))
         plt.close(fig)
         self.figures.append((f, "error against MBO (reward, power loss, violation rate), seeds as spread"))
 
@@ -621,28 +720,33 @@ def main(argv):
         runs = find_runs(args.inputs)
         if not runs:
             raise InputError("no run directories with days.csv in " + ", ".join(args.inputs))
+        global OUTPUT
+        OUTPUT = OutputDir(args.out)
     except InputError as e:
         print(f"report: error: {e}", file=sys.stderr)
         return 2
-    os.makedirs(args.out, exist_ok=True)
-    feeders = {}
-    for r in runs:
-        feeders.setdefault(r.feeder, []).append(r)
-    lines = ["# Report", "", "Made by `report` from " + ", ".join(f"`{p}`" for p in args.inputs) + f": {len(runs)} runs.",
-             "Rewards and power losses are daily sums over the day's 96 steps (reward in MW-equivalent: "
-             "−loss − c_v·violation); violation rates are the % of steps with a bus outside [0.95, 1.05] pu; "
-             "testing = the deterministic policy evaluated on the training state at every step.", ""]
-    figures = []
-    for feeder in sorted(feeders):
-        report = FeederReport(feeder, feeders[feeder], args)
-        report.make_figures(args.out)
-        lines += report.markdown()
-        figures += [f for f, _ in report.figures]
-    summary = os.path.join(args.out, "summary.md")
-    tmp = summary + ".tmp"
-    with open(tmp, "w") as f:
-        f.write("\n".join(lines))
-    os.replace(tmp, summary)
+    except OSError as e:
+        print(f"report: error: --out {args.out}: {e.strerror or e}", file=sys.stderr)
+        return 2
+    try:
+        feeders = {}
+        for r in runs:
+            feeders.setdefault(r.feeder, []).append(r)
+        lines = ["# Report", "", "Made by `report` from " + ", ".join(f"`{p}`" for p in args.inputs) + f": {len(runs)} runs.",
+                 "Rewards and power losses are daily sums over the day's 96 steps (reward in MW-equivalent: "
+                 "−loss − c_v·violation); violation rates are the % of steps with a bus outside [0.95, 1.05] pu; "
+                 "testing = the deterministic policy evaluated on the training state at every step.", ""]
+        figures = []
+        for feeder in sorted(feeders):
+            report = FeederReport(feeder, feeders[feeder], args)
+            report.make_figures(args.out)
+            lines += report.markdown()
+            figures += [f for f, _ in report.figures]
+        summary = os.path.join(args.out, "summary.md")
+        OUTPUT.write("summary.md", "\n".join(lines).encode())
+    except (InputError, OSError) as e:
+        print(f"report: error: {e}", file=sys.stderr)
+        return 2
     print(f"report: {len(runs)} runs -> {summary}")
     for f in figures:
         print(f"report: figure {os.path.join(args.out, f)}")

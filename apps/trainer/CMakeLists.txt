@@ -17,7 +17,7 @@ vvc_set_warnings(vvc_trainer_tensorboard)
 # One run (run.h) as a library: the trainer and the Python package's
 # vvc.train (python/) call it. Position-independent, as everything that goes
 # into the Python extension module.
-add_library(vvc_trainer_run STATIC run.cpp stop_signals.cpp sweep_index.cpp)
+add_library(vvc_trainer_run STATIC run.cpp owned_directory.cpp stop_signals.cpp sweep_index.cpp)
 target_include_directories(vvc_trainer_run PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vvc_trainer_run PUBLIC vvc_trainer_config vvc_trainer_tensorboard vvc::agents vvc::opf
                                              vvc::grid spdlog::spdlog)

@@ -5,6 +5,7 @@
 #include <regex>
 
 #include "vvc/core/error.h"
+#include "vvc/core/owned_files.h"
 
 namespace vvc::apps {
 namespace {
@@ -332,6 +333,11 @@ std::vector<ConfigKey> MakeSchema() {
 
 // The rules between the trainer's own keys, after every key is read.
 void CheckAcrossKeys(const YamlReader& r, const C& c) {
+  try {  // runs/<run.name> is the default run directory
+    core::CheckPathComponent(c.run.name, "the name");
+  } catch (const core::InputError& e) {
+    r.Fail("run.name", e.what());
+  }
   const NetworkConfig& n = c.network;
   if (n.feeder.empty() == n.case_file.empty()) {
     r.Fail("network",

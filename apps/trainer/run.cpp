@@ -1,6 +1,5 @@
 #include "run.h"
 
-#include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/spdlog.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -19,6 +18,8 @@
 #include <optional>
 #include <sstream>
 
+#include "log_sink.h"
+#include "owned_directory.h"
 #include "progress.h"
 #include "stop_signals.h"
 #include "sweep_index.h"
@@ -432,8 +433,8 @@ class Run : private agents::TrainingObserver {
   TrainerConfig c_;
   std::string dir_;
   std::shared_ptr<spdlog::logger> log_;
-  std::optional<core::DirectoryLock> lock_;  // held from before the first write to the end
-  std::string stale_status_;                 // resume: a "running" left by a process that died
+  std::optional<OwnedDirectory> owned_;  // held from before the first write to the end
+  std::string stale_status_;             // resume: a "running" left by a process that died
 
   grid::Network network_;
   agents::TrainingOptions options_;
@@ -450,42 +451,16 @@ class Run : private agents::TrainingObserver {
   grid::Scenario pending_scenario_;  // built by Prepare, moved into the environment by Setup
 };
 
-// The files of a run directory (docs/RUN_DIRECTORY.md) besides the lock:
-// what --overwrite removes, and what makes a directory "hold a run".
-const char* const kRunFiles[] = {"config.yaml", "log.txt",        "metrics.csv", "days.csv", "summary.yaml",
-                                 "status.txt",  "checkpoint.bin", "policy.pt",   nullptr};
-
-// Holds the directory, then makes sure a new run replaces nothing unasked.
-// Both checks come before the first write: a refused run changes nothing.
+// Holds the directory (owned_directory.h): a new run replaces nothing
+// unasked and nothing that is not vvc's. Every check comes before the first
+// write: a refused run changes nothing.
 void Run::TakeDirectory() {
-  lock_ = core::DirectoryLock::Acquire(dir_, "run directory");
-  // Temporary files of atomic writes cut short by a kill (core::WriteFileAtomically's
-  // "<file>.tmp.<pid>"): with the lock held, no live process owns them.
-  for (const auto& entry : fs::directory_iterator(dir_)) {
-    const std::string name = entry.path().filename().string();
-    const size_t tmp = name.find(".tmp.");
-    if (tmp == std::string::npos) continue;
-    for (const char* const* f = kRunFiles; *f; ++f) {
-      if (name.compare(0, tmp, *f) == 0) fs::remove(entry.path());
-    }
-  }
-  const std::string status = ReadStatusLine(dir_);
-  if (request_.resume) {
-    if (status == "running") stale_status_ = status;  // we hold the lock, so nobody else runs it
-    return;
-  }
-  std::vector<std::string> present;
-  for (const char* const* f = kRunFiles; *f; ++f) {
-    if (fs::exists(Path(*f))) present.push_back(*f);
-  }
-  if (present.empty()) return;
-  if (!request_.overwrite) {
-    const std::string said =
-        status == "running" ? status + ", but no process holds it: it was interrupted" : status;
-    throw InputError(dir_ + " already holds a run" + (said.empty() ? "" : " (status: " + said + ")") +
-                     "; continue it with --resume " + dir_ + ", or replace it with --overwrite");
-  }
-  for (const std::string& f : present) fs::remove(Path(f));
+  const OwnedDirectory::Mode mode = request_.resume      ? OwnedDirectory::Mode::kResume
+                                    : request_.overwrite ? OwnedDirectory::Mode::kOverwrite
+                                                         : OwnedDirectory::Mode::kNew;
+  owned_.emplace(OwnedDirectory::Take(dir_, kRunKind, mode, "run directory"));
+  // We hold the lock, so a "running" left there was a process that died.
+  if (request_.resume && ReadStatusLine(dir_) == "running") stale_status_ = "running";
 }
 
 // Everything that can reject the user's input, before anything is written.
@@ -675,17 +650,9 @@ RunOutcome Run::Execute() {
   if (request_.resume && !fs::exists(Path("checkpoint.bin"))) {
     throw InputError(dir_ + ": no checkpoint.bin to resume from");
   }
-  std::error_code ec;
-  fs::create_directories(dir_, ec);
-  if (ec || !fs::is_directory(dir_)) {
-    throw core::IoError("cannot create the run directory " + dir_ + ": " +
-                        (ec ? ec.message() : "not a directory"));
-  }
-  if (::access(dir_.c_str(), W_OK) != 0)
-    throw core::IoError("the run directory " + dir_ + " is not writable");
   TakeDirectory();
   started_ = std::chrono::steady_clock::now();
-  auto sink = std::make_shared<spdlog::sinks::basic_file_sink_mt>(Path("log.txt"), /*truncate=*/false);
+  auto sink = std::make_shared<AppendFileSink>(Path("log.txt"));
   log_ = std::make_shared<spdlog::logger>("run", sink);
   log_->set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
   log_->flush_on(spdlog::level::info);
@@ -703,9 +670,6 @@ RunOutcome Run::Execute() {
     core::WriteFileAtomically(Path("config.yaml"), ToYaml(c_));
     core::WriteFileAtomically(Path("metrics.csv"), kMetricsHeader);
     core::WriteFileAtomically(Path("days.csv"), kDaysHeader);
-    fs::remove(Path("checkpoint.bin"));
-    fs::remove(Path("summary.yaml"));
-    fs::remove_all(Path("tb"));  // a new run's curves only
   }
   SetStatus("running");
   try {
@@ -728,13 +692,18 @@ RunOutcome Run::Train() {
     // tb/: what a session that died wrote after its last checkpoint comes again.
     const std::int64_t days = static_cast<std::int64_t>(days_.size()),
                        updates = training_->counters().updates;
-    DropEvents(dir_, [&](const std::string& tag, std::int64_t step) {
-      return tag.rfind("day/", 0) == 0 ? step < days : step <= updates;
-    });
+    DropEvents(
+        dir_,
+        [&](const std::string& tag, std::int64_t step) {
+          return tag.rfind("day/", 0) == 0 ? step < days : step <= updates;
+        },
+        [this](const std::string& relative) { return owned_->Owns(relative); });
   }
   metrics_ = core::AppendFile(Path("metrics.csv"));
   days_csv_ = core::AppendFile(Path("days.csv"));
-  tb_ = std::make_unique<TensorBoardWriter>(dir_);
+  owned_->ClaimDir("tb");
+  tb_ = std::make_unique<TensorBoardWriter>(
+      dir_, [this](const std::string& relative) { return owned_->Claim(relative); });
   if (!request_.quiet) {
     progress_ = std::make_unique<Progress>(options_.total_steps, c_.run.name, c_.run.log_every_steps);
   }
@@ -806,6 +775,11 @@ void RunEvaluation(const EvaluateRequest& request) {
     throw InputError(policy_path + ": no policy in the run (it has not finished, or ran with " +
                      "run.export_policy: false)");
   }
+  std::error_code same_ec;
+  if (fs::equivalent(request.run_dir, request.out_dir, same_ec)) {
+    throw InputError("--evaluate " + request.run_dir + " --out " + request.out_dir +
+                     ": the evaluation would replace the run's own files; give it a directory of its own");
+  }
   const agents::ScriptedPolicy policy = agents::ScriptedPolicy::Load(policy_path);
   const grid::Network network = BuildNetwork(c.network);
   grid::Scenario scenario = BuildScenario(c.scenario, network);
@@ -829,16 +803,12 @@ void RunEvaluation(const EvaluateRequest& request) {
                      std::to_string(env.ActionDim()) + " devices");
   }
 
-  fs::create_directories(request.out_dir);
-  const core::DirectoryLock lock = core::DirectoryLock::Acquire(request.out_dir, "evaluation directory");
+  const OwnedDirectory owned =
+      OwnedDirectory::Take(request.out_dir, kEvaluationKind,
+                           request.overwrite ? OwnedDirectory::Mode::kOverwrite : OwnedDirectory::Mode::kNew,
+                           "evaluation directory");
   const std::string out = request.out_dir + "/";
-  for (const char* f : {"days.csv", "summary.yaml", "config.yaml"}) {
-    if (fs::exists(out + f) && !request.overwrite) {
-      throw InputError(request.out_dir + " already holds " + f + "; choose another --out, or --overwrite");
-    }
-  }
-  auto log = std::make_shared<spdlog::logger>(
-      "evaluate", std::make_shared<spdlog::sinks::basic_file_sink_mt>(out + "log.txt", /*truncate=*/true));
+  auto log = std::make_shared<spdlog::logger>("evaluate", std::make_shared<AppendFileSink>(out + "log.txt"));
   log->set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
   log->flush_on(spdlog::level::info);
   log->info("evaluating {} on {} days from day {} of {} (config {})", policy_path, split.test.num_days,

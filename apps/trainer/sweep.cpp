@@ -19,14 +19,17 @@
 #include <thread>
 
 #include "config.h"
+#include "owned_directory.h"
 #include "sweep_eta.h"
 #include "sweep_index.h"
 #include "sweep_mpi.h"
 #include "sweep_process.h"
 #include "sweep_spec.h"
+#include "vvc/core/append_file.h"
 #include "vvc/core/atomic_file.h"
 #include "vvc/core/dir_lock.h"
 #include "vvc/core/error.h"
+#include "vvc/core/owned_files.h"
 #include "yaml_reader.h"
 
 extern char** environ;
@@ -80,6 +83,78 @@ std::string Timestamp() {
   char buf[32];
   std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S", std::localtime(&now));
   return buf;
+}
+
+// One line appended to a log of the sweep's own (never through a link).
+void AppendToLog(const std::string& path, const std::string& text) {
+  core::AppendFile log(path);
+  log.Append(text);
+  log.Flush();
+}
+
+constexpr char kSweepKind[] = "sweep";
+constexpr const char* kSweepDirs[] = {"trials", "logs", "warmup", "refcache"};
+
+// Takes the sweep directory: refuses one that vvc did not make (anything in
+// it but a lock file) or that is another kind's, lists index.csv, the
+// subdirectories and every log the trials and warm-ups will append to in its
+// manifest, creates the subdirectories, and holds its lock. A sweep
+// directory of a vvc of before manifests (an index.csv of a sweep) is taken
+// with the logs it holds.
+core::DirectoryLock TakeSweepDirectory(const fs::path& out, const std::vector<Trial>& trials) {
+  const std::string dir = out.string();
+  std::optional<core::Manifest> m = core::Manifest::Read(dir);
+  if (m && m->kind() != kSweepKind) {
+    throw core::InputError(dir + " holds a vvc " + m->kind() + ", not a sweep; choose another --out");
+  }
+  std::error_code ec;
+  if (!m) {
+    // Not a sweep of this version: one of before manifests (a sweep's
+    // index.csv), or a directory laid out as one (scripts/reproduction_runs.sh
+    // seeds trials/ and refcache/ before the first launch), or new. Anything
+    // else in it is not vvc's, and refused.
+    std::ifstream index(out / "index.csv");
+    std::string header;
+    const bool has_index = std::getline(index, header) && header.rfind("trial,status,run_dir", 0) == 0;
+    std::vector<std::string> foreign;
+    for (const std::string& entry : core::ForeignEntries(dir, nullptr)) {
+      bool ours = has_index && entry == "index.csv";
+      for (const char* d : kSweepDirs) ours = ours || entry == std::string(d) + "/";
+      if (!ours) foreign.push_back(entry);
+    }
+    if (!foreign.empty()) {
+      throw core::InputError("the sweep directory " + dir + " holds files that vvc did not write (" +
+                             core::NameList(foreign) +
+                             "); vvc never deletes or replaces those: give --out a new or empty directory");
+    }
+    m = core::Manifest(kSweepKind);
+    if (has_index) {  // its logs are the sweep's own
+      for (fs::directory_iterator it(out / "logs", ec), end; !ec && it != end; it.increment(ec)) {
+        if (it->symlink_status().type() == fs::file_type::regular) {
+          m->AddFile("logs/" + it->path().filename().string());
+        }
+      }
+    }
+  }
+  m->AddFile("index.csv");
+  for (const char* d : kSweepDirs) {
+    core::RequireRealDirectory((out / d).string(), /*may_be_missing=*/true);
+    m->AddDir(d);
+  }
+  for (const Trial& t : trials) {
+    for (const std::string& log : {"logs/" + t.name + ".txt", "logs/warmup-" + t.name + ".txt"}) {
+      if (!m->HasFile(log) && fs::exists(fs::symlink_status(out / log, ec))) {
+        throw core::InputError("cannot use the sweep directory " + dir + ": " + (out / log).string() +
+                               " is there, and vvc did not write it");
+      }
+      m->AddFile(log);
+    }
+  }
+  fs::create_directories(out);
+  core::DirectoryLock lock = core::DirectoryLock::Acquire(dir, "sweep directory");
+  for (const char* d : kSweepDirs) fs::create_directories(out / d);
+  m->Write(dir);
+  return lock;
 }
 
 std::string ExitDescription(int code) {
@@ -206,7 +281,13 @@ void SweepRunner::WarmUpCaches() {
     if (t.cache_group.empty() || states_[i].status == TrialStatus::kDone) continue;
     if (!seen.emplace(t.cache_group, true).second) continue;
     const fs::path dir = warmup_dir_ / t.name;
-    fs::remove_all(dir);
+    try {
+      ClearRunDirectory(dir.string());
+    } catch (const std::exception& e) {
+      std::cerr << Prefix() << "warning: no cache warm-up (" << e.what()
+                << "); the trials will build what they need" << std::endl;
+      continue;
+    }
     ProcessSpec p{exe_, TrialArgs(t, dir, false), env_, (logs_dir_ / ("warmup-" + t.name + ".txt")).string()};
     for (const char* extra : {"run.max_steps=1", "run.export_policy=false"}) {
       p.args.insert(p.args.end() - 2, {"--set", extra});
@@ -215,10 +296,7 @@ void SweepRunner::WarmUpCaches() {
     const std::string cache = CacheDir(t);
     std::cerr << Prefix() << "building the reference-action cache in " << cache << " (one-step run like "
               << t.name << ", log " << p.log_path << ")" << std::endl;
-    {
-      std::ofstream(p.log_path, std::ios::app) << "=== " << Timestamp() << " sweep warm-up\n"
-                                               << CommandLine(p) << "\n";
-    }
+    AppendToLog(p.log_path, "=== " + Timestamp() + " sweep warm-up\n" + CommandLine(p) + "\n");
     const auto t0 = Clock::now();
     const int code = RunToCompletion(p, &g_stop_signal);
     const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
@@ -244,17 +322,23 @@ void SweepRunner::Start(int i) {
   const Trial& t = trials_[i];
   TrialState& s = states_[i];
   const fs::path dir = trials_dir_ / t.name;
-  // A stale start without checkpoint is cleared, unless a process holds the
-  // directory (the trial's trainer then refuses it, and the trial fails).
-  if (!s.resume && !core::DirectoryLock::Holder(dir.string())) fs::remove_all(dir);
+  // A stale start without checkpoint is cleared (its own files only: a
+  // trainer then refuses what is left), unless a process holds the directory
+  // (the trial's trainer then refuses it, and the trial fails).
   ProcessSpec p{exe_, TrialArgs(t, dir, s.resume), env_, (logs_dir_ / (t.name + ".txt")).string()};
-  {
-    std::ofstream log(p.log_path, std::ios::app);
-    log << "=== " << Timestamp() << " sweep: " << (s.resume ? "resume" : "start") << " (rank "
-        << cluster_.rank() << ")\n"
-        << CommandLine(p) << "\n";
+  try {
+    if (!s.resume && !core::DirectoryLock::Holder(dir.string())) ClearRunDirectory(dir.string());
+    AppendToLog(p.log_path, "=== " + Timestamp() + " sweep: " + (s.resume ? "resume" : "start") + " (rank " +
+                                std::to_string(cluster_.rank()) + ")\n" + CommandLine(p) + "\n");
+    running_.push_back({i, s.resume, ChildProcess::Launch(p)});
+  } catch (const std::exception& e) {
+    s.status = TrialStatus::kFailed;
+    s.attempts += 1;
+    s.message = e.what();
+    std::cerr << Prefix() << "FAILED " << t.name << ": " << s.message << std::endl;
+    Update(i);
+    return;
   }
-  running_.push_back({i, s.resume, ChildProcess::Launch(p)});
   s.status = TrialStatus::kRunning;
   s.attempts += 1;
   s.exit_code = -1;
@@ -433,13 +517,10 @@ int SweepRunner::Run() {
   SweepStopSignals signals;
   // One sweep at a time in a directory (rank 0 holds it for all ranks);
   // each trial's trainer holds its own trial directory.
+  // The other ranks touch it only after the barrier, once rank 0 made it.
   std::optional<core::DirectoryLock> lock;
   if (cluster_.rank() == 0) {
-    fs::create_directories(out_);
-    lock = core::DirectoryLock::Acquire(out_.string(), "sweep directory");
-  }
-  for (const auto& d : {trials_dir_, logs_dir_, warmup_dir_, cache_dir_}) fs::create_directories(d);
-  if (cluster_.rank() == 0) {
+    lock = TakeSweepDirectory(out_, trials_);
     WriteIndex();
     std::cerr << "[sweep] " << trials_.size() << " trials in " << out_.string() << ", " << args_.jobs
               << " at a time"

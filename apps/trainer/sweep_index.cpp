@@ -55,8 +55,6 @@ RunDirState InspectRunDir(const std::string& run_dir) {
   if (ReadStatusLine(run_dir) == "done") return RunDirState::kDone;
   std::error_code ec;
   if (fs::is_regular_file(fs::path(run_dir) / "checkpoint.bin", ec)) return RunDirState::kResumable;
-  const fs::path checkpoint = fs::path(run_dir) / "checkpoint";
-  if (fs::is_directory(checkpoint, ec) && !fs::is_empty(checkpoint, ec)) return RunDirState::kResumable;
   return RunDirState::kFresh;
 }
 

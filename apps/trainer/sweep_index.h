@@ -24,7 +24,7 @@ struct TrialState {
 // What a trial directory holds when the sweep starts.
 enum class RunDirState {
   kFresh,      // missing, or neither done nor checkpointed: start afresh
-  kResumable,  // checkpoint.bin (or a non-empty checkpoint/) and status.txt is not `done`
+  kResumable,  // checkpoint.bin and status.txt is not `done`
   kDone,       // status.txt says `done`
 };
 RunDirState InspectRunDir(const std::string& run_dir);

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "vvc/core/error.h"
+#include "vvc/core/owned_files.h"
 
 namespace vvc::apps {
 namespace {
@@ -73,8 +74,7 @@ ChildProcess ChildProcess::Launch(const ProcessSpec& spec) {
   for (const auto& e : spec.env) envp.push_back(const_cast<char*>(e.c_str()));
   envp.push_back(nullptr);
 
-  const int log_fd = ::open(spec.log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-  if (log_fd < 0) throw core::IoError(spec.log_path + ": cannot open the trial log: " + std::strerror(errno));
+  const int log_fd = core::OpenForWriting(spec.log_path, O_WRONLY | O_CREAT | O_APPEND);
   const pid_t parent = ::getpid();
   const std::string exec_failed = "sweep: cannot execute " + spec.exe + ": ";
 

@@ -12,6 +12,7 @@
 #include "config.h"
 #include "vvc/core/atomic_file.h"
 #include "vvc/core/error.h"
+#include "vvc/core/owned_files.h"
 #include "yaml_reader.h"
 
 namespace vvc::apps {
@@ -157,7 +158,8 @@ SweepAxis GenericAxisFrom(const std::string& key, const YAML::Node& node, const 
   SweepAxis axis;
   axis.key = key;
   axis.column = key;
-  if (key.find('.') == std::string::npos) {
+  if (key.find('.') == std::string::npos || key.front() == '.' || key.back() == '.' ||
+      key.find("..") != std::string::npos) {
     throw InputError(source + ": " + where + ": expected a dotted config key such as agent.batch_size");
   }
   const std::string short_name = key.substr(key.rfind('.') + 1);
@@ -347,6 +349,13 @@ std::vector<Trial> ExpandTrials(const SweepSpec& spec) {
   for (const auto& axes : spec.extra) AppendProduct(spec, axes, trials);
   std::map<std::string, int> names;
   for (Trial& t : trials) {
+    // A trial's name is a directory and a log's name (trials/<name>, logs/<name>.txt).
+    try {
+      core::CheckPathComponent(t.name, "its name");
+    } catch (const InputError& e) {
+      throw InputError(spec.source + ": trial " + std::to_string(t.index) + ": " + e.what() +
+                       " (trial names join the axis values' labels; choose other values)");
+    }
     if (!names.emplace(t.name, t.index).second) {
       throw InputError(spec.source + ": trials " + std::to_string(names[t.name]) + " and " +
                        std::to_string(t.index) + " would both be named '" + t.name +

@@ -12,6 +12,7 @@
 #include "proto/tensorboard_event.pb.h"
 #include "vvc/core/atomic_file.h"
 #include "vvc/core/error.h"
+#include "vvc/core/owned_files.h"
 
 namespace vvc::apps {
 namespace {
@@ -41,13 +42,14 @@ std::string HostName() {
   return name;
 }
 
-// A name in `dir` that no file has yet (a resume within the same second).
-std::string NewEventFilePath(const std::string& dir) {
-  const std::string base =
-      dir + "/events.out.tfevents." + std::to_string(std::time(nullptr)) + "." + HostName();
-  std::string path = base;
-  for (int n = 1; fs::exists(path); ++n) path = base + "." + std::to_string(n);
-  return path;
+// A file name in `dir` that no file has yet (a resume within the same second).
+std::string NewEventFileName(const std::string& dir) {
+  const std::string base = "events.out.tfevents." + std::to_string(std::time(nullptr)) + "." + HostName();
+  std::string name = base;
+  std::error_code ec;
+  for (int n = 1; fs::exists(fs::symlink_status(dir + "/" + name, ec)); ++n)
+    name = base + "." + std::to_string(n);
+  return name;
 }
 
 std::uint64_t GetLittleEndian(std::string_view bytes, int n) {
@@ -81,15 +83,17 @@ double UnixSeconds() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
-TensorBoardWriter::TensorBoardWriter(const std::string& run_dir) {
+TensorBoardWriter::TensorBoardWriter(const std::string& run_dir, const Claim& claim) {
   const std::string dir = run_dir + "/tb";
+  core::RequireRealDirectory(dir, /*may_be_missing=*/true);
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec || !fs::is_directory(dir)) {
     throw core::IoError("cannot create the TensorBoard directory " + dir + ": " +
                         (ec ? ec.message() : "not a directory"));
   }
-  file_ = core::AppendFile(NewEventFilePath(dir));
+  const std::string relative = "tb/" + NewEventFileName(dir);
+  file_ = core::AppendFile(claim ? claim(relative) : run_dir + "/" + relative);
   tb::Event event;
   event.set_wall_time(UnixSeconds());
   event.set_file_version("brain.Event:2");
@@ -107,14 +111,20 @@ void TensorBoardWriter::Add(const std::string& tag, std::int64_t step, double va
 }
 
 void DropEvents(const std::string& run_dir,
-                const std::function<bool(const std::string& tag, std::int64_t step)>& keep) {
+                const std::function<bool(const std::string& tag, std::int64_t step)>& keep,
+                const std::function<bool(const std::string& relative)>& owns) {
   const std::string dir = run_dir + "/tb";
+  core::RequireRealDirectory(dir, /*may_be_missing=*/true);
   if (!fs::is_directory(dir)) return;
   std::vector<std::string> files;
   for (const auto& entry : fs::directory_iterator(dir)) {
     const std::string name = entry.path().filename().string();
-    if (name.rfind("events.out.tfevents.", 0) != 0) continue;
-    if (name.find(".tmp.") != std::string::npos) {
+    if (name.rfind("events.out.tfevents.", 0) != 0 || entry.symlink_status().type() != fs::file_type::regular)
+      continue;
+    const size_t tmp = name.find(".tmp.");
+    const std::string relative = "tb/" + name.substr(0, tmp);
+    if (owns && !owns(relative)) continue;
+    if (tmp != std::string::npos) {
       fs::remove(entry.path());  // a rewrite cut short (the caller holds the run directory)
     } else {
       files.push_back(entry.path().string());

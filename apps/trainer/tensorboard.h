@@ -33,11 +33,15 @@ double UnixSeconds();
 // Errors: core::IoError naming the path. Not thread-safe.
 class TensorBoardWriter {
  public:
-  // Creates `<run_dir>/tb/` if needed and a new file in it,
-  // `events.out.tfevents.<unix seconds>.<hostname>` (with `.<n>` appended if
-  // that name is taken), whose first record is the Event with file_version
-  // "brain.Event:2".
-  explicit TensorBoardWriter(const std::string& run_dir);
+  // Creates `<run_dir>/tb/` if needed (never through a link) and a new file
+  // in it, `events.out.tfevents.<unix seconds>.<hostname>` (with `.<n>`
+  // appended if that name is taken), whose first record is the Event with
+  // file_version "brain.Event:2". `claim`, when given, is called with the
+  // file's path relative to run_dir ("tb/events...") before it is created,
+  // and returns the path to write (the run directory's manifest,
+  // owned_directory.h).
+  using Claim = std::function<std::string(const std::string& relative)>;
+  explicit TensorBoardWriter(const std::string& run_dir, const Claim& claim = nullptr);
 
   // A scalar Event: Summary{Value{tag, simple_value = float(value)}}.
   void Add(const std::string& tag, std::int64_t step, double value, double wall_time);
@@ -54,9 +58,12 @@ class TensorBoardWriter {
 // of a crash; a CRC or length that does not fit). A resume calls it with the
 // checkpoint's counts, so that steps recorded after the last checkpoint of a
 // session that died are not there twice. Removes leftovers of rewrites cut
-// short (`<file>.tmp.<pid>`): the caller holds the run directory. No `tb/`:
-// nothing to do. IoError on a file that cannot be read or rewritten.
+// short (`<file>.tmp.<pid>`): the caller holds the run directory. Only the
+// files for which `owns(<path relative to run_dir>)` is true are touched (all
+// when it is null). No `tb/`: nothing to do. IoError on a file that cannot be
+// read or rewritten.
 void DropEvents(const std::string& run_dir,
-                const std::function<bool(const std::string& tag, std::int64_t step)>& keep);
+                const std::function<bool(const std::string& tag, std::int64_t step)>& keep,
+                const std::function<bool(const std::string& relative)>& owns = nullptr);
 
 }  // namespace vvc::apps

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "vvc/core/error.h"
+#include "vvc/core/owned_files.h"
 
 namespace vvc::core {
 namespace {
@@ -30,8 +31,7 @@ bool WriteAll(int fd, std::string_view data) {
 }  // namespace
 
 AppendFile::AppendFile(const std::string& path) : path_(path) {
-  fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-  if (fd_ < 0) throw IoError("cannot append to " + path + ": " + std::strerror(errno));
+  fd_ = OpenForWriting(path, O_WRONLY | O_CREAT | O_APPEND);
 }
 
 AppendFile::AppendFile(AppendFile&& other) noexcept

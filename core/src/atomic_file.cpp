@@ -27,7 +27,12 @@ std::string DirectoryOf(const std::string& path) {
 
 void WriteFileAtomically(const std::string& path, std::string_view contents) {
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  // A new file, never through a link: a leftover of a killed process that had
+  // this pid, or a planted link, is removed first (the name is ours).
+  int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+  if (fd < 0 && errno == EEXIST && ::unlink(tmp.c_str()) == 0) {
+    fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+  }
   if (fd < 0) throw IoError("cannot write " + path + ": " + SystemReason());
   auto fail = [&](const std::string& step) {
     const std::string reason = SystemReason();

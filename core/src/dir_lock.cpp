@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -10,6 +11,7 @@
 #include <utility>
 
 #include "vvc/core/error.h"
+#include "vvc/core/owned_files.h"
 
 namespace vvc::core {
 
@@ -31,8 +33,14 @@ std::string ReadPid(int fd) {
 
 DirectoryLock DirectoryLock::Acquire(const std::string& dir, const std::string& what) {
   const std::string path = LockPath(dir);
-  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (fd < 0) throw IoError("cannot create the lock file " + path + ": " + std::strerror(errno));
+  // Never through a link: a planted "<dir>/.lock" -> <a user's file> would be
+  // truncated below.
+  const int fd = OpenForWriting(path, O_RDWR | O_CREAT);
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw IoError("cannot use the lock file " + path + ": not a regular file");
+  }
   // A Holder() check elsewhere holds a shared lock for microseconds: a few
   // short retries keep it from being taken for an owner.
   int rc = -1, err = 0;
@@ -51,18 +59,26 @@ DirectoryLock DirectoryLock::Acquire(const std::string& dir, const std::string& 
     }
     throw IoError("cannot lock " + path + ": " + std::strerror(err));
   }
+  // A lock file holds a pid or nothing; anything else is a user's file of
+  // that name, which vvc does not truncate.
+  const std::string old = ReadPid(fd);
+  if (!old.empty() && old.find_first_not_of("0123456789") != std::string::npos) {
+    ::close(fd);
+    throw InputError(path + " is not a vvc lock file (it holds text other than a process id); the " + what +
+                     " " + dir + " is not vvc's to use: choose another directory");
+  }
   const std::string pid = std::to_string(::getpid()) + "\n";
   if (::ftruncate(fd, 0) != 0 ||
       ::pwrite(fd, pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
-    const int err = errno;
+    const int write_err = errno;
     ::close(fd);
-    throw IoError("cannot write " + path + ": " + std::strerror(err));
+    throw IoError("cannot write " + path + ": " + std::strerror(write_err));
   }
   return DirectoryLock(dir, fd);
 }
 
 std::optional<pid_t> DirectoryLock::Holder(const std::string& dir) {
-  const int fd = ::open(LockPath(dir).c_str(), O_RDONLY | O_CLOEXEC);
+  const int fd = ::open(LockPath(dir).c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
   if (fd < 0) return std::nullopt;
   std::optional<pid_t> holder;
   if (::flock(fd, LOCK_SH | LOCK_NB) != 0) {

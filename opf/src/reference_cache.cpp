@@ -16,6 +16,7 @@
 #include "vvc/core/atomic_file.h"
 #include "vvc/core/binary_record.h"
 #include "vvc/core/error.h"
+#include "vvc/core/owned_files.h"
 #include "vvc/opf/records.h"
 
 namespace vvc::opf {
@@ -59,8 +60,7 @@ ReferenceSolverOptions SolverOptions(const ReferenceCacheOptions& o, std::uint64
 class CacheLock {
  public:
   explicit CacheLock(const std::string& path) {
-    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd_ < 0) throw core::IoError("cannot open lock file " + path + ": " + std::strerror(errno));
+    fd_ = core::OpenForWriting(path, O_RDWR | O_CREAT);
     while (::flock(fd_, LOCK_EX) != 0) {
       if (errno == EINTR) continue;
       const std::string reason = std::strerror(errno);

@@ -9,7 +9,7 @@ find_package(MPI REQUIRED COMPONENTS CXX)  # Debian's Open MPI (scripts/setup.sh
 
 set(VVC_TRAINER_DIR ${PROJECT_SOURCE_DIR}/apps/trainer)
 file(GLOB VVC_SWEEP_TEST_SOURCES CONFIGURE_DEPENDS ${VVC_TRAINER_DIR}/sweep*.cpp)
-add_library(vvc_sweep_for_tests STATIC ${VVC_SWEEP_TEST_SOURCES})
+add_library(vvc_sweep_for_tests STATIC ${VVC_SWEEP_TEST_SOURCES} ${VVC_TRAINER_DIR}/owned_directory.cpp)
 target_include_directories(vvc_sweep_for_tests PUBLIC ${VVC_TRAINER_DIR})
 target_link_libraries(vvc_sweep_for_tests PUBLIC vvc_trainer_config MPI::MPI_CXX)
 vvc_set_warnings(vvc_sweep_for_tests)

@@ -56,12 +56,11 @@ TEST(SweepIndex, InspectRunDir) {
   WriteText(dir / "killed/checkpoint.bin", "x");
   EXPECT_EQ(InspectRunDir(dir / "killed"), RunDirState::kResumable);
   WriteText(dir / "failed/status.txt", "failed: nan loss\n");
-  WriteText(dir / "failed/checkpoint/learner.pt", "x");
+  WriteText(dir / "failed/checkpoint.bin", "x");
   EXPECT_EQ(InspectRunDir(dir / "failed"), RunDirState::kResumable);
   EXPECT_EQ(ReadStatusLine(dir / "failed"), "failed: nan loss");
   WriteText(dir / "early/status.txt", "running\n");
-  std::filesystem::create_directories(dir / "early/checkpoint");
-  EXPECT_EQ(InspectRunDir(dir / "early"), RunDirState::kFresh);  // an empty checkpoint/ is no checkpoint
+  EXPECT_EQ(InspectRunDir(dir / "early"), RunDirState::kFresh);  // killed before its first checkpoint
   WriteText(dir / "early/summary.yaml", "status: done\nwall_seconds: 321.5\nsteps: 9\n");
   EXPECT_DOUBLE_EQ(ReadSummaryWallSeconds(dir / "early"), 321.5);
   EXPECT_DOUBLE_EQ(ReadSummaryWallSeconds(dir / "missing"), -1);

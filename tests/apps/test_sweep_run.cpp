@@ -168,8 +168,12 @@ TEST_F(SweepRunTest, SkipsDoneResumesCheckpointedRestartsStale) {
   WriteText(trials + "seed1/status.txt", "running\n");
   WriteText(trials + "seed1/checkpoint.bin", "x");
   WriteText(trials + "seed1/fake_sets.txt", "algorithm.name=wm_sac\n");
+  // A start killed before its first checkpoint: its own files are cleared,
+  // a file vvc did not write stays (the real trainer would then refuse it).
+  WriteText(trials + "seed2/.vvc-manifest", "kind: run\nfile: status.txt\nfile: metrics.csv\n");
   WriteText(trials + "seed2/status.txt", "running\n");
-  WriteText(trials + "seed2/junk.txt", "from a start killed before its first checkpoint");
+  WriteText(trials + "seed2/metrics.csv", "step\n0\n");
+  WriteText(trials + "seed2/notes.txt", "the user's");
   ASSERT_EQ(Sweep("base: base.yaml\nseed: [0, 1, 2]\n", 1), 0);
   const auto starts = Starts(ReadInvocations(log_), false);
   ASSERT_EQ(starts.size(), 2u);
@@ -178,7 +182,8 @@ TEST_F(SweepRunTest, SkipsDoneResumesCheckpointedRestartsStale) {
   ASSERT_EQ(by_out.count(trials + "seed0"), 0u);
   EXPECT_EQ(by_out.at(trials + "seed1").fields.at("resume"), "1");
   EXPECT_EQ(by_out.at(trials + "seed2").fields.at("resume"), "0");
-  EXPECT_FALSE(fs::exists(trials + "seed2/junk.txt"));
+  EXPECT_FALSE(fs::exists(trials + "seed2/metrics.csv"));
+  EXPECT_EQ(ReadText(trials + "seed2/notes.txt"), "the user's");
   const auto index = ReadIndex(out_ + "/index.csv");
   EXPECT_EQ(index.at("seed0").at("message"), "found done");
   EXPECT_EQ(index.at("seed0").at("attempts"), "0");

@@ -5,7 +5,7 @@
 # label "concurrent" so that a ThreadSanitizer build can run only those
 # (scripts/test.sh: ctest -L concurrent in build-tsan).
 vvc_add_test(core_tests
-  SOURCES test_atomic_file.cpp test_binary_record.cpp test_dir_lock.cpp test_rng.cpp test_replay_sampling.cpp
+  SOURCES test_atomic_file.cpp test_binary_record.cpp test_dir_lock.cpp test_owned_files.cpp test_rng.cpp test_replay_sampling.cpp
   DEPS vvc::core
   LABELS core)
 vvc_add_test(core_concurrent_tests

@@ -4,6 +4,9 @@ vvc_add_test(trainer_config_tests SOURCES test_config.cpp DEPS vvc_trainer_confi
 if(TARGET trainer)
   vvc_add_test(trainer_run_tests SOURCES test_trainer_run.cpp DEPS vvc::core LABELS trainer)
   add_dependencies(trainer_run_tests trainer)
+  # The hardening pass's attacks on paths, links and files vvc did not write.
+  vvc_add_test(trainer_path_safety_tests SOURCES test_path_safety.cpp DEPS vvc::core LABELS trainer)
+  add_dependencies(trainer_path_safety_tests trainer report)
 endif()
 if(TARGET vvc_trainer_tensorboard)
   # TensorBoard event files: CRC32C, framing, the writer, and a run's tb/ read

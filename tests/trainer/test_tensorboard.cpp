@@ -22,6 +22,7 @@
 
 #include "tensorboard.h"
 #include "test_process.h"
+#include "vvc/core/owned_files.h"
 
 namespace fs = std::filesystem;
 
@@ -337,8 +338,14 @@ TEST(TensorBoard, RunWritesDaysCsvAndLossesOnceAcrossAResume) {
   ASSERT_EQ(first.exit_code, 0) << first.output;
   ASSERT_EQ(EventFiles(dir).size(), 1u);
   {
-    // What a session killed after the checkpoint leaves behind.
-    vvc::apps::TensorBoardWriter stale(dir);
+    // What a session killed after the checkpoint leaves behind (its event
+    // file listed in the run's manifest, as a run lists it).
+    vvc::apps::TensorBoardWriter stale(dir, [&dir](const std::string& relative) {
+      vvc::core::Manifest m = *vvc::core::Manifest::Read(dir);
+      m.AddFile(relative);
+      m.Write(dir);
+      return dir + "/" + relative;
+    });
     stale.Add("day/test_reward", 2, 999.0, 1.0);
     stale.Add("update/critic_loss", 1000000, 999.0, 1.0);
     stale.Flush();

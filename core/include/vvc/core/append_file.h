@@ -17,7 +17,8 @@ namespace vvc::core {
 class AppendFile {
  public:
   AppendFile() = default;
-  // Opens `path` for appending (creating it if needed); IoError on failure.
+  // Opens `path` for appending (creating it if needed), never through a
+  // symbolic link (core::OpenForWriting); IoError on failure.
   explicit AppendFile(const std::string& path);
   AppendFile(AppendFile&& other) noexcept;
   AppendFile& operator=(AppendFile&& other) noexcept;

@@ -2,7 +2,9 @@
 //
 // WriteFileAtomically writes to "<path>.tmp.<pid>" in the same directory,
 // flushes it to disk (fsync), then renames it over <path>. A reader sees either
-// the old file or the whole new one. On any failure (unwritable directory, disk
+// the old file or the whole new one. The temporary file is created anew
+// (O_EXCL) and never through a symbolic link; the rename replaces a link at
+// <path> by the file rather than writing its target. On any failure (unwritable directory, disk
 // full) the temporary file is removed, <path> is left untouched and IoError is
 // thrown with the path and the system's reason.
 #pragma once

@@ -2,7 +2,9 @@
 // sweep's output directory.
 //
 // DirectoryLock takes flock(LOCK_EX) on "<dir>/.lock" (created if missing)
-// and writes its pid there. The OS releases the lock when the process ends,
+// and writes its pid there. The lock file is never opened through a symbolic
+// link, and one that holds anything but a pid (a user's file of that name) is
+// refused rather than truncated. The OS releases the lock when the process ends,
 // however it ends (exit, signal, SIGKILL, crash), so a lock is never stale:
 // a directory whose lock nobody holds belongs to nobody. The descriptor is
 // close-on-exec (an exec'd child does not inherit the lock); a child made by
@@ -24,8 +26,9 @@ class DirectoryLock {
   static constexpr const char* kFileName = ".lock";
 
   // Takes the lock at once or throws InputError naming the directory and the
-  // holder's pid ("... is in use by process 1234"); IoError when the lock file
-  // cannot be created (a missing or unwritable directory). `what` names the
+  // holder's pid ("... is in use by process 1234") or when ".lock" is not a
+  // vvc lock file; IoError when the lock file cannot be created (a missing or
+  // unwritable directory, a symbolic link in its place). `what` names the
   // directory's role in the message ("run directory", "sweep directory").
   static DirectoryLock Acquire(const std::string& dir, const std::string& what = "directory");
 
