@@ -26,6 +26,9 @@ set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
+# Installed programs find the installed libraries (lib/ beside bin/).
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 include(VvcHelpers)
 include(VvcDependencies)
 
@@ -33,6 +36,7 @@ add_subdirectory(core)
 add_subdirectory(grid)
 add_subdirectory(opf)
 add_subdirectory(agents)  # the LibTorch learners only with VVC_WITH_TORCH
+add_subdirectory(experiment)  # the experiment as a library (its LibTorch part only with VVC_WITH_TORCH)
 add_subdirectory(apps)
 if(VVC_BUILD_PYTHON)
   if(NOT VVC_WITH_TORCH OR NOT VVC_SANITIZER STREQUAL "")
@@ -41,6 +45,19 @@ if(VVC_BUILD_PYTHON)
   endif()
   add_subdirectory(python)  # the Python package vvc (docs/PYTHON.md)
 endif()
+
+# The installable package: `cmake --install <build> --prefix <dir>` puts the
+# libraries, their headers, the programs (the OPF worker among them) and an
+# exported CMake package there; find_package(vvc CONFIG) gives vvc::core,
+# vvc::grid, vvc::opf, vvc::agents, vvc::experiment, ... (examples/cpp).
+include(CMakePackageConfigHelpers)
+install(EXPORT vvcTargets NAMESPACE vvc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vvc)
+configure_package_config_file(cmake/vvcConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/vvcConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vvc)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/vvcConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/vvcConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/vvcConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vvc)
 
 if(VVC_BUILD_TESTS)
   enable_testing()

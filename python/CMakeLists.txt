@@ -24,12 +24,13 @@ endif()
 
 set(VVC_PYTHON_DIR ${CMAKE_BINARY_DIR}/python CACHE INTERNAL "The Python package's folder (PYTHONPATH)")
 
-# Only bind_train.cpp reaches the trainer's headers; none includes LibTorch's.
+# The bindings reach the experiment library and the doors' shared code
+# (apps/common: the configuration loader, run hooks); none includes LibTorch's headers.
 pybind11_add_module(vvc_python MODULE NO_EXTRAS
   src/module.cpp src/bind_grid.cpp src/bind_opf.cpp src/bind_env.cpp src/bind_train.cpp)
 target_include_directories(vvc_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(vvc_python PRIVATE vvc_trainer_run vvc::agents vvc::agents_options vvc::opf vvc::grid
-                                         vvc::core ${CMAKE_DL_LIBS})
+target_link_libraries(vvc_python PRIVATE vvc_app_common vvc::experiment vvc::agents vvc::agents_options vvc::opf
+                                         vvc::grid vvc::core ${CMAKE_DL_LIBS})
 set_target_properties(vvc_python PROPERTIES OUTPUT_NAME _vvc LIBRARY_OUTPUT_DIRECTORY ${VVC_PYTHON_DIR}/vvc)
 vvc_set_warnings(vvc_python)
 # The reference cache's worker program (jobs > 1) is found in this build's bin.

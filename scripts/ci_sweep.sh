@@ -2,17 +2,14 @@
 # CI: the tiny sweep configs/sweep_ci.yaml end to end through the report, on 2
 # local slots and under Open MPI with 2 ranks on localhost, then a relaunch
 # that must find every trial done. Usage: scripts/ci_sweep.sh [build dir]
-# Skipped (exit 0) when <build>/bin/trainer has not been built.
+# A missing trainer or report is a failure: the test command builds both.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${1:-build}
 TRAINER=$BUILD/bin/trainer
 REPORT=$BUILD/bin/report
 PY=/usr/bin/python3  # Debian's, with matplotlib (scripts/setup.sh)
-if [ ! -x "$TRAINER" ]; then
-  echo "ci_sweep: skipped: $TRAINER is not built"
-  exit 0
-fi
+[ -x "$TRAINER" ] || { echo "ci_sweep: FAILED: $TRAINER is not built"; exit 1; }
 [ -x "$REPORT" ] || { echo "ci_sweep: $REPORT is missing"; exit 1; }
 OUT=$(mktemp -d /tmp/vvc-ci-sweep-XXXXXX)
 trap 'rm -rf "$OUT"' EXIT

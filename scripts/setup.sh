@@ -7,7 +7,7 @@ set -euo pipefail
 PACKAGES=(
   cmake g++ ninja-build pkg-config git
   libeigen3-dev libsuitesparse-dev coinor-libipopt-dev libtorch-dev
-  libspdlog-dev libfmt-dev libcli11-dev libyaml-cpp-dev libdnnl-dev
+  libcli11-dev libyaml-cpp-dev libdnnl-dev
   libgtest-dev libgmock-dev libbenchmark-dev libopenblas-dev
   libopenmpi-dev openmpi-bin libprotobuf-dev protobuf-compiler
   python3 python3-numpy python3-matplotlib python3-yaml

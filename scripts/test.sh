@@ -10,9 +10,9 @@ ctest --output-on-failure -j 2 --timeout 900
 cd ..
 
 # ThreadSanitizer build of the concurrent tests only (CTest label
-# "concurrent"): replay buffer, rate limiter, thread pool, rollout pool.
+# "concurrent"): replay buffer, thread pool, rollout pool.
 # A data race makes the test binary exit non-zero, failing the run.
-TSAN_TARGETS=(core_concurrent_tests env_concurrent_tests)
+TSAN_TARGETS=(core_concurrent_tests grid_concurrent_tests)
 cmake -S . -B build-tsan -G Ninja -DVVC_SANITIZER=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DVVC_WITH_TORCH=OFF -DVVC_BUILD_PYTHON=OFF -DVVC_BUILD_BENCH=OFF >/dev/null
 ninja -C build-tsan -j "${VVC_JOBS:-2}" "${TSAN_TARGETS[@]}"
@@ -20,13 +20,14 @@ ninja -C build-tsan -j "${VVC_JOBS:-2}" "${TSAN_TARGETS[@]}"
   ctest -L concurrent --output-on-failure -j 2 --timeout 600)
 
 # AddressSanitizer + UndefinedBehaviorSanitizer over the unit tests of the
-# libraries without LibTorch (core, grid, environment, OPF, trainer config).
-ASAN_TARGETS=(core_tests grid_tests env_tests opf_tests trainer_config_tests)
+# libraries without LibTorch (core, grid, OPF, the experiment's core) and the
+# apps' shared configuration and TensorBoard code.
+ASAN_TARGETS=(core_tests grid_tests opf_tests experiment_core_tests app_common_tests)
 cmake -S . -B build-asan -G Ninja -DVVC_SANITIZER=address -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DVVC_WITH_TORCH=OFF -DVVC_BUILD_PYTHON=OFF -DVVC_BUILD_BENCH=OFF >/dev/null
 ninja -C build-asan -j "${VVC_JOBS:-2}" "${ASAN_TARGETS[@]}"
 (cd build-asan && ASAN_OPTIONS="${ASAN_OPTIONS:-detect_leaks=1}" UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1" \
-  ctest -L "core|grid|env|opf|trainer" --output-on-failure -j 2 --timeout 900)
+  ctest -L "core|grid|opf|experiment|apps" --output-on-failure -j 2 --timeout 900)
 
 # libFuzzer: the MATPOWER, .npy and config readers, a bounded time each.
 bash scripts/fuzz.sh "${VVC_FUZZ_SECONDS:-20}"
@@ -34,6 +35,5 @@ bash scripts/fuzz.sh "${VVC_FUZZ_SECONDS:-20}"
 # Formatting: every C++ file as clang-format (Google base, .clang-format) has it.
 bash scripts/check_format.sh
 
-# A tiny sweep end to end through the report, locally and under Open MPI
-# (skipped with a message until build/bin/trainer exists).
+# A tiny sweep end to end through the report, locally and under Open MPI.
 bash scripts/ci_sweep.sh build

@@ -30,12 +30,12 @@ table looks at every day instead: the first --early-days days (the random
 exploration and the untrained actor), the worst day, the steps that violated
 the band and by how much, and the day from which a method's testing reward
 stays above WMBO's (10-day means). Seeds are shown as mean [min, max].
-Uses Debian's python3-matplotlib and python3-yaml (hence /usr/bin/python3).
+Uses Debian's python3-matplotlib (hence /usr/bin/python3) and the vvc package
+(build/python beside build/bin): run directories are read by vvc's own reader.
 """
 
 import argparse
 import csv
-import fcntl
 import math
 import os
 import sys
@@ -45,7 +45,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
-import yaml  # noqa: E402
+
+try:  # the run directories are read by vvc's own reader (experiment/run_directory.h)
+    import vvc  # noqa: E402
+except ImportError:  # build/bin/report beside build/python
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "python"))
+    import vvc  # noqa: E402
 
 METHOD_ORDER = ["mbo", "wmbo", "sac", "wm_sac_w", "wm_sac", "td3", "wm_td3"]
 DISPLAY = {"mbo": "MBO", "wmbo": "WMBO", "sac": "SAC", "wm_sac_w": "WM-SAC-W", "wm_sac": "WM-SAC",
@@ -54,6 +59,13 @@ COLORS = {"mbo": "black", "wmbo": "tab:gray", "sac": "tab:blue", "wm_sac_w": "ta
           "td3": "tab:green", "wm_td3": "tab:purple"}
 LAMBDA_METHODS = ("wm_sac", "wm_td3")  # methods whose residual space scales with lambda
 STEPS_PER_DAY = 96
+# days.csv columns whose final-days mean is one of summary.yaml's result keys.
+FINAL_KEYS = {"train_reward": "final_train_reward", "test_reward": "final_test_reward",
+              "critic_loss": "final_critic_loss", "loss_mw": "final_loss_mw", "test_loss_mw": "final_test_loss_mw",
+              "violation_rate": "final_violation_rate", "test_violation_rate": "final_test_violation_rate",
+              "mbo_reward": "mbo_test_reward", "mbo_loss_mw": "mbo_test_loss_mw",
+              "mbo_violation_rate": "mbo_test_violation_rate", "wmbo_reward": "wmbo_test_reward",
+              "wmbo_loss_mw": "wmbo_test_loss_mw", "wmbo_violation_rate": "wmbo_test_violation_rate"}
 # The paper's error ratios, SAC and WM-SAC-W against WM-SAC (its Fig. "error_result"
 # and the text after it): (reward and power loss, violation rate); None: not stated.
 PAPER_RATIOS = {"ieee33": ("at least 3.6", "about 6"), "ieee69": ("at least 3.6", "about 52"),
@@ -66,21 +78,6 @@ DAY_METRICS = [  # (days.csv column, axis label, scale)
     ("test_loss_mw", f"power loss ({LOSS_UNIT})", 1.0),
     ("test_violation_rate", "voltage violation rate (% of steps)", 100.0),
 ]
-
-
-def lock_held(run_dir):
-    """True while a trainer holds run_dir (flock on its .lock, core/dir_lock.h)."""
-    try:
-        fd = os.open(os.path.join(run_dir, ".lock"), os.O_RDONLY)
-    except OSError:
-        return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
-        return False
-    except OSError:
-        return True
-    finally:
-        os.close(fd)
 
 
 class InputError(Exception):
@@ -205,45 +202,30 @@ def fmt_spread(values):
 
 
 class Run:
-    """One run directory: identity from config.yaml, days from days.csv."""
+    """One run directory, read by vvc's reader: its identity from config.yaml (the
+    trainer's loader), its state and days from vvc.read_run."""
 
     def __init__(self, path, name):
         self.path = path
         self.name = name
         config_path = os.path.join(path, "config.yaml")
         try:
-            with open(config_path) as f:
-                config = yaml.safe_load(f) or {}
-        except (OSError, yaml.YAMLError) as e:
-            raise InputError(f"{config_path}: {e}")
-        algorithm = config.get("algorithm", {}) or {}
-        network = config.get("network", {}) or {}
-        run = config.get("run", {}) or {}
-        self.algorithm = str(algorithm.get("name", "wm_sac"))
-        self.lam = float(algorithm.get("lambda", 0.0))
-        self.feeder = str(network.get("feeder") or os.path.basename(str(network.get("case_file", "case"))))
-        self.seed = int(run.get("seed", 0))
-        env = config.get("env", {}) or {}
-        self.v_band = (float(env.get("v_min_pu", 0.95)), float(env.get("v_max_pu", 1.05)))
-        try:
-            with open(os.path.join(path, "status.txt")) as f:
-                self.status = f.readline().strip() or "unknown"
-        except OSError:
-            self.status = "unknown"
-        if self.status == "running" and not lock_held(path):
-            self.status = "interrupted"  # killed or crashed: nobody holds the directory
-        self.days = {}
-        days_path = os.path.join(path, "days.csv")
-        try:
-            with open(days_path, newline="") as f:
-                for row in csv.DictReader(f):
-                    for key, value in row.items():
-                        self.days.setdefault(key, []).append(float(value) if value not in ("", None) else math.nan)
-        except OSError as e:
-            raise InputError(f"{days_path}: {e}")
-        except ValueError as e:
-            raise InputError(f"{days_path}: malformed number: {e}")
+            config = vvc.load_config(config_path)
+            record = vvc.read_run(path)
+        except (vvc.InputError, vvc.IoError) as e:
+            raise InputError(str(e))
+        self.algorithm = config.method
+        self.lam = config.lambda_
+        self.feeder = config.feeder if config.case_file == "" else os.path.basename(config.case_file)
+        self.seed = config.seed
+        self.v_band = (config.v_min_pu, config.v_max_pu)
+        # "running" that nobody holds was killed or crashed: the reader says interrupted.
+        self.status = {"none": "unknown", "running": "running"}.get(record["state"], record["state"])
+        if record["state"] == "failed":
+            self.status = record["status"]
+        self.days = {k: [float(x) for x in v] for k, v in record["days"].items()}
         self.num_days = len(self.days.get("day", []))
+        self._finals = {}
 
     @property
     def method(self):
@@ -251,6 +233,13 @@ class Run:
         return (self.algorithm, self.lam if self.algorithm in LAMBDA_METHODS else None)
 
     def final(self, column, final_days):
+        """The mean of a days.csv column over the run's final days, as summary.yaml's
+        result keys define it (vvc.final_means); other columns the same way."""
+        key = FINAL_KEYS.get(column)
+        if key is not None and self.days:
+            if final_days not in self._finals:
+                self._finals[final_days] = vvc.final_means(self.days, final_days)
+            return self._finals[final_days][key]
         values = self.days.get(column, [])
         return nan_mean(values[-final_days:]) if values else math.nan
 
@@ -435,9 +424,7 @@ class FeederReport:
             return [math.nan for _ in rewards]
         mbo = nan_mean(self.final(self.by_method[("mbo", None)], "test_reward"))
         wmbo = nan_mean(self.final(self.by_method[("wmbo", None)], "test_reward"))
-        if not mbo > wmbo:
-            return [math.nan for _ in rewards]
-        return [100.0 * (r - wmbo) / (mbo - wmbo) for r in rewards]
+        return [vvc.gap_closed_percent(r, wmbo, mbo) for r in rewards]  # the trainer's rule
 
     def choose_wm_lambda(self):
         """The WM-SAC lambda of the comparison: --wm-lambda, else the best final test reward."""
@@ -699,7 +686,8 @@ def main(argv):
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("inputs", nargs="+", help="sweep directories, run directories or folders of runs")
     parser.add_argument("--out", required=True, help="output directory (PNG figures and summary.md)")
-    parser.add_argument("--final-days", type=int, default=50, help="days averaged at the end of each run (50)")
+    parser.add_argument("--final-days", type=int, default=vvc.FINAL_DAYS,
+                        help=f"days averaged at the end of each run ({vvc.FINAL_DAYS})")
     parser.add_argument("--early-days", type=int, default=10,
                         help="days at the start of each run in the whole-run table (10: the 960 random steps)")
     parser.add_argument("--lambdas", default="0.2,0.4,0.8",

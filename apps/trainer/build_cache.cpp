@@ -7,19 +7,20 @@
 #include <vector>
 
 #include "progress.h"
-#include "run.h"
 #include "vvc/core/error.h"
+#include "vvc/experiment/build.h"
 #include "vvc/opf/reference_worker.h"
 
 namespace vvc::apps {
 
 int BuildCaches(const TrainerConfig& config, Cluster& cluster, bool quiet) {
-  const CachePlan plan = PlanCaches(config);
+  const experiment::CachePlan plan = experiment::PlanCaches(config.experiment);
   const bool lead = cluster.rank() == 0;
   if (plan.caches.empty() && lead) std::printf("this configuration reads no reference-action cache\n");
-  for (const auto& [label, base] : plan.caches) {
-    opf::ReferenceCacheOptions options = base;
-    const std::uint64_t key = opf::ReferenceCacheKey(plan.network, plan.scenario, options);
+  for (const experiment::PlannedCache& planned : plan.caches) {
+    const std::string& label = planned.label;
+    opf::ReferenceCacheOptions options = planned.options;
+    const std::uint64_t key = planned.key;
     const std::string path = opf::ReferenceCachePath(options.cache_dir, key);
     const auto t0 = std::chrono::steady_clock::now();
     auto seconds = [&t0] {

@@ -14,14 +14,13 @@
 #include <cstdio>
 #include <iostream>
 
-#include "run.h"
+#include "build_cache.h"
+#include "commands.h"
 #include "stop_signals.h"
+#include "sweep.h"
+#include "vvc/agents/learner.h"
 #include "vvc/core/blas_threads.h"
 #include "vvc/core/error.h"
-#ifdef VVC_TRAINER_HAS_SWEEP
-#include "build_cache.h"
-#include "sweep.h"
-#endif
 
 namespace {
 constexpr int kExitFailed = 1;
@@ -64,7 +63,6 @@ int main(int argc, char** argv) {
   }
   try {
     if (!sweep_path.empty()) {
-#ifdef VVC_TRAINER_HAS_SWEEP
       vvc::apps::SweepArgs args;
       args.spec_path = sweep_path;
       args.jobs = jobs;
@@ -72,20 +70,13 @@ int main(int argc, char** argv) {
       args.trainer_exe = "/proc/self/exe";
       args.dry_run = dry_run;
       return vvc::apps::RunSweep(args);
-#else
-      std::cerr << "error: this build has no sweep support\n";
-      return kExitBadInput;
-#endif
     }
     if (build_cache) {
       if (config_path.empty() || !resume_dir.empty() || !evaluate_dir.empty() || !out_dir.empty()) {
         std::cerr << "error: --build-cache takes --config <file.yaml> (and --set overrides) only\n";
         return kExitBadInput;
       }
-#ifdef VVC_TRAINER_HAS_SWEEP
-      vvc::apps::YamlReader reader = vvc::apps::YamlReader::FromFile(config_path);
-      for (const auto& o : overrides) reader.Override(o);
-      const vvc::apps::TrainerConfig config = vvc::apps::LoadTrainerConfig(reader);
+      const vvc::apps::TrainerConfig config = vvc::apps::LoadConfigFile(config_path, overrides);
       vvc::apps::Cluster cluster;
       try {
         return vvc::apps::BuildCaches(config, cluster, quiet);
@@ -94,10 +85,6 @@ int main(int argc, char** argv) {
         std::cerr << "error (rank " << cluster.rank() << "): " << e.what() << "\n";
         cluster.Abort(dynamic_cast<const vvc::core::InputError*>(&e) ? kExitBadInput : kExitFailed);
       }
-#else
-      std::cerr << "error: this build has no cache-build support\n";
-      return kExitBadInput;
-#endif
     }
     if (!evaluate_dir.empty()) {
       if (out_dir.empty() || !config_path.empty() || !resume_dir.empty()) {
@@ -105,22 +92,21 @@ int main(int argc, char** argv) {
                      "--resume\n";
         return kExitBadInput;
       }
-      vvc::apps::EvaluateRequest request;
-      request.run_dir = evaluate_dir;
-      request.overrides = overrides;
-      request.out_dir = out_dir;
-      request.overwrite = overwrite;
-      request.quiet = quiet;
-      vvc::apps::RunEvaluation(request);
+      vvc::apps::EvaluateCommand command;
+      command.run_dir = evaluate_dir;
+      command.overrides = overrides;
+      command.out_dir = out_dir;
+      command.overwrite = overwrite;
+      command.quiet = quiet;
+      vvc::apps::Evaluate(command);
       std::printf("evaluation written: %s/days.csv, %s/summary.yaml\n", out_dir.c_str(), out_dir.c_str());
       return 0;
     }
     // SIGINT/SIGTERM from here on: the run finishes its step, checkpoints and
     // exits with 128 + signal (a signal during set-up stops it after step 1).
     const vvc::apps::StopSignals signals;
-    vvc::apps::RunRequest request;
-    request.quiet = quiet;
-    request.overwrite = overwrite;
+    vvc::apps::TrainCommand command;
+    command.quiet = quiet;
     if (!resume_dir.empty()) {
       if (overwrite) {
         std::cerr << "error: --overwrite replaces a run; --resume continues one: give one of them\n";
@@ -130,30 +116,24 @@ int main(int argc, char** argv) {
         std::cerr << "error: --resume takes the run's own config.yaml; do not combine it with --config\n";
         return kExitBadInput;
       }
-      request.config = vvc::apps::LoadResumeConfig(resume_dir, overrides);
-      request.out_dir = resume_dir;
-      request.resume = true;
+      command.config = vvc::apps::LoadResumeConfig(resume_dir, overrides);
+      command.out_dir = resume_dir;
+      command.mode = vvc::experiment::RunDirectory::Mode::kResume;
     } else {
       if (config_path.empty()) {
         std::cerr << "error: give --config <file.yaml> (or --resume <run dir>, --sweep <spec.yaml>)\n";
         return kExitBadInput;
       }
-      vvc::apps::YamlReader reader = vvc::apps::YamlReader::FromFile(config_path);
-      for (const auto& o : overrides) reader.Override(o);
-      request.config = vvc::apps::LoadTrainerConfig(reader);
-      request.out_dir = out_dir.empty() ? "runs/" + request.config.run.name : out_dir;
+      command.config = vvc::apps::LoadConfigFile(config_path, overrides);
+      command.out_dir = out_dir.empty() ? "runs/" + command.config.run.name : out_dir;
+      command.mode = overwrite ? vvc::experiment::RunDirectory::Mode::kOverwrite
+                               : vvc::experiment::RunDirectory::Mode::kNew;
     }
-    const vvc::apps::RunOutcome outcome = vvc::apps::RunTraining(request);
-    if (outcome == vvc::apps::RunOutcome::kDone) {
-      std::printf("run finished: %s\n", request.out_dir.c_str());
-      return 0;
-    }
-    if (outcome == vvc::apps::RunOutcome::kInterrupted) {
-      std::fprintf(stderr, "interrupted: checkpoint written; continue with: trainer --resume %s\n",
-                   request.out_dir.c_str());
-      return 128 + vvc::apps::StopSignal();
-    }
-    return kExitFailed;
+    command.config.experiment.training.test_nan_at_update = vvc::apps::TestNanAtUpdateFromEnvironment();
+    // The process-wide compute settings the run's learner uses (one OpenBLAS
+    // thread, agent.threads for LibTorch, the allocator's thresholds).
+    vvc::agents::SetComputeThreads(command.config.experiment.training.sac.threads);
+    return vvc::apps::Train(command);
   } catch (const vvc::core::InputError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return kExitBadInput;

@@ -19,7 +19,6 @@
 #include <thread>
 
 #include "config.h"
-#include "owned_directory.h"
 #include "sweep_eta.h"
 #include "sweep_index.h"
 #include "sweep_mpi.h"
@@ -30,7 +29,7 @@
 #include "vvc/core/dir_lock.h"
 #include "vvc/core/error.h"
 #include "vvc/core/owned_files.h"
-#include "yaml_reader.h"
+#include "vvc/experiment/run_directory.h"
 
 extern char** environ;
 
@@ -209,6 +208,9 @@ class SweepRunner {
   std::vector<double> trial_steps_;       // training steps of each trial (0: unknown)
   std::vector<double> trial_free_steps_;  // its random-action steps (cheap: no updates)
   std::vector<std::string> trial_kind_;   // its algorithm: trials of one algorithm run at one speed
+  // Trials with equal non-empty groups read the same reference-action caches
+  // (CacheGroup); empty for trials that read none.
+  std::vector<std::string> trial_cache_group_;
   fs::path out_, trials_dir_, logs_dir_, warmup_dir_, cache_dir_;
   std::string exe_;
   std::vector<std::string> env_;
@@ -237,14 +239,8 @@ std::string SweepRunner::CacheDir(const Trial& t) const {
 std::vector<std::string> SweepRunner::TrialArgs(const Trial& t, const fs::path& out, bool resume) const {
   // A resumed run reads its own config.yaml (the trainer takes no --set with --resume).
   if (resume) return {"--resume", out.string()};
-  // The driver's defaults first, so that the spec's `set` can override them.
   std::vector<std::string> a = {"--config", spec_.base_config};
-  for (const std::string& d :
-       {"run.name=" + t.name, std::string("agent.threads=1"), "algorithm.cache_dir=" + cache_dir_.string()}) {
-    a.push_back("--set");
-    a.push_back(d);
-  }
-  for (const auto& [key, value] : t.overrides) {
+  for (const auto& [key, value] : TrialOverrides(t, cache_dir_.string())) {
     a.push_back("--set");
     a.push_back(key + "=" + value);
   }
@@ -266,7 +262,7 @@ void SweepRunner::PrintPlan() const {
     if (s.status == TrialStatus::kDone) continue;
     ProcessSpec p{exe_, TrialArgs(t, trials_dir_ / t.name, s.resume), {}, ""};
     std::cout << "      " << CommandLine(p) << "\n";
-    if (!t.cache_group.empty()) groups.emplace(t.cache_group, false);
+    if (!trial_cache_group_[i].empty()) groups.emplace(trial_cache_group_[i], false);
   }
   for (const auto& [group, unused] : groups) {
     std::cout << "  cache warm-up (one-step run before the trials): " << group << "\n";
@@ -278,11 +274,11 @@ void SweepRunner::WarmUpCaches() {
   std::map<std::string, bool> seen;
   for (size_t i = 0; i < trials_.size() && !g_stop_signal; ++i) {
     const Trial& t = trials_[i];
-    if (t.cache_group.empty() || states_[i].status == TrialStatus::kDone) continue;
-    if (!seen.emplace(t.cache_group, true).second) continue;
+    if (trial_cache_group_[i].empty() || states_[i].status == TrialStatus::kDone) continue;
+    if (!seen.emplace(trial_cache_group_[i], true).second) continue;
     const fs::path dir = warmup_dir_ / t.name;
     try {
-      ClearRunDirectory(dir.string());
+      experiment::ClearRunDirectory(dir.string());
     } catch (const std::exception& e) {
       std::cerr << Prefix() << "warning: no cache warm-up (" << e.what()
                 << "); the trials will build what they need" << std::endl;
@@ -327,7 +323,7 @@ void SweepRunner::Start(int i) {
   // (the trial's trainer then refuses it, and the trial fails).
   ProcessSpec p{exe_, TrialArgs(t, dir, s.resume), env_, (logs_dir_ / (t.name + ".txt")).string()};
   try {
-    if (!s.resume && !core::DirectoryLock::Holder(dir.string())) ClearRunDirectory(dir.string());
+    if (!s.resume && !core::DirectoryLock::Holder(dir.string())) experiment::ClearRunDirectory(dir.string());
     AppendToLog(p.log_path, "=== " + Timestamp() + " sweep: " + (s.resume ? "resume" : "start") + " (rank " +
                                 std::to_string(cluster_.rank()) + ")\n" + CommandLine(p) + "\n");
     running_.push_back({i, s.resume, ChildProcess::Launch(p)});
@@ -355,10 +351,11 @@ void SweepRunner::Finish(const Running& run, int exit_code, bool interrupted) {
   const Trial& t = trials_[i];
   TrialState& s = states_[i];
   const fs::path dir = trials_dir_ / t.name;
-  const std::string status_line = ReadStatusLine(dir.string());
+  const experiment::RunRecord record = experiment::ReadRun(dir.string(), /*with_days=*/false);
+  const std::string& status_line = record.status;
   s.exit_code = exit_code;
   s.wall_seconds = wall_seconds;
-  s.resume = InspectRunDir(dir.string()) == RunDirState::kResumable;
+  s.resume = record.has_checkpoint && record.state != experiment::RunState::kDone;
   const std::string log = (logs_dir_ / (t.name + ".txt")).string();
   if (interrupted || status_line == "interrupted") {
     // Stopped by the sweep, or by a signal sent to the trial itself: its
@@ -389,28 +386,29 @@ void SweepRunner::WriteIndex() {
   dirty_ = false;
 }
 
-// Days in <run_dir>/days.csv (rows after the header).
+// Days in <run_dir>/days.csv (0 while it cannot be read).
 int DaysDone(const fs::path& run_dir) {
-  std::ifstream in(run_dir / "days.csv");
-  int lines = 0;
-  for (std::string line; std::getline(in, line);) ++lines;
-  return std::max(0, lines - 1);
+  try {
+    return static_cast<int>(experiment::ReadRun(run_dir.string()).days.size());
+  } catch (const std::exception&) {
+    return 0;
+  }
 }
 
 void SweepRunner::EstimateTrialSteps() {
   trial_steps_.assign(trials_.size(), 0.0);
   trial_free_steps_.assign(trials_.size(), 0.0);
   trial_kind_.assign(trials_.size(), spec_.base_algorithm);
+  trial_cache_group_.assign(trials_.size(), "");
   for (size_t i = 0; i < trials_.size(); ++i) {
     if (const std::string* name = FindOverride(trials_[i].overrides, "algorithm.name"))
       trial_kind_[i] = *name;
     try {
-      YamlReader reader = YamlReader::FromFile(spec_.base_config);
-      for (const auto& [key, value] : trials_[i].overrides) reader.Override(key + "=" + value);
-      const TrainerConfig config = LoadTrainerConfig(reader);
-      trial_steps_[i] = config.TotalSteps();
-      if (agents::UsesLearner(config.training.method))
-        trial_free_steps_[i] = config.training.initial_random_steps;
+      const TrainerConfig config = TrialConfig(spec_, trials_[i], cache_dir_.string());
+      trial_steps_[i] = static_cast<double>(config.experiment.TotalSteps());
+      if (agents::UsesLearner(config.experiment.training.method))
+        trial_free_steps_[i] = static_cast<double>(config.experiment.training.initial_random_steps);
+      trial_cache_group_[i] = CacheGroup(config);
     } catch (const std::exception&) {
       // The trial itself will report its configuration error; no estimate.
     }
@@ -478,27 +476,20 @@ int SweepRunner::Run() {
     TrialState& s = states_[i];
     s.rank = static_cast<int>(i % static_cast<size_t>(cluster_.size()));
     const std::string dir = (trials_dir_ / trials_[i].name).string();
-    switch (InspectRunDir(dir)) {
-      case RunDirState::kDone:
-        s.status = TrialStatus::kDone;
-        s.message = "found done";
-        s.wall_seconds = ReadSummaryWallSeconds(dir);
-        break;
-      case RunDirState::kResumable: {
-        s.resume = true;
-        // "running" with nobody holding the directory: killed or crashed.
-        const std::string status = ReadStatusLine(dir);
-        if (status == "interrupted") {
-          s.status = TrialStatus::kInterrupted;
-          s.message = "interrupted; resumes from its checkpoint";
-        } else if (status == "running" && !core::DirectoryLock::Holder(dir)) {
-          s.status = TrialStatus::kInterrupted;
-          s.message = "interrupted (status said running, no process held it); resumes from its checkpoint";
-        }
-        break;
+    const experiment::RunRecord record = experiment::ReadRun(dir, /*with_days=*/false);
+    if (record.state == experiment::RunState::kDone) {
+      s.status = TrialStatus::kDone;
+      s.message = "found done";
+      s.wall_seconds = record.summary.Number("wall_seconds").value_or(-1.0);
+    } else if (record.has_checkpoint) {
+      s.resume = true;
+      if (record.state == experiment::RunState::kInterrupted) {
+        s.status = TrialStatus::kInterrupted;
+        s.message =
+            record.status == "interrupted"
+                ? "interrupted; resumes from its checkpoint"
+                : "interrupted (status said running, no process held it); resumes from its checkpoint";
       }
-      case RunDirState::kFresh:
-        break;
     }
   }
   if (args_.dry_run) {

@@ -1,15 +1,10 @@
 #include "sweep_index.h"
 
-#include <cctype>
 #include <cstdio>
-#include <filesystem>
-#include <fstream>
 #include <sstream>
 
 namespace vvc::apps {
 namespace {
-
-namespace fs = std::filesystem;
 
 std::string CsvField(const std::string& s) {
   if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
@@ -41,37 +36,6 @@ const char* ToString(TrialStatus status) {
       return "interrupted";
   }
   return "?";
-}
-
-std::string ReadStatusLine(const std::string& run_dir) {
-  std::ifstream in(fs::path(run_dir) / "status.txt");
-  std::string line;
-  if (!in || !std::getline(in, line)) return "";
-  while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
-  return line;
-}
-
-RunDirState InspectRunDir(const std::string& run_dir) {
-  if (ReadStatusLine(run_dir) == "done") return RunDirState::kDone;
-  std::error_code ec;
-  if (fs::is_regular_file(fs::path(run_dir) / "checkpoint.bin", ec)) return RunDirState::kResumable;
-  return RunDirState::kFresh;
-}
-
-double ReadSummaryWallSeconds(const std::string& run_dir) {
-  std::ifstream in(fs::path(run_dir) / "summary.yaml");
-  std::string line;
-  const std::string key = "wall_seconds:";
-  while (std::getline(in, line)) {
-    if (line.rfind(key, 0) == 0) {
-      try {
-        return std::stod(line.substr(key.size()));
-      } catch (const std::exception&) {
-        return -1;
-      }
-    }
-  }
-  return -1;
 }
 
 std::string FormatIndex(const SweepSpec& spec, const std::vector<Trial>& trials,

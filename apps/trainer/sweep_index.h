@@ -1,4 +1,4 @@
-// Trial states, what a run directory says about its trial, and index.csv.
+// Trial states and index.csv (what a trial directory says is experiment::ReadRun's).
 #pragma once
 
 #include <string>
@@ -20,18 +20,6 @@ struct TrialState {
   int rank = 0;              // MPI rank that owns the trial
   std::string message;       // why it failed, or "resumed" / "found done"
 };
-
-// What a trial directory holds when the sweep starts.
-enum class RunDirState {
-  kFresh,      // missing, or neither done nor checkpointed: start afresh
-  kResumable,  // checkpoint.bin and status.txt is not `done`
-  kDone,       // status.txt says `done`
-};
-RunDirState InspectRunDir(const std::string& run_dir);
-// First line of <run_dir>/status.txt without trailing blanks ("" if missing).
-std::string ReadStatusLine(const std::string& run_dir);
-// summary.yaml's wall_seconds, or -1.
-double ReadSummaryWallSeconds(const std::string& run_dir);
 
 // index.csv: trial,status,run_dir,<spec columns>,exit_code,attempts,wall_seconds,rank,message
 // (RFC 4180 quoting; run_dir is "trials/<name>", relative to the sweep dir).

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -13,6 +14,7 @@
 #include "vvc/core/atomic_file.h"
 #include "vvc/core/error.h"
 #include "vvc/core/owned_files.h"
+#include "vvc/experiment/build.h"
 #include "yaml_reader.h"
 
 namespace vvc::apps {
@@ -103,24 +105,6 @@ std::string JoinList(const std::vector<std::string>& items) {
   std::string out;
   for (const auto& s : items) out += (out.empty() ? "" : ", ") + s;
   return out;
-}
-
-// Methods that read reference actions, by the model they come from.
-// Which reference-action caches a trial reads: its own reference actions,
-// and with run.baselines both models' (the MBO and WMBO baselines).
-std::string CacheClass(const std::string& algorithm, bool baselines) {
-  if (baselines) return "baselines";
-  if (algorithm == "sac" || algorithm == "td3") return "";
-  if (algorithm == "mbo") return "accurate";
-  return "reference";
-}
-
-// Keys the reference actions cannot depend on (learner, run bookkeeping, lambda).
-bool CacheIrrelevant(const std::string& key) {
-  for (const char* prefix : {"run.", "agent.", "workers."}) {
-    if (key.rfind(prefix, 0) == 0) return true;
-  }
-  return key == "algorithm.lambda" || key == "algorithm.name" || key == "algorithm.cache_jobs";
 }
 
 // A named axis from its values; `where` names it in messages ("lambda", "extra[1].seed").
@@ -322,7 +306,7 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& source, con
   add_columns(spec.axes);
   for (const auto& axes : spec.extra) add_columns(axes);
 
-  // The base config's algorithm (for cache groups), unless `set` overrides it.
+  // The base config's algorithm (trials of one algorithm run at one speed), unless `set` overrides it.
   spec.base_algorithm = "wm_sac";
   YAML::Node base_root;
   try {
@@ -334,11 +318,6 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& source, con
     spec.base_algorithm = *v;
   } else if (base_root["algorithm"] && base_root["algorithm"]["name"]) {
     spec.base_algorithm = NodeText(base_root["algorithm"]["name"]);
-  }
-  if (const std::string* v = FindOverride(spec.set, "run.baselines")) {
-    spec.base_baselines = *v != "false";
-  } else if (base_root["run"] && base_root["run"]["baselines"]) {
-    spec.base_baselines = NodeText(base_root["run"]["baselines"]) != "false";
   }
   return spec;
 }
@@ -361,21 +340,36 @@ std::vector<Trial> ExpandTrials(const SweepSpec& spec) {
                        std::to_string(t.index) + " would both be named '" + t.name +
                        "' (the same values twice, or values that differ only in punctuation)");
     }
-    const std::string* algorithm = FindOverride(t.overrides, "algorithm.name");
-    const std::string* baselines = FindOverride(t.overrides, "run.baselines");
-    const std::string cache_class = CacheClass(algorithm ? *algorithm : spec.base_algorithm,
-                                               baselines ? *baselines != "false" : spec.base_baselines);
-    if (!cache_class.empty()) {
-      std::vector<std::string> relevant;
-      for (const auto& [k, v] : t.overrides) {
-        if (!CacheIrrelevant(k)) relevant.push_back(k + "=" + v);
-      }
-      std::sort(relevant.begin(), relevant.end());
-      t.cache_group = cache_class;
-      for (const auto& r : relevant) t.cache_group += ";" + r;
-    }
   }
   return trials;
+}
+
+std::vector<Override> TrialOverrides(const Trial& t, const std::string& cache_dir) {
+  std::vector<Override> o = {
+      {"run.name", t.name}, {"agent.threads", "1"}, {"algorithm.cache_dir", cache_dir}};
+  o.insert(o.end(), t.overrides.begin(), t.overrides.end());
+  return o;
+}
+
+TrainerConfig TrialConfig(const SweepSpec& spec, const Trial& trial, const std::string& cache_dir) {
+  YamlReader reader = YamlReader::FromFile(spec.base_config);
+  for (const auto& [key, value] : TrialOverrides(trial, cache_dir)) reader.Override(key + "=" + value);
+  return LoadTrainerConfig(reader);
+}
+
+std::string CacheGroup(const TrainerConfig& config) {
+  const experiment::CachePlan plan = experiment::PlanCaches(config.experiment);
+  if (plan.caches.empty()) return "";
+  std::vector<std::string> keys;
+  for (const experiment::PlannedCache& c : plan.caches) {
+    char hex[32];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(c.key));
+    keys.push_back(hex);
+  }
+  std::sort(keys.begin(), keys.end());
+  std::string group = plan.caches.front().options.cache_dir + ":";
+  for (size_t i = 0; i < keys.size(); ++i) group += (i ? "," : "") + keys[i];
+  return group;
 }
 
 }  // namespace vvc::apps

@@ -26,6 +26,8 @@
 #include <utility>
 #include <vector>
 
+#include "config.h"
+
 namespace vvc::apps {
 
 // A config key and its value as YAML text, passed to the trainer as --set key=value.
@@ -48,7 +50,6 @@ struct SweepSpec {
   std::vector<std::string> columns;
   std::vector<std::string> column_keys;  // their config keys
   std::string base_algorithm;            // algorithm.name of the base config after `set` ("wm_sac" if absent)
-  bool base_baselines = true;            // run.baselines of the base config after `set` (true if absent)
 };
 
 struct Trial {
@@ -56,9 +57,6 @@ struct Trial {
   std::string name;
   std::vector<std::string> column_values;  // one per spec column, "" where not swept
   std::vector<Override> overrides;         // `set`, then this trial's axis values
-  // Trials with equal non-empty cache groups read the same reference-action
-  // cache; empty for methods without reference actions (sac, td3).
-  std::string cache_group;
 };
 
 // Reads and checks the spec; throws core::InputError naming the file and key.
@@ -70,6 +68,19 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& source, con
 // The product of the axes (one trial when there are none), then the `extra`
 // products. Throws core::InputError when two trials would get the same name.
 std::vector<Trial> ExpandTrials(const SweepSpec& spec);
+
+// What a trial's trainer is given onto the base config: the driver's
+// defaults first (run.name = the trial's name, agent.threads 1,
+// algorithm.cache_dir = `cache_dir`, the sweep's shared cache), so that the
+// spec's `set` and axes can override them, then the trial's overrides.
+std::vector<Override> TrialOverrides(const Trial& trial, const std::string& cache_dir);
+// The trial's configuration: the base config with TrialOverrides. Throws
+// core::InputError as the trainer would.
+TrainerConfig TrialConfig(const SweepSpec& spec, const Trial& trial, const std::string& cache_dir);
+// The reference-action caches the trial reads, as text (their directory and
+// exact keys, experiment::PlanCaches): trials with equal groups read the
+// same cache files, so one warm-up builds them; "" when it reads none.
+std::string CacheGroup(const TrainerConfig& config);
 
 // Value of `key` among `overrides` (the last one wins), or nullptr.
 const std::string* FindOverride(const std::vector<Override>& overrides, const std::string& key);

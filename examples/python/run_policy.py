@@ -19,21 +19,6 @@ import torch
 import vvc
 
 
-def run_settings(run_dir):
-    """The few keys of the run's config.yaml that decide its scenario (flat YAML lines)."""
-    settings, section = {}, None
-    with open(os.path.join(run_dir, "config.yaml")) as f:
-        for line in f:
-            if not line.strip() or line.lstrip().startswith("#"):
-                continue
-            if not line.startswith(" "):
-                section = line.split(":")[0].strip()
-                continue
-            key, _, value = line.strip().partition(":")
-            settings[f"{section}.{key}"] = value.strip().strip('"')
-    return settings
-
-
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_dir", help="a trainer run directory with policy.pt and config.yaml")
@@ -41,30 +26,15 @@ def main():
     args = parser.parse_args()
 
     policy = torch.jit.load(os.path.join(args.run_dir, "policy.pt"))
-    c = run_settings(args.run_dir)
-
-    def opt(key, convert=float):  # a key of the run's config.yaml, None (the default) when absent
-        return convert(c[key]) if c.get(key, "") != "" else None
-
+    config_path = os.path.join(args.run_dir, "config.yaml")
+    config = vvc.load_config(config_path)  # read as the trainer reads it
     residual = policy.action_map != "linear"
-    train_days, test_days = int(c["scenario.train_days"]), int(c["scenario.test_days"])
+    train_days, test_days = config.train_days, config.test_days
     days = min(args.days or test_days, test_days)
-    if c.get("scenario.source", "builtin") != "builtin" or c.get("network.case_file"):
-        raise SystemExit("this example rebuilds built-in feeders and scenarios only")
-    rx_scale = opt("algorithm.rx_scale")
-    network = vvc.Network.builtin(
-        c["network.feeder"], iber_p_max_mw=opt("network.iber_p_max_mw"),
-        iber_q_max_mvar=opt("network.iber_q_max_mvar"), svc_q_min_mvar=opt("network.svc_q_min_mvar"),
-        svc_q_max_mvar=opt("network.svc_q_max_mvar"),
-    )
-    env = vvc.make_env(
-        network=network, seed=int(c.get("scenario.seed", 0)), days=train_days + test_days, reference="reference",
-        rx_scale=rx_scale if rx_scale else None, opf_mode=opt("algorithm.opf_mode", str),
-        cache_dir=opt("algorithm.cache_dir", str), day_range=(train_days, days), normalize_state=False,
-        noise=opt("scenario.noise"), seasonal_load_amplitude=opt("scenario.seasonal_amplitude"),
-        cloudiness=opt("scenario.cloudiness"), cv=opt("env.cv"), v_min_pu=opt("env.v_min_pu"),
-        v_max_pu=opt("env.v_max_pu"), state_power_scale_mva=opt("env.state_power_scale_mva"),
-    )
+    # The run's own feeder, devices, scenario and reference model (its config.yaml), on
+    # its test days, with the physical state the policy takes.
+    env = vvc.make_env(config=config_path, reference="reference", day_range=(train_days, days),
+                       normalize_state=False)
     print(f"{policy.learner} policy ({policy.action_map}, lambda {policy.lambda_:.2f}) on {env}")
     obs, info = env.reset(seed=0)
     for day in range(days):

@@ -1,5 +1,6 @@
 #include "vvc/opf/reference_solver.h"
 
+#include <dlfcn.h>
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -376,9 +377,15 @@ std::string ResolveWorkerExecutable(const std::string& configured) {
     if (IsExecutableFile(beside)) return beside;
     tried.push_back(beside);
   }
-  const std::string built = VVC_OPF_WORKER_PATH;
-  if (IsExecutableFile(built)) return built;
-  tried.push_back(built);
+  // The library's own place: <prefix>/lib/libvvc_opf.so and <prefix>/bin
+  // (installed), build/lib and build/bin (the build tree).
+  Dl_info info{};
+  if (::dladdr(reinterpret_cast<const void*>(&ResolveWorkerExecutable), &info) != 0 && info.dli_fname) {
+    const std::filesystem::path library = std::filesystem::absolute(info.dli_fname, ec);
+    const std::string near = (library.parent_path().parent_path() / "bin" / kWorkerExecutableName).string();
+    if (IsExecutableFile(near)) return near;
+    tried.push_back(near);
+  }
   std::string list;
   for (const std::string& p : tried) list += (list.empty() ? "" : ", ") + p;
   throw core::IoError("reference actions: the OPF worker program " + std::string(kWorkerExecutableName) +

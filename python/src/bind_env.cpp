@@ -16,14 +16,17 @@
 #include <optional>
 
 #include "bindings.h"
+#include "config.h"
 #include "vvc/agents/action_map.h"
 #include "vvc/agents/residual_policy.h"
 #include "vvc/core/error.h"
 #include "vvc/core/rng.h"
+#include "vvc/experiment/build.h"
 #include "vvc/grid/environment.h"
 #include "vvc/grid/profiles.h"
 #include "vvc/grid/rollout.h"
 #include "vvc/opf/reference_cache.h"
+#include "yaml_reader.h"
 
 namespace vvc::python {
 
@@ -48,95 +51,6 @@ grid::DayOrder ParseDayOrder(const std::string& s) {
   if (s == "sequential") return grid::DayOrder::kStrided;
   if (s == "random") return grid::DayOrder::kRandom;
   throw InputError("day_order must be 'sequential' or 'random', got '" + s + "'");
-}
-
-double AsDouble(const py::handle& v, const std::string& key) {
-  if (py::isinstance<py::bool_>(v) || !(py::isinstance<py::float_>(v) || py::isinstance<py::int_>(v)))
-    throw InputError(key + ": expected a number, got " + std::string(py::repr(v)));
-  const double d = py::cast<double>(v);
-  if (!std::isfinite(d)) throw InputError(key + ": expected a finite number, got " + std::to_string(d));
-  return d;
-}
-int AsInt(const py::handle& v, const std::string& key) {
-  if (py::isinstance<py::bool_>(v) || !py::isinstance<py::int_>(v))
-    throw InputError(key + ": expected an integer, got " + std::string(py::repr(v)));
-  return py::cast<int>(v);
-}
-bool AsBool(const py::handle& v, const std::string& key) {
-  if (!py::isinstance<py::bool_>(v))
-    throw InputError(key + ": expected True or False, got " + std::string(py::repr(v)));
-  return py::cast<bool>(v);
-}
-
-// Environment options by name; a key that is not one is an InputError
-// listing them. Unset keys keep grid::EnvironmentOptions' defaults.
-grid::EnvironmentOptions EnvOptions(const py::dict& d, int devices) {
-  grid::EnvironmentOptions o;
-  for (const auto& [k, v] : d) {
-    const std::string key = py::cast<std::string>(k);
-    if (key == "cv") {
-      o.cv = AsDouble(v, key);
-    } else if (key == "v_min_pu") {
-      o.v_min_pu = AsDouble(v, key);
-    } else if (key == "v_max_pu") {
-      o.v_max_pu = AsDouble(v, key);
-    } else if (key == "violation_tolerance_pu") {
-      o.violation_tolerance_pu = AsDouble(v, key);
-    } else if (key == "normalize_state") {
-      o.normalize_state = AsBool(v, key);
-    } else if (key == "state_power_scale_mva") {
-      o.state_power_scale_mva = AsDouble(v, key);
-    } else if (key == "failure_violation_pu_per_bus") {
-      o.failure_violation_pu_per_bus = AsDouble(v, key);
-    } else if (key == "initial_action_mvar") {
-      o.initial_action_mvar = FiniteVector(v, devices, key);
-    } else if (key == "pf_tolerance_pu") {
-      o.power_flow.tolerance_pu = AsDouble(v, key);
-    } else if (key == "pf_max_iterations") {
-      o.power_flow.max_iterations = AsInt(v, key);
-    } else {
-      throw InputError("unknown environment option '" + key +
-                       "' (known: cv, v_min_pu, v_max_pu, violation_tolerance_pu, normalize_state, "
-                       "state_power_scale_mva, failure_violation_pu_per_bus, initial_action_mvar, "
-                       "pf_tolerance_pu, pf_max_iterations)");
-    }
-  }
-  o.Validate();
-  return o;
-}
-
-grid::ScenarioOptions ScenarioOptions(const py::dict& d, int days) {
-  grid::ScenarioOptions o;
-  o.num_days = days;
-  for (const auto& [k, v] : d) {
-    const std::string key = py::cast<std::string>(k);
-    if (key == "noise") {
-      // U(1 - noise, 1 + noise), as the trainer's scenario.noise.
-      const double noise = AsDouble(v, key);
-      if (!(noise >= 0.0 && noise < 1.0))
-        throw InputError("noise must be in [0, 1), got " + std::to_string(noise));
-      o.noise_low = 1.0 - noise;
-      o.noise_high = 1.0 + noise;
-    } else if (key == "seed") {
-      if (py::isinstance<py::bool_>(v) || !py::isinstance<py::int_>(v) || py::cast<py::int_>(v) < py::int_(0))
-        throw InputError("scenario_seed: expected an integer >= 0, got " + std::string(py::repr(v)));
-      o.seed = py::cast<std::uint64_t>(v);
-    } else if (key == "seasonal_load_amplitude") {
-      o.seasonal_load_amplitude = AsDouble(v, key);
-    } else if (key == "seasonal_peak_day") {
-      o.seasonal_peak_day = AsInt(v, key);
-    } else if (key == "cloudiness") {
-      o.cloudiness = AsDouble(v, key);
-    } else if (key == "noisy_days") {
-      o.noisy_days = AsInt(v, key);
-    } else {
-      throw InputError("unknown scenario option '" + key +
-                       "' (known: noise, seed, seasonal_load_amplitude, seasonal_peak_day, cloudiness, "
-                       "noisy_days)");
-    }
-  }
-  o.Validate();
-  return o;
 }
 
 grid::NpyArray ProfileArray(const py::handle& value, const std::string& what) {
@@ -179,21 +93,35 @@ struct EnvSetup {
 
 namespace {
 
-std::shared_ptr<EnvSetup> MakeSetup(const grid::Network& network, int days, const py::object& day_range,
-                                    const py::dict& scenario_options, const py::object& load_profile,
-                                    const py::object& gen_profile, const py::dict& env_options,
-                                    const py::object& reference, const py::object& rx_scale,
-                                    const std::string& opf_mode, const py::object& cache_dir, int cache_jobs,
-                                    bool verbose) {
-  if (days < 1) throw InputError("days must be >= 1, got " + std::to_string(days));
-  if (network.DeviceCount() == 0) {
-    throw InputError("network '" + network.name +
-                     "' has no controllable devices (give iber_buses / svc_buses to Network.from_matpower)");
+// Building a reference cache from Python: progress lines on stderr when
+// asked, and Ctrl-C (a pending KeyboardInterrupt) stops it (the library
+// kills its workers).
+class PythonBuildObserver : public experiment::BuildObserver {
+ public:
+  explicit PythonBuildObserver(bool verbose) : verbose_(verbose) {}
+  void OnCacheProgress(const std::string& label, int done, int total) override {
+    py::gil_scoped_acquire acquire;
+    if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+    const int tenth = total > 0 ? 10 * done / total : 10;
+    if (verbose_ && tenth != last_tenth_) {
+      last_tenth_ = tenth;
+      py::module_::import("sys").attr("stderr").attr("write")("vvc: " + label + " " + std::to_string(done) +
+                                                              "/" + std::to_string(total) + " steps\n");
+    }
   }
-  auto setup = std::make_shared<EnvSetup>();
-  setup->network = network;
-  const grid::EnvironmentOptions eo = EnvOptions(env_options, network.DeviceCount());
-  const grid::ScenarioOptions so = ScenarioOptions(scenario_options, days);
+
+ private:
+  bool verbose_;
+  int last_tenth_ = -1;
+};
+
+// make_env's set-up: the options (a configuration dict in the trainer's keys,
+// read by the trainer's loader, so defaults and checks are the trainer's),
+// the caller's network and profile arrays, and the reference kind.
+std::shared_ptr<EnvSetup> MakeSetup(const py::object& config, const py::object& overrides,
+                                    const py::object& network, const py::object& load_profile,
+                                    const py::object& gen_profile, const py::object& reference,
+                                    const py::object& day_range, bool verbose) {
   std::string kind;
   if (!reference.is_none()) {
     kind = py::cast<std::string>(py::str(reference));
@@ -201,33 +129,22 @@ std::shared_ptr<EnvSetup> MakeSetup(const grid::Network& network, int days, cons
       throw InputError("reference must be 'reference', 'accurate' or None, got " +
                        std::string(py::repr(reference)));
   }
-  if (kind.empty() && !rx_scale.is_none()) throw InputError("rx_scale needs reference='reference'");
-  if (kind == "accurate" && !rx_scale.is_none())
-    throw InputError("reference='accurate' is the accurate model (rx_scale 1); give no rx_scale");
-  opf::ReferenceCacheOptions co;
-  if (kind == "reference") {
-    co.rx_scale = rx_scale.is_none() ? opf::DefaultRxScale(network.name) : AsDouble(rx_scale, "rx_scale");
-  } else {
-    co.rx_scale = 1.0;
-  }
-  // The reference OPF's options follow the environment's, as the trainer's
-  // (apps/trainer/run.cpp, BuildReferenceActions): the same cache key.
-  if (!opf_mode.empty()) co.opf.mode = opf::ParseVoltageMode(opf_mode, "opf_mode");
-  co.opf.cv = eo.cv;
-  co.opf.vmin_pu = eo.v_min_pu;
-  co.opf.vmax_pu = eo.v_max_pu;
-  co.jobs = cache_jobs;
-  const bool disk = !(py::isinstance<py::str>(cache_dir) && py::cast<std::string>(cache_dir).empty());
-  co.cache_dir = cache_dir.is_none()
-                     ? opf::DefaultReferenceCacheDir()
-                     : py::cast<std::string>(py::module_::import("os").attr("fspath")(cache_dir));
-  if (!kind.empty()) co.Validate();
-  std::optional<grid::Profiles> profiles;
+  apps::YamlReader reader = ReaderOf(config, "make_env");
+  ApplyOverrides(reader, overrides);
+  apps::TrainerConfig c = apps::LoadTrainerConfig(reader, [&](apps::TrainerConfig& t) {
+    if (!network.is_none()) {
+      t.experiment.network.network = std::make_shared<const grid::Network>(py::cast<grid::Network>(network));
+    }
+  });
+  auto setup = std::make_shared<EnvSetup>();
+  setup->network = experiment::BuildNetwork(c.experiment);
   if (!load_profile.is_none() || !gen_profile.is_none()) {
     if (load_profile.is_none() || gen_profile.is_none())
       throw InputError("give both load_profile and gen_profile (or neither: the built-in day)");
-    profiles = grid::ProfilesFromArrays(ProfileArray(load_profile, "load_profile"), "load_profile",
-                                        ProfileArray(gen_profile, "gen_profile"), "gen_profile", network);
+    c.experiment.scenario.profiles = std::make_shared<const grid::Profiles>(
+        grid::ProfilesFromArrays(ProfileArray(load_profile, "load_profile"), "load_profile",
+                                 ProfileArray(gen_profile, "gen_profile"), "gen_profile", setup->network));
+    c.experiment.Validate();
   }
   std::optional<std::pair<int, int>> range;
   if (!day_range.is_none()) {
@@ -237,26 +154,12 @@ std::shared_ptr<EnvSetup> MakeSetup(const grid::Network& network, int days, cons
       throw InputError("day_range: expected (first_day, num_days), got " + std::string(py::repr(day_range)));
     }
   }
-
-  // Progress of a reference build: lines on stderr when asked, and Ctrl-C
-  // (a pending KeyboardInterrupt) stops it (the library kills its workers).
-  py::object stderr_write = py::module_::import("sys").attr("stderr").attr("write");
-  int last_tenth = -1;
-  co.progress = [&](int done, int total) {
-    py::gil_scoped_acquire acquire;
-    if (PyErr_CheckSignals() != 0) throw py::error_already_set();
-    const int tenth = total > 0 ? 10 * done / total : 10;
-    if (verbose && tenth != last_tenth) {
-      last_tenth = tenth;
-      stderr_write("vvc: reference OPF " + std::to_string(done) + "/" + std::to_string(total) + " steps\n");
-    }
-  };
-
+  PythonBuildObserver observer(verbose);
   {
     py::gil_scoped_release release;
-    setup->scenario = std::make_shared<const grid::Scenario>(
-        profiles ? grid::BuildScenario(network, *profiles, so) : grid::BuiltinScenario(network, so));
-    setup->prototype = std::make_unique<grid::Environment>(network, setup->scenario, eo);
+    setup->scenario =
+        std::make_shared<const grid::Scenario>(experiment::BuildScenario(c.experiment, setup->network));
+    setup->prototype = std::make_unique<grid::Environment>(setup->network, setup->scenario, c.experiment.env);
     const int num_days = setup->scenario->NumDays();
     setup->days = range ? grid::DayRange{range->first, range->second} : grid::DayRange{0, num_days};
     if (setup->days.first_day < 0 || setup->days.num_days < 1 ||
@@ -266,14 +169,14 @@ std::shared_ptr<EnvSetup> MakeSetup(const grid::Network& network, int days, cons
                        std::to_string(num_days) + " days");
     }
     if (!kind.empty()) {
+      const double rx = kind == "accurate" ? 1.0 : c.experiment.ReferenceModelRxScale();
       const opf::ReferenceActions actions =
-          disk ? opf::LoadOrComputeReferenceActions(network, *setup->scenario, co)
-               : opf::ComputeReferenceActions(network, *setup->scenario, co);
+          experiment::BuildReferenceActions(c.experiment, setup->network, *setup->scenario, rx, &observer);
       setup->reference = std::make_shared<const agents::ReferenceTable>(agents::ReferenceTable::FromOpf(
           actions, setup->prototype->action_low_mvar(), setup->prototype->action_high_mvar()));
-      setup->cache_note = disk ? actions.cache_note : "computed, not cached";
+      setup->cache_note = actions.cache_note;
       setup->reference_failed_steps = actions.failed_steps;
-      setup->rx_scale = co.rx_scale;
+      setup->rx_scale = rx;
     }
   }
   setup->reference_kind = kind;
@@ -682,10 +585,9 @@ void BindEnv(py::module_& m) {
         return a;
       });
 
-  m.def("make_setup", &MakeSetup, py::arg("network"), py::arg("days"), py::arg("day_range"),
-        py::arg("scenario_options"), py::arg("load_profile"), py::arg("gen_profile"), py::arg("env_options"),
-        py::arg("reference"), py::arg("rx_scale"), py::arg("opf_mode"), py::arg("cache_dir"),
-        py::arg("cache_jobs"), py::arg("verbose"));
+  m.def("make_setup", &MakeSetup, py::arg("config"), py::arg("overrides"), py::arg("network"),
+        py::arg("load_profile"), py::arg("gen_profile"), py::arg("reference"), py::arg("day_range"),
+        py::arg("verbose"));
 
   py::class_<Env>(m, "Env", "One Volt-Var environment (use vvc.make_env).")
       .def(py::init<std::shared_ptr<const EnvSetup>, std::uint64_t, const std::string&>(), py::arg("setup"),

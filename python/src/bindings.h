@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "vvc/grid/network.h"
+#include "yaml_reader.h"
 
 namespace vvc::python {
 
@@ -49,6 +50,15 @@ std::vector<int> IntList(const py::handle& value, const std::string& what);
 // (None: unchanged; one per device, clipped to the device bounds).
 grid::Network OperatingPoint(const grid::Network& network, double load_scale, const py::handle& pv_mw,
                              const py::handle& q_mvar);
+
+// A configuration (a YAML file's path, or a dict of the YAML's keys given
+// to the trainer's loader as a document in memory, never as text); `source`
+// names a dict in messages.
+apps::YamlReader ReaderOf(const py::handle& config, const std::string& source = "<config dict>");
+// Applies overrides onto it: a dict {"agent.batch_size": 64} (values as
+// documents in memory) or a list of "key=value" strings; with
+// run_keys_only, only run.* keys (a resumed run's).
+void ApplyOverrides(apps::YamlReader& reader, const py::handle& overrides, bool run_keys_only = false);
 
 // New numpy arrays holding a copy of `n` values.
 py::array_t<double> CopyToArray(const double* data, size_t n);

@@ -81,20 +81,19 @@ PYBIND11_MODULE(_vvc, m) {
   m.attr("__version__") = VVC_VERSION;
   py::register_exception<vvc::core::InputError>(m, "InputError", PyExc_ValueError);
   py::register_exception<vvc::core::IoError>(m, "IoError", PyExc_OSError);
-  // One BLAS thread, as the trainer (agents::SetComputeThreads): the
-  // environments' and OPF's work runs on its own threads, and OpenBLAS's
-  // spinning pool made a 2-core machine several times slower.
-  core::SetBlasThreads(1);
+  // Importing changes no process-wide setting: set_compute_threads (or
+  // set_blas_threads) is the caller's explicit choice (docs/PYTHON.md).
   m.def("set_blas_threads", &core::SetBlasThreads, py::arg("threads"),
-        "Sets OpenBLAS's thread count (process-wide; numpy shares it). import vvc sets 1. "
-        "Returns False when the process has no OpenBLAS.");
+        "Sets OpenBLAS's thread count (process-wide; numpy shares it). Returns False when the process has no "
+        "OpenBLAS.");
   m.def("blas_threads", &core::BlasThreads, "OpenBLAS's thread count (0: no OpenBLAS in the process).");
   m.def(
       "set_compute_threads", [](int threads) { agents::SetComputeThreads(threads); }, py::arg("threads"),
-      "The trainer's process-wide setting for learners (agents::SetComputeThreads): LibTorch's intra-op "
-      "threads (torch.set_num_threads, shared with the torch module), OpenBLAS at one thread, and glibc "
-      "kept from returning an update's large temporaries to the kernel (which made each update page-fault, "
-      "twice as slow).");
+      "The process-wide compute setting the trainer makes (agents::SetComputeThreads): LibTorch's intra-op "
+      "threads (torch.set_num_threads, shared with the torch module), OpenBLAS at one thread (its spinning "
+      "pool made a 2-core machine several times slower beside the environments' threads), and glibc kept "
+      "from returning an update's large temporaries to the kernel (which made each update page-fault, twice "
+      "as slow). vvc.train makes it with the configuration's agent.threads; nothing else in vvc does.");
   BindGrid(m);
   BindOpf(m);
   BindEnv(m);

@@ -11,7 +11,9 @@ environments for any RL library:
     obs, info = env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(info["reference_mvar"])
 
-Importing vvc sets OpenBLAS to one thread, as the trainer does (set_blas_threads).
+Importing vvc changes no process-wide setting; vvc.set_compute_threads(n) makes the
+trainer's (LibTorch's threads, OpenBLAS at one thread), and vvc.train makes it with its
+configuration's agent.threads.
 """
 
 from ._vvc import (
@@ -30,11 +32,22 @@ from ._vvc import (
 )
 from .envs import ResidualAction, ResidualVecAction, VecEnv, VvcEnv, make_env, make_vec_env
 from .spaces import HAVE_GYMNASIUM, Box
-from .training import TrainingError, TrainResult, read_summary, train
+from .training import (
+    FINAL_DAYS,
+    TrainingError,
+    TrainResult,
+    final_means,
+    gap_closed_percent,
+    load_config,
+    read_run,
+    read_summary,
+    train,
+)
 
 FEEDERS = tuple(Network.builtin_names())
 
 __all__ = [
+    "FINAL_DAYS",
     "ActionMap",
     "Box",
     "FEEDERS",
@@ -56,6 +69,10 @@ __all__ = [
     "make_vec_env",
     "opf",
     "power_flow",
+    "final_means",
+    "gap_closed_percent",
+    "load_config",
+    "read_run",
     "read_summary",
     "set_blas_threads",
     "set_compute_threads",

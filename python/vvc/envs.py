@@ -16,6 +16,7 @@ rollout pool does), so stepping a ``VvcEnv`` is exactly what the trainer steps.
 """
 
 import numbers
+import os
 
 import numpy as np
 
@@ -365,48 +366,94 @@ _ENV_OPTIONS = (
     "pf_max_iterations",
 )
 _SCENARIO_OPTIONS = ("noise", "seasonal_load_amplitude", "seasonal_peak_day", "cloudiness", "noisy_days")
+# make_env's scenario options as the trainer's keys (scenario.<key>).
+_SCENARIO_KEYS = {"seasonal_load_amplitude": "seasonal_amplitude"}
+# The experiment method whose reference actions each reference kind is: so
+# that the trainer's rule holds (a network that is not built in needs
+# rx_scale for the reference model).
+_REFERENCE_METHODS = {"reference": "wmbo", "accurate": "mbo", None: "sac"}
 
 
 def _make_setup(feeder, network, seed, days, reference, scenario_seed, day_range, load_profile, gen_profile,
-                rx_scale, opf_mode, cache_dir, cache_jobs, verbose, options):
+                rx_scale, opf_mode, cache_dir, cache_jobs, verbose, options, config=None):
+    """The environments' set-up, through the trainer's configuration loader: make_env's
+    arguments become the trainer's keys (env.*, scenario.*, algorithm.*), so that their
+    defaults and checks are the trainer's. With ``config`` (a trainer configuration: a
+    YAML file such as a run's config.yaml, or a dict), the environment is that
+    configuration's, with the options given as overrides."""
     unknown = sorted(set(options) - set(_ENV_OPTIONS) - set(_SCENARIO_OPTIONS))
     if unknown:
         raise TypeError(
             f"unknown option(s) {', '.join(unknown)}; environment options: {', '.join(_ENV_OPTIONS)}; "
             f"scenario options: {', '.join(_SCENARIO_OPTIONS)}"
         )
+    if config is not None:
+        given = [n for n, v in (("feeder", feeder), ("network", network), ("days", days),
+                                ("load_profile", load_profile), ("gen_profile", gen_profile)) if v is not None]
+        if given:
+            raise _vvc.InputError(f"config gives the feeder, its devices and the days: give no {', '.join(given)}")
+    feeder = "ieee33" if feeder is None else feeder
+    days = 300 if days is None else days
     if network is None:
         if not isinstance(feeder, str):
             raise _vvc.InputError(f"feeder: expected a built-in feeder name, got {feeder!r}")
-        network = _vvc.Network.builtin(feeder)
     elif not isinstance(network, _vvc.Network):
         raise TypeError(f"network: expected a vvc.Network, got {type(network).__name__}")
-    env_options = {k: v for k, v in options.items() if k in _ENV_OPTIONS and v is not None}
-    scenario_options = {k: v for k, v in options.items() if k in _SCENARIO_OPTIONS and v is not None}
+    if reference is not None and reference not in _REFERENCE_METHODS:
+        raise _vvc.InputError(f"reference must be 'reference', 'accurate' or None, got {reference!r}")
+    if reference != "reference" and rx_scale is not None:
+        raise _vvc.InputError("rx_scale needs reference='reference'" if reference is None else
+                              "reference='accurate' is the accurate model (rx_scale 1); give no rx_scale")
     # The scenario's noise seed: the environment's seed unless given (the
     # trainer's scenario.seed and run.seed both default to 0).
-    if scenario_seed is None:
-        scenario_options["seed"] = _required_seed(seed, "seed")
-    else:
-        scenario_options["seed"] = _required_seed(scenario_seed, "scenario_seed")
+    scenario = {"train_days": _count(days, "days"), "test_days": 0,
+                "seed": _required_seed(seed if scenario_seed is None else scenario_seed,
+                                       "seed" if scenario_seed is None else "scenario_seed")}
+    for k, v in options.items():
+        if k in _SCENARIO_OPTIONS and v is not None:
+            scenario[_SCENARIO_KEYS.get(k, k)] = v
+    env = {k: (list(map(float, v)) if k == "initial_action_mvar" else v)
+           for k, v in options.items() if k in _ENV_OPTIONS and v is not None}
+    algorithm = {"name": _REFERENCE_METHODS[reference], "cache_jobs": _count(cache_jobs, "cache_jobs")}
+    if rx_scale is not None:
+        algorithm["rx_scale"] = rx_scale
+    if opf_mode:
+        algorithm["opf_mode"] = opf_mode
+    if cache_dir is not None:
+        cache_dir = os.fspath(cache_dir)
+        if cache_dir == "":
+            algorithm["disk_cache"] = False  # in memory only
+        else:
+            algorithm["cache_dir"] = cache_dir
     if day_range is not None:
         day_range = tuple(day_range)
-    return _vvc.make_setup(
-        network, _count(days, "days"), day_range, scenario_options, load_profile, gen_profile, env_options,
-        reference, rx_scale, opf_mode or "", cache_dir, _count(cache_jobs, "cache_jobs"), bool(verbose),
-    )
+    if config is not None:
+        overrides = {f"env.{k}": v for k, v in env.items()}
+        overrides.update({f"algorithm.{k}": v for k, v in algorithm.items() if k != "name"})
+        overrides.update({f"scenario.{k}": v for k, v in scenario.items()
+                          if k not in ("train_days", "test_days") and (k != "seed" or scenario_seed is not None)})
+        overrides["algorithm.name"] = _REFERENCE_METHODS[reference]
+        overrides["run.baselines"] = False
+        return _vvc.make_setup(config, overrides, None, None, None, reference, day_range, bool(verbose))
+    config = {"network": {"feeder": feeder if network is None else ""}, "scenario": scenario, "env": env,
+              "algorithm": algorithm, "run": {"baselines": False}}
+    return _vvc.make_setup(config, None, network, load_profile, gen_profile, reference, day_range, bool(verbose))
 
 
-def make_env(feeder="ieee33", seed=0, days=300, reference="reference", lam=None, *, network=None,
+def make_env(feeder=None, seed=0, days=None, reference="reference", lam=None, *, config=None, network=None,
              scenario_seed=None, day_range=None, day_order="sequential", load_profile=None, gen_profile=None,
              rx_scale=None, opf_mode=None, cache_dir=None, cache_jobs=2, verbose=False, **options):
     """A Volt-Var environment on a built-in feeder (or ``network``), Gymnasium-style.
 
-    feeder: "ieee33", "ieee69" or "ieee118" (the paper's devices placed); ``network``: a
-        vvc.Network instead.
+    feeder: "ieee33" (the default), "ieee69" or "ieee118" (the paper's devices placed);
+        ``network``: a vvc.Network instead (then ``rx_scale`` is needed for
+        reference="reference": only a built-in feeder has a default reference model);
+        ``config``: a trainer configuration instead (a YAML file such as a run's
+        config.yaml, or a dict of its keys): its feeder, devices, scenario days and options,
+        with the options given here as overrides.
     seed: the episode schedule's seed (reset(seed=...) restarts it) and, unless
         ``scenario_seed`` is given, the scenario noise's.
-    days: days of the scenario (the built-in daily profiles with U(1 - noise, 1 + noise)
+    days: days of the scenario (300; the built-in daily profiles with U(1 - noise, 1 + noise)
         noise per load and IB-ER, or ``load_profile``/``gen_profile`` arrays, see
         grid/profiles.h); ``day_range=(first_day, num_days)``: the days episodes use.
     reference: "reference" (the reference model, R and X times ``rx_scale``, by default
@@ -421,13 +468,13 @@ def make_env(feeder="ieee33", seed=0, days=300, reference="reference", lam=None,
         the C++ defaults.
     """
     setup = _make_setup(feeder, network, seed, days, reference, scenario_seed, day_range, load_profile,
-                        gen_profile, rx_scale, opf_mode, cache_dir, cache_jobs, verbose, options)
+                        gen_profile, rx_scale, opf_mode, cache_dir, cache_jobs, verbose, options, config)
     env = VvcEnv(setup, seed=seed, day_order=day_order)
     return env if lam is None else ResidualAction(env, lam=lam)
 
 
-def make_vec_env(num_envs=16, num_threads=2, seed=0, feeder="ieee33", reference="reference", lam=None, *,
-                 days=300, network=None, scenario_seed=None, day_range=None, day_order="sequential",
+def make_vec_env(num_envs=16, num_threads=2, seed=0, feeder=None, reference="reference", lam=None, *,
+                 days=None, config=None, network=None, scenario_seed=None, day_range=None, day_order="sequential",
                  load_profile=None, gen_profile=None, rx_scale=None, opf_mode=None, cache_dir=None, cache_jobs=2,
                  verbose=False, **options):
     """``num_envs`` environments (make_env's arguments) on the C++ rollout pool with
@@ -435,6 +482,6 @@ def make_vec_env(num_envs=16, num_threads=2, seed=0, feeder="ieee33", reference=
     order, starts on day i and then every num_envs-th day (the pool's strided schedule).
     """
     setup = _make_setup(feeder, network, seed, days, reference, scenario_seed, day_range, load_profile,
-                        gen_profile, rx_scale, opf_mode, cache_dir, cache_jobs, verbose, options)
+                        gen_profile, rx_scale, opf_mode, cache_dir, cache_jobs, verbose, options, config)
     venv = VecEnv(setup, num_envs=num_envs, num_threads=num_threads, seed=seed, day_order=day_order)
     return venv if lam is None else ResidualVecAction(venv, lam=lam)

@@ -1,124 +1,106 @@
-"""vvc.train: the trainer's run (apps/trainer/run.h) in this process."""
+"""vvc.train: the experiment library (experiment/) in this process, and run directories read
+by the trainer's own reader."""
 
-import math
 import os
 from dataclasses import dataclass, field
 
 from . import _vvc
 
-__all__ = ["train", "TrainResult", "TrainingError", "read_summary"]
+__all__ = ["train", "TrainResult", "TrainingError", "load_config", "read_run", "read_summary", "final_means",
+           "gap_closed_percent", "FINAL_DAYS"]
+
+FINAL_DAYS = _vvc.FINAL_DAYS
+gap_closed_percent = _vvc.gap_closed_percent
 
 
 class TrainingError(RuntimeError):
-    """A run that stopped on a numerical failure (NaN in training, a failed rollout); its
-    last good checkpoint is kept (trainer exit code 1)."""
+    """A run that stopped on a numerical failure (NaN in training, a failed rollout); in a
+    run directory its last good checkpoint is kept (trainer exit code 1)."""
 
 
 @dataclass
 class TrainResult:
+    """What vvc.train measured. ``summary`` holds summary.yaml's keys (identity, counters,
+    wall_seconds and the final-50-day means: final_test_reward, mbo_test_reward, ...,
+    gap_closed_percent); ``days`` the per-day records, days.csv's columns as numpy arrays."""
+
     status: str  # "done"
-    run_dir: str
-    summary: dict = field(default_factory=dict)  # summary.yaml
+    run_dir: str = None  # None when trained without a run directory
+    summary: dict = field(default_factory=dict)
+    days: dict = field(default_factory=dict)
     policy: str = None  # run_dir/policy.pt when exported
 
 
-def _yaml_value(value, key):
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if value is None:
-        return "null"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        if not math.isfinite(value):
-            raise _vvc.InputError(f"overrides[{key!r}]: {value} is not a finite number")
-        return repr(value)
-    if isinstance(value, str):
-        return value
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_yaml_value(v, key) for v in value) + "]"
-    raise _vvc.InputError(f"overrides[{key!r}]: cannot pass a {type(value).__name__} as a configuration value")
+def load_config(config, overrides=None):
+    """A configuration as the trainer reads it: ``config`` a YAML file's path or a dict with
+    the YAML's keys ({"scenario": {"train_days": 5}, ...}), ``overrides`` a dict
+    {"agent.batch_size": 64} or a list of "key=value" strings. Defaults, checks and messages
+    are the trainer's (vvc.InputError naming the key)."""
+    if config is None:
+        raise _vvc.InputError("give config (a YAML file, configs/README.md, or a dict of its keys)")
+    return _vvc.load_config(config, overrides)
 
 
-def _assignments(overrides):
-    if overrides is None:
-        return []
-    if isinstance(overrides, dict):
-        out = []
-        for key, value in overrides.items():
-            if not isinstance(key, str) or not key:
-                raise _vvc.InputError(f"overrides: keys are dotted configuration keys, got {key!r}")
-            out.append(f"{key}={_yaml_value(value, key)}")
-        return out
-    if isinstance(overrides, str):
-        raise _vvc.InputError("overrides: a dict {'key': value} or a list of 'key=value' strings, not one string")
-    out = []
-    for item in overrides:
-        if not isinstance(item, str) or "=" not in item:
-            raise _vvc.InputError(f"overrides: expected 'key=value', got {item!r}")
-        out.append(item)
-    return out
-
-
-def _scalar(text):
-    text = text.strip()
-    if text in (".nan", "nan"):
-        return math.nan
-    for convert in (int, float):
-        try:
-            return convert(text)
-        except ValueError:
-            pass
-    return text
+def read_run(run_dir, with_days=True):
+    """A run directory as the trainer reads it (experiment/run_directory.h): a dict of
+    status (status.txt's line), state ("running" while a process holds it, "done", "failed",
+    "interrupted" — a stop, or "running" that nobody holds —, "none"), holder (its pid),
+    has_checkpoint, has_policy, resumable, summary (summary.yaml) and days (days.csv)."""
+    return _vvc.read_run(os.fspath(run_dir), bool(with_days))
 
 
 def read_summary(run_dir):
-    """A run's summary.yaml (flat key: value lines) as a dict ({} when missing)."""
-    path = os.path.join(run_dir, "summary.yaml")
-    if not os.path.exists(path):
-        return {}
-    out = {}
-    with open(path) as f:
-        for line in f:
-            if ":" in line and not line.startswith("#"):
-                key, value = line.split(":", 1)
-                out[key.strip()] = _scalar(value)
-    return out
+    """A run's summary.yaml as a dict ({} when missing): read_run(run_dir)["summary"]."""
+    return read_run(run_dir, with_days=False)["summary"]
 
 
-def _status_line(run_dir):
-    try:
-        with open(os.path.join(run_dir, "status.txt")) as f:
-            return f.readline().strip()
-    except OSError:
-        return ""
+def final_means(days, final_days=FINAL_DAYS):
+    """summary.yaml's result keys (final_test_reward, ..., gap_closed_percent) over the
+    final ``final_days`` days of per-day records (a TrainResult's or read_run's ``days``)."""
+    return _vvc.final_means(days, int(final_days))
 
 
 def train(config=None, out=None, overrides=None, *, resume=None, overwrite=False, quiet=False,
-          handle_signals=True):
-    """Trains as ``trainer --config <config> --set k=v ... --out <out>`` does, in this process.
+          _test_nan_at_update=0):
+    """Runs the experiment of ``config`` as ``trainer --config`` does, in this process.
 
-    config: a YAML configuration (configs/README.md). overrides: {"scenario.train_days": 5,
-    ...} or ["key=value", ...]. out: the run directory (default runs/<run.name>); one that
-    already holds a run needs overwrite=True. resume: a run directory to continue from its
-    checkpoint (only run.* overrides). The GIL is released for the whole run. With
-    handle_signals, Ctrl-C (SIGINT) or SIGTERM stops the run after its current step with a
-    checkpoint and raises KeyboardInterrupt (a second one ends the process, as the trainer).
+    config: a YAML configuration's path (configs/README.md) or a dict with the YAML's keys.
+    overrides: {"scenario.train_days": 5, ...} or ["key=value", ...]. out: a run directory
+    (docs/RUN_DIRECTORY.md; one that already holds a run needs overwrite=True), or None to
+    train without one (nothing is written but the reference-action cache). resume: a run
+    directory to continue from its checkpoint (only run.* overrides).
 
-    Returns a TrainResult (status "done"); raises TrainingError when the run failed
-    (status.txt says why), vvc.InputError / vvc.IoError for bad input.
+    The GIL is released for the whole run. Ctrl-C (KeyboardInterrupt, or any Python signal
+    handler that raises) stops the run after its current round, with a checkpoint when it
+    has a directory, and raises KeyboardInterrupt; vvc.train installs no signal handler.
+    Like the trainer, it sets the process-wide compute threads to the configuration's
+    agent.threads (vvc.set_compute_threads), so that its results are the trainer's bit for
+    bit. ``_test_nan_at_update``: a testing hook (NaN rewards at that learner update).
+
+    Returns a TrainResult; raises TrainingError when the run failed, vvc.InputError /
+    vvc.IoError for bad input.
     """
-    if config is not None:
-        config = os.fspath(config)
     if resume is not None:
-        resume = os.fspath(resume)
-    status, run_dir = _vvc.train(
-        config or "", os.fspath(out) if out is not None else "", _assignments(overrides), resume or "",
-        bool(overwrite), bool(quiet), bool(handle_signals),
-    )
+        if config is not None:
+            raise _vvc.InputError("resume continues a run with its own config.yaml: give no config")
+        if overwrite:
+            raise _vvc.InputError("overwrite replaces a run, resume continues one: give one of them")
+        run_dir = os.fspath(resume)
+        cfg = _vvc.load_resume_config(run_dir, overrides)
+        mode = "resume"
+    else:
+        cfg = load_config(config, overrides)
+        run_dir = os.fspath(out) if out is not None else ""
+        mode = "overwrite" if overwrite else "new"
+    result = _vvc.train(cfg, run_dir, mode, bool(quiet), int(_test_nan_at_update))
+    status, run_dir = result["status"], result["run_dir"]
     if status == "interrupted":
-        raise KeyboardInterrupt(f"training stopped with a checkpoint; continue with vvc.train(resume={run_dir!r})")
+        if run_dir:
+            raise KeyboardInterrupt(f"training stopped with a checkpoint; continue with vvc.train(resume={run_dir!r})")
+        raise KeyboardInterrupt("training stopped (no run directory: nothing to continue from)")
     if status == "failed":
-        raise TrainingError(f"{run_dir}: {_status_line(run_dir) or 'failed'}")
-    policy = os.path.join(run_dir, "policy.pt")
-    return TrainResult(status, run_dir, read_summary(run_dir), policy if os.path.exists(policy) else None)
+        where = f"{run_dir}: " if run_dir else ""
+        raise TrainingError(f"{where}{result['message']}")
+    policy = os.path.join(run_dir, "policy.pt") if run_dir else None
+    return TrainResult(status, run_dir, result["summary"], result["days"],
+                       policy if policy and os.path.exists(policy) else None)

@@ -1,6 +1,15 @@
+# The grid library: networks, the MATPOWER reader, the Newton power flow on
+# KLU, .npy files, profiles and scenarios, the environment and the rollout pool.
+#
+# grid_concurrent_tests holds every test that runs threads; it carries the
+# label "concurrent" so that a ThreadSanitizer build can run only those
+# (scripts/test.sh: ctest -L concurrent in build-tsan).
 vvc_add_test(grid_tests
-  SOURCES test_matpower.cpp test_network.cpp test_powerflow.cpp test_sparse_lu.cpp test_cli.cpp
-          test_replicate.cpp
+  SOURCES test_matpower.cpp test_network.cpp test_powerflow.cpp test_sparse_lu.cpp test_replicate.cpp
+          test_npy.cpp test_profiles.cpp test_environment.cpp alloc_counter.cpp
   DEPS vvc::grid
   LABELS grid)
-add_dependencies(grid_tests powerflow)
+vvc_add_test(grid_concurrent_tests
+  SOURCES test_rollout.cpp
+  DEPS vvc::grid
+  LABELS concurrent)  # one label: vvc_add_test passes a single LABELS value through

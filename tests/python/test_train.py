@@ -121,15 +121,14 @@ def test_bad_input_and_failures(tmp_path, cache_dir):
                      quiet=True).status == "done"
     with pytest.raises(vvc.InputError, match="only run"):
         vvc.train(resume=tmp_path / "b", overrides={"agent.batch_size": 3}, quiet=True)
-    # A numerical failure (the trainer's testing hook: NaN rewards at update 3)
-    # is a TrainingError saying why.
+    # A numerical failure (the testing hook: NaN rewards at update 3) is a
+    # TrainingError saying why, with or without a run directory.
     wm = write_config(tmp_path / "wm.yaml", cache_dir, "wm_sac")
-    os.environ["VVC_TEST_NAN_AT_UPDATE"] = "3"
-    try:
-        with pytest.raises(vvc.TrainingError, match="non-finite|NaN|nan"):
-            vvc.train(config=wm, out=tmp_path / "nan", overrides={"run.max_steps": 150}, quiet=True)
-    finally:
-        del os.environ["VVC_TEST_NAN_AT_UPDATE"]
+    with pytest.raises(vvc.TrainingError, match="non-finite|NaN|nan"):
+        vvc.train(config=wm, out=tmp_path / "nan", overrides={"run.max_steps": 150}, quiet=True,
+                  _test_nan_at_update=3)
+    with pytest.raises(vvc.TrainingError, match="non-finite|NaN|nan"):
+        vvc.train(config=wm, overrides={"run.max_steps": 150}, quiet=True, _test_nan_at_update=3)
 
 
 def test_ctrl_c_stops_the_run_with_a_checkpoint_and_python_gets_it_back(tmp_path, cache_dir):

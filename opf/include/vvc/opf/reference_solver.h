@@ -105,9 +105,10 @@ SolvedSteps SolveReferenceSteps(const grid::Network& model, const grid::Scenario
 //  2. vvc-opf-worker in the directory of the running executable
 //     (/proc/self/exe): the apps and tests of a build, or an installation
 //     that keeps the worker beside its programs.
-//  3. the build's own <build>/bin/vvc-opf-worker, compiled into the library
-//     (CMake's CMAKE_RUNTIME_OUTPUT_DIRECTORY): a Python host or another
-//     program linking this build's library.
+//  3. vvc-opf-worker in ../bin from the directory of the library itself
+//     (dladdr): <build>/lib -> <build>/bin in a build tree, <prefix>/lib ->
+//     <prefix>/bin in an installation (`cmake --install`): a Python host or
+//     another program linking the library.
 // Throws core::IoError naming every path tried and how to fix it (build the
 // vvc_opf_worker target, or set ReferenceCacheOptions::worker_executable).
 std::string ResolveWorkerExecutable(const std::string& configured);

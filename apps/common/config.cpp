@@ -1,0 +1,460 @@
+#include "config.h"
+
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <charconv>
+#include <regex>
+
+#include "vvc/core/error.h"
+#include "vvc/core/owned_files.h"
+
+namespace vvc::apps {
+namespace {
+
+using C = TrainerConfig;
+
+// Where a key's value lives in a TrainerConfig (any depth).
+template <typename T>
+using Place = T& (*)(C&);
+
+template <typename T>
+const T& Get(Place<T> place, const C& c) {
+  return place(const_cast<C&>(c));
+}
+
+// Shortest text that reads back as the same double.
+std::string Fmt(double v) {
+  char buffer[32];
+  const auto result = std::to_chars(buffer, buffer + sizeof(buffer), v);
+  return std::string(buffer, result.ptr);
+}
+
+// A double-quoted YAML string (escapes included), so that any text, "null"
+// or "" among them, reads back as itself.
+std::string Quoted(const std::string& s) {
+  YAML::Emitter out;
+  out << YAML::DoubleQuoted << s;
+  return out.c_str();
+}
+
+// One of a key's allowed words (none of which YAML reads as anything but a
+// string) as a plain scalar; "" quoted.
+std::string Word(const std::string& s) { return s.empty() ? Quoted(s) : s; }
+
+std::string Join(const std::vector<std::string>& items) {
+  std::string out;
+  for (const auto& s : items) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
+
+std::string IntList(const std::vector<int>& v) {
+  std::string s = "[";
+  for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + std::to_string(v[i]);
+  return s + "]";
+}
+
+// Key builders. `also` (optional) receives the value after it was read: the
+// keys shared by the two learners copy it from training.sac to training.td3.
+template <typename T>
+using Also = void (*)(C&);
+
+ConfigKey Number(const std::string& key, Place<double> place, std::string field = "",
+                 Also<double> also = nullptr) {
+  return {key,
+          [key, place, also](YamlReader& r, C& c) {
+            place(c) = r.GetDouble(key, place(c));
+            if (also) also(c);
+          },
+          [place](const C& c) { return Fmt(Get(place, c)); }, field};
+}
+
+// Integers of any width; [lo, hi] bounds the conversion (the library checks
+// the value's meaning when `field` is set).
+template <typename T>
+ConfigKey Integer(const std::string& key, Place<T> place, double lo, double hi, std::string field = "",
+                  Also<T> also = nullptr) {
+  return {key,
+          [key, place, lo, hi, also](YamlReader& r, C& c) {
+            place(c) = static_cast<T>(r.GetIntIn(key, static_cast<int>(place(c)), lo, hi));
+            if (also) also(c);
+          },
+          [place](const C& c) { return std::to_string(Get(place, c)); }, field};
+}
+
+ConfigKey Seed(const std::string& key, Place<std::uint64_t> place, std::string field = "") {
+  return {key,
+          [key, place](YamlReader& r, C& c) {
+            const int seed = r.GetInt(key, static_cast<int>(place(c)));
+            if (seed < 0) r.Fail(key, "must be >= 0");
+            place(c) = static_cast<std::uint64_t>(seed);
+          },
+          [place](const C& c) { return std::to_string(Get(place, c)); }, field};
+}
+
+ConfigKey Flag(const std::string& key, Place<bool> place, std::string field = "") {
+  return {key, [key, place](YamlReader& r, C& c) { place(c) = r.GetBool(key, place(c)); },
+          [place](const C& c) { return std::string(Get(place, c) ? "true" : "false"); }, field};
+}
+
+ConfigKey Text(const std::string& key, Place<std::string> place) {
+  return {key, [key, place](YamlReader& r, C& c) { place(c) = r.GetString(key, place(c)); },
+          [place](const C& c) { return Quoted(Get(place, c)); }, ""};
+}
+
+ConfigKey Choice(const std::string& key, Place<std::string> place, const std::vector<std::string>& allowed) {
+  return {key, [key, place, allowed](YamlReader& r, C& c) { place(c) = r.GetChoice(key, place(c), allowed); },
+          [place](const C& c) { return Word(Get(place, c)); }, ""};
+}
+
+// An enum field spelled as one of `names` (in enum order).
+template <typename E>
+ConfigKey EnumChoice(const std::string& key, Place<E> place, std::vector<std::string> names,
+                     std::string field = "", Also<E> also = nullptr) {
+  return {key,
+          [key, place, names, also](YamlReader& r, C& c) {
+            const std::string name = r.GetChoice(key, names.at(static_cast<size_t>(place(c))), names);
+            place(c) = static_cast<E>(std::find(names.begin(), names.end(), name) - names.begin());
+            if (also) also(c);
+          },
+          [place, names](const C& c) { return Word(names.at(static_cast<size_t>(Get(place, c)))); }, field};
+}
+
+ConfigKey Ints(const std::string& key, Place<std::vector<int>> place) {
+  return {key, [key, place](YamlReader& r, C& c) { place(c) = r.GetIntList(key, place(c)); },
+          [place](const C& c) { return IntList(Get(place, c)); }, ""};
+}
+
+ConfigKey Doubles(const std::string& key, Place<std::vector<double>> place, std::string field) {
+  return {key, [key, place](YamlReader& r, C& c) { place(c) = r.GetDoubleList(key, place(c)); },
+          [place](const C& c) {
+            std::string out = "[";
+            for (const double v : Get(place, c)) out += (out.size() > 1 ? ", " : "") + Fmt(v);
+            return out + "]";
+          },
+          field};
+}
+
+// Every rule about values, after every key is read: ExperimentOptions::
+// Validate(), its message given the file and the key it is about. Its own
+// messages start with the key ("scenario.noise: ..."); a library Options'
+// message names the library's field, traced back to the key by the schema's
+// library_field (within the section the message's first word names).
+void Validate(const YamlReader& r, const C& c, const std::vector<ConfigKey>& schema) {
+  try {
+    c.experiment.Validate();
+  } catch (const core::InputError& e) {
+    const std::string what = e.what();
+    for (const ConfigKey& k : schema) {
+      if (what.rfind(k.key + ": ", 0) == 0) r.Fail(k.key, what.substr(k.key.size() + 2));
+    }
+    const std::string word = what.substr(0, what.find(' '));
+    const std::string sections = word == "environment" || word == "power" ? "env."
+                                 : word == "scenario"                     ? "scenario."
+                                 : word == "training" || word == "sac" || word == "td3"
+                                     ? "algorithm.agent.workers."
+                                     : "";
+    for (const ConfigKey& k : schema) {
+      if (k.library_field.empty() ||
+          sections.find(k.key.substr(0, k.key.find('.')) + ".") == std::string::npos)
+        continue;
+      if (std::regex_search(what, std::regex("\\b" + k.library_field + "\\b"))) r.Fail(k.key, what);
+    }
+    const size_t colon = what.find(": ");
+    if (colon != std::string::npos && what.find('.') < colon)
+      r.Fail(what.substr(0, colon), what.substr(colon + 2));
+    throw core::InputError(r.source() + ": " + what);
+  }
+}
+
+const std::vector<std::string> kGemmNames = {"auto", "blas", "onednn"};  // agents::GemmBackend order
+const std::vector<std::string> kQLimitNames = {"box", "capability"};     // grid::QLimitMode order
+const std::vector<std::string> kVoltageModeNames = {"hard", "soft"};     // opf::VoltageMode order
+
+// Shared learner keys: training.sac holds the value, training.td3 gets a copy.
+void CopyHidden(C& c) {
+  agents::TrainingOptions& t = c.experiment.training;
+  t.td3.actor_hidden = t.td3.critic_hidden = t.sac.actor_hidden;
+}
+
+std::vector<ConfigKey> MakeSchema() {
+  static_assert(static_cast<int>(agents::GemmBackend::kAuto) == 0 &&
+                static_cast<int>(agents::GemmBackend::kBlas) == 1 &&
+                static_cast<int>(agents::GemmBackend::kOneDnn) == 2);
+  static_assert(static_cast<int>(grid::QLimitMode::kBox) == 0 &&
+                static_cast<int>(grid::QLimitMode::kCapability) == 1);
+  static_assert(static_cast<int>(opf::VoltageMode::kHard) == 0 &&
+                static_cast<int>(opf::VoltageMode::kSoft) == 1);
+  // Integer keys whose meaning the experiment's or a library's Validate()
+  // checks take any int here.
+  constexpr double kAnyInt = 2147483647.0;
+  std::vector<ConfigKey> s = {
+      Text("run.name", [](C& c) -> std::string& { return c.run.name; }),
+      Seed("run.seed", [](C& c) -> std::uint64_t& { return c.experiment.seed; }),
+      Integer<int>(
+          "run.checkpoint_every_days", [](C& c) -> int& { return c.run.checkpoint_every_days; }, 0, 1e6),
+      Flag("run.export_policy", [](C& c) -> bool& { return c.run.export_policy; }),
+      Flag("run.baselines", [](C& c) -> bool& { return c.experiment.baselines; }),
+      Integer<int>(
+          "run.log_every_steps", [](C& c) -> int& { return c.run.log_every_steps; }, 1, 1e9),
+      Integer<std::int64_t>(
+          "run.max_steps", [](C& c) -> std::int64_t& { return c.experiment.max_steps; }, -kAnyInt, kAnyInt),
+
+      // case_file first: the feeder's default depends on it.
+      Text("network.case_file", [](C& c) -> std::string& { return c.experiment.network.case_file; }),
+      {"network.feeder",
+       [](YamlReader& r, C& c) {
+         experiment::NetworkSource& n = c.experiment.network;
+         std::vector<std::string> allowed = FeederNames();
+         allowed.push_back("");
+         n.feeder = r.GetChoice("network.feeder", n.case_file.empty() ? n.feeder : "", allowed);
+       },
+       [](const C& c) { return Word(c.experiment.network.feeder); }, ""},
+      Ints("network.iber_buses", [](C& c) -> std::vector<int>& { return c.experiment.network.iber_buses; }),
+      Ints("network.svc_buses", [](C& c) -> std::vector<int>& { return c.experiment.network.svc_buses; }),
+      Number("network.iber_p_max_mw",
+             [](C& c) -> double& { return c.experiment.network.devices.iber_p_max_mw; }),
+      Number("network.iber_q_max_mvar",
+             [](C& c) -> double& { return c.experiment.network.devices.iber_q_max_mvar; }),
+      Number("network.svc_q_min_mvar",
+             [](C& c) -> double& { return c.experiment.network.devices.svc_q_min_mvar; }),
+      Number("network.svc_q_max_mvar",
+             [](C& c) -> double& { return c.experiment.network.devices.svc_q_max_mvar; }),
+      EnumChoice<grid::QLimitMode>(
+          "network.q_limit", [](C& c) -> grid::QLimitMode& { return c.experiment.network.devices.q_limit; },
+          kQLimitNames),
+      Number("network.iber_s_rating_mva",
+             [](C& c) -> double& { return c.experiment.network.devices.iber_s_rating_mva; }),
+
+      Choice("scenario.source", [](C& c) -> std::string& { return c.experiment.scenario.source; },
+             {"builtin", "npy", "csv"}),
+      Text("scenario.load_file", [](C& c) -> std::string& { return c.experiment.scenario.load_file; }),
+      Text("scenario.gen_file", [](C& c) -> std::string& { return c.experiment.scenario.gen_file; }),
+      Text("scenario.csv_load_column",
+           [](C& c) -> std::string& { return c.experiment.scenario.csv_load_column; }),
+      Text("scenario.csv_gen_column",
+           [](C& c) -> std::string& { return c.experiment.scenario.csv_gen_column; }),
+      Integer<int>(
+          "scenario.train_days", [](C& c) -> int& { return c.experiment.scenario.train_days; }, -kAnyInt,
+          kAnyInt),
+      Integer<int>(
+          "scenario.test_days", [](C& c) -> int& { return c.experiment.scenario.test_days; }, -kAnyInt,
+          kAnyInt),
+      Number("scenario.noise", [](C& c) -> double& { return c.experiment.scenario.noise; }),
+      Seed(
+          "scenario.seed", [](C& c) -> std::uint64_t& { return c.experiment.scenario.options.seed; }, "seed"),
+      Number(
+          "scenario.seasonal_amplitude",
+          [](C& c) -> double& { return c.experiment.scenario.options.seasonal_load_amplitude; },
+          "seasonal_load_amplitude"),
+      Integer<int>(
+          "scenario.seasonal_peak_day",
+          [](C& c) -> int& { return c.experiment.scenario.options.seasonal_peak_day; }, -kAnyInt, kAnyInt,
+          "seasonal_peak_day"),
+      Number(
+          "scenario.cloudiness", [](C& c) -> double& { return c.experiment.scenario.options.cloudiness; },
+          "cloudiness"),
+      Integer<int>(
+          "scenario.noisy_days", [](C& c) -> int& { return c.experiment.scenario.options.noisy_days; },
+          -kAnyInt, kAnyInt, "noisy_days"),
+
+      Number(
+          "env.cv", [](C& c) -> double& { return c.experiment.env.cv; }, "cv"),
+      Number(
+          "env.v_min_pu", [](C& c) -> double& { return c.experiment.env.v_min_pu; }, "v_min_pu"),
+      Number(
+          "env.v_max_pu", [](C& c) -> double& { return c.experiment.env.v_max_pu; }, "v_max_pu"),
+      Number(
+          "env.violation_tolerance_pu",
+          [](C& c) -> double& { return c.experiment.env.violation_tolerance_pu; }, "violation_tolerance_pu"),
+      Flag(
+          "env.normalize_state", [](C& c) -> bool& { return c.experiment.env.normalize_state; },
+          "normalize_state"),
+      Number(
+          "env.state_power_scale_mva", [](C& c) -> double& { return c.experiment.env.state_power_scale_mva; },
+          "state_power_scale_mva"),
+      Number(
+          "env.failure_violation_pu_per_bus",
+          [](C& c) -> double& { return c.experiment.env.failure_violation_pu_per_bus; },
+          "failure_violation_pu_per_bus"),
+      Doubles(
+          "env.initial_action_mvar",
+          [](C& c) -> std::vector<double>& { return c.experiment.env.initial_action_mvar; },
+          "initial_action_mvar"),
+      Number(
+          "env.pf_tolerance_pu", [](C& c) -> double& { return c.experiment.env.power_flow.tolerance_pu; },
+          "tolerance_pu"),
+      Integer<int>(
+          "env.pf_max_iterations", [](C& c) -> int& { return c.experiment.env.power_flow.max_iterations; },
+          -kAnyInt, kAnyInt, "max_iterations"),
+
+      EnumChoice<agents::Method>(
+          "algorithm.name", [](C& c) -> agents::Method& { return c.experiment.training.method; },
+          agents::MethodNames(), "method"),
+      Number(
+          "algorithm.lambda", [](C& c) -> double& { return c.experiment.training.lambda; }, "lambda"),
+      Number("algorithm.rx_scale", [](C& c) -> double& { return c.experiment.reference.rx_scale; }),
+      EnumChoice<opf::VoltageMode>(
+          "algorithm.opf_mode", [](C& c) -> opf::VoltageMode& { return c.experiment.reference.opf_mode; },
+          kVoltageModeNames),
+      Text("algorithm.cache_dir", [](C& c) -> std::string& { return c.experiment.reference.cache_dir; }),
+      Integer<int>(
+          "algorithm.cache_jobs", [](C& c) -> int& { return c.experiment.reference.cache_jobs; }, -kAnyInt,
+          kAnyInt),
+      Flag("algorithm.disk_cache", [](C& c) -> bool& { return c.experiment.reference.disk_cache; }),
+
+      {"agent.hidden",
+       [](YamlReader& r, C& c) {
+         std::vector<int>& h = c.experiment.training.sac.actor_hidden;
+         h = r.GetIntList("agent.hidden", h);
+         if (h.empty()) r.Fail("agent.hidden", "needs at least one layer size");
+         for (int size : h) {
+           if (size < 1 || size > 65536) r.Fail("agent.hidden", "layer sizes must be in [1, 65536]");
+         }
+         c.experiment.training.sac.critic_hidden = h;
+         CopyHidden(c);
+       },
+       [](const C& c) { return IntList(c.experiment.training.sac.actor_hidden); }, "actor_hidden"},
+      Integer<int>(
+          "agent.batch_size", [](C& c) -> int& { return c.experiment.training.sac.batch_size; }, 1, 1 << 20,
+          "batch_size",
+          [](C& c) { c.experiment.training.td3.batch_size = c.experiment.training.sac.batch_size; }),
+      Integer<std::int64_t>(
+          "agent.buffer_size", [](C& c) -> std::int64_t& { return c.experiment.training.buffer_size; }, 1,
+          1e9, "buffer_size"),
+      Number(
+          "agent.actor_lr", [](C& c) -> double& { return c.experiment.training.sac.actor_lr; }, "actor_lr",
+          [](C& c) { c.experiment.training.td3.actor_lr = c.experiment.training.sac.actor_lr; }),
+      Number(
+          "agent.critic_lr", [](C& c) -> double& { return c.experiment.training.sac.critic_lr; }, "critic_lr",
+          [](C& c) { c.experiment.training.td3.critic_lr = c.experiment.training.sac.critic_lr; }),
+      Number(
+          "agent.alpha_lr", [](C& c) -> double& { return c.experiment.training.sac.alpha_lr; }, "alpha_lr"),
+      Number(
+          "agent.gamma", [](C& c) -> double& { return c.experiment.training.sac.gamma; }, "gamma",
+          [](C& c) { c.experiment.training.td3.gamma = c.experiment.training.sac.gamma; }),
+      Number(
+          "agent.tau", [](C& c) -> double& { return c.experiment.training.sac.tau; }, "tau",
+          [](C& c) { c.experiment.training.td3.tau = c.experiment.training.sac.tau; }),
+      Number(
+          "agent.initial_alpha", [](C& c) -> double& { return c.experiment.training.sac.initial_alpha; },
+          "initial_alpha"),
+      Integer<std::int64_t>(
+          "agent.initial_random_steps",
+          [](C& c) -> std::int64_t& { return c.experiment.training.initial_random_steps; }, 0, 1e9,
+          "initial_random_steps"),
+      Integer<int>(
+          "agent.updates_per_step", [](C& c) -> int& { return c.experiment.training.updates_per_step; }, 0,
+          1000, "updates_per_step"),
+      Integer<int>(
+          "agent.threads", [](C& c) -> int& { return c.experiment.training.sac.threads; }, 1, 256, "threads",
+          [](C& c) { c.experiment.training.td3.threads = c.experiment.training.sac.threads; }),
+      EnumChoice<agents::GemmBackend>(
+          "agent.gemm", [](C& c) -> agents::GemmBackend& { return c.experiment.training.sac.gemm; },
+          kGemmNames, "gemm", [](C& c) { c.experiment.training.td3.gemm = c.experiment.training.sac.gemm; }),
+      Number(
+          "agent.td3_exploration_noise",
+          [](C& c) -> double& { return c.experiment.training.td3.exploration_noise; }, "exploration_noise"),
+      Integer<int>(
+          "agent.td3_policy_delay", [](C& c) -> int& { return c.experiment.training.td3.policy_delay; }, 1,
+          1000, "policy_delay"),
+
+      Integer<int>(
+          "workers.count", [](C& c) -> int& { return c.experiment.training.num_envs; }, 1, 1024, "num_envs"),
+      Integer<int>(
+          "workers.threads", [](C& c) -> int& { return c.experiment.training.num_threads; }, 1, 1024,
+          "num_threads"),
+  };
+  return s;
+}
+
+// run.name is the default run directory runs/<run.name>: one path component.
+void CheckRunName(const YamlReader& r, const C& c) {
+  try {
+    core::CheckPathComponent(c.run.name, "the name");
+  } catch (const core::InputError& e) {
+    r.Fail("run.name", e.what());
+  }
+}
+
+}  // namespace
+
+const std::vector<std::string>& FeederNames() { return experiment::FeederNames(); }
+
+const std::vector<ConfigKey>& ConfigSchema() {
+  static const std::vector<ConfigKey> schema = MakeSchema();
+  return schema;
+}
+
+const std::vector<RemovedConfigKey>& RemovedConfigKeys() {
+  static const std::vector<RemovedConfigKey> removed = {
+      {"workers.mode", "the trainer always steps its environments synchronously"},
+      {"run.fault_nan_at_update",
+       "the NaN fault is a testing hook now, the environment variable VVC_TEST_NAN_AT_UPDATE"},
+  };
+  return removed;
+}
+
+TrainerConfig LoadTrainerConfig(YamlReader& r, const std::function<void(TrainerConfig&)>& complete) {
+  TrainerConfig c;
+  c.source = r.source();
+  for (const RemovedConfigKey& k : RemovedConfigKeys()) {
+    if (r.Has(k.key)) r.Fail(k.key, "this key was removed: " + k.why + "; delete it");
+  }
+  for (const ConfigKey& k : ConfigSchema()) k.read(r, c);
+  r.RejectUnknown();
+  if (complete) complete(c);
+  CheckRunName(r, c);
+  Validate(r, c, ConfigSchema());
+  return c;
+}
+
+std::string ToYaml(const TrainerConfig& c) {
+  std::string y = "# Resolved configuration (every key, defaults included). Source: " + c.source + "\n";
+  std::string section;
+  for (const ConfigKey& k : ConfigSchema()) {
+    const size_t dot = k.key.find('.');
+    if (k.key.substr(0, dot) != section) {
+      section = k.key.substr(0, dot);
+      y += section + ":\n";
+    }
+    y += "  " + k.key.substr(dot + 1) + ": " + k.write(c) + "\n";
+  }
+  return y;
+}
+
+TrainerConfig LoadConfigFile(const std::string& path, const std::vector<std::string>& overrides) {
+  YamlReader reader = YamlReader::FromFile(path);
+  for (const std::string& o : overrides) reader.Override(o);
+  return LoadTrainerConfig(reader);
+}
+
+TrainerConfig LoadRunConfig(const std::string& run_dir, const std::vector<std::string>& overrides) {
+  struct stat st {};
+  if (::stat((run_dir + "/config.yaml").c_str(), &st) != 0)
+    throw core::InputError(run_dir + ": not a run directory (no config.yaml)");
+  return LoadConfigFile(run_dir + "/config.yaml", overrides);
+}
+
+TrainerConfig LoadResumeConfig(const std::string& run_dir, const std::vector<std::string>& overrides) {
+  for (const std::string& o : overrides) {
+    if (o.rfind("run.", 0) != 0) {
+      throw core::InputError("override " + o + ": a resumed run takes only run.* keys (e.g. run.max_steps)");
+    }
+  }
+  return LoadRunConfig(run_dir, overrides);
+}
+
+experiment::SessionRequest SessionRequestOf(const TrainerConfig& config, const std::string& dir,
+                                            experiment::RunDirectory::Mode mode) {
+  experiment::SessionRequest r;
+  r.experiment = config.experiment;
+  r.session = config.run;
+  r.config_text = ToYaml(config);
+  r.config_source = config.source;
+  r.dir = dir;
+  r.mode = mode;
+  return r;
+}
+
+}  // namespace vvc::apps

@@ -1,0 +1,78 @@
+#include "commands.h"
+
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+
+#include "run_hooks.h"
+#include "stop_signals.h"
+#include "vvc/core/error.h"
+
+namespace vvc::apps {
+
+int Train(const TrainCommand& c) {
+  experiment::SessionRequest request = SessionRequestOf(c.config, c.out_dir, c.mode);
+  RunHooks hooks(c.quiet, c.config.run.name, c.config.experiment.TotalSteps(), c.config.run.log_every_steps);
+  request.hooks = &hooks;
+  // Stop signals are acted on between rounds: the round in progress finishes.
+  request.stop = [] { return StopSignal() != 0; };
+  const std::int64_t nan_at = c.config.experiment.training.test_nan_at_update;
+  if (nan_at > 0) {
+    std::fprintf(
+        stderr,
+        "warning: VVC_TEST_NAN_AT_UPDATE=%lld is set (a testing hook): the run will fail at that update\n",
+        static_cast<long long>(nan_at));
+  }
+  const experiment::ExperimentSummary s = experiment::RunSession(request);
+  switch (s.status) {
+    case experiment::ExperimentStatus::kDone:
+      std::printf("run finished: %s\n", c.out_dir.c_str());
+      return 0;
+    case experiment::ExperimentStatus::kStopped:
+      std::fprintf(stderr,
+                   "interrupted by signal %d: checkpoint written; continue with: trainer --resume %s\n",
+                   StopSignal(), c.out_dir.c_str());
+      return 128 + StopSignal();
+    case experiment::ExperimentStatus::kFailed:
+      break;
+  }
+  return 1;
+}
+
+void Evaluate(const EvaluateCommand& c) {
+  const TrainerConfig config = LoadRunConfig(c.run_dir, c.overrides);
+  experiment::EvaluationRequest request;
+  request.experiment = config.experiment;
+  request.config_text = ToYaml(config);
+  request.config_source = config.source;
+  request.run_dir = c.run_dir;
+  request.out_dir = c.out_dir;
+  request.overwrite = c.overwrite;
+  CacheProgress progress(c.quiet);
+  request.observer = &progress;
+  const experiment::EvaluationSummary e = experiment::EvaluateIntoDirectory(request);
+  if (c.quiet) return;
+  const experiment::FinalMetrics& m = e.means;
+  std::printf(
+      "%s",
+      experiment::ResultTable(
+          std::string("policy (") + agents::ToString(config.experiment.training.method) + ")", m,
+          std::to_string(e.records.size()) + " test days (scenario days " + std::to_string(e.days.first_day) +
+              " to " + std::to_string(e.days.first_day + e.days.num_days - 1) + ")")
+          .c_str());
+}
+
+std::int64_t TestNanAtUpdateFromEnvironment() {
+  constexpr char kName[] = "VVC_TEST_NAN_AT_UPDATE";
+  const char* text = std::getenv(kName);
+  if (text == nullptr || *text == '\0') return 0;
+  char* end = nullptr;
+  errno = 0;
+  const long long n = std::strtoll(text, &end, 10);
+  if (*end != '\0' || errno != 0 || n < 0) {
+    throw core::InputError(std::string(kName) + "='" + text + "': expected an update number (>= 0)");
+  }
+  return n;
+}
+
+}  // namespace vvc::apps

@@ -1,0 +1,77 @@
+// The pieces of an experiment, built from its options without LibTorch: the
+// network, the scenario, the reference OPF's actions and the baselines' (for
+// an environment without training, Python's make_env, and Experiment), and
+// the reference-action caches a configuration reads (PlanCaches: the sweep's
+// grouping and `trainer --build-cache`).
+//
+// Nothing here writes files but the reference-action cache (opf/
+// reference_cache.h). Errors: core::InputError for bad options or inputs,
+// core::IoError for unreadable files and failed cache builds.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vvc/agents/baselines.h"
+#include "vvc/experiment/options.h"
+#include "vvc/grid/network.h"
+#include "vvc/grid/scenario.h"
+#include "vvc/opf/reference_cache.h"
+
+namespace vvc::experiment {
+
+// What building reports, from the calling thread: each reference-action
+// cache's progress, and lines for a log. Every method may be left alone.
+class BuildObserver {
+ public:
+  virtual ~BuildObserver() = default;
+  // A cache (its label: CacheLabel) being loaded or solved; `done` of `total` steps.
+  virtual void OnCacheProgress(const std::string& label, int done, int total) {}
+  virtual void OnCacheDone(const std::string& label) {}
+  virtual void OnLog(const std::string& line) {}
+  virtual void OnWarning(const std::string& line) {}
+};
+
+// The network: a built-in feeder (the paper's devices unless buses are
+// given), a case file with its devices, or the caller's network.
+grid::Network BuildNetwork(const ExperimentOptions& options);
+// The scenario (train_days + test_days days) of the network, checked against it.
+grid::Scenario BuildScenario(const ExperimentOptions& options, const grid::Network& network);
+// The reference OPF's actions for every step on the model with R and X times
+// rx_scale (1: the accurate model), from the cache (built when missing), or
+// solved in memory without reference.disk_cache.
+opf::ReferenceActions BuildReferenceActions(const ExperimentOptions& options, const grid::Network& network,
+                                            const grid::Scenario& scenario, double rx_scale,
+                                            BuildObserver* observer = nullptr);
+
+// The baselines' actions (run.baselines): MBO's (the accurate model) and
+// WMBO's (the reference model; none without a reference model, with a
+// warning). `own` (the run's own reference actions of factor own_rx_scale)
+// stands in for the one it is.
+struct BaselineTables {
+  std::optional<opf::ReferenceActions> mbo, wmbo;
+  agents::BaselineActions Pointers() const { return {mbo ? &*mbo : nullptr, wmbo ? &*wmbo : nullptr}; }
+};
+BaselineTables BuildBaselines(const ExperimentOptions& options, const grid::Network& network,
+                              const grid::Scenario& scenario, const opf::ReferenceActions* own,
+                              double own_rx_scale, BuildObserver* observer = nullptr);
+
+// The reference-action caches a run of `options` reads: its own reference
+// actions and, with baselines, the accurate and reference models' (each
+// model once), with their exact cache keys (opf::ReferenceCacheKey): runs
+// with equal keys read the same files. None without reference.disk_cache.
+struct PlannedCache {
+  std::string label;  // CacheLabel
+  opf::ReferenceCacheOptions options;
+  std::uint64_t key = 0;
+};
+struct CachePlan {
+  grid::Network network;
+  grid::Scenario scenario;
+  std::vector<PlannedCache> caches;
+};
+CachePlan PlanCaches(const ExperimentOptions& options);
+
+}  // namespace vvc::experiment

@@ -1,0 +1,122 @@
+// What an experiment is: the feeder, its scenario, the environment, the
+// reference model, the baselines and the training, as plain structs with
+// their defaults (each default lives once: here, or in the library Options
+// these hold), and the one Validate() that holds every rule across them.
+//
+// Every door builds these: the trainer's YAML (apps/common/config.h maps each
+// key onto a field named like it: `scenario.noise` is scenario.noise), the
+// Python package (vvc.train with a dict, make_env) and C++ programs. So the
+// rules below are the rules of all of them; messages name the option by its
+// YAML key ("network.case_file", "scenario.noise").
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "vvc/agents/options.h"
+#include "vvc/grid/environment.h"
+#include "vvc/grid/network.h"
+#include "vvc/grid/profiles.h"
+#include "vvc/opf/options.h"
+#include "vvc/opf/reference_cache.h"
+
+namespace vvc::experiment {
+
+// The built-in feeders network.feeder accepts ("ieee33", "ieee69", "ieee118").
+const std::vector<std::string>& FeederNames();
+
+// network.*: exactly one source of the feeder.
+struct NetworkSource {
+  std::string feeder = "ieee33";  // a built-in feeder (grid/builtin.h); "" with case_file or network
+  std::string case_file;          // a MATPOWER case file (device buses required)
+  // A network built by the caller, devices placed (C++ programs, Python's
+  // make_env(network=...)); feeder and case_file empty then.
+  std::shared_ptr<const grid::Network> network;
+  std::vector<int> iber_buses;  // 0-based; both empty on a built-in feeder: the paper's placement
+  std::vector<int> svc_buses;
+  grid::DeviceOptions devices;  // ratings of the devices placed
+};
+
+// scenario.*: the profiles, their noise and the days.
+struct ScenarioSource {
+  std::string source = "builtin";  // builtin | npy | csv
+  std::string load_file;           // npy: the load profile; csv: the profile file
+  std::string gen_file;            // npy: the generation profile
+  std::string csv_load_column = "load96";
+  std::string csv_gen_column = "gen96";
+  // Profiles built by the caller (C++ programs, Python's make_env with
+  // arrays); source "builtin" and no files then.
+  std::shared_ptr<const grid::Profiles> profiles;
+  int train_days = 300;
+  int test_days = 10;
+  // Multiplicative U(1 - noise, 1 + noise) noise per load and IB-ER, in [0, 0.99].
+  double noise = 0.2;
+  // seed, seasonal_load_amplitude, seasonal_peak_day, cloudiness, noisy_days;
+  // num_days and the noise band are set from the keys above.
+  grid::ScenarioOptions options;
+
+  int NumDays() const { return train_days + test_days; }
+  // `options` with num_days and the noise band filled in.
+  grid::ScenarioOptions ResolvedOptions() const;
+};
+
+// algorithm.rx_scale, opf_mode, cache_dir, cache_jobs: the reference model
+// (WMBO's, and the residual methods' a_m) and the OPF caches.
+struct ReferenceModel {
+  // R and X factor of the reference model. 0: the built-in feeder's default
+  // (opf::DefaultRxScale: 1.5 or 1.3); a case file or a caller's network has
+  // none, so 0 there means "no reference model".
+  double rx_scale = 0.0;
+  opf::VoltageMode opf_mode = opf::VoltageMode::kSoft;
+  std::string cache_dir;  // "": the user's cache directory (opf::DefaultReferenceCacheDir)
+  int cache_jobs = 2;     // worker processes that build a missing cache
+  // false: the actions are solved in memory every time, no cache file read
+  // or written (the worker processes' scratch files in the system's temp dir).
+  bool disk_cache = true;
+};
+
+struct ExperimentOptions {
+  NetworkSource network;
+  ScenarioSource scenario;
+  grid::EnvironmentOptions env;
+  ReferenceModel reference;
+  // algorithm.name, algorithm.lambda, agent.*, workers.*. total_steps, the
+  // seeds and train_days are set from the fields below (ResolvedTraining).
+  agents::TrainingOptions training;
+  std::uint64_t seed = 0;      // run.seed: the training's (and its learner's) seed
+  std::int64_t max_steps = 0;  // run.max_steps: stop after this many steps (0: every training day)
+  // run.baselines: MBO and WMBO evaluated beside every step (agents/baselines.h).
+  bool baselines = true;
+
+  // Every rule, the libraries' own checks included; core::InputError naming
+  // the option by its YAML key, before anything is built.
+  void Validate() const;
+
+  // Steps the run trains for: train_days * 96, or max_steps when smaller.
+  std::int64_t TotalSteps() const;
+  // The training options a run uses: `training` with total_steps, the seeds
+  // and the training days (`train_days`, from the scenario split) set.
+  agents::TrainingOptions ResolvedTraining(const grid::DayRange& train_days) const;
+
+  // A built-in feeder, or a reference.rx_scale: there is a reference model.
+  bool HasReferenceModel() const;
+  // Its R/X factor; InputError when there is none (a case file without rx_scale).
+  double ReferenceModelRxScale() const;
+  // The R/X factor of the run's own reference actions: 1 for MBO (the
+  // accurate model), the reference model's for the other methods that use them.
+  double OwnReferenceRxScale() const;
+  // The cache options of the OPF on the model with R and X times rx_scale
+  // (1: the accurate model): the OPF's voltage band and c_v follow the
+  // environment's, so every door reads the same cache file.
+  opf::ReferenceCacheOptions CacheOptions(double rx_scale) const;
+  // "ieee33", the case file's path, or the caller's network's name.
+  std::string FeederLabel() const;
+};
+
+// "OPF, accurate model" or "OPF, reference model (R, X x 1.5)": a cache's
+// label in progress lines.
+std::string CacheLabel(double rx_scale);
+
+}  // namespace vvc::experiment

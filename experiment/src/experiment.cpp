@@ -1,0 +1,168 @@
+#include "vvc/experiment/experiment.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <utility>
+
+#include "vvc/agents/evaluation.h"
+#include "vvc/agents/residual_policy.h"
+#include "vvc/agents/scripted_policy.h"
+#include "vvc/core/error.h"
+#include "vvc/grid/profiles.h"
+
+namespace vvc::experiment {
+namespace {
+
+using core::InputError;
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+}  // namespace
+
+// Records every day before the caller's observer sees it.
+class Experiment::Recorder : public agents::TrainingObserver {
+ public:
+  Recorder(std::vector<Day>& days, agents::TrainingObserver* next) : days_(days), next_(next) {}
+  void OnRound(const agents::TrainingRound& round) override {
+    if (next_) next_->OnRound(round);
+  }
+  void OnDay(const agents::TrainingDay& day) override {
+    days_.push_back(day);
+    if (next_) next_->OnDay(day);
+  }
+
+ private:
+  std::vector<Day>& days_;
+  agents::TrainingObserver* next_;
+};
+
+Experiment::Experiment(const ExperimentOptions& options, BuildObserver* observer) : options_(options) {
+  options_.Validate();
+  network_ = BuildNetwork(options_);
+  grid::Scenario scenario = BuildScenario(options_, network_);
+  split_ = grid::SplitDays(scenario, options_.scenario.train_days);
+  const agents::TrainingOptions training = options_.ResolvedTraining(split_.train);
+  if (observer) {
+    observer->OnLog("network " + network_.name + ": " + std::to_string(network_.BusCount()) + " buses, " +
+                    std::to_string(network_.DeviceCount()) + " devices; scenario " +
+                    std::to_string(scenario.NumDays()) + " days (" + std::to_string(split_.train.num_days) +
+                    " train, " + std::to_string(split_.test.num_days) + " test)");
+  }
+  double own_rx_scale = 0.0;
+  if (agents::UsesReference(training.method)) {
+    own_rx_scale = options_.OwnReferenceRxScale();
+    reference_ = BuildReferenceActions(options_, network_, scenario, own_rx_scale, observer);
+  }
+  baselines_ = BuildBaselines(options_, network_, scenario, reference_ ? &*reference_ : nullptr, own_rx_scale,
+                              observer);
+  const grid::Environment env(network_, std::make_shared<const grid::Scenario>(std::move(scenario)),
+                              options_.env);
+  training_ = std::make_unique<agents::Training>(env, reference_ ? &*reference_ : nullptr, training,
+                                                 baselines_.Pointers());
+}
+
+Experiment::~Experiment() = default;
+
+ExperimentSummary Experiment::Run(agents::TrainingObserver* observer, const std::function<bool()>& stop) {
+  Recorder recorder(days_, observer);
+  const agents::TrainingResult r = training_->Run(&recorder, stop);
+  seconds_ += r.seconds;
+  switch (r.status) {
+    case agents::TrainingStatus::kDone:
+      status_ = ExperimentStatus::kDone;
+      break;
+    case agents::TrainingStatus::kStopped:
+      status_ = ExperimentStatus::kStopped;
+      break;
+    case agents::TrainingStatus::kFailed:
+      status_ = ExperimentStatus::kFailed;
+      break;
+  }
+  message_ = r.message;
+  update_failed_ = r.update_failed;
+  return Summary();
+}
+
+ExperimentSummary Experiment::Summary() const {
+  ExperimentSummary s;
+  s.status = status_;
+  s.message = message_;
+  s.update_failed = update_failed_;
+  s.counters = training_->counters();
+  s.seconds = seconds_;
+  s.days = days_;
+  s.final = FinalMeans(days_);
+  return s;
+}
+
+void Experiment::SaveState(core::RecordWriter& w) const { training_->SaveState(w); }
+
+void Experiment::LoadState(std::string_view training_state, std::vector<Day> days, double seconds_before) {
+  training_->LoadState(training_state);
+  days_ = std::move(days);
+  seconds_ = seconds_before;
+}
+
+void Experiment::ExportPolicy(const std::string& path) const { training_->ExportPolicy(path); }
+
+agents::TrainingCounters Experiment::counters() const { return training_->counters(); }
+
+EvaluationSummary Evaluate(const ExperimentOptions& options, const std::string& policy_path,
+                           BuildObserver* observer) {
+  options.Validate();
+  if (!agents::UsesLearner(options.training.method)) {
+    throw InputError(std::string("a ") + agents::ToString(options.training.method) +
+                     " run has no policy to evaluate (its results are the baseline columns)");
+  }
+  const agents::ScriptedPolicy policy = agents::ScriptedPolicy::Load(policy_path);
+  const grid::Network network = BuildNetwork(options);
+  const grid::Scenario scenario = BuildScenario(options, network);
+  const grid::DaySplit split = grid::SplitDays(scenario, options.scenario.train_days);
+  if (split.test.num_days < 1) {
+    throw InputError("scenario.test_days is 0: no days to evaluate on (--set scenario.test_days=N)");
+  }
+  // The policy normalises its input itself (Training::ExportPolicy): it takes
+  // the environment's physical state.
+  grid::EnvironmentOptions env_options = options.env;
+  env_options.normalize_state = false;
+  const grid::Environment env(network, std::make_shared<const grid::Scenario>(scenario), env_options);
+  if (env.StateDim() != policy.state_dim() || env.ActionDim() != policy.action_dim()) {
+    throw InputError(policy_path + " takes " + std::to_string(policy.state_dim()) +
+                     " state values and sets " + std::to_string(policy.action_dim()) + " devices; feeder " +
+                     options.FeederLabel() + " has " + std::to_string(env.StateDim()) +
+                     " state values (3 x " + std::to_string(env.BusCount()) + " buses + devices) and " +
+                     std::to_string(env.ActionDim()) + " devices");
+  }
+  if (observer) {
+    observer->OnLog("evaluating " + policy_path + " on " + std::to_string(split.test.num_days) +
+                    " days from day " + std::to_string(split.test.first_day) + " of " +
+                    options.FeederLabel());
+  }
+  const auto t0 = Clock::now();
+  std::optional<opf::ReferenceActions> reference;
+  const double rx_scale = policy.residual() ? options.ReferenceModelRxScale() : 0.0;
+  if (policy.residual()) reference = BuildReferenceActions(options, network, scenario, rx_scale, observer);
+  const BaselineTables baselines =
+      BuildBaselines(options, network, scenario, reference ? &*reference : nullptr, rx_scale, observer);
+  std::optional<agents::ReferenceTable> table;
+  if (reference)
+    table = agents::ReferenceTable::FromOpf(*reference, env.action_low_mvar(), env.action_high_mvar());
+  agents::EvaluationOptions eo;
+  eo.days = split.test;
+  eo.baselines = baselines.Pointers();
+  EvaluationSummary out;
+  out.days = split.test;
+  out.records = agents::EvaluateDays(
+      env,
+      [&](const grid::Environment& e, double* q) {
+        policy.Act(e.state().data(), table ? table->Row(e.step()) : nullptr, q);
+      },
+      eo);
+  out.means = MeansFrom(out.records, 0);
+  out.seconds = SecondsSince(t0);
+  return out;
+}
+
+}  // namespace vvc::experiment

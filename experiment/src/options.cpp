@@ -1,0 +1,176 @@
+#include "vvc/experiment/options.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "vvc/core/error.h"
+
+namespace vvc::experiment {
+namespace {
+
+using core::InputError;
+
+std::string Num(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+std::string Join(const std::vector<std::string>& items) {
+  std::string out;
+  for (const auto& s : items) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
+
+[[noreturn]] void Fail(const std::string& key, const std::string& what) {
+  throw InputError(key + ": " + what);
+}
+
+void RequireIn(const std::string& key, double v, double lo, double hi) {
+  if (!(v >= lo && v <= hi)) Fail(key, "= " + Num(v) + ": must be in [" + Num(lo) + ", " + Num(hi) + "]");
+}
+
+void CheckNetwork(const NetworkSource& n) {
+  const int sources = !n.feeder.empty() + !n.case_file.empty() + (n.network != nullptr);
+  if (sources != 1) {
+    Fail("network", "give exactly one of network.feeder (" + Join(FeederNames()) + ") or network.case_file" +
+                        (sources > 1 && n.network ? " (a given network takes neither)" : ""));
+  }
+  if (!n.feeder.empty() &&
+      std::find(FeederNames().begin(), FeederNames().end(), n.feeder) == FeederNames().end())
+    Fail("network.feeder", "'" + n.feeder + "' is not one of " + Join(FeederNames()));
+  if (!n.case_file.empty() && n.iber_buses.empty() && n.svc_buses.empty())
+    Fail("network.iber_buses", "a case_file needs device buses (network.iber_buses / network.svc_buses)");
+  if (n.network) {
+    if (!n.iber_buses.empty() || !n.svc_buses.empty())
+      Fail("network.iber_buses", "a given network has its devices placed already: give no device buses");
+    if (n.network->DeviceCount() == 0) {
+      Fail("network", "network '" + n.network->name +
+                          "' has no controllable devices (place IB-ERs or SVCs on it: grid::PlaceDevices)");
+    }
+  }
+  const grid::DeviceOptions& d = n.devices;
+  RequireIn("network.iber_p_max_mw", d.iber_p_max_mw, 0, 1e4);
+  RequireIn("network.iber_q_max_mvar", d.iber_q_max_mvar, 0, 1e4);
+  if (!std::isfinite(d.svc_q_min_mvar)) Fail("network.svc_q_min_mvar", "must be finite");
+  if (!std::isfinite(d.svc_q_max_mvar)) Fail("network.svc_q_max_mvar", "must be finite");
+  if (d.svc_q_min_mvar > d.svc_q_max_mvar)
+    Fail("network.svc_q_min_mvar", "must be <= network.svc_q_max_mvar");
+  if (!(d.iber_s_rating_mva > 0) || !std::isfinite(d.iber_s_rating_mva))
+    Fail("network.iber_s_rating_mva", "= " + Num(d.iber_s_rating_mva) + ": must be > 0");
+}
+
+void CheckScenario(const ScenarioSource& s) {
+  if (s.source != "builtin" && s.source != "npy" && s.source != "csv")
+    Fail("scenario.source", "'" + s.source + "' is not one of builtin, npy, csv");
+  if (s.profiles && (s.source != "builtin" || !s.load_file.empty() || !s.gen_file.empty()))
+    Fail("scenario.source", "given profiles take the place of scenario.source and its files: give neither");
+  if (s.source == "npy" && (s.load_file.empty() || s.gen_file.empty()))
+    Fail("scenario.load_file", "scenario.source npy needs scenario.load_file and scenario.gen_file");
+  if (s.source == "csv" && s.load_file.empty())
+    Fail("scenario.load_file", "scenario.source csv needs scenario.load_file (the CSV file)");
+  RequireIn("scenario.train_days", s.train_days, 1, 100000);
+  RequireIn("scenario.test_days", s.test_days, 0, 100000);
+  RequireIn("scenario.noise", s.noise, 0, 0.99);
+  s.ResolvedOptions().Validate();
+}
+
+}  // namespace
+
+const std::vector<std::string>& FeederNames() {
+  static const std::vector<std::string> names = {"ieee33", "ieee69", "ieee118"};
+  return names;
+}
+
+grid::ScenarioOptions ScenarioSource::ResolvedOptions() const {
+  grid::ScenarioOptions o = options;
+  o.num_days = NumDays();
+  o.noise_low = 1.0 - noise;
+  o.noise_high = 1.0 + noise;
+  return o;
+}
+
+void ExperimentOptions::Validate() const {
+  CheckNetwork(network);
+  CheckScenario(scenario);
+  env.Validate();
+  RequireIn("algorithm.rx_scale", reference.rx_scale, 0, 100);
+  RequireIn("algorithm.cache_jobs", reference.cache_jobs, 1, 256);
+  if (agents::UsesReference(training.method) && training.method != agents::Method::kMbo &&
+      !HasReferenceModel()) {
+    Fail("algorithm.rx_scale", std::string("required for ") + agents::ToString(training.method) + " on " +
+                                   (network.network ? "a given network" : "a network.case_file") +
+                                   ": the reference model's R and X factor (no default but on a built-in "
+                                   "feeder)");
+  }
+  if (max_steps < 0) Fail("run.max_steps", "= " + std::to_string(max_steps) + ": must be >= 0");
+  if (training.buffer_size < training.sac.batch_size) {
+    Fail("agent.buffer_size", "= " + std::to_string(training.buffer_size) +
+                                  ": must be >= agent.batch_size (" +
+                                  std::to_string(training.sac.batch_size) + ")");
+  }
+  if (training.num_threads > training.num_envs) Fail("workers.threads", "must be <= workers.count");
+  ResolvedTraining({0, scenario.train_days}).Validate();
+}
+
+std::int64_t ExperimentOptions::TotalSteps() const {
+  const std::int64_t full = static_cast<std::int64_t>(scenario.train_days) * grid::kStepsPerDay;
+  return max_steps > 0 && max_steps < full ? max_steps : full;
+}
+
+agents::TrainingOptions ExperimentOptions::ResolvedTraining(const grid::DayRange& train_days) const {
+  agents::TrainingOptions o = training;
+  o.total_steps = TotalSteps();
+  o.seed = o.sac.seed = o.td3.seed = seed;
+  o.train_days = train_days;
+  return o;
+}
+
+bool ExperimentOptions::HasReferenceModel() const {
+  return reference.rx_scale > 0.0 || !network.feeder.empty();
+}
+
+double ExperimentOptions::ReferenceModelRxScale() const {
+  if (reference.rx_scale > 0.0) return reference.rx_scale;
+  if (network.feeder.empty()) {
+    Fail("algorithm.rx_scale",
+         std::string("required for ") + (network.network ? "a given network" : "a network.case_file") +
+             " (the reference model's R and X factor; no default but on a built-in feeder)");
+  }
+  return opf::DefaultRxScale(network.feeder);
+}
+
+double ExperimentOptions::OwnReferenceRxScale() const {
+  return training.method == agents::Method::kMbo ? 1.0 : ReferenceModelRxScale();
+}
+
+opf::ReferenceCacheOptions ExperimentOptions::CacheOptions(double rx_scale) const {
+  opf::ReferenceCacheOptions o;
+  o.rx_scale = rx_scale;
+  o.opf.mode = reference.opf_mode;
+  o.opf.cv = env.cv;
+  o.opf.vmin_pu = env.v_min_pu;
+  o.opf.vmax_pu = env.v_max_pu;
+  o.jobs = reference.cache_jobs;
+  o.cache_dir = !reference.disk_cache         ? ""
+                : reference.cache_dir.empty() ? opf::DefaultReferenceCacheDir()
+                                              : reference.cache_dir;
+  return o;
+}
+
+std::string ExperimentOptions::FeederLabel() const {
+  if (!network.feeder.empty()) return network.feeder;
+  if (!network.case_file.empty()) return network.case_file;
+  return network.network ? network.network->name : "";
+}
+
+std::string CacheLabel(double rx_scale) {
+  if (rx_scale == 1.0) return "OPF, accurate model";
+  char text[64];
+  std::snprintf(text, sizeof text, "OPF, reference model (R, X x %g)", rx_scale);
+  return text;
+}
+
+}  // namespace vvc::experiment

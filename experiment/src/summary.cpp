@@ -1,0 +1,132 @@
+#include "vvc/experiment/summary.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace vvc::experiment {
+namespace {
+
+double Mean(const std::vector<Day>& days, std::size_t first, double Day::*field) {
+  double sum = 0;
+  int n = 0;
+  for (std::size_t i = first; i < days.size(); ++i) {
+    if (std::isfinite(days[i].*field)) sum += days[i].*field, ++n;
+  }
+  return n ? sum / n : NAN;
+}
+
+}  // namespace
+
+const std::vector<std::pair<const char*, double Day::*>>& DayColumns() {
+  static const std::vector<std::pair<const char*, double Day::*>> columns = {
+      {"train_reward", &Day::train_reward},
+      {"test_reward", &Day::test_reward},
+      {"loss_mw", &Day::loss_mw},
+      {"test_loss_mw", &Day::test_loss_mw},
+      {"violation_rate", &Day::violation_rate},
+      {"test_violation_rate", &Day::test_violation_rate},
+      {"vmin", &Day::vmin},
+      {"vmax", &Day::vmax},
+      {"test_vmin", &Day::test_vmin},
+      {"test_vmax", &Day::test_vmax},
+      {"critic_loss", &Day::critic_loss},
+      {"actor_loss", &Day::actor_loss},
+      {"alpha", &Day::alpha},
+      {"mbo_reward", &Day::mbo_reward},
+      {"mbo_loss_mw", &Day::mbo_loss_mw},
+      {"mbo_violation_rate", &Day::mbo_violation_rate},
+      {"wmbo_reward", &Day::wmbo_reward},
+      {"wmbo_loss_mw", &Day::wmbo_loss_mw},
+      {"wmbo_violation_rate", &Day::wmbo_violation_rate}};
+  return columns;
+}
+
+double GapClosedPercent(double reward, double wmbo, double mbo) {
+  if (!std::isfinite(reward) || !std::isfinite(wmbo) || !std::isfinite(mbo)) return NAN;
+  if (!(mbo - wmbo > 1e-5 * std::max(std::fabs(mbo), std::fabs(wmbo)))) return NAN;
+  return 100.0 * (reward - wmbo) / (mbo - wmbo);
+}
+
+FinalMetrics MeansFrom(const std::vector<Day>& days, std::size_t first) {
+  FinalMetrics m;
+  m.first_day = std::min(first, days.size());
+  m.days = static_cast<int>(days.size() - m.first_day);
+  m.train_reward = Mean(days, first, &Day::train_reward);
+  m.test_reward = Mean(days, first, &Day::test_reward);
+  m.critic_loss = Mean(days, first, &Day::critic_loss);
+  m.loss_mw = Mean(days, first, &Day::loss_mw);
+  m.test_loss_mw = Mean(days, first, &Day::test_loss_mw);
+  m.violation_rate = Mean(days, first, &Day::violation_rate);
+  m.test_violation_rate = Mean(days, first, &Day::test_violation_rate);
+  m.mbo_test_reward = Mean(days, first, &Day::mbo_reward);
+  m.mbo_test_loss_mw = Mean(days, first, &Day::mbo_loss_mw);
+  m.mbo_test_violation_rate = Mean(days, first, &Day::mbo_violation_rate);
+  m.wmbo_test_reward = Mean(days, first, &Day::wmbo_reward);
+  m.wmbo_test_loss_mw = Mean(days, first, &Day::wmbo_loss_mw);
+  m.wmbo_test_violation_rate = Mean(days, first, &Day::wmbo_violation_rate);
+  m.gap_closed_percent = GapClosedPercent(m.test_reward, m.wmbo_test_reward, m.mbo_test_reward);
+  return m;
+}
+
+FinalMetrics FinalMeans(const std::vector<Day>& days) {
+  const std::size_t n = days.size();
+  return MeansFrom(days, n > static_cast<std::size_t>(kFinalDays) ? n - kFinalDays : 0);
+}
+
+std::vector<std::pair<std::string, double>> ResultKeys(const FinalMetrics& m) {
+  return {{"final_train_reward", m.train_reward},
+          {"final_test_reward", m.test_reward},
+          {"final_critic_loss", m.critic_loss},
+          {"final_loss_mw", m.loss_mw},
+          {"final_test_loss_mw", m.test_loss_mw},
+          {"final_violation_rate", m.violation_rate},
+          {"final_test_violation_rate", m.test_violation_rate},
+          {"mbo_test_reward", m.mbo_test_reward},
+          {"mbo_test_loss_mw", m.mbo_test_loss_mw},
+          {"mbo_test_violation_rate", m.mbo_test_violation_rate},
+          {"wmbo_test_reward", m.wmbo_test_reward},
+          {"wmbo_test_loss_mw", m.wmbo_test_loss_mw},
+          {"wmbo_test_violation_rate", m.wmbo_test_violation_rate},
+          {"gap_closed_percent", m.gap_closed_percent}};
+}
+
+const char* ToString(ExperimentStatus status) {
+  switch (status) {
+    case ExperimentStatus::kDone:
+      return "done";
+    case ExperimentStatus::kStopped:
+      return "interrupted";
+    case ExperimentStatus::kFailed:
+      return "failed";
+  }
+  return "?";
+}
+
+std::string ResultTable(const std::string& label, const FinalMetrics& m, const std::string& over) {
+  std::string out =
+      "results over " + over + " (daily sums; violation: % of steps with a bus outside the band)\n";
+  char line[160];
+  std::snprintf(line, sizeof(line), "  %-22s %12s %12s %10s\n", "", "reward", "loss MW", "violation");
+  out += line;
+  auto row = [&](const std::string& name, double reward, double loss, double violation) {
+    if (!std::isfinite(reward)) return;
+    std::snprintf(line, sizeof(line), "  %-22s %12.4f %12.4f %9.2f%%\n", name.c_str(), reward, loss,
+                  100.0 * violation);
+    out += line;
+  };
+  row(label, m.test_reward, m.test_loss_mw, m.test_violation_rate);
+  row("WMBO (reference model)", m.wmbo_test_reward, m.wmbo_test_loss_mw, m.wmbo_test_violation_rate);
+  row("MBO (accurate model)", m.mbo_test_reward, m.mbo_test_loss_mw, m.mbo_test_violation_rate);
+  if (std::isfinite(m.gap_closed_percent)) {
+    const double gap = m.gap_closed_percent;
+    std::snprintf(line, sizeof(line), "  gap closed from WMBO to MBO: %.1f%% (%s)\n", gap,
+                  gap >= 100.0 ? "at or beyond the accurate model's OPF"
+                  : gap > 0.0  ? "better than the reference OPF alone"
+                               : "not yet better than the reference OPF alone");
+    out += line;
+  }
+  return out;
+}
+
+}  // namespace vvc::experiment

@@ -1,0 +1,104 @@
+// Experiments through the library alone (experiment/experiment.h): a run's
+// days and summary, a stop and LoadState continuing bit for bit, the cache
+// plan's exact keys.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "vvc/core/binary_record.h"
+#include "vvc/core/error.h"
+#include "vvc/experiment/build.h"
+#include "vvc/experiment/experiment.h"
+
+namespace vvc::experiment {
+namespace {
+
+const std::string kCache = std::string(VVC_BIN_DIR) + "/../test-refcache";
+
+// Two training days of a small SAC on the 33-bus feeder.
+ExperimentOptions Small(agents::Method method = agents::Method::kSac) {
+  ExperimentOptions o;
+  o.scenario.train_days = 2;
+  o.scenario.test_days = 1;
+  o.training.method = method;
+  o.training.sac.actor_hidden = o.training.sac.critic_hidden = {16, 16};
+  o.training.td3.actor_hidden = o.training.td3.critic_hidden = {16, 16};
+  o.training.initial_random_steps = 48;
+  o.training.updates_per_step = 1;
+  o.training.buffer_size = 1000;
+  o.reference.cache_dir = kCache;
+  o.baselines = false;
+  return o;
+}
+
+bool SameDays(const std::vector<Day>& a, const std::vector<Day>& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    for (const auto& [name, field] : DayColumns()) {
+      const double x = a[i].*field, y = b[i].*field;
+      if (!(x == y || (std::isnan(x) && std::isnan(y)))) return false;
+    }
+  }
+  return true;
+}
+
+TEST(Experiment, ARunRecordsItsDaysAndSummary) {
+  Experiment e(Small());
+  const ExperimentSummary s = e.Run();
+  EXPECT_EQ(s.status, ExperimentStatus::kDone);
+  EXPECT_EQ(s.counters.steps, 2 * 96);
+  ASSERT_EQ(s.days.size(), 2u);
+  EXPECT_EQ(s.final.days, 2);
+  EXPECT_DOUBLE_EQ(s.final.test_reward, (s.days[0].test_reward + s.days[1].test_reward) / 2);
+  EXPECT_TRUE(std::isnan(s.final.gap_closed_percent));  // no baselines
+}
+
+TEST(Experiment, AStopAndLoadStateContinueBitForBit) {
+  Experiment whole(Small());
+  const ExperimentSummary reference = whole.Run();
+
+  Experiment first(Small());
+  int rounds = 0;
+  const ExperimentSummary stopped = first.Run(nullptr, [&rounds] { return ++rounds > 120; });
+  ASSERT_EQ(stopped.status, ExperimentStatus::kStopped);
+  core::RecordWriter w;
+  first.SaveState(w);
+  Experiment second(Small());
+  second.LoadState(w.bytes(), first.days());
+  const ExperimentSummary resumed = second.Run();
+  ASSERT_EQ(resumed.status, ExperimentStatus::kDone);
+  EXPECT_TRUE(SameDays(resumed.days, reference.days));
+}
+
+TEST(Experiment, BadOptionsAreInputErrorsBeforeAnythingIsBuilt) {
+  ExperimentOptions o = Small();
+  o.scenario.noise = 2.0;
+  EXPECT_THROW(Experiment{o}, core::InputError);
+}
+
+// The cache plan: a trial's caches by their exact keys; the learner, λ and
+// the seed do not change them, the scenario and the model do.
+TEST(CachePlan, KeysFollowTheReferenceModelsInputsOnly) {
+  ExperimentOptions wm = Small(agents::Method::kWmSac);
+  const CachePlan a = PlanCaches(wm);
+  ASSERT_EQ(a.caches.size(), 1u);
+  wm.training.lambda = 0.7;
+  wm.seed = 9;
+  wm.training.sac.batch_size = 32;
+  EXPECT_EQ(PlanCaches(wm).caches[0].key, a.caches[0].key);
+  ExperimentOptions wmbo = Small(agents::Method::kWmbo);
+  EXPECT_EQ(PlanCaches(wmbo).caches[0].key, a.caches[0].key);
+  ExperimentOptions mbo = Small(agents::Method::kMbo);
+  EXPECT_NE(PlanCaches(mbo).caches[0].key, a.caches[0].key);  // the accurate model
+  ExperimentOptions longer = Small(agents::Method::kWmSac);
+  longer.scenario.train_days = 3;
+  EXPECT_NE(PlanCaches(longer).caches[0].key, a.caches[0].key);
+  EXPECT_TRUE(PlanCaches(Small(agents::Method::kSac)).caches.empty());
+  ExperimentOptions with_baselines = Small(agents::Method::kSac);
+  with_baselines.baselines = true;
+  EXPECT_EQ(PlanCaches(with_baselines).caches.size(), 2u);  // MBO and WMBO
+}
+
+}  // namespace
+}  // namespace vvc::experiment
