@@ -10,7 +10,7 @@ ctest --output-on-failure -j 2 --timeout 900
 cd ..
 
 # ThreadSanitizer build of the concurrent tests only (CTest label
-# "concurrent"): replay buffer, rate limiter, thread pool, rollout pool.
+# "concurrent"): replay buffer, thread pool, rollout pool.
 # A data race makes the test binary exit non-zero, failing the run.
 TSAN_TARGETS=(core_concurrent_tests env_concurrent_tests)
 cmake -S . -B build-tsan -G Ninja -DVVC_SANITIZER=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo \

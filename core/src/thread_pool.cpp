@@ -5,36 +5,12 @@
 
 #include "vvc/core/error.h"
 
-#ifdef __linux__
-#include <pthread.h>
-#include <sched.h>
-#endif
-
 namespace vvc::core {
-namespace {
-
-bool PinToCpu(std::thread& thread, int cpu) {
-#ifdef __linux__
-  const unsigned count = std::thread::hardware_concurrency();
-  if (count == 0) return false;
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  CPU_SET(static_cast<unsigned>(cpu) % count, &set);
-  return pthread_setaffinity_np(thread.native_handle(), sizeof(set), &set) == 0;
-#else
-  (void)thread;
-  (void)cpu;
-  return false;
-#endif
-}
-
-}  // namespace
 
 void ThreadPoolOptions::Validate() const {
   if (num_threads < 1 || num_threads > 1024) {
     throw InputError("thread pool num_threads must be in [1, 1024], got " + std::to_string(num_threads));
   }
-  if (first_cpu < 0) throw InputError("thread pool first_cpu must be >= 0, got " + std::to_string(first_cpu));
 }
 
 ThreadPool::ThreadPool(const ThreadPoolOptions& options) {
@@ -42,7 +18,6 @@ ThreadPool::ThreadPool(const ThreadPoolOptions& options) {
   threads_.reserve(options.num_threads);
   for (int i = 0; i < options.num_threads; ++i) {
     threads_.emplace_back([this, i]() { ThreadMain(i); });
-    if (options.pin_threads && !PinToCpu(threads_.back(), options.first_cpu + i)) pinning_ok_ = false;
   }
 }
 

@@ -111,7 +111,6 @@ struct RolloutPool::Impl {
   static core::ThreadPoolOptions ThreadOptions(const RolloutOptions& o) {
     core::ThreadPoolOptions t;
     t.num_threads = std::max(1, std::min(o.num_threads, o.num_envs));
-    t.pin_threads = o.pin_threads;
     return t;
   }
 
@@ -215,7 +214,6 @@ int RolloutPool::num_envs() const { return impl_->options.num_envs; }
 int RolloutPool::num_threads() const { return impl_->threads.size(); }
 int RolloutPool::state_dim() const { return impl_->state_dim; }
 int RolloutPool::action_dim() const { return impl_->action_dim; }
-bool RolloutPool::pinning_ok() const { return impl_->threads.pinning_ok(); }
 Environment& RolloutPool::env(int e) { return impl_->slots.at(e)->env; }
 const std::vector<double>& RolloutPool::states() const { return impl_->states; }
 const std::vector<int>& RolloutPool::state_steps() const { return impl_->state_steps; }

@@ -1,5 +1,5 @@
 # Tests of the core library (standard library only): files, locks, binary
-# records, RNG streams, the replay buffer, the rate limiter, the thread pool.
+# records, RNG streams, the replay buffer, the thread pool.
 #
 # core_concurrent_tests holds every test that runs threads; it carries the
 # label "concurrent" so that a ThreadSanitizer build can run only those
@@ -9,6 +9,6 @@ vvc_add_test(core_tests
   DEPS vvc::core
   LABELS core)
 vvc_add_test(core_concurrent_tests
-  SOURCES test_replay_stress.cpp test_rate_limiter.cpp test_thread_pool.cpp
+  SOURCES test_replay_stress.cpp test_thread_pool.cpp
   DEPS vvc::core
   LABELS concurrent)  # one label: vvc_add_test passes a single LABELS value through

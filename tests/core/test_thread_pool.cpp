@@ -15,10 +15,9 @@ namespace {
 
 using std::chrono::milliseconds;
 
-ThreadPoolOptions Threads(int n, bool pin = false) {
+ThreadPoolOptions Threads(int n) {
   ThreadPoolOptions o;
   o.num_threads = n;
-  o.pin_threads = pin;
   return o;
 }
 
@@ -83,19 +82,9 @@ TEST(ThreadPool, TimeoutsAndCloseWakeWaiters) {
   pool.Close();  // idempotent
 }
 
-TEST(ThreadPool, PinningEitherWorksOrIsReported) {
-  ThreadPool pool(Threads(2, /*pin=*/true));
-  std::atomic<int> n{0};
-  ASSERT_EQ(pool.Run([&](int) { n.fetch_add(1); }, std::chrono::seconds(60)), WaitStatus::kOk);
-  EXPECT_EQ(n.load(), 2);
-  SUCCEED() << "pinning_ok = " << pool.pinning_ok();
-}
-
 TEST(ThreadPool, ValidatesOptions) {
   EXPECT_THROW(ThreadPool(Threads(0)), InputError);
-  ThreadPoolOptions o = Threads(1);
-  o.first_cpu = -1;
-  EXPECT_THROW(ThreadPool{o}, InputError);
+  EXPECT_THROW(ThreadPool(Threads(1025)), InputError);
 }
 
 }  // namespace

@@ -1,9 +1,8 @@
 // A fixed pool of worker threads running one job at a time on every thread.
 //
 // A job is a task `void(int thread_index)` that every thread runs once
-// (fork-join): Launch starts it, Wait joins it, Run does both. Long-running
-// jobs (an asynchronous rollout loop) are jobs whose task returns when its
-// owner tells it to; the pool never interrupts a task.
+// (fork-join): Launch starts it, Wait joins it, Run does both. The pool
+// never interrupts a task: a job ends when every thread's task has returned.
 //
 // Contracts:
 //  - Threads are created in the constructor and joined by Close() or the
@@ -12,9 +11,6 @@
 //    return kClosed), lets running tasks finish, then joins the threads.
 //  - An exception thrown by a task never escapes its thread: it is caught,
 //    counted, and its message reported in the job's JobResult.
-//  - Optional pinning: thread i is pinned to CPU (first_cpu + i) modulo the
-//    number of CPUs (Linux; elsewhere, or when the system refuses,
-//    pinning_ok() is false and the threads run unpinned).
 // Thread-safety: Launch/Wait/Run/Close may be called from any thread, but one
 // job runs at a time (Launch refuses while a job is running).
 #pragma once
@@ -34,8 +30,6 @@ namespace vvc::core {
 
 struct ThreadPoolOptions {
   int num_threads = 1;
-  bool pin_threads = false;
-  int first_cpu = 0;
 
   // Throws InputError naming the bad field.
   void Validate() const;
@@ -57,7 +51,6 @@ class ThreadPool {
   ThreadPool& operator=(const ThreadPool&) = delete;
 
   int size() const { return static_cast<int>(threads_.size()); }
-  bool pinning_ok() const { return pinning_ok_; }
 
   // Starts `task` on every thread. kTimeout: the previous job did not finish
   // within `timeout` (nothing started); kClosed: the pool is closed.
@@ -85,7 +78,6 @@ class ThreadPool {
   bool closed_ = false;
   JobResult current_;
   std::vector<std::thread> threads_;
-  bool pinning_ok_ = true;
   std::mutex join_mutex_;
 };
 

@@ -86,7 +86,6 @@ bool ContinuesInto(const Environment& env, const StepInfo& last, int next_start)
 struct RolloutOptions {
   int num_envs = 1;
   int num_threads = 1;
-  bool pin_threads = false;
   std::uint64_t base_seed = 0;
   DayRange days;  // num_days = 0: every day of the scenario
   DayOrder day_order = DayOrder::kStrided;
@@ -133,7 +132,6 @@ class RolloutPool {
   int num_threads() const;
   int state_dim() const;
   int action_dim() const;
-  bool pinning_ok() const;
   // Access between rounds.
   Environment& env(int e);
 
