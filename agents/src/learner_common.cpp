@@ -124,53 +124,22 @@ template bool MakeBatchTensors<float>(const TransitionBatch<float>&, int, int, i
 template bool MakeBatchTensors<double>(const TransitionBatch<double>&, int, int, int, bool, at::ScalarType,
                                        BatchTensors*, std::string*);
 
-at::Tensor ActWith(const nets::Mlp& actor, const ActorPolicy::Config& config, int action_dim,
-                   const at::Tensor& s, bool deterministic, at::Generator& gen) {
+at::Tensor ActWith(const nets::Mlp& actor, const ActorHead& head, int action_dim, const at::Tensor& s,
+                   bool deterministic, at::Generator& gen) {
   at::NoGradGuard no_grad;
   const at::Tensor out = actor.Forward(s);
   const auto topt = at::TensorOptions().dtype(out.scalar_type());
-  if (config.head == ActorPolicy::Head::kSquashedGaussian) {
-    if (deterministic) return at::tanh(nets::SplitGaussian(out, config.log_std_min, config.log_std_max).mean);
-    return nets::SampleSquashedFused(out, at::randn({s.size(0), action_dim}, gen, topt), config.log_std_min,
-                                     config.log_std_max)
+  if (head.kind == ActorHead::Kind::kSquashedGaussian) {
+    if (deterministic) return at::tanh(nets::SplitGaussian(out, head.log_std_min, head.log_std_max).mean);
+    return nets::SampleSquashedFused(out, at::randn({s.size(0), action_dim}, gen, topt), head.log_std_min,
+                                     head.log_std_max)
         .action;
   }
   at::Tensor a = at::tanh(out);
-  if (!deterministic && config.exploration_noise > 0.0) {
-    a = at::clamp(a + config.exploration_noise * at::randn({s.size(0), action_dim}, gen, topt), -1.0, 1.0);
+  if (!deterministic && head.exploration_noise > 0.0) {
+    a = at::clamp(a + head.exploration_noise * at::randn({s.size(0), action_dim}, gen, topt), -1.0, 1.0);
   }
   return a;
-}
-
-ActorPolicy::ActorPolicy(const nets::Mlp& actor, Config config, int action_dim, std::uint64_t seed)
-    : actor_(actor.Clone()),
-      config_(std::move(config)),
-      action_dim_(action_dim),
-      gen_(at::detail::createCPUGenerator(seed)) {
-  for (at::Tensor& w : actor_.weights) w.requires_grad_(false);
-  for (at::Tensor& b : actor_.biases) b.requires_grad_(false);
-}
-
-template <typename T>
-void ActorPolicy::ActImpl(int n, const T* states, bool deterministic, T* pre_actions) {
-  if (n <= 0) return;
-  const at::Tensor s = RowsToTensor(states, n, state_dim(), actor_.weights.front().scalar_type());
-  TensorToRows(ActWith(actor_, config_, action_dim_, s, deterministic, gen_), pre_actions);
-}
-
-void ActorPolicy::Act(int n, const float* states, bool deterministic, float* pre_actions) {
-  ActImpl(n, states, deterministic, pre_actions);
-}
-void ActorPolicy::Act(int n, const double* states, bool deterministic, double* pre_actions) {
-  ActImpl(n, states, deterministic, pre_actions);
-}
-
-void ActorPolicy::Sync(const nets::Mlp& actor, const std::string& signature) {
-  if (signature != config_.signature) {
-    throw core::InputError("policy of '" + config_.signature + "' cannot take the actor of '" + signature +
-                           "'");
-  }
-  actor_.CopyFrom(actor);
 }
 
 void WriteSignature(torch::serialize::OutputArchive& archive, const std::string& signature) {

@@ -52,7 +52,7 @@ void SaveInt(torch::serialize::OutputArchive& archive, const std::string& key, s
 std::int64_t LoadInt(torch::serialize::InputArchive& archive, const std::string& key);
 
 // "<name> state_dim=.. action_dim=.. actor_hidden=.. critic_hidden=..
-// precision=.. targets=yes|no": what a learner state and a policy must match.
+// precision=.. targets=yes|no": what a learner state must match.
 std::string LearnerSignature(const std::string& name, int state_dim, int action_dim,
                              const std::vector<int>& actor_hidden, const std::vector<int>& critic_hidden,
                              Precision precision, bool targets);
@@ -76,40 +76,19 @@ std::int64_t LoadLearnerState(const std::string& bytes, const std::string& signa
 // finite. `what` names the network in the message.
 bool StepOrFail(nets::Adam& opt, const std::vector<at::Tensor>& grads, const char* what, UpdateStats* stats);
 
-// Learner::MakePolicy's object: a detached copy of an actor and how to act
-// with it (SAC: tanh-Gaussian head; TD3: tanh output plus clipped Gaussian
-// exploration noise).
-class ActorPolicy final : public Policy {
- public:
-  enum class Head { kSquashedGaussian, kDeterministic };
-  struct Config {
-    Head head = Head::kSquashedGaussian;
-    double log_std_min = -20.0, log_std_max = 2.0;  // kSquashedGaussian
-    double exploration_noise = 0.0;                 // kDeterministic
-    std::string signature;                          // learner kind and sizes
-  };
-  ActorPolicy(const nets::Mlp& actor, Config config, int action_dim, std::uint64_t seed);
-  int state_dim() const override { return actor_.in_features(); }
-  int action_dim() const override { return action_dim_; }
-  void Act(int n, const float* states, bool deterministic, float* pre_actions) override;
-  void Act(int n, const double* states, bool deterministic, double* pre_actions) override;
-  // Copies the values of `actor` (same shapes); throws core::InputError when
-  // `signature` differs from the policy's.
-  void Sync(const nets::Mlp& actor, const std::string& signature);
-
- private:
-  template <typename T>
-  void ActImpl(int n, const T* states, bool deterministic, T* pre_actions);
-  nets::Mlp actor_;
-  Config config_;
-  int action_dim_;
-  at::Generator gen_;
+// How a learner acts with its actor: the SAC head (tanh-squashed Gaussian)
+// or the TD3 head (tanh output plus clipped Gaussian exploration noise).
+struct ActorHead {
+  enum class Kind { kSquashedGaussian, kDeterministic };
+  Kind kind = Kind::kSquashedGaussian;
+  double log_std_min = -20.0, log_std_max = 2.0;  // kSquashedGaussian
+  double exploration_noise = 0.0;                 // kDeterministic
 };
 
 // Pre-actions of an actor for states s (no grad): the SAC head (tanh of the
 // mean, or a squashed sample) or the TD3 head (tanh, plus clipped noise).
-at::Tensor ActWith(const nets::Mlp& actor, const ActorPolicy::Config& config, int action_dim,
-                   const at::Tensor& s, bool deterministic, at::Generator& gen);
+at::Tensor ActWith(const nets::Mlp& actor, const ActorHead& head, int action_dim, const at::Tensor& s,
+                   bool deterministic, at::Generator& gen);
 
 // TorchScript export of a tanh-mean policy: the actor's hidden layers plus
 // the first `mean_rows` rows of its output layer (the mean head), then the

@@ -86,12 +86,6 @@ void Mlp::PolyakFrom(const Mlp& source, double tau) {
   for (size_t i = 0; i < dst.size(); ++i) dst[i].mul_(1.0 - tau).add_(src[i], tau);
 }
 
-void Mlp::CopyFrom(const Mlp& source) {
-  at::NoGradGuard no_grad;
-  const std::vector<at::Tensor> dst = Parameters(), src = source.Parameters();
-  for (size_t i = 0; i < dst.size(); ++i) dst[i].copy_(src[i]);
-}
-
 at::Tensor LogOneMinusTanhSquared(const at::Tensor& u) {
   return 2.0 * (std::log(2.0) - u - at::softplus(-2.0 * u));
 }

@@ -13,7 +13,6 @@
 #include "learner_common.h"
 #include "vvc/agents/learner.h"
 #include "vvc/agents/torch_nets.h"
-#include "vvc/core/error.h"
 
 namespace vvc::agents {
 namespace {
@@ -27,7 +26,7 @@ class Td3 final : public Learner {
     SetComputeThreads(o_.threads);
     dtype_ = detail::ToScalarType(o_.precision);
     signature_ = MakeSignature();
-    policy_config_ = MakePolicyConfig();
+    head_ = MakeHead();
     const int critic_in = o_.state_dim + o_.action_dim;
     actor_ = Mlp::Create(o_.state_dim, o_.actor_hidden, o_.action_dim, dtype_, gen_);
     q1_ = Mlp::Create(critic_in, o_.critic_hidden, 1, dtype_, gen_);
@@ -68,15 +67,6 @@ class Td3 final : public Learner {
     updates_ = detail::LoadLearnerState(bytes, Signature(), StateParts());
   }
 
-  std::unique_ptr<Policy> MakePolicy(std::uint64_t seed) const override {
-    return std::make_unique<detail::ActorPolicy>(actor_, PolicyConfig(), o_.action_dim, seed);
-  }
-  void SyncPolicy(Policy& policy) const override {
-    auto* p = dynamic_cast<detail::ActorPolicy*>(&policy);
-    if (!p) throw core::InputError("td3: SyncPolicy needs a policy made by a learner");
-    p->Sync(actor_, Signature());
-  }
-
   void ExportPolicy(const std::string& path, const ActionMap& map,
                     const StateTransform& transform) const override {
     detail::ExportTanhPolicy(path, actor_, o_.action_dim, map, transform, "td3");
@@ -84,7 +74,6 @@ class Td3 final : public Learner {
 
  private:
   const std::string& Signature() const { return signature_; }
-  const detail::ActorPolicy::Config& PolicyConfig() const { return policy_config_; }
 
   nets::AdamOptions Adam(double lr) const { return {lr, o_.adam_beta1, o_.adam_beta2, o_.adam_eps}; }
 
@@ -107,11 +96,10 @@ class Td3 final : public Learner {
     return p;
   }
 
-  detail::ActorPolicy::Config MakePolicyConfig() const {
-    detail::ActorPolicy::Config c;
-    c.head = detail::ActorPolicy::Head::kDeterministic;
+  detail::ActorHead MakeHead() const {
+    detail::ActorHead c;
+    c.kind = detail::ActorHead::Kind::kDeterministic;
     c.exploration_noise = o_.exploration_noise;
-    c.signature = MakeSignature();
     return c;
   }
 
@@ -119,8 +107,7 @@ class Td3 final : public Learner {
   void ActImpl(int n, const T* states, bool deterministic, T* pre_actions) {
     if (n <= 0) return;
     const at::Tensor s = detail::RowsToTensor(states, n, o_.state_dim, dtype_);
-    detail::TensorToRows(detail::ActWith(actor_, PolicyConfig(), o_.action_dim, s, deterministic, gen_),
-                         pre_actions);
+    detail::TensorToRows(detail::ActWith(actor_, head_, o_.action_dim, s, deterministic, gen_), pre_actions);
   }
 
   static UpdateStats Finish(UpdateStats stats, std::chrono::steady_clock::time_point t0) {
@@ -203,7 +190,7 @@ class Td3 final : public Learner {
   std::unique_ptr<nets::Adam> actor_opt_, critic_opt_;
   std::int64_t updates_ = 0;
   std::string signature_;
-  detail::ActorPolicy::Config policy_config_;
+  detail::ActorHead head_;
 };
 
 }  // namespace

@@ -10,7 +10,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <random>
-#include <thread>
 
 #include "vvc/agents/action_map.h"
 #include "vvc/agents/learner.h"
@@ -408,63 +407,6 @@ TEST(Update, NonFiniteInputsAndLossesAreReportedNotTrained) {
     l->Act(1, batches.s[0].data(), true, a_after.data());
     EXPECT_EQ(a_before, a_after);  // the step was not applied
   }
-}
-
-TEST(Policy, CopiesTheActorAndSyncs) {
-  for (bool td3 : {false, true}) {
-    std::unique_ptr<Learner> l;
-    if (td3) {
-      Td3Options o;
-      o.state_dim = 5;
-      o.action_dim = 2;
-      o.actor_hidden = {16, 16};
-      o.critic_hidden = {16, 16};
-      o.batch_size = 8;
-      o.actor_lr = 1e-2;
-      o.policy_delay = 1;
-      l = MakeTd3(o);
-    } else {
-      SacOptions o = RoundTripSac(1, 0.0);
-      o.actor_lr = 1e-2;
-      l = MakeSac(o);
-    }
-    const Batches batches(5, 2, 8, 2);
-    std::unique_ptr<Policy> policy = l->MakePolicy(/*seed=*/7);
-    EXPECT_EQ(policy->state_dim(), 5);
-    EXPECT_EQ(policy->action_dim(), 2);
-    std::vector<float> from_learner(8), from_policy(8);
-    l->Act(4, batches.s[0].data(), true, from_learner.data());
-    policy->Act(4, batches.s[0].data(), true, from_policy.data());
-    EXPECT_EQ(from_learner, from_policy);
-
-    // The learner trains on another thread while the policy acts on this one.
-    std::thread trainer([&] {
-      for (int k = 0; k < 20; ++k) EXPECT_TRUE(l->Update(batches[k % 2]).ok());
-    });
-    std::vector<float> noisy(8);
-    for (int k = 0; k < 20; ++k) policy->Act(4, batches.s[1].data(), false, noisy.data());
-    trainer.join();
-    for (float x : noisy) EXPECT_LE(std::abs(x), 1.0f);
-
-    l->Act(4, batches.s[0].data(), true, from_learner.data());
-    policy->Act(4, batches.s[0].data(), true, from_policy.data());
-    EXPECT_NE(from_learner, from_policy);  // still the old copy
-    l->SyncPolicy(*policy);
-    policy->Act(4, batches.s[0].data(), true, from_policy.data());
-    EXPECT_EQ(from_learner, from_policy);
-
-    // Same seed, same stochastic actions.
-    std::unique_ptr<Policy> p1 = l->MakePolicy(3), p2 = l->MakePolicy(3);
-    std::vector<double> s(batches.s[0].begin(), batches.s[0].end()), a1(8), a2(8);
-    p1->Act(4, s.data(), false, a1.data());
-    p2->Act(4, s.data(), false, a2.data());
-    EXPECT_EQ(a1, a2);
-  }
-  SacOptions other = RoundTripSac(1, 0.0);
-  other.actor_hidden = {8, 8};
-  std::unique_ptr<Policy> wrong = MakeSac(other)->MakePolicy(1);
-  EXPECT_NE(ErrorOf([&] { MakeSac(RoundTripSac(1, 0.0))->SyncPolicy(*wrong); }).find("cannot take"),
-            std::string::npos);
 }
 
 // The exported TorchScript policy against the C++ policy (deterministic Act +

@@ -169,20 +169,6 @@ struct StateTransform {
   std::vector<double> scale;
 };
 
-// A copy of a learner's actor for acting on another thread (rollout workers
-// in asynchronous mode) while the learner keeps updating. Acts like the
-// learner's Act with its own random generator. Thread-safety: one thread at a
-// time per Policy; Learner::SyncPolicy writes its weights, so call it when
-// the policy is not acting (the learner itself may be idle or not).
-class Policy {
- public:
-  virtual ~Policy() = default;
-  virtual int state_dim() const = 0;
-  virtual int action_dim() const = 0;
-  virtual void Act(int n, const float* states, bool deterministic, float* pre_actions) = 0;
-  virtual void Act(int n, const double* states, bool deterministic, double* pre_actions) = 0;
-};
-
 class Learner {
  public:
   virtual ~Learner() = default;
@@ -216,13 +202,6 @@ class Learner {
   // SaveState written atomically (core::WriteFileAtomically) / read back.
   void SaveCheckpoint(const std::string& path) const;
   void LoadCheckpoint(const std::string& path);
-
-  // A policy holding a copy of the current actor, with its own generator
-  // seeded by `seed` (e.g. base_seed + worker_id).
-  virtual std::unique_ptr<Policy> MakePolicy(std::uint64_t seed) const = 0;
-  // Copies the current actor into a policy made by this learner (or by a
-  // learner of the same kind and sizes); throws core::InputError otherwise.
-  virtual void SyncPolicy(Policy& policy) const = 0;
 
   // TorchScript policy usable without this project (torch::jit::load):
   // map kLinear: forward(state) -> action; residual kinds: forward(state, a_m)

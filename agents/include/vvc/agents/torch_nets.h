@@ -38,7 +38,6 @@ struct Mlp {
   Mlp Clone() const;                              // deep copy of the values, same requires_grad
   // Polyak averaging target <- (1 - tau) target + tau source (no grad).
   void PolyakFrom(const Mlp& source, double tau);
-  void CopyFrom(const Mlp& source);  // values only, no grad
 };
 
 // log(1 - tanh(u)^2) computed as 2 (log 2 - u - softplus(-2u)): exact algebra,
