@@ -47,32 +47,31 @@ void RequireUnitOpen(const char* who, const char* field, double v) {
     throw InputError(std::string(who) + " " + field + " must be in [0, 1), got " + Num(v));
 }
 
-void CheckCommon(const char* who, int state_dim, int action_dim, const std::vector<int>& actor_hidden,
-                 const std::vector<int>& critic_hidden, int batch_size, double actor_lr, double critic_lr,
-                 double beta1, double beta2, double eps, double gamma, double tau, int threads) {
-  RequirePositive(who, "state_dim", state_dim);
-  RequirePositive(who, "action_dim", action_dim);
-  RequireHidden(who, "actor_hidden", actor_hidden);
-  RequireHidden(who, "critic_hidden", critic_hidden);
-  RequirePositive(who, "batch_size", batch_size);
-  RequireRate(who, "actor_lr", actor_lr);
-  RequireRate(who, "critic_lr", critic_lr);
-  RequireUnitOpen(who, "adam_beta1", beta1);
-  RequireUnitOpen(who, "adam_beta2", beta2);
-  RequireRate(who, "adam_eps", eps);
-  if (!(gamma >= 0.0 && gamma < 1.0)) {
-    throw InputError(std::string(who) + " gamma must be in [0, 1) (0 = single period), got " + Num(gamma));
+// The fields every learner has; messages name the field as spelled in
+// LearnerOptions (the trainer maps them back to its keys).
+void CheckCommon(const char* who, const LearnerOptions& o) {
+  RequirePositive(who, "state_dim", o.state_dim);
+  RequirePositive(who, "action_dim", o.action_dim);
+  RequireHidden(who, "actor_hidden", o.actor_hidden);
+  RequireHidden(who, "critic_hidden", o.critic_hidden);
+  RequirePositive(who, "batch_size", o.batch_size);
+  RequireRate(who, "actor_lr", o.actor_lr);
+  RequireRate(who, "critic_lr", o.critic_lr);
+  RequireUnitOpen(who, "adam_beta1", o.adam_beta1);
+  RequireUnitOpen(who, "adam_beta2", o.adam_beta2);
+  RequireRate(who, "adam_eps", o.adam_eps);
+  if (!(o.gamma >= 0.0 && o.gamma < 1.0)) {
+    throw InputError(std::string(who) + " gamma must be in [0, 1) (0 = single period), got " + Num(o.gamma));
   }
-  if (!(tau > 0.0 && tau <= 1.0))
-    throw InputError(std::string(who) + " tau must be in (0, 1], got " + Num(tau));
-  RequirePositive(who, "threads", threads);
+  if (!(o.tau > 0.0 && o.tau <= 1.0))
+    throw InputError(std::string(who) + " tau must be in (0, 1], got " + Num(o.tau));
+  RequirePositive(who, "threads", o.threads);
 }
 
 }  // namespace
 
 void SacOptions::Validate() const {
-  CheckCommon("sac", state_dim, action_dim, actor_hidden, critic_hidden, batch_size, actor_lr, critic_lr,
-              adam_beta1, adam_beta2, adam_eps, gamma, tau, threads);
+  CheckCommon("sac", *this);
   RequireRate("sac", "alpha_lr", alpha_lr);
   RequireRate("sac", "initial_alpha", initial_alpha);
   if (target_entropy && !std::isfinite(*target_entropy)) {
@@ -85,8 +84,7 @@ void SacOptions::Validate() const {
 }
 
 void Td3Options::Validate() const {
-  CheckCommon("td3", state_dim, action_dim, actor_hidden, critic_hidden, batch_size, actor_lr, critic_lr,
-              adam_beta1, adam_beta2, adam_eps, gamma, tau, threads);
+  CheckCommon("td3", *this);
   RequirePositive("td3", "policy_delay", policy_delay);
   if (!(exploration_noise >= 0.0 && std::isfinite(exploration_noise))) {
     throw InputError("td3 exploration_noise must be finite and >= 0, got " + Num(exploration_noise));

@@ -59,12 +59,12 @@ std::string GemmCheckMessage();
 // their `threads` option.
 void SetComputeThreads(int threads);
 
-// Soft actor-critic: tanh-squashed Gaussian actor, twin critics with clipped
-// double-Q, temperature learned through log alpha. Defaults are the paper's
-// Table (Adam, ReLU, 2 x 512 hidden, batch 128, learning rates) and its
-// single-period form (gamma = 0: each critic regresses the immediate reward,
-// no target networks).
-struct SacOptions {
+// What SAC and TD3 share: sizes, optimiser, discount, seed and compute
+// settings. Defaults are the paper's Table (Adam, ReLU, 2 x 512 hidden, batch
+// 128, learning rates) and its single-period form (gamma = 0: each critic
+// regresses the immediate reward, no target networks). Checked by the
+// learners' Validate (messages name the field as spelled here).
+struct LearnerOptions {
   int state_dim = 0;   // required, > 0
   int action_dim = 0;  // required, > 0
   std::vector<int> actor_hidden = {512, 512};
@@ -72,14 +72,23 @@ struct SacOptions {
   int batch_size = 128;  // Update accepts exactly this many transitions
   double actor_lr = 1e-4;
   double critic_lr = 3e-4;
-  double alpha_lr = 3e-4;
   double adam_beta1 = 0.9;
   double adam_beta2 = 0.999;
   double adam_eps = 1e-8;
-  // Discount. 0 = the paper's single-period SAC (no next state, no targets);
-  // > 0 adds target critics updated by Polyak averaging with rate tau.
+  // Discount. 0 = the single-period form (no next state, no targets); > 0
+  // adds target networks updated by Polyak averaging with rate tau.
   double gamma = 0.0;
   double tau = 0.005;
+  std::uint64_t seed = 0;
+  Precision precision = Precision::kFloat32;
+  GemmBackend gemm = GemmBackend::kAuto;
+  int threads = 1;  // see SetComputeThreads
+};
+
+// Soft actor-critic: tanh-squashed Gaussian actor, twin critics with clipped
+// double-Q, temperature learned through log alpha.
+struct SacOptions : LearnerOptions {
+  double alpha_lr = 3e-4;
   double initial_alpha = 1.0;
   bool learn_alpha = true;
   // Target entropy of the temperature loss; default -action_dim (the paper's).
@@ -88,10 +97,6 @@ struct SacOptions {
   // (the usual SAC bounds; the clamp has zero gradient outside).
   double log_std_min = -20.0;
   double log_std_max = 2.0;
-  std::uint64_t seed = 0;
-  Precision precision = Precision::kFloat32;
-  GemmBackend gemm = GemmBackend::kAuto;
-  int threads = 1;  // see SetComputeThreads
 
   // Throws core::InputError naming the bad field.
   void Validate() const;
@@ -100,28 +105,13 @@ struct SacOptions {
 // TD3: deterministic tanh actor, twin critics, target policy smoothing,
 // delayed actor updates. With gamma = 0 it is the single-period form (the
 // critics regress r; smoothing and targets then have nothing to do).
-struct Td3Options {
-  int state_dim = 0;
-  int action_dim = 0;
-  std::vector<int> actor_hidden = {512, 512};
-  std::vector<int> critic_hidden = {512, 512};
-  int batch_size = 128;
-  double actor_lr = 1e-4;
-  double critic_lr = 3e-4;
-  double adam_beta1 = 0.9;
-  double adam_beta2 = 0.999;
-  double adam_eps = 1e-8;
-  double gamma = 0.0;
-  double tau = 0.005;
+struct Td3Options : LearnerOptions {
   int policy_delay = 2;            // actor (and targets) updated every policy_delay updates
   double exploration_noise = 0.1;  // std of the Gaussian added in pre-action space by Act
   double target_noise = 0.2;       // target policy smoothing std (gamma > 0)
   double target_noise_clip = 0.5;
-  std::uint64_t seed = 0;
-  Precision precision = Precision::kFloat32;
-  GemmBackend gemm = GemmBackend::kAuto;
-  int threads = 1;
 
+  // Throws core::InputError naming the bad field.
   void Validate() const;
 };
 
