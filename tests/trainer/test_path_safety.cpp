@@ -86,7 +86,8 @@ TEST_F(PathSafety, NamesThatWouldLeaveTheirDirectoryAreRefusedBeforeAnythingIsWr
     ExpectRefused(InHome(kTrainer + " --sweep " + root_ + "/specs/dotdot.yaml --jobs 1 --out " + out),
                   "dotted config key");
   }
-  ExpectRefused(InHome(kTrainer + " --sweep " + root_ + "/specs/long.yaml --jobs 1 --out sweep"), "bytes long");
+  ExpectRefused(InHome(kTrainer + " --sweep " + root_ + "/specs/long.yaml --jobs 1 --out sweep"),
+                "bytes long");
   // run.name is the default run directory runs/<run.name>.
   ExpectRefused(InHome(kTrainer + SmallArgs() + " --set run.name=../../escape"), "run.name");
   ExpectRefused(InHome(kTrainer + SmallArgs() + " --set run.name=.."), "run.name");
@@ -189,7 +190,8 @@ TEST_F(PathSafety, OverwriteReplacesVvcsOwnFilesAndOnlyThose) {
   EXPECT_NE(ReadAll(run + "/config.yaml").find("seed: 1"), std::string::npos);
 
   WriteText(run + "/notes.txt", "what I saw\n");
-  ExpectRefused(InHome(kTrainer + SmallArgs() + " --out " + run + " --overwrite"), "did not write (notes.txt)");
+  ExpectRefused(InHome(kTrainer + SmallArgs() + " --out " + run + " --overwrite"),
+                "did not write (notes.txt)");
   EXPECT_EQ(ReadAll(run + "/notes.txt"), "what I saw\n");
   EXPECT_TRUE(fs::exists(run + "/checkpoint.bin"));
   fs::remove(run + "/notes.txt");
