@@ -59,12 +59,12 @@ std::string GemmCheckMessage();
 // their `threads` option.
 void SetComputeThreads(int threads);
 
-// Soft actor-critic: tanh-squashed Gaussian actor, twin critics with clipped
-// double-Q, temperature learned through log alpha. Defaults are the paper's
-// Table (Adam, ReLU, 2 x 512 hidden, batch 128, learning rates) and its
-// single-period form (gamma = 0: each critic regresses the immediate reward,
-// no target networks).
-struct SacOptions {
+// What SAC and TD3 share: sizes, optimiser, discount, seed and compute
+// settings. Defaults are the paper's Table (Adam, ReLU, 2 x 512 hidden, batch
+// 128, learning rates) and its single-period form (gamma = 0: each critic
+// regresses the immediate reward, no target networks). Checked by the
+// learners' Validate (messages name the field as spelled here).
+struct LearnerOptions {
   int state_dim = 0;   // required, > 0
   int action_dim = 0;  // required, > 0
   std::vector<int> actor_hidden = {512, 512};
@@ -72,14 +72,23 @@ struct SacOptions {
   int batch_size = 128;  // Update accepts exactly this many transitions
   double actor_lr = 1e-4;
   double critic_lr = 3e-4;
-  double alpha_lr = 3e-4;
   double adam_beta1 = 0.9;
   double adam_beta2 = 0.999;
   double adam_eps = 1e-8;
-  // Discount. 0 = the paper's single-period SAC (no next state, no targets);
-  // > 0 adds target critics updated by Polyak averaging with rate tau.
+  // Discount. 0 = the single-period form (no next state, no targets); > 0
+  // adds target networks updated by Polyak averaging with rate tau.
   double gamma = 0.0;
   double tau = 0.005;
+  std::uint64_t seed = 0;
+  Precision precision = Precision::kFloat32;
+  GemmBackend gemm = GemmBackend::kAuto;
+  int threads = 1;  // see SetComputeThreads
+};
+
+// Soft actor-critic: tanh-squashed Gaussian actor, twin critics with clipped
+// double-Q, temperature learned through log alpha.
+struct SacOptions : LearnerOptions {
+  double alpha_lr = 3e-4;
   double initial_alpha = 1.0;
   bool learn_alpha = true;
   // Target entropy of the temperature loss; default -action_dim (the paper's).
@@ -88,10 +97,6 @@ struct SacOptions {
   // (the usual SAC bounds; the clamp has zero gradient outside).
   double log_std_min = -20.0;
   double log_std_max = 2.0;
-  std::uint64_t seed = 0;
-  Precision precision = Precision::kFloat32;
-  GemmBackend gemm = GemmBackend::kAuto;
-  int threads = 1;  // see SetComputeThreads
 
   // Throws core::InputError naming the bad field.
   void Validate() const;
@@ -100,28 +105,13 @@ struct SacOptions {
 // TD3: deterministic tanh actor, twin critics, target policy smoothing,
 // delayed actor updates. With gamma = 0 it is the single-period form (the
 // critics regress r; smoothing and targets then have nothing to do).
-struct Td3Options {
-  int state_dim = 0;
-  int action_dim = 0;
-  std::vector<int> actor_hidden = {512, 512};
-  std::vector<int> critic_hidden = {512, 512};
-  int batch_size = 128;
-  double actor_lr = 1e-4;
-  double critic_lr = 3e-4;
-  double adam_beta1 = 0.9;
-  double adam_beta2 = 0.999;
-  double adam_eps = 1e-8;
-  double gamma = 0.0;
-  double tau = 0.005;
+struct Td3Options : LearnerOptions {
   int policy_delay = 2;            // actor (and targets) updated every policy_delay updates
   double exploration_noise = 0.1;  // std of the Gaussian added in pre-action space by Act
   double target_noise = 0.2;       // target policy smoothing std (gamma > 0)
   double target_noise_clip = 0.5;
-  std::uint64_t seed = 0;
-  Precision precision = Precision::kFloat32;
-  GemmBackend gemm = GemmBackend::kAuto;
-  int threads = 1;
 
+  // Throws core::InputError naming the bad field.
   void Validate() const;
 };
 
@@ -169,20 +159,6 @@ struct StateTransform {
   std::vector<double> scale;
 };
 
-// A copy of a learner's actor for acting on another thread (rollout workers
-// in asynchronous mode) while the learner keeps updating. Acts like the
-// learner's Act with its own random generator. Thread-safety: one thread at a
-// time per Policy; Learner::SyncPolicy writes its weights, so call it when
-// the policy is not acting (the learner itself may be idle or not).
-class Policy {
- public:
-  virtual ~Policy() = default;
-  virtual int state_dim() const = 0;
-  virtual int action_dim() const = 0;
-  virtual void Act(int n, const float* states, bool deterministic, float* pre_actions) = 0;
-  virtual void Act(int n, const double* states, bool deterministic, double* pre_actions) = 0;
-};
-
 class Learner {
  public:
   virtual ~Learner() = default;
@@ -216,13 +192,6 @@ class Learner {
   // SaveState written atomically (core::WriteFileAtomically) / read back.
   void SaveCheckpoint(const std::string& path) const;
   void LoadCheckpoint(const std::string& path);
-
-  // A policy holding a copy of the current actor, with its own generator
-  // seeded by `seed` (e.g. base_seed + worker_id).
-  virtual std::unique_ptr<Policy> MakePolicy(std::uint64_t seed) const = 0;
-  // Copies the current actor into a policy made by this learner (or by a
-  // learner of the same kind and sizes); throws core::InputError otherwise.
-  virtual void SyncPolicy(Policy& policy) const = 0;
 
   // TorchScript policy usable without this project (torch::jit::load):
   // map kLinear: forward(state) -> action; residual kinds: forward(state, a_m)
