@@ -15,8 +15,10 @@ if(VVC_WITH_TORCH)
     SOURCES src/learner.cpp src/nets.cpp src/learner_common.cpp src/linear.cpp src/sac.cpp src/td3.cpp
             src/export.cpp src/residual_policy.cpp src/training.cpp
             src/baselines.cpp src/evaluation.cpp src/scripted_policy.cpp
-    DEPS vvc::agents_options vvc::core vvc::grid vvc::opf ${TORCH_LIBRARIES}
-    PRIVATE_DEPS ${CMAKE_DL_LIBS} oneDNN::dnnl)
+    DEPS vvc::agents_options vvc::core vvc::grid vvc::opf
+    # No public header includes LibTorch's: programs that link vvc::agents
+    # need neither its headers nor find_package(Torch).
+    PRIVATE_DEPS ${TORCH_LIBRARIES} ${CMAKE_DL_LIBS} oneDNN::dnnl)
   # Lets the Adam loop's sqrt vectorise (no errno to set); results are unchanged.
   set_source_files_properties(src/nets.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 endif()

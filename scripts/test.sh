@@ -37,3 +37,8 @@ bash scripts/check_format.sh
 
 # A tiny sweep end to end through the report, locally and under Open MPI.
 bash scripts/ci_sweep.sh build
+
+# The installable package: installed into a temporary prefix, examples/cpp
+# built against it, and one experiment's days equal from the trainer,
+# vvc.train and the installed example.
+bash scripts/ci_install.sh build

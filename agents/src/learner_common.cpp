@@ -248,7 +248,6 @@ ActorCriticLearner::ActorCriticLearner(const char* name, const LearnerOptions& o
       name_(name),
       actor_target_(actor_target),
       signature_(LearnerSignature(name, options)) {
-  SetComputeThreads(o_.threads);
   const int critic_in = o_.state_dim + o_.action_dim;
   actor_ = nets::Mlp::Create(o_.state_dim, o_.actor_hidden, actor_outputs, dtype_, gen_);
   q1_ = nets::Mlp::Create(critic_in, o_.critic_hidden, 1, dtype_, gen_);

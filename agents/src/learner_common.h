@@ -92,8 +92,7 @@ class ActorCriticLearner : public Learner {
   // name: "sac" or "td3" (a string literal: it is kept as a pointer).
   // options: validated (Validated above). actor_outputs: the actor's output
   // width; actor_target: keep a target copy of the actor when gamma > 0.
-  // Sets the compute threads (SetComputeThreads). Throws core::InputError
-  // when the GEMM library cannot be had.
+  // Throws core::InputError when the GEMM library cannot be had.
   ActorCriticLearner(const char* name, const LearnerOptions& options, int actor_outputs, bool actor_target);
 
   // Pre-actions [n, action_dim] for states s [n, state_dim] (called under no

@@ -65,7 +65,6 @@ void CheckCommon(const char* who, const LearnerOptions& o) {
   }
   if (!(o.tau > 0.0 && o.tau <= 1.0))
     throw InputError(std::string(who) + " tau must be in (0, 1], got " + Num(o.tau));
-  RequirePositive(who, "threads", o.threads);
 }
 
 }  // namespace

@@ -7,7 +7,7 @@ set(VVC_BENCH_DEPS vvc::grid vvc::opf vvc::agents_options CLI11::CLI11)
 set(VVC_BENCH_DEFS VVC_BENCH_OPF VVC_BENCH_ENV)
 if(VVC_WITH_TORCH)
   list(APPEND VVC_BENCH_SOURCES bench_sac.cpp)
-  list(APPEND VVC_BENCH_DEPS vvc::agents)
+  list(APPEND VVC_BENCH_DEPS vvc::agents ${TORCH_LIBRARIES})  # bench_sac times ATen itself
   list(APPEND VVC_BENCH_DEFS VVC_BENCH_SAC)
 endif()
 vvc_add_app(bench SOURCES ${VVC_BENCH_SOURCES} DEPS ${VVC_BENCH_DEPS})

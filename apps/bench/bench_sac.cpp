@@ -167,7 +167,7 @@ void AddSacBench(CLI::App& app) {
     options.actor_hidden = {a.hidden, a.hidden};
     options.critic_hidden = {a.hidden, a.hidden};
     options.batch_size = a.batch;
-    options.threads = a.threads;
+    agents::SetComputeThreads(a.threads);  // process-wide: this program's choice
     options.seed = 1;
     options.gemm = agents::ParseGemmBackend(a.gemm);
     std::unique_ptr<agents::Learner> sac = agents::MakeSac(options);

@@ -347,8 +347,7 @@ std::vector<ConfigKey> MakeSchema() {
           "agent.updates_per_step", [](C& c) -> int& { return c.experiment.training.updates_per_step; }, 0,
           1000, "updates_per_step"),
       Integer<int>(
-          "agent.threads", [](C& c) -> int& { return c.experiment.training.sac.threads; }, 1, 256, "threads",
-          [](C& c) { c.experiment.training.td3.threads = c.experiment.training.sac.threads; }),
+          "agent.threads", [](C& c) -> int& { return c.experiment.compute_threads; }, -kAnyInt, kAnyInt),
       EnumChoice<agents::GemmBackend>(
           "agent.gemm", [](C& c) -> agents::GemmBackend& { return c.experiment.training.sac.gemm; },
           kGemmNames, "gemm", [](C& c) { c.experiment.training.td3.gemm = c.experiment.training.sac.gemm; }),

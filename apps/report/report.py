@@ -308,6 +308,7 @@ class BaselineView(Run):
             for column in columns:
                 self.days[column] = run.days.get(f"{algorithm}_{suffix}", [])
         self.num_days = run.num_days
+        self._finals = {}
 
     @staticmethod
     def available(run, algorithm):

@@ -132,7 +132,7 @@ int main(int argc, char** argv) {
     command.config.experiment.training.test_nan_at_update = vvc::apps::TestNanAtUpdateFromEnvironment();
     // The process-wide compute settings the run's learner uses (one OpenBLAS
     // thread, agent.threads for LibTorch, the allocator's thresholds).
-    vvc::agents::SetComputeThreads(command.config.experiment.training.sac.threads);
+    vvc::agents::SetComputeThreads(command.config.experiment.compute_threads);
     return vvc::apps::Train(command);
   } catch (const vvc::core::InputError& e) {
     std::cerr << "error: " << e.what() << "\n";

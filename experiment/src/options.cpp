@@ -105,6 +105,7 @@ void ExperimentOptions::Validate() const {
                                    ": the reference model's R and X factor (no default but on a built-in "
                                    "feeder)");
   }
+  RequireIn("agent.threads", compute_threads, 1, 256);
   if (max_steps < 0) Fail("run.max_steps", "= " + std::to_string(max_steps) + ": must be >= 0");
   if (training.buffer_size < training.sac.batch_size) {
     Fail("agent.buffer_size", "= " + std::to_string(training.buffer_size) +

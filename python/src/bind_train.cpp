@@ -171,7 +171,11 @@ py::dict ResultDict(const experiment::ExperimentOptions& o, const experiment::Ex
   out["status"] = experiment::ToString(s.status);
   out["message"] = s.message;
   out["run_dir"] = run_dir.empty() ? py::object(py::none()) : py::object(py::str(run_dir));
-  out["summary"] = SummaryDict(experiment::SummaryOf(o, s, experiment::ToString(s.status)));
+  // summary.yaml's keys, its numbers at full precision (the file holds 9 digits).
+  py::dict summary = SummaryDict(experiment::SummaryOf(o, s, experiment::ToString(s.status)));
+  summary["wall_seconds"] = s.seconds;
+  for (const auto& [key, value] : experiment::ResultKeys(s.final)) summary[py::str(key)] = value;
+  out["summary"] = summary;
   out["days"] = DaysDict(s.days);
   return out;
 }
@@ -276,7 +280,7 @@ void BindTrain(py::module_& m) {
         {
           py::gil_scoped_release release;
           // The trainer's process-wide compute setting for its learner (documented in vvc.train).
-          agents::SetComputeThreads(c.experiment.training.sac.threads);
+          agents::SetComputeThreads(c.experiment.compute_threads);
           if (out.empty()) {
             apps::CacheProgress build(quiet);
             experiment::Experiment e(c.experiment, &build);

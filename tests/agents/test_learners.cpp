@@ -49,7 +49,6 @@ TEST(Options, ValidateNamesTheField) {
   EXPECT_NE(sac_error([](SacOptions& o) { o.initial_alpha = 0.0; }).find("initial_alpha"), std::string::npos);
   EXPECT_NE(sac_error([](SacOptions& o) { o.log_std_min = 3.0; }).find("log_std_min"), std::string::npos);
   EXPECT_NE(sac_error([](SacOptions& o) { o.batch_size = 0; }).find("batch_size"), std::string::npos);
-  EXPECT_NE(sac_error([](SacOptions& o) { o.threads = 0; }).find("threads"), std::string::npos);
   Td3Options td3;
   td3.state_dim = 3;
   td3.action_dim = 2;

@@ -4,6 +4,6 @@
 vvc_add_test(experiment_core_tests SOURCES test_options.cpp test_summary.cpp test_run_directory.cpp
   DEPS vvc::experiment_core LABELS experiment)
 if(VVC_WITH_TORCH)
-  vvc_add_test(experiment_tests SOURCES test_experiment.cpp DEPS vvc::experiment LABELS experiment)
+  vvc_add_test(experiment_tests SOURCES test_experiment.cpp ${PROJECT_SOURCE_DIR}/tests/common/compute_threads.cpp DEPS vvc::experiment LABELS experiment)
   add_dependencies(experiment_tests vvc_opf_worker)
 endif()

@@ -55,8 +55,9 @@ std::string GemmCheckMessage();
 // process) keeps freed blocks up to 32 MiB in glibc's heap and the heap in the
 // process (mallopt M_MMAP_THRESHOLD / M_TRIM_THRESHOLD): otherwise each of an
 // update's 256 KiB temporaries is a fresh mmap that page-faults on first touch,
-// which doubled the update's time. Learners call it at construction with
-// their `threads` option.
+// which doubled the update's time. Nothing in the libraries calls it: a
+// program calls it once, before training (the trainer and vvc.train with
+// agent.threads).
 void SetComputeThreads(int threads);
 
 // What SAC and TD3 share: sizes, optimiser, discount, seed and compute
@@ -82,7 +83,6 @@ struct LearnerOptions {
   std::uint64_t seed = 0;
   Precision precision = Precision::kFloat32;
   GemmBackend gemm = GemmBackend::kAuto;
-  int threads = 1;  // see SetComputeThreads
 };
 
 // Soft actor-critic: tanh-squashed Gaussian actor, twin critics with clipped

@@ -89,6 +89,11 @@ struct ExperimentOptions {
   std::int64_t max_steps = 0;  // run.max_steps: stop after this many steps (0: every training day)
   // run.baselines: MBO and WMBO evaluated beside every step (agents/baselines.h).
   bool baselines = true;
+  // agent.threads: LibTorch's intra-op threads for the learner. Process-wide,
+  // so the library never sets it: a program calls agents::SetComputeThreads
+  // with it before training (the trainer and vvc.train do); results are
+  // bit-identical only for one setting.
+  int compute_threads = 1;
 
   // Every rule, the libraries' own checks included; core::InputError naming
   // the option by its YAML key, before anything is built.
