@@ -6,11 +6,13 @@
 #include <c10/util/Exception.h>
 #include <torch/csrc/jit/api/module.h>
 
+#include <cstdio>
 #include <sstream>
 #include <string>
 
 #include "learner_common.h"
 #include "vvc/core/atomic_file.h"
+#include "vvc/core/binary_record.h"
 #include "vvc/core/error.h"
 
 namespace vvc::agents::detail {
@@ -23,8 +25,24 @@ at::Tensor Doubles(const std::vector<double>& v) {
 
 }  // namespace
 
+std::uint64_t PolicyChecksum(const torch::jit::Module& m) {
+  std::uint64_t h = core::Fnv1a64("");
+  auto add = [&h](const std::string& name, const at::Tensor& tensor) {
+    const at::Tensor t = tensor.detach().contiguous();
+    h = core::Fnv1a64(name, h);
+    for (const int64_t d : t.sizes()) h = core::Fnv1a64(std::to_string(d) + ",", h);
+    h = core::Fnv1a64(std::string_view(static_cast<const char*>(t.data_ptr()),
+                                       static_cast<size_t>(t.numel() * t.element_size())),
+                      h);
+  };
+  for (const auto& item : m.named_parameters(/*recurse=*/true)) add(item.name, item.value);
+  for (const auto& item : m.named_buffers(/*recurse=*/true)) add(item.name, item.value);
+  return h;
+}
+
 void ExportTanhPolicy(const std::string& path, const nets::Mlp& actor, int mean_rows, const ActionMap& map,
-                      const StateTransform& transform, const std::string& learner_name) {
+                      const StateTransform& transform, const std::string& learner_name,
+                      const std::string& identity) {
   const int state_dim = actor.in_features();
   if (map.dim() != mean_rows) {
     throw core::InputError("export: action map has " + std::to_string(map.dim()) +
@@ -123,7 +141,10 @@ void ExportTanhPolicy(const std::string& path, const nets::Mlp& actor, int mean_
   try {
     module.define(src.str());
     std::ostringstream bytes;
-    module.save(bytes);
+    char checksum[24];
+    std::snprintf(checksum, sizeof checksum, "%016llx",
+                  static_cast<unsigned long long>(PolicyChecksum(module)));
+    module.save(bytes, {{kPolicyChecksumFile, checksum}, {kPolicyIdentityFile, identity}});
     core::WriteFileAtomically(path, bytes.str());
   } catch (const c10::Error& e) {
     throw core::IoError("export of policy to '" + path + "' failed: " + e.what_without_backtrace());

@@ -220,6 +220,10 @@ std::int64_t LoadLearnerState(const std::string& bytes, const std::string& signa
 
 }  // namespace
 
+bool ResolvedGemmIsOneDnn(GemmBackend requested, Precision precision) {
+  return ResolveGemm(requested, precision) == nets::Gemm::kOneDnn;
+}
+
 bool Fail(UpdateStatus status, std::string message, UpdateStats* stats) {
   stats->status = status;
   stats->message = std::move(message);
@@ -361,8 +365,8 @@ void ActorCriticLearner::LoadState(const std::string& bytes) {
 }
 
 void ActorCriticLearner::ExportPolicy(const std::string& path, const ActionMap& map,
-                                      const StateTransform& transform) const {
-  ExportTanhPolicy(path, actor_, o_.action_dim, map, transform, name_);
+                                      const StateTransform& transform, const std::string& identity) const {
+  ExportTanhPolicy(path, actor_, o_.action_dim, map, transform, name_, identity);
 }
 
 }  // namespace vvc::agents::detail

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <ATen/ATen.h>
+#include <torch/csrc/jit/api/module.h>
 
 #include <cstdint>
 #include <memory>
@@ -85,8 +86,8 @@ class ActorCriticLearner : public Learner {
   std::string SaveState() const override;
   void LoadState(const std::string& bytes) override;
   // The first action_dim outputs of the actor, tanh-squashed (SAC: its mean).
-  void ExportPolicy(const std::string& path, const ActionMap& map,
-                    const StateTransform& transform) const override;
+  void ExportPolicy(const std::string& path, const ActionMap& map, const StateTransform& transform,
+                    const std::string& identity) const override;
 
  protected:
   // name: "sac" or "td3" (a string literal: it is kept as a pointer).
@@ -146,6 +147,17 @@ class ActorCriticLearner : public Learner {
 // the first `mean_rows` rows of its output layer (the mean head), then the
 // action map (export.cpp).
 void ExportTanhPolicy(const std::string& path, const nets::Mlp& actor, int mean_rows, const ActionMap& map,
-                      const StateTransform& transform, const std::string& learner_name);
+                      const StateTransform& transform, const std::string& learner_name,
+                      const std::string& identity);
+
+// True when `requested` resolves to oneDNN's sgemm here (GemmBackend's rules).
+bool ResolvedGemmIsOneDnn(GemmBackend requested, Precision precision);
+
+// The extra files of an exported policy's archive: the checksum of its
+// tensors (PolicyChecksum, 16 hex digits) and what made it.
+inline constexpr char kPolicyChecksumFile[] = "vvc_checksum";
+inline constexpr char kPolicyIdentityFile[] = "vvc_identity";
+// FNV-1a 64 of a module's parameters and buffers (names, shapes, bytes).
+std::uint64_t PolicyChecksum(const torch::jit::Module& module);
 
 }  // namespace vvc::agents::detail

@@ -252,11 +252,10 @@ TrainingResult Training::Run(TrainingObserver* observer, const std::function<boo
       return finish(TrainingStatus::kFailed, round.failure);
     }
   }
-  if (p.day.steps() > 0) {  // a partial last day (total_steps not a whole number of days)
-    const TrainingDay day = p.day.Day(p.counters.days++);
-    p.day.Clear();
-    if (observer) observer->OnDay(day);
-  }
+  // A day cut short (total_steps not a whole number of days: a run's
+  // max_steps) is not reported: it stays in the state, so that a run
+  // continued to a larger total_steps reports exactly the days an
+  // uninterrupted run does.
   return finish(TrainingStatus::kDone, "");
 }
 
@@ -267,11 +266,11 @@ const ResidualPolicy& Training::policy() const { return *impl_->policy; }
 const grid::Environment& Training::environment() const { return impl_->env; }
 bool Training::done() const { return impl_->counters.steps >= impl_->options.total_steps; }
 
-void Training::ExportPolicy(const std::string& path) const {
+void Training::ExportPolicy(const std::string& path, const std::string& identity) const {
   if (!impl_->learner) {
     throw InputError(std::string("method ") + ToString(impl_->options.method) + " has no policy to export");
   }
-  impl_->learner->ExportPolicy(path, impl_->policy->map(), StateNormalisation(impl_->env));
+  impl_->learner->ExportPolicy(path, impl_->policy->map(), StateNormalisation(impl_->env), identity);
 }
 
 std::string Training::SaveState() const {

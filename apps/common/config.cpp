@@ -8,6 +8,7 @@
 
 #include "vvc/core/error.h"
 #include "vvc/core/owned_files.h"
+#include "vvc/grid/builtin.h"
 
 namespace vvc::apps {
 namespace {
@@ -54,30 +55,20 @@ std::string IntList(const std::vector<int>& v) {
   return s + "]";
 }
 
-// Key builders. `also` (optional) receives the value after it was read: the
-// keys shared by the two learners copy it from training.sac to training.td3.
-template <typename T>
-using Also = void (*)(C&);
+// Key builders.
 
-ConfigKey Number(const std::string& key, Place<double> place, std::string field = "",
-                 Also<double> also = nullptr) {
-  return {key,
-          [key, place, also](YamlReader& r, C& c) {
-            place(c) = r.GetDouble(key, place(c));
-            if (also) also(c);
-          },
+ConfigKey Number(const std::string& key, Place<double> place, std::string field = "") {
+  return {key, [key, place](YamlReader& r, C& c) { place(c) = r.GetDouble(key, place(c)); },
           [place](const C& c) { return Fmt(Get(place, c)); }, field};
 }
 
 // Integers of any width; [lo, hi] bounds the conversion (the library checks
 // the value's meaning when `field` is set).
 template <typename T>
-ConfigKey Integer(const std::string& key, Place<T> place, double lo, double hi, std::string field = "",
-                  Also<T> also = nullptr) {
+ConfigKey Integer(const std::string& key, Place<T> place, double lo, double hi, std::string field = "") {
   return {key,
-          [key, place, lo, hi, also](YamlReader& r, C& c) {
+          [key, place, lo, hi](YamlReader& r, C& c) {
             place(c) = static_cast<T>(r.GetIntIn(key, static_cast<int>(place(c)), lo, hi));
-            if (also) also(c);
           },
           [place](const C& c) { return std::to_string(Get(place, c)); }, field};
 }
@@ -110,12 +101,11 @@ ConfigKey Choice(const std::string& key, Place<std::string> place, const std::ve
 // An enum field spelled as one of `names` (in enum order).
 template <typename E>
 ConfigKey EnumChoice(const std::string& key, Place<E> place, std::vector<std::string> names,
-                     std::string field = "", Also<E> also = nullptr) {
+                     std::string field = "") {
   return {key,
-          [key, place, names, also](YamlReader& r, C& c) {
+          [key, place, names](YamlReader& r, C& c) {
             const std::string name = r.GetChoice(key, names.at(static_cast<size_t>(place(c))), names);
             place(c) = static_cast<E>(std::find(names.begin(), names.end(), name) - names.begin());
-            if (also) also(c);
           },
           [place, names](const C& c) { return Word(names.at(static_cast<size_t>(Get(place, c)))); }, field};
 }
@@ -171,12 +161,6 @@ const std::vector<std::string> kGemmNames = {"auto", "blas", "onednn"};  // agen
 const std::vector<std::string> kQLimitNames = {"box", "capability"};     // grid::QLimitMode order
 const std::vector<std::string> kVoltageModeNames = {"hard", "soft"};     // opf::VoltageMode order
 
-// Shared learner keys: training.sac holds the value, training.td3 gets a copy.
-void CopyHidden(C& c) {
-  agents::TrainingOptions& t = c.experiment.training;
-  t.td3.actor_hidden = t.td3.critic_hidden = t.sac.actor_hidden;
-}
-
 std::vector<ConfigKey> MakeSchema() {
   static_assert(static_cast<int>(agents::GemmBackend::kAuto) == 0 &&
                 static_cast<int>(agents::GemmBackend::kBlas) == 1 &&
@@ -199,6 +183,8 @@ std::vector<ConfigKey> MakeSchema() {
           "run.log_every_steps", [](C& c) -> int& { return c.run.log_every_steps; }, 1, 1e9),
       Integer<std::int64_t>(
           "run.max_steps", [](C& c) -> std::int64_t& { return c.experiment.max_steps; }, -kAnyInt, kAnyInt),
+      Number("run.max_memory_gb", [](C& c) -> double& { return c.experiment.max_memory_gb; }),
+      Flag("run.portable", [](C& c) -> bool& { return c.experiment.portable; }),
 
       // case_file first: the feeder's default depends on it.
       Text("network.case_file", [](C& c) -> std::string& { return c.experiment.network.case_file; }),
@@ -312,30 +298,25 @@ std::vector<ConfigKey> MakeSchema() {
            if (size < 1 || size > 65536) r.Fail("agent.hidden", "layer sizes must be in [1, 65536]");
          }
          c.experiment.training.sac.critic_hidden = h;
-         CopyHidden(c);
        },
        [](const C& c) { return IntList(c.experiment.training.sac.actor_hidden); }, "actor_hidden"},
       Integer<int>(
           "agent.batch_size", [](C& c) -> int& { return c.experiment.training.sac.batch_size; }, 1, 1 << 20,
-          "batch_size",
-          [](C& c) { c.experiment.training.td3.batch_size = c.experiment.training.sac.batch_size; }),
+          "batch_size"),
       Integer<std::int64_t>(
           "agent.buffer_size", [](C& c) -> std::int64_t& { return c.experiment.training.buffer_size; }, 1,
           1e9, "buffer_size"),
       Number(
-          "agent.actor_lr", [](C& c) -> double& { return c.experiment.training.sac.actor_lr; }, "actor_lr",
-          [](C& c) { c.experiment.training.td3.actor_lr = c.experiment.training.sac.actor_lr; }),
+          "agent.actor_lr", [](C& c) -> double& { return c.experiment.training.sac.actor_lr; }, "actor_lr"),
       Number(
-          "agent.critic_lr", [](C& c) -> double& { return c.experiment.training.sac.critic_lr; }, "critic_lr",
-          [](C& c) { c.experiment.training.td3.critic_lr = c.experiment.training.sac.critic_lr; }),
+          "agent.critic_lr", [](C& c) -> double& { return c.experiment.training.sac.critic_lr; },
+          "critic_lr"),
       Number(
           "agent.alpha_lr", [](C& c) -> double& { return c.experiment.training.sac.alpha_lr; }, "alpha_lr"),
       Number(
-          "agent.gamma", [](C& c) -> double& { return c.experiment.training.sac.gamma; }, "gamma",
-          [](C& c) { c.experiment.training.td3.gamma = c.experiment.training.sac.gamma; }),
+          "agent.gamma", [](C& c) -> double& { return c.experiment.training.sac.gamma; }, "gamma"),
       Number(
-          "agent.tau", [](C& c) -> double& { return c.experiment.training.sac.tau; }, "tau",
-          [](C& c) { c.experiment.training.td3.tau = c.experiment.training.sac.tau; }),
+          "agent.tau", [](C& c) -> double& { return c.experiment.training.sac.tau; }, "tau"),
       Number(
           "agent.initial_alpha", [](C& c) -> double& { return c.experiment.training.sac.initial_alpha; },
           "initial_alpha"),
@@ -350,7 +331,7 @@ std::vector<ConfigKey> MakeSchema() {
           "agent.threads", [](C& c) -> int& { return c.experiment.compute_threads; }, -kAnyInt, kAnyInt),
       EnumChoice<agents::GemmBackend>(
           "agent.gemm", [](C& c) -> agents::GemmBackend& { return c.experiment.training.sac.gemm; },
-          kGemmNames, "gemm", [](C& c) { c.experiment.training.td3.gemm = c.experiment.training.sac.gemm; }),
+          kGemmNames, "gemm"),
       Number(
           "agent.td3_exploration_noise",
           [](C& c) -> double& { return c.experiment.training.td3.exploration_noise; }, "exploration_noise"),
@@ -401,7 +382,20 @@ TrainerConfig LoadTrainerConfig(YamlReader& r, const std::function<void(TrainerC
     if (r.Has(k.key)) r.Fail(k.key, "this key was removed: " + k.why + "; delete it");
   }
   for (const ConfigKey& k : ConfigSchema()) k.read(r, c);
+  // The agent.* keys both learners share were read into training.sac: TD3
+  // takes the same shared options (agents::LearnerOptions) as they stand.
+  agents::TrainingOptions& t = c.experiment.training;
+  static_cast<agents::LearnerOptions&>(t.td3) = static_cast<const agents::LearnerOptions&>(t.sac);
   r.RejectUnknown();
+  // No device buses on a built-in feeder: the paper's placement, written out
+  // so that config.yaml records the devices the run has.
+  experiment::NetworkSource& n = c.experiment.network;
+  if (!n.feeder.empty() && n.iber_buses.empty() && n.svc_buses.empty() &&
+      std::find(FeederNames().begin(), FeederNames().end(), n.feeder) != FeederNames().end()) {
+    const grid::DevicePlacement paper = grid::PaperPlacement(n.feeder);
+    n.iber_buses = paper.iber_buses;
+    n.svc_buses = paper.svc_buses;
+  }
   if (complete) complete(c);
   CheckRunName(r, c);
   Validate(r, c, ConfigSchema());

@@ -25,10 +25,12 @@ void RunHooks::OnWarning(const std::string& line) {
   if (!quiet_) std::fprintf(stderr, "note: %s\n", line.c_str());
 }
 
-void RunHooks::OnStart(experiment::RunDirectory& dir, bool resumed, std::int64_t days, std::int64_t updates) {
+std::vector<std::string> RunHooks::OnStart(experiment::RunDirectory& dir, bool resumed, std::int64_t days,
+                                           std::int64_t updates) {
+  std::vector<std::string> repairs;
   if (resumed) {
     // tb/: what a session that died wrote after its last checkpoint comes again.
-    DropEvents(
+    repairs = DropEvents(
         dir.dir(),
         [&](const std::string& tag, std::int64_t step) {
           return tag.rfind("day/", 0) == 0 ? step < days : step <= updates;
@@ -39,6 +41,8 @@ void RunHooks::OnStart(experiment::RunDirectory& dir, bool resumed, std::int64_t
   tb_ = std::make_unique<TensorBoardWriter>(
       dir.dir(), [&dir](const std::string& relative) { return dir.Claim(relative); });
   if (!quiet_) bar_ = std::make_unique<Progress>(total_steps_, label_, plain_every_);
+  for (const std::string& r : repairs) OnNote("note: " + r);
+  return repairs;
 }
 
 void RunHooks::OnRound(const agents::TrainingRound& round, const agents::TrainingCounters& counters,

@@ -28,7 +28,8 @@ class RunHooks : public experiment::SessionHooks {
   void OnCacheProgress(const std::string& label, int done, int total) override;
   void OnCacheDone(const std::string& label) override;
   void OnWarning(const std::string& line) override;
-  void OnStart(experiment::RunDirectory& dir, bool resumed, std::int64_t days, std::int64_t updates) override;
+  std::vector<std::string> OnStart(experiment::RunDirectory& dir, bool resumed, std::int64_t days,
+                                   std::int64_t updates) override;
   void OnRound(const agents::TrainingRound& round, const agents::TrainingCounters& counters,
                const std::vector<experiment::Day>& days) override;
   void OnDay(const experiment::Day& day) override;

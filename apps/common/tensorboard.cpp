@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <ctime>
@@ -110,12 +111,30 @@ void TensorBoardWriter::Add(const std::string& tag, std::int64_t step, double va
   file_.Append(TfRecord(event.SerializeAsString()));
 }
 
-void DropEvents(const std::string& run_dir,
-                const std::function<bool(const std::string& tag, std::int64_t step)>& keep,
-                const std::function<bool(const std::string& relative)>& owns) {
+namespace {
+
+// The whole record at `at` if it checks out (both CRCs, a parseable Event):
+// its length in bytes; 0 otherwise.
+std::size_t RecordAt(std::string_view all, std::size_t at, tb::Event* event) {
+  if (all.size() - at < 16) return 0;
+  const std::string_view header = all.substr(at, 8);
+  if (MaskCrc(Crc32c(header)) != GetLittleEndian(all.substr(at + 8, 4), 4)) return 0;
+  const std::uint64_t length = GetLittleEndian(header, 8);
+  if (length > all.size() - at - 16) return 0;
+  const std::string_view data = all.substr(at + 12, length);
+  if (MaskCrc(Crc32c(data)) != GetLittleEndian(all.substr(at + 12 + length, 4), 4)) return 0;
+  if (!event->ParseFromArray(data.data(), static_cast<int>(data.size()))) return 0;
+  return 16 + length;
+}
+
+}  // namespace
+
+std::vector<std::string> DropEvents(
+    const std::string& run_dir, const std::function<bool(const std::string& tag, std::int64_t step)>& keep,
+    const std::function<bool(const std::string& relative)>& owns) {
   const std::string dir = run_dir + "/tb";
   core::RequireRealDirectory(dir, /*may_be_missing=*/true);
-  if (!fs::is_directory(dir)) return;
+  if (!fs::is_directory(dir)) return {};
   std::vector<std::string> files;
   for (const auto& entry : fs::directory_iterator(dir)) {
     const std::string name = entry.path().filename().string();
@@ -130,28 +149,42 @@ void DropEvents(const std::string& run_dir,
       files.push_back(entry.path().string());
     }
   }
+  std::sort(files.begin(), files.end());
+  std::vector<std::string> repairs;
   for (const std::string& path : files) {
     const std::string bytes = core::ReadFile(path);
     const std::string_view all(bytes);
     std::string kept;
-    size_t at = 0;
-    while (all.size() - at >= 12) {
-      const std::string_view header = all.substr(at, 8);
-      if (MaskCrc(Crc32c(header)) != GetLittleEndian(all.substr(at + 8, 4), 4)) break;
-      const std::uint64_t length = GetLittleEndian(header, 8);
-      if (all.size() - at < 16 || length > all.size() - at - 16) break;
-      const std::string_view data = all.substr(at + 12, length);
-      if (MaskCrc(Crc32c(data)) != GetLittleEndian(all.substr(at + 12 + length, 4), 4)) break;
+    std::size_t at = 0, damaged_bytes = 0;
+    int damaged_runs = 0;
+    while (at < all.size()) {
       tb::Event event;
-      if (!event.ParseFromArray(data.data(), static_cast<int>(data.size()))) break;
+      const std::size_t length = RecordAt(all, at, &event);
+      if (length == 0) {
+        // Damaged bytes (a flipped byte, a torn last record): the next record
+        // that checks out is where the file goes on; none is its end.
+        std::size_t next = at + 1;
+        tb::Event probe;
+        while (next < all.size() && RecordAt(all, next, &probe) == 0) ++next;
+        damaged_bytes += next - at;
+        ++damaged_runs;
+        at = next;
+        continue;
+      }
       bool wanted = true;
       for (const tb::Summary::Value& v : event.summary().value())
         wanted = wanted && keep(v.tag(), event.step());
-      if (wanted) kept.append(all.substr(at, 16 + length));
-      at += 16 + length;
+      if (wanted) kept.append(all.substr(at, length));
+      at += length;
+    }
+    if (damaged_bytes > 0) {
+      repairs.push_back(path + ": " + std::to_string(damaged_bytes) + " damaged byte(s) in " +
+                        std::to_string(damaged_runs) + " place(s) dropped (a torn last record, or records " +
+                        "whose checksum failed); every record that checks out was kept");
     }
     if (kept.size() != bytes.size()) core::WriteFileAtomically(path, kept);
   }
+  return repairs;
 }
 
 }  // namespace vvc::apps

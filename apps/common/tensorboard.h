@@ -11,6 +11,7 @@
 #include <functional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "vvc/core/append_file.h"
 
@@ -54,16 +55,18 @@ class TensorBoardWriter {
 
 // Rewrites the event files of `<run_dir>/tb/` (atomically, each that
 // changes) without the scalar events for which `keep(tag, step)` is false,
-// and without anything from the first damaged record on (a torn last record
-// of a crash; a CRC or length that does not fit). A resume calls it with the
+// and without damaged bytes (a torn last record of a crash; a record whose
+// CRC or length does not fit): reading goes on at the next record that
+// checks out, so one flipped byte loses one record, not the rest of the
+// file. Returns one line per file repaired, for the log. A resume calls it with the
 // checkpoint's counts, so that steps recorded after the last checkpoint of a
 // session that died are not there twice. Removes leftovers of rewrites cut
 // short (`<file>.tmp.<pid>`): the caller holds the run directory. Only the
 // files for which `owns(<path relative to run_dir>)` is true are touched (all
 // when it is null). No `tb/`: nothing to do. IoError on a file that cannot be
 // read or rewritten.
-void DropEvents(const std::string& run_dir,
-                const std::function<bool(const std::string& tag, std::int64_t step)>& keep,
-                const std::function<bool(const std::string& relative)>& owns = nullptr);
+std::vector<std::string> DropEvents(
+    const std::string& run_dir, const std::function<bool(const std::string& tag, std::int64_t step)>& keep,
+    const std::function<bool(const std::string& relative)>& owns = nullptr);
 
 }  // namespace vvc::apps

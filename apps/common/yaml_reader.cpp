@@ -3,6 +3,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "vvc/core/atomic_file.h"
 #include "vvc/core/error.h"
 
 namespace vvc::apps {
@@ -26,12 +27,20 @@ std::string Join(const std::vector<std::string>& items) {
 
 void CollectKeys(const YAML::Node& node, const std::string& prefix, std::vector<std::string>& out) {
   if (!node.IsMap()) return;
+  std::set<std::string> seen;
   for (const auto& kv : node) {
     if (!kv.first.IsScalar()) {
       throw InputError("a key under '" + (prefix.empty() ? std::string("<top level>") : prefix) +
                        "' is not a plain name");
     }
     const std::string key = prefix.empty() ? kv.first.Scalar() : prefix + "." + kv.first.Scalar();
+    // YAML's lookup takes the first of two equal keys: the second is a typo
+    // that would go unseen.
+    if (!seen.insert(kv.first.Scalar()).second) {
+      const int line = kv.first.Mark().line + 1;
+      throw InputError((line > 0 ? "line " + std::to_string(line) + ": " : std::string()) + "key '" + key +
+                       "' appears twice");
+    }
     out.push_back(key);
     CollectKeys(kv.second, key, out);
   }
@@ -40,15 +49,13 @@ void CollectKeys(const YAML::Node& node, const std::string& prefix, std::vector<
 }  // namespace
 
 YamlReader YamlReader::FromFile(const std::string& path) {
-  YAML::Node root;
+  std::string text;
   try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
+    text = core::ReadInputFile(path, core::kMaxConfigBytes, "configuration");
+  } catch (const core::IoError&) {
     throw InputError(path + ": cannot read the configuration file");
-  } catch (const YAML::Exception& e) {
-    throw InputError(path + ":" + std::to_string(e.mark.line + 1) + ": malformed YAML: " + e.msg);
   }
-  return FromNode(root, path);
+  return FromString(text, path);
 }
 
 YamlReader YamlReader::FromString(const std::string& text, const std::string& source) {

@@ -1,11 +1,16 @@
 #include "commands.h"
 
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <string>
 
 #include "run_hooks.h"
 #include "stop_signals.h"
+#include "vvc/agents/learner.h"
 #include "vvc/core/error.h"
 
 namespace vvc::apps {
@@ -41,6 +46,7 @@ int Train(const TrainCommand& c) {
 
 void Evaluate(const EvaluateCommand& c) {
   const TrainerConfig config = LoadRunConfig(c.run_dir, c.overrides);
+  if (config.experiment.portable && c.argv != nullptr) MakeArithmeticPortable(c.argv);
   experiment::EvaluationRequest request;
   request.experiment = config.experiment;
   request.config_text = ToYaml(config);
@@ -73,6 +79,26 @@ std::int64_t TestNanAtUpdateFromEnvironment() {
     throw core::InputError(std::string(kName) + "='" + text + "': expected an update number (>= 0)");
   }
   return n;
+}
+
+void MakeArithmeticPortable(char** argv) {
+  const auto is = [](const char* name, const std::string& value) {
+    const char* v = std::getenv(name);
+    return v != nullptr && value == v;
+  };
+  if (!is("OPENBLAS_CORETYPE", "Haswell") || !is("ATEN_CPU_CAPABILITY", "avx2")) {
+    if (std::getenv("VVC_PORTABLE_RESTARTED") != nullptr) {
+      throw core::InputError(
+          "run.portable: the restarted trainer lost OPENBLAS_CORETYPE or ATEN_CPU_CAPABILITY");
+    }
+    // Both libraries choose their kernels when the program starts.
+    ::setenv("OPENBLAS_CORETYPE", "Haswell", 1);
+    ::setenv("ATEN_CPU_CAPABILITY", "avx2", 1);
+    ::setenv("VVC_PORTABLE_RESTARTED", "1", 1);
+    ::execv("/proc/self/exe", argv);
+    throw core::IoError(std::string("run.portable: cannot restart the trainer: ") + std::strerror(errno));
+  }
+  agents::SetPortableArithmetic();
 }
 
 }  // namespace vvc::apps

@@ -29,6 +29,7 @@ struct EvaluateCommand {
   std::string out_dir;
   bool overwrite = false;
   bool quiet = false;
+  char** argv = nullptr;  // the command line, for a portable configuration's restart
 };
 // `trainer --evaluate` (experiment::EvaluateIntoDirectory); prints the table
 // unless quiet. Throws core::InputError for bad input.
@@ -40,5 +41,11 @@ void Evaluate(const EvaluateCommand& command);
 // can exercise the NaN handling of the real binary end to end. Unset, empty
 // or 0: off. InputError for a value that is not a number.
 std::int64_t TestNanAtUpdateFromEnvironment();
+
+// run.portable: the process's arithmetic made portable (agents::
+// SetPortableArithmetic). OpenBLAS chooses its kernels when it loads, so a
+// trainer started without OPENBLAS_CORETYPE=Haswell restarts itself with it
+// (execv of `argv`, the same command); returns when the arithmetic is set.
+void MakeArithmeticPortable(char** argv);
 
 }  // namespace vvc::apps

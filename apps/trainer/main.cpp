@@ -98,6 +98,7 @@ int main(int argc, char** argv) {
       command.out_dir = out_dir;
       command.overwrite = overwrite;
       command.quiet = quiet;
+      command.argv = argv;
       vvc::apps::Evaluate(command);
       std::printf("evaluation written: %s/days.csv, %s/summary.yaml\n", out_dir.c_str(), out_dir.c_str());
       return 0;
@@ -130,6 +131,7 @@ int main(int argc, char** argv) {
                                : vvc::experiment::RunDirectory::Mode::kNew;
     }
     command.config.experiment.training.test_nan_at_update = vvc::apps::TestNanAtUpdateFromEnvironment();
+    if (command.config.experiment.portable) vvc::apps::MakeArithmeticPortable(argv);
     // The process-wide compute settings the run's learner uses (one OpenBLAS
     // thread, agent.threads for LibTorch, the allocator's thresholds).
     vvc::agents::SetComputeThreads(command.config.experiment.compute_threads);

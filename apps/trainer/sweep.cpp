@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -92,6 +93,7 @@ void AppendToLog(const std::string& path, const std::string& text) {
 }
 
 constexpr char kSweepKind[] = "sweep";
+constexpr int kMaxCacheJobs = 256;  // algorithm.cache_jobs' range (experiment/options.cpp)
 constexpr const char* kSweepDirs[] = {"trials", "logs", "warmup", "refcache"};
 
 // Takes the sweep directory: refuses one that vvc did not make (anything in
@@ -288,7 +290,9 @@ void SweepRunner::WarmUpCaches() {
     for (const char* extra : {"run.max_steps=1", "run.export_policy=false"}) {
       p.args.insert(p.args.end() - 2, {"--set", extra});
     }
-    p.args.insert(p.args.end() - 2, {"--set", "algorithm.cache_jobs=" + std::to_string(args_.jobs)});
+    // As many OPF worker processes as the sweep has slots, within the cache's limit.
+    p.args.insert(p.args.end() - 2,
+                  {"--set", "algorithm.cache_jobs=" + std::to_string(std::min(args_.jobs, kMaxCacheJobs))});
     const std::string cache = CacheDir(t);
     std::cerr << Prefix() << "building the reference-action cache in " << cache << " (one-step run like "
               << t.name << ", log " << p.log_path << ")" << std::endl;

@@ -75,6 +75,17 @@ void Flatten(const YAML::Node& node, const std::string& prefix, const std::strin
   }
 }
 
+// Two values that mean the same (0.1 and 0.10, 64 and 064.0) give the same key.
+std::string SameValueKey(const YAML::Node& v) {
+  double x = 0;
+  if (v.IsScalar() && YAML::convert<double>::decode(v, x) && std::isfinite(x)) {
+    char text[40];
+    std::snprintf(text, sizeof text, "%.17g", x);
+    return text;
+  }
+  return NodeText(v);
+}
+
 std::vector<YAML::Node> AxisValues(const YAML::Node& node, const std::string& source,
                                    const std::string& what) {
   std::vector<YAML::Node> values;
@@ -89,7 +100,7 @@ std::vector<YAML::Node> AxisValues(const YAML::Node& node, const std::string& so
   std::set<std::string> seen;
   for (const auto& v : values) {
     if (v.IsNull()) throw InputError(source + ": " + what + ": a value is empty");
-    if (!seen.insert(NodeText(v)).second) {
+    if (!seen.insert(SameValueKey(v)).second) {
       throw InputError(source + ": " + what + ": value " + NodeText(v) +
                        " appears twice (to sweep a list-valued key, write a list of lists)");
     }
@@ -233,7 +244,7 @@ const std::string* FindOverride(const std::vector<Override>& overrides, const st
 SweepSpec LoadSweepSpec(const std::string& path) {
   std::string text;
   try {
-    text = core::ReadFile(path);
+    text = core::ReadInputFile(path, core::kMaxConfigBytes, "sweep spec");
   } catch (const core::IoError&) {
     throw InputError(path + ": cannot read the sweep spec");
   }
@@ -310,7 +321,9 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& source, con
   spec.base_algorithm = "wm_sac";
   YAML::Node base_root;
   try {
-    base_root = YAML::LoadFile(spec.base_config);
+    base_root = YAML::Load(core::ReadInputFile(spec.base_config, core::kMaxConfigBytes, "configuration"));
+  } catch (const core::IoError& e) {
+    throw InputError(spec.base_config + ": cannot read the base config of " + source + ": " + e.what());
   } catch (const YAML::Exception& e) {
     throw InputError(spec.base_config + ": malformed YAML (the base config of " + source + "): " + e.what());
   }

@@ -1,8 +1,10 @@
 #include "vvc/core/atomic_file.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -68,6 +70,78 @@ void WriteFileAtomically(const std::string& path, std::string_view contents) {
     ::fsync(dir_fd);
     ::close(dir_fd);
   }
+}
+
+namespace {
+
+// Opens `path` for reading without blocking and checks it is a regular file
+// within the limit; returns the descriptor and its size.
+int OpenInput(const std::string& path, std::uint64_t max_bytes, const std::string& what,
+              std::uint64_t* size) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) {
+    if (errno == ENOENT || errno == ENOTDIR) throw IoError(path + ": no such " + what + " file");
+    throw IoError("cannot read " + path + ": " + SystemReason());
+  }
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    const std::string reason = SystemReason();
+    ::close(fd);
+    throw IoError("cannot read " + path + ": " + reason);
+  }
+  if (!S_ISREG(st.st_mode)) {
+    ::close(fd);
+    const char* kind = S_ISFIFO(st.st_mode)                         ? "a FIFO"
+                       : S_ISDIR(st.st_mode)                        ? "a directory"
+                       : S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode) ? "a device"
+                                                                    : "not a regular file";
+    throw InputError(path + ": " + kind + ", not a " + what + " file (vvc reads regular files only)");
+  }
+  if (static_cast<std::uint64_t>(st.st_size) > max_bytes) {
+    ::close(fd);
+    throw InputError(path + ": " + std::to_string(st.st_size) + " bytes; a " + what + " file is at most " +
+                     std::to_string(max_bytes) + " bytes");
+  }
+  *size = static_cast<std::uint64_t>(st.st_size);
+  return fd;
+}
+
+}  // namespace
+
+void CheckInputFile(const std::string& path, std::uint64_t max_bytes, const std::string& what) {
+  std::uint64_t size = 0;
+  ::close(OpenInput(path, max_bytes, what, &size));
+}
+
+std::string ReadInputFile(const std::string& path, std::uint64_t max_bytes, const std::string& what) {
+  std::uint64_t size = 0;
+  const int fd = OpenInput(path, max_bytes, what, &size);
+  std::string out;
+  out.resize(size);
+  std::size_t got = 0;
+  while (true) {
+    if (got == out.size()) {
+      // A file growing while read: take up to the limit, no further.
+      if (out.size() > max_bytes) break;
+      out.resize(std::min<std::uint64_t>(max_bytes + 1, out.size() + (1 << 16)));
+    }
+    const ssize_t n = ::read(fd, out.data() + got, out.size() - got);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const std::string reason = SystemReason();
+      ::close(fd);
+      throw IoError("cannot read " + path + ": " + reason);
+    }
+    if (n == 0) break;
+    got += static_cast<std::size_t>(n);
+  }
+  ::close(fd);
+  out.resize(got);
+  if (got > max_bytes) {
+    throw InputError(path + ": over " + std::to_string(max_bytes) + " bytes; a " + what +
+                     " file is at most " + std::to_string(max_bytes) + " bytes");
+  }
+  return out;
 }
 
 std::string ReadFile(const std::string& path) {

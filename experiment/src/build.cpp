@@ -22,7 +22,87 @@ std::string Format(const char* fmt, double a) {
   return text;
 }
 
+// The parameters of a fully connected network in -> hidden... -> out.
+double MlpParameters(int in, const std::vector<int>& hidden, int out) {
+  double n = 0;
+  int from = in;
+  for (const int h : hidden) {
+    n += static_cast<double>(from) * h + h;
+    from = h;
+  }
+  return n + static_cast<double>(from) * out + out;
+}
+
+std::string Gigabytes(double bytes) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.1f GB", bytes / 1e9);
+  return text;
+}
+
+// /proc/meminfo's MemAvailable in bytes; 0 when unknown.
+double AvailableBytes() {
+  std::FILE* f = std::fopen("/proc/meminfo", "r");
+  if (f == nullptr) return 0;
+  char line[256];
+  double kb = 0;
+  while (std::fgets(line, sizeof line, f)) {
+    if (std::sscanf(line, "MemAvailable: %lf kB", &kb) == 1) break;
+  }
+  std::fclose(f);
+  return kb * 1024.0;
+}
+
 }  // namespace
+
+std::string MemoryEstimate::Text() const {
+  return "about " + Gigabytes(total_bytes) + " (replay buffer " + Gigabytes(replay_bytes) + ", networks " +
+         Gigabytes(networks_bytes) + ", scenario and reference tables " + Gigabytes(scenario_bytes) + ")";
+}
+
+MemoryEstimate EstimateMemory(const ExperimentOptions& o, const grid::Network& net) {
+  const double n = net.BusCount(), m = net.DeviceCount();
+  const double state = 3 * n + m;
+  const double steps = static_cast<double>(o.scenario.NumDays()) * grid::kStepsPerDay;
+  MemoryEstimate e;
+  // The scenario (loads and IB-ER powers) and up to three reference tables;
+  // the environments share them.
+  e.scenario_bytes = steps * (n + m) * 8.0 + 3.0 * steps * m * 8.0;
+  if (agents::UsesLearner(o.training.method)) {
+    const agents::TrainingOptions& t = o.training;
+    const bool td3 = agents::IsTd3(t.method);
+    const agents::LearnerOptions& l = td3 ? static_cast<const agents::LearnerOptions&>(t.td3)
+                                          : static_cast<const agents::LearnerOptions&>(t.sac);
+    const double scalar = l.precision == agents::Precision::kFloat64 ? 8.0 : 4.0;
+    const double actor =
+        MlpParameters(static_cast<int>(state), l.actor_hidden, static_cast<int>((td3 ? 1 : 2) * m));
+    const double critic = MlpParameters(static_cast<int>(state + m), l.critic_hidden, 1);
+    const bool targets = l.gamma > 0.0;
+    // Parameters, gradients and two Adam moments; target copies; a batch's
+    // activations and their gradients.
+    double hidden = 0;
+    for (const int h : l.actor_hidden) hidden += h;
+    for (const int h : l.critic_hidden) hidden += 2.0 * h;
+    e.networks_bytes = (actor + 2 * critic) * scalar * 4.0 +
+                       (targets ? (2 * critic + (td3 ? actor : 0)) * scalar : 0.0) +
+                       static_cast<double>(l.batch_size) * hidden * scalar * 6.0;
+    // float32 rows: state, action, reward, next state, done.
+    e.replay_bytes = static_cast<double>(t.buffer_size) * (2 * state + m + 2) * 4.0;
+  }
+  // A checkpoint's save holds the state once more, a resume twice more.
+  e.total_bytes = 3.0 * (e.replay_bytes + e.networks_bytes) + e.scenario_bytes + 256e6;
+  return e;
+}
+
+void CheckMemory(const ExperimentOptions& o, const grid::Network& net) {
+  const MemoryEstimate e = EstimateMemory(o, net);
+  const double limit = o.max_memory_gb > 0.0 ? o.max_memory_gb * 1e9 : AvailableBytes();
+  if (limit <= 0.0 || e.total_bytes <= limit) return;
+  throw InputError(std::string(o.max_memory_gb > 0.0 ? "run.max_memory_gb" : "memory") +
+                   ": this run would need " + e.Text() + ", more than the " + Gigabytes(limit) +
+                   (o.max_memory_gb > 0.0 ? " it allows" : " this machine has available") +
+                   "; make agent.buffer_size, agent.hidden or scenario.train_days smaller" +
+                   (o.max_memory_gb > 0.0 ? "" : " (or set run.max_memory_gb to allow more)"));
+}
 
 grid::Network BuildNetwork(const ExperimentOptions& o) {
   const NetworkSource& n = o.network;

@@ -10,6 +10,8 @@
 #include "vvc/agents/scripted_policy.h"
 #include "vvc/core/error.h"
 #include "vvc/grid/profiles.h"
+#include "vvc/grid/sparse_lu.h"
+#include "vvc/opf/ipopt_solver.h"
 
 namespace vvc::experiment {
 namespace {
@@ -38,9 +40,30 @@ class Experiment::Recorder : public agents::TrainingObserver {
   agents::TrainingObserver* next_;
 };
 
+core::Provenance Provenance(const ExperimentOptions& o) {
+  core::Provenance p = core::BuildAndMachine();
+  if (agents::UsesLearner(o.training.method)) {
+    const agents::LearnerOptions& l = agents::IsTd3(o.training.method)
+                                          ? static_cast<const agents::LearnerOptions&>(o.training.td3)
+                                          : static_cast<const agents::LearnerOptions&>(o.training.sac);
+    for (auto& kv : agents::ComputeProvenance(l.gemm, l.precision)) p.push_back(std::move(kv));
+  } else {
+    p.emplace_back("portable", agents::PortableArithmetic() ? "true" : "false");
+  }
+  p.emplace_back("opf", opf::IpoptVersion());
+  p.emplace_back("linear_algebra", grid::LinearAlgebraVersions());
+  return p;
+}
+
 Experiment::Experiment(const ExperimentOptions& options, BuildObserver* observer) : options_(options) {
   options_.Validate();
+  if (options_.portable && !agents::PortableArithmetic()) {
+    throw InputError(
+        "run.portable: this process's arithmetic is not set portable: call agents::SetPortableArithmetic() "
+        "before building the experiment (the trainer and vvc.train do)");
+  }
   network_ = BuildNetwork(options_);
+  CheckMemory(options_, network_);
   grid::Scenario scenario = BuildScenario(options_, network_);
   split_ = grid::SplitDays(scenario, options_.scenario.train_days);
   const agents::TrainingOptions training = options_.ResolvedTraining(split_.train);
@@ -105,7 +128,9 @@ void Experiment::LoadState(std::string_view training_state, std::vector<Day> day
   seconds_ = seconds_before;
 }
 
-void Experiment::ExportPolicy(const std::string& path) const { training_->ExportPolicy(path); }
+void Experiment::ExportPolicy(const std::string& path, const std::string& identity) const {
+  training_->ExportPolicy(path, identity);
+}
 
 agents::TrainingCounters Experiment::counters() const { return training_->counters(); }
 
@@ -116,7 +141,8 @@ EvaluationSummary Evaluate(const ExperimentOptions& options, const std::string& 
     throw InputError(std::string("a ") + agents::ToString(options.training.method) +
                      " run has no policy to evaluate (its results are the baseline columns)");
   }
-  const agents::ScriptedPolicy policy = agents::ScriptedPolicy::Load(policy_path);
+  // A call that takes longer than this is a broken policy (a loop), not a slow one.
+  const agents::ScriptedPolicy policy = agents::ScriptedPolicy::Load(policy_path, std::chrono::seconds(10));
   const grid::Network network = BuildNetwork(options);
   const grid::Scenario scenario = BuildScenario(options, network);
   const grid::DaySplit split = grid::SplitDays(scenario, options.scenario.train_days);

@@ -106,6 +106,7 @@ void ExperimentOptions::Validate() const {
                                    "feeder)");
   }
   RequireIn("agent.threads", compute_threads, 1, 256);
+  RequireIn("run.max_memory_gb", max_memory_gb, 0, 1e6);
   if (max_steps < 0) Fail("run.max_steps", "= " + std::to_string(max_steps) + ": must be >= 0");
   if (training.buffer_size < training.sac.batch_size) {
     Fail("agent.buffer_size", "= " + std::to_string(training.buffer_size) +

@@ -369,9 +369,14 @@ RunDirectory RunDirectory::Take(const std::string& dir, const std::string& kind,
     }
     if (!present.empty()) core::RemoveOwned(dir, *m);  // kOverwrite
   }
-  for (const std::string& f : kind == kRunKind ? RunFileNames() : EvaluationFileNames()) next.AddFile(f);
-  if (kind == kRunKind) next.AddDir("tb");
-  next.Write(dir);
+  bool changed = false;
+  for (const std::string& f : kind == kRunKind ? RunFileNames() : EvaluationFileNames()) {
+    changed = next.AddFile(f) || changed;
+  }
+  if (kind == kRunKind) changed = next.AddDir("tb") || changed;
+  // A resume rewrites nothing it does not have to: a run of before manifests
+  // gets one, an unchanged manifest stays as it is.
+  if (mode != Mode::kResume || changed || !core::Manifest::Read(dir)) next.Write(dir);
   return RunDirectory(dir, std::move(lock), std::move(next));
 }
 

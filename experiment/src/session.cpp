@@ -26,12 +26,91 @@ namespace fs = std::filesystem;
 using core::InputError;
 using Clock = std::chrono::steady_clock;
 
-// checkpoint.bin: a core record of kCheckpointMagic, the run directory's
-// counters (CSV rows, wall time) and the training library's state.
-constexpr char kCheckpointMagic[] = "VVCCKPT3";
+// checkpoint.bin: a core record of kCheckpointMagic, the identity of the run
+// that wrote it (the FNV-1a 64 of its config.yaml as written at its start,
+// its method and seed), the run directory's counters (CSV rows, wall time,
+// day rows), the training library's state, and the FNV-1a 64 of everything
+// before it.
+constexpr char kCheckpointMagic[] = "VVCCKPT4";
+// Without identity or checksum (2026-12-15 to 17): resumed as they are.
+constexpr char kUncheckedCheckpointMagic[] = "VVCCKPT3";
 // Older checkpoints, refused with a message: 1 before the training library,
 // 2 before the baselines (both 2026-12).
 constexpr const char* kOldCheckpointMagics[] = {"VVCCKPT1", "VVCCKPT2"};
+
+std::string Hex(std::uint64_t v) {
+  char text[24];
+  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(v));
+  return text;
+}
+
+// `config` (config.yaml's text) with the provenance as comments after its
+// first line (which says what it is, run_directory.h's recognition).
+std::string WithProvenance(const std::string& config, const core::Provenance& p) {
+  const size_t first = config.find('\n');
+  std::string out = first == std::string::npos ? config + "\n" : config.substr(0, first + 1);
+  out += "# Made by:";
+  for (const auto& [key, value] : p) out += " " + key + "=" + value + ";";
+  out += "\n";
+  if (first != std::string::npos) out += config.substr(first + 1);
+  return out;
+}
+
+// A status.txt line: the first line of `text`, at most 300 bytes.
+std::string OneLine(const std::string& text) {
+  std::string line = text.substr(0, text.find('\n'));
+  if (line.size() > 300) line = line.substr(0, 297) + "...";
+  return line;
+}
+
+// What checkpoint.bin says before its training state is loaded; the whole
+// file checked (magic, checksum). InputError naming the file otherwise.
+struct CheckpointHeader {
+  bool checked = false;  // VVCCKPT4: identity and checksum present
+  std::uint64_t config_hash = 0;
+  std::string method;
+  std::uint64_t seed = 0;
+  std::int64_t metrics_rows = 0;
+  double wall_seconds = 0;
+  std::int64_t day_rows = 0;
+  std::string state;  // the training library's state
+};
+
+CheckpointHeader ReadCheckpoint(const std::string& path) {
+  const std::string bytes = core::ReadInputFile(path, core::kMaxStateBytes, "checkpoint");
+  core::RecordReader r(bytes, path);
+  const std::string magic = r.Bytes();
+  for (const char* old : kOldCheckpointMagics) {
+    if (magic == old) {
+      throw InputError(path + ": a checkpoint of an older vvc version (" + magic +
+                       "), which this one cannot continue; start the run again with --overwrite");
+    }
+  }
+  CheckpointHeader h;
+  if (magic == kCheckpointMagic) {
+    h.checked = true;
+    if (bytes.size() < 8 ||
+        core::Fnv1a64(std::string_view(bytes).substr(0, bytes.size() - 8)) !=
+            core::RecordReader(std::string_view(bytes).substr(bytes.size() - 8), path).U64()) {
+      throw InputError(
+          path +
+          ": corrupt (its checksum does not match its contents); it cannot be resumed: restore a "
+          "copy of the run directory, or start the run again with --overwrite");
+    }
+    h.config_hash = r.U64();
+    h.method = r.Bytes();
+    h.seed = r.U64();
+  } else if (magic != kUncheckedCheckpointMagic) {
+    throw InputError(path + ": not a vvc checkpoint");
+  }
+  h.metrics_rows = r.I64();
+  h.wall_seconds = r.F64();
+  h.day_rows = r.I64();
+  h.state = r.Bytes();
+  if (h.checked) r.U64();  // the checksum
+  r.ExpectEnd();
+  return h;
+}
 
 bool IsRegularFile(const std::string& path) {
   struct stat st {};
@@ -124,6 +203,7 @@ class Session : private agents::TrainingObserver {
  private:
   ExperimentSummary Train();
   void WriteCheckpoint();
+  void CheckResumable(const CheckpointHeader& h) const;
   void LoadCheckpoint();
   void WriteSummary(const ExperimentSummary& s, const std::string& status);
   void OnRound(const agents::TrainingRound& round) override;
@@ -146,7 +226,11 @@ class Session : private agents::TrainingObserver {
   SessionHooks no_hooks_;
   SessionHooks* hooks_;
   bool resume_ = false;
-  std::optional<RunDirectory> dir_;  // held from before the first write to the end
+  bool from_start_ = false;                     // a resume of a run killed before its first checkpoint
+  std::uint64_t config_hash_ = 0;               // of config.yaml's bytes (the run's identity)
+  std::string config_text_;                     // a new run's config.yaml: the request's, with its provenance
+  std::optional<CheckpointHeader> checkpoint_;  // a resume's, read and checked before anything is written
+  std::optional<RunDirectory> dir_;             // held from before the first write to the end
   std::unique_ptr<RunLog> log_;
   std::unique_ptr<Experiment> experiment_;
   std::int64_t metrics_rows_ = 0;  // rows in metrics.csv
@@ -163,12 +247,23 @@ ExperimentSummary Session::Execute() {
   r_.experiment.Validate();
   {
     const grid::Network network = BuildNetwork(r_.experiment);
+    CheckMemory(r_.experiment, network);
     BuildScenario(r_.experiment, network);
   }
-  if (resume_ && !IsRegularFile(Path("checkpoint.bin"))) {
-    throw InputError(r_.dir + ": no checkpoint.bin to resume from");
-  }
   dir_.emplace(RunDirectory::Take(r_.dir, kRunKind, r_.mode, "run directory"));
+  // Held: a resume's checkpoint is checked before anything else is written.
+  if (resume_) {
+    config_hash_ = core::Fnv1a64(core::ReadFile(Path("config.yaml")));
+    if (IsRegularFile(Path("checkpoint.bin"))) {
+      checkpoint_ = ReadCheckpoint(Path("checkpoint.bin"));
+      CheckResumable(*checkpoint_);
+    } else {
+      from_start_ = true;  // killed before its first checkpoint: again from step 0, the same bits
+    }
+  } else {
+    config_text_ = WithProvenance(r_.config_text, Provenance(r_.experiment));
+    config_hash_ = core::Fnv1a64(config_text_);
+  }
   // We hold the lock, so a "running" left there was a process that died.
   const bool stale = resume_ && ReadStatusLine(r_.dir) == "running";
   started_ = Clock::now();
@@ -182,8 +277,17 @@ ExperimentSummary Session::Execute() {
         "status.txt said 'running' but no process held the directory: the previous run was interrupted "
         "(killed or crashed); continuing from its last checkpoint");
   }
-  if (!resume_) {
-    dir_->Write("config.yaml", r_.config_text);
+  if (from_start_) {
+    hooks_->OnNote("note: " + r_.dir +
+                   " has no checkpoint yet (it stopped before its first): starting it "
+                   "again from step 0");
+    log_->Warn("no checkpoint.bin: the run stopped before its first checkpoint; starting again from step 0");
+  }
+  if (checkpoint_ && !checkpoint_->checked) {
+    log_->Warn("checkpoint.bin is of vvc's format without a checksum (VVCCKPT3): resumed unchecked");
+  }
+  if (!resume_) dir_->Write("config.yaml", config_text_);
+  if (!resume_ || from_start_) {
     dir_->Write("metrics.csv", MetricsCsvHeader());
     dir_->Write("days.csv", DaysCsvHeader());
   }
@@ -195,7 +299,7 @@ ExperimentSummary Session::Execute() {
     throw;
   } catch (const std::exception& e) {
     log_->Error(e.what());
-    TrySetStatus(std::string("failed: ") + e.what());
+    TrySetStatus("failed: " + OneLine(e.what()));
     throw;
   }
 }
@@ -216,13 +320,17 @@ ExperimentSummary Session::Train() {
                ", GEMM " + learner->gemm() + ", BLAS " + core::BlasDescription());
     log_->Info(agents::GemmCheckMessage());
   }
-  if (resume_) {
+  if (checkpoint_) {
     LoadCheckpoint();
     log_->Info("resumed at step " + std::to_string(experiment_->counters().steps) + " (day " +
                std::to_string(experiment_->days().size()) + ")");
   }
-  hooks_->OnStart(*dir_, resume_, static_cast<std::int64_t>(experiment_->days().size()),
-                  experiment_->counters().updates);
+  // From step 0 again: what the session that died wrote goes (no day, no update).
+  for (const std::string& repair :
+       hooks_->OnStart(*dir_, resume_, static_cast<std::int64_t>(experiment_->days().size()),
+                       experiment_->counters().updates)) {
+    log_->Warn(repair);
+  }
   metrics_ = core::AppendFile(Path("metrics.csv"));
   days_csv_ = core::AppendFile(Path("days.csv"));
 
@@ -257,7 +365,9 @@ ExperimentSummary Session::Train() {
   }
   WriteCheckpoint();
   if (experiment_->training().learner() && r_.session.export_policy) {
-    experiment_->ExportPolicy(dir_->Claim("policy.pt"));
+    experiment_->ExportPolicy(dir_->Claim("policy.pt"), "method=" + std::string(agents::ToString(t.method)) +
+                                                            " seed=" + std::to_string(r_.experiment.seed) +
+                                                            " config=" + Hex(config_hash_));
     log_->Info("exported " + Path("policy.pt"));
   }
   WriteSummary(s, "done");
@@ -300,12 +410,16 @@ void Session::OnDay(const agents::TrainingDay& d) {
 void Session::WriteCheckpoint() {
   core::RecordWriter w;
   w.Bytes(kCheckpointMagic);
+  w.U64(config_hash_);
+  w.Bytes(agents::ToString(r_.experiment.training.method));
+  w.U64(r_.experiment.seed);
   w.I64(metrics_rows_);
   w.F64(WallSeconds());
   w.I64(static_cast<std::int64_t>(experiment_->days().size()));
   const std::size_t state_at = w.BeginBytes();  // w.Bytes(SaveState()), without the copies
   experiment_->SaveState(w);
   w.EndBytes(state_at);
+  w.U64(core::Fnv1a64(w.bytes()));
   // The CSVs are on disk first: the checkpoint never counts rows that are not.
   metrics_.Sync();
   days_csv_.Sync();
@@ -313,37 +427,45 @@ void Session::WriteCheckpoint() {
   core::WriteFileAtomically(Path("checkpoint.bin"), w.bytes());
 }
 
-void Session::LoadCheckpoint() {
+// The identity of the run that wrote the checkpoint is this run's, and the
+// length asked for is not shorter than what it did. InputError otherwise.
+void Session::CheckResumable(const CheckpointHeader& h) const {
   const std::string path = Path("checkpoint.bin");
-  const std::string bytes = core::ReadFile(path);
-  core::RecordReader r(bytes, path);
-  const std::string magic = r.Bytes();
-  for (const char* old : kOldCheckpointMagics) {
-    if (magic == old) {
-      throw InputError(path + ": a checkpoint of an older vvc version (" + magic +
-                       "), which this one cannot continue; start the run again with --overwrite");
-    }
+  if (h.checked && h.config_hash != config_hash_) {
+    throw InputError(
+        path + " was written by a " + h.method + " run with seed " + std::to_string(h.seed) +
+        " and config.yaml hash " + Hex(h.config_hash) + "; " + Path("config.yaml") + " now hashes to " +
+        Hex(config_hash_) +
+        ": config.yaml was edited after the run started, or the checkpoint comes from another run. "
+        "Restore the run's own config.yaml (change only run.* keys, with --set), or start a new run");
   }
-  if (magic != kCheckpointMagic) throw InputError(path + ": not a vvc checkpoint");
-  metrics_rows_ = r.I64();
-  wall_before_ = r.F64();
-  const std::int64_t day_rows = r.I64();
-  const std::string_view state = r.BytesView();
-  r.ExpectEnd();
+  if (h.metrics_rows > r_.experiment.TotalSteps()) {
+    throw InputError("run.max_steps = " + std::to_string(r_.experiment.max_steps) + ": below the " +
+                     std::to_string(h.metrics_rows) + " steps " + r_.dir +
+                     " has done; give a larger one (or 0: every training day)");
+  }
+}
 
+void Session::LoadCheckpoint() {
+  const CheckpointHeader& h = *checkpoint_;
+  metrics_rows_ = h.metrics_rows;
+  wall_before_ = h.wall_seconds;
   // Cut the CSVs back to what the checkpoint counted, and reload the days.
   TruncateCsv(Path("metrics.csv"), metrics_rows_, MetricsCsvHeader());
-  TruncateCsv(Path("days.csv"), day_rows, DaysCsvHeader());
+  TruncateCsv(Path("days.csv"), h.day_rows, DaysCsvHeader());
   std::vector<Day> days = ParseDaysCsv(core::ReadFile(Path("days.csv")), Path("days.csv"));
-  if (static_cast<std::int64_t>(days.size()) != day_rows) {
+  if (static_cast<std::int64_t>(days.size()) != h.day_rows) {
     throw InputError(Path("days.csv") + ": holds fewer days than the checkpoint counted");
   }
-  experiment_->LoadState(state, std::move(days), wall_before_);
-  last_checkpoint_day_ = day_rows;
+  experiment_->LoadState(h.state, std::move(days), wall_before_);
+  last_checkpoint_day_ = h.day_rows;
+  checkpoint_.reset();  // its state (the replay buffer) is loaded: free the copy
 }
 
 void Session::WriteSummary(const ExperimentSummary& s, const std::string& status) {
-  dir_->Write("summary.yaml", SummaryOf(r_.experiment, s, status).Text());
+  SummaryFile f = SummaryOf(r_.experiment, s, status);
+  for (const auto& [key, value] : Provenance(r_.experiment)) f.Add(key, value);
+  dir_->Write("summary.yaml", f.Text());
 }
 
 }  // namespace
@@ -404,7 +526,7 @@ EvaluationSummary EvaluateIntoDirectory(const EvaluationRequest& request) {
   LoggingObserver build(log, request.observer);
   const EvaluationSummary e = Evaluate(o, policy_path, &build);
 
-  dir.Write("config.yaml", request.config_text);
+  dir.Write("config.yaml", WithProvenance(request.config_text, Provenance(o)));
   std::string csv = DaysCsvHeader();
   for (const Day& d : e.records) csv += DaysCsvRow(d);
   dir.Write("days.csv", csv);
@@ -422,6 +544,7 @@ EvaluationSummary EvaluateIntoDirectory(const EvaluationRequest& request) {
   f.Add("wall_seconds", Plain(e.seconds));
   f.AddInteger("final_days", static_cast<std::int64_t>(e.records.size()));
   for (const auto& [key, value] : ResultKeys(e.means)) f.AddNumber(key, value);
+  for (const auto& [key, value] : Provenance(o)) f.Add(key, value);
   dir.Write("summary.yaml", f.Text());
   log.Info(ResultTable(std::string("policy (") + agents::ToString(o.training.method) + ")", e.means,
                        std::to_string(e.records.size()) + " test days (scenario days " +

@@ -56,6 +56,10 @@ double ParseNumber(const std::string& token, const std::string& source, int line
   if (token == "NaN" || token == "nan") {
     throw InputError(Located(source, line, "NaN in mpc." + matrix));
   }
+  // Decimal numbers only (strtod would take hexadecimal ones too).
+  if (token.find_first_not_of("0123456789+-.eE") != std::string::npos) {
+    throw InputError(Located(source, line, "'" + token + "' is not a decimal number in mpc." + matrix));
+  }
   const char* begin = token.c_str();
   char* end = nullptr;
   errno = 0;
@@ -226,6 +230,9 @@ int AsInt(double v, const Row& row, const std::string& source, const std::string
 }  // namespace
 
 Network ParseMatpowerCase(const std::string& text, const std::string& source) {
+  if (text.find('\0') != std::string::npos) {
+    throw InputError(source + ": holds NUL bytes: not a MATPOWER case (a text file)");
+  }
   const ParsedFile parsed = Tokenise(text, source);
   if (!parsed.base_mva) throw InputError(source + ": missing mpc.baseMVA");
   Network net;
@@ -247,9 +254,19 @@ Network ParseMatpowerCase(const std::string& text, const std::string& source) {
     const auto& v = row.values;
     Bus b;
     b.number = AsInt(v[0], row, source, "bus number");
+    if (b.number < 1) {
+      throw InputError(Located(source, row.line,
+                               "bus number must be a positive integer, got " + std::to_string(b.number)));
+    }
     const int type = AsInt(v[1], row, source, "bus type");
     if (type < 1 || type > 4) {
       throw InputError(Located(source, row.line, "bus type must be 1..4, got " + std::to_string(type)));
+    }
+    if (type == static_cast<int>(BusType::kIsolated)) {
+      throw InputError(Located(source, row.line,
+                               "bus " + std::to_string(b.number) +
+                                   " is isolated (type 4): vvc solves connected feeders only; remove the bus "
+                                   "and its branches"));
     }
     b.type = static_cast<BusType>(type);
     b.pd_mw = v[2];
@@ -320,7 +337,9 @@ Network ParseMatpowerCase(const std::string& text, const std::string& source) {
   return net;
 }
 
-Network ReadMatpowerCase(const std::string& path) { return ParseMatpowerCase(core::ReadFile(path), path); }
+Network ReadMatpowerCase(const std::string& path) {
+  return ParseMatpowerCase(core::ReadInputFile(path, core::kMaxCaseBytes, "MATPOWER case"), path);
+}
 
 std::string FormatMatpowerCase(const Network& net) {
   std::ostringstream out;

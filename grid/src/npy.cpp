@@ -216,7 +216,9 @@ NpyArray ParseNpy(std::string_view bytes, const std::string& source) {
   return out;
 }
 
-NpyArray ReadNpy(const std::string& path) { return ParseNpy(core::ReadFile(path), path); }
+NpyArray ReadNpy(const std::string& path) {
+  return ParseNpy(core::ReadInputFile(path, core::kMaxProfileBytes, "profile (.npy)"), path);
+}
 
 std::string EncodeNpy(const NpyArray& array) {
   if (array.shape.empty() || array.shape.size() > 2)

@@ -149,7 +149,9 @@ Profiles ReadProfilesNpy(const std::string& load_path, const std::string& gen_pa
 
 Profiles ReadProfilesCsv(const std::string& path, const std::vector<std::string>& load_columns,
                          const std::vector<std::string>& gen_columns, const Network& network) {
-  std::stringstream in(core::ReadFile(path));
+  std::string text = core::ReadInputFile(path, core::kMaxProfileBytes, "profile (CSV)");
+  if (text.rfind("\xEF\xBB\xBF", 0) == 0) text.erase(0, 3);  // a UTF-8 byte order mark
+  std::stringstream in(text);
   std::string line;
   int line_no = 0;
   std::vector<std::string> header;
@@ -319,8 +321,33 @@ void ValidateScenario(const Scenario& scenario, const Network& network, const st
                        ", bus " + std::to_string(i % scenario.num_buses) + " is " + std::to_string(v));
     }
   }
-  for (double v : scenario.iber_p_mw) {
-    if (!std::isfinite(v)) throw InputError(source + ": scenario has a non-finite IB-ER power");
+  // Loads up to kMaxProfileMultiplier x their nominal values; IB-ER power
+  // within kMaxProfileMultiplier x its capacity either way (the noise takes
+  // a sunny hour above the capacity, the paper's model, and a night's
+  // measurement a little below zero, as in the paper authors' profiles).
+  for (size_t i = 0; i < scenario.load_multiplier.size(); ++i) {
+    if (scenario.load_multiplier[i] > kMaxProfileMultiplier) {
+      throw InputError(source + ": load multiplier at step " + std::to_string(i / scenario.num_buses) +
+                       ", bus " + std::to_string(i % scenario.num_buses) + " is " +
+                       std::to_string(scenario.load_multiplier[i]) + ", above " +
+                       std::to_string(kMaxProfileMultiplier) + " times the nominal load");
+    }
+  }
+  std::vector<double> capacity;
+  for (const Device& d : network.devices) {
+    if (d.kind == DeviceKind::kIber) capacity.push_back(d.p_max_mw);
+  }
+  for (size_t i = 0; i < scenario.iber_p_mw.size(); ++i) {
+    const double v = scenario.iber_p_mw[i];
+    const size_t k = i % static_cast<size_t>(scenario.num_ibers);
+    const double cap = k < capacity.size() ? capacity[k] : HUGE_VAL;
+    if (!std::isfinite(v) || std::abs(v) > kMaxProfileMultiplier * cap) {
+      throw InputError(source + ": IB-ER " + std::to_string(k) + "'s power at step " +
+                       std::to_string(i / scenario.num_ibers) + " is " + std::to_string(v) +
+                       " MW; it must lie in [-" + std::to_string(kMaxProfileMultiplier * cap) + ", " +
+                       std::to_string(kMaxProfileMultiplier * cap) + "] (" +
+                       std::to_string(kMaxProfileMultiplier) + " times its capacity)");
+    }
   }
 }
 

@@ -2,6 +2,7 @@
 
 #include <klu.h>
 
+#include <Eigen/Core>
 #include <cmath>
 
 namespace vvc::grid {
@@ -74,6 +75,12 @@ LuStatus SparseLu::Solve(double* rhs) {
   if (m.numeric == nullptr) return LuStatus::kFailed;
   const int ok = klu_solve(m.symbolic, m.numeric, m.n, 1, rhs, &m.common);
   return ok ? LuStatus::kOk : LuStatus::kFailed;
+}
+
+std::string LinearAlgebraVersions() {
+  return "klu " + std::to_string(KLU_MAIN_VERSION) + "." + std::to_string(KLU_SUB_VERSION) + "." +
+         std::to_string(KLU_SUBSUB_VERSION) + ", eigen " + std::to_string(EIGEN_WORLD_VERSION) + "." +
+         std::to_string(EIGEN_MAJOR_VERSION) + "." + std::to_string(EIGEN_MINOR_VERSION);
 }
 
 }  // namespace vvc::grid

@@ -2,6 +2,8 @@
 // interface. Ipopt headers stay in this file.
 #include "vvc/opf/ipopt_solver.h"
 
+#include <IpoptConfig.h>
+
 #include <IpIpoptApplication.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
@@ -452,5 +454,7 @@ int RunDerivativeCheck(const grid::Network& network, const OpfOptions& options, 
   if (pos == std::string::npos) return -1;
   return std::atoi(text.c_str() + pos + marker.size());
 }
+
+std::string IpoptVersion() { return std::string("ipopt ") + IPOPT_VERSION + " (MUMPS)"; }
 
 }  // namespace vvc::opf

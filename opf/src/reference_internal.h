@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <string_view>
 
+#include "vvc/core/binary_record.h"
 #include "vvc/grid/scenario.h"
 
 namespace vvc::opf::internal {
@@ -16,15 +17,8 @@ inline constexpr std::uint32_t kFormatVersion = 1;
 // caches are recomputed and a worker of another build is refused.
 inline constexpr char kAlgorithmTag[] = "loss-min-opf polar ipopt-3.11 warm-blocks-v2";
 
-// FNV-1a 64.
-inline std::uint64_t Fnv1a(std::string_view bytes) {
-  std::uint64_t h = 14695981039346656037ull;
-  for (unsigned char c : bytes) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  return h;
-}
+// FNV-1a 64 (core/binary_record.h).
+inline std::uint64_t Fnv1a(std::string_view bytes) { return core::Fnv1a64(bytes); }
 
 // Rows [first, first + count) of `s` (reference_solver.cpp).
 grid::Scenario SliceScenario(const grid::Scenario& s, int first, int count);

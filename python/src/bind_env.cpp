@@ -138,6 +138,7 @@ std::shared_ptr<EnvSetup> MakeSetup(const py::object& config, const py::object& 
   });
   auto setup = std::make_shared<EnvSetup>();
   setup->network = experiment::BuildNetwork(c.experiment);
+  experiment::CheckMemory(c.experiment, setup->network);
   if (!load_profile.is_none() || !gen_profile.is_none()) {
     if (load_profile.is_none() || gen_profile.is_none())
       throw InputError("give both load_profile and gen_profile (or neither: the built-in day)");

@@ -175,6 +175,7 @@ py::dict ResultDict(const experiment::ExperimentOptions& o, const experiment::Ex
   py::dict summary = SummaryDict(experiment::SummaryOf(o, s, experiment::ToString(s.status)));
   summary["wall_seconds"] = s.seconds;
   for (const auto& [key, value] : experiment::ResultKeys(s.final)) summary[py::str(key)] = value;
+  for (const auto& [key, value] : experiment::Provenance(o)) summary[py::str(key)] = value;
   out["summary"] = summary;
   out["days"] = DaysDict(s.days);
   return out;
@@ -279,8 +280,9 @@ void BindTrain(py::module_& m) {
         experiment::ExperimentSummary s;
         {
           py::gil_scoped_release release;
-          // The trainer's process-wide compute setting for its learner (documented in vvc.train).
+          // The trainer's process-wide compute settings (documented in vvc.train).
           agents::SetComputeThreads(c.experiment.compute_threads);
+          if (c.experiment.portable) agents::SetPortableArithmetic();
           if (out.empty()) {
             apps::CacheProgress build(quiet);
             experiment::Experiment e(c.experiment, &build);

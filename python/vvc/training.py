@@ -2,6 +2,7 @@
 by the trainer's own reader."""
 
 import os
+import warnings
 from dataclasses import dataclass, field
 
 from . import _vvc
@@ -61,7 +62,7 @@ def final_means(days, final_days=FINAL_DAYS):
 
 
 def train(config=None, out=None, overrides=None, *, resume=None, overwrite=False, quiet=False,
-          _test_nan_at_update=0):
+          handle_signals=None, _test_nan_at_update=0):
     """Runs the experiment of ``config`` as ``trainer --config`` does, in this process.
 
     config: a YAML configuration's path (configs/README.md) or a dict with the YAML's keys.
@@ -78,8 +79,12 @@ def train(config=None, out=None, overrides=None, *, resume=None, overwrite=False
     bit. ``_test_nan_at_update``: a testing hook (NaN rewards at that learner update).
 
     Returns a TrainResult; raises TrainingError when the run failed, vvc.InputError /
-    vvc.IoError for bad input.
+    vvc.IoError for bad input. (``handle_signals``, which installed the trainer's signal
+    handling, is ignored with a DeprecationWarning: stopping works as above.)
     """
+    if handle_signals is not None:
+        warnings.warn("vvc.train(handle_signals=...) is ignored: vvc.train installs no signal handler and "
+                      "stops on Ctrl-C or SIGTERM by itself", DeprecationWarning, stacklevel=2)
     if resume is not None:
         if config is not None:
             raise _vvc.InputError("resume continues a run with its own config.yaml: give no config")

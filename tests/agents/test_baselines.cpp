@@ -5,12 +5,16 @@
 // baselines, bit for bit; the learner's own action against its TorchScript
 // file.
 #include <gtest/gtest.h>
+#include <torch/csrc/jit/api/module.h>
+#include <torch/csrc/jit/serialization/import.h>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <random>
+#include <unordered_map>
 #include <vector>
 
 #include "training_util.h"
@@ -198,11 +202,71 @@ TEST(ScriptedPolicy, ActsAsTheLearnerThatExportedIt) {
     for (int d = 0; d < m; ++d) EXPECT_NEAR(got[d], expected[d], 1e-5) << t << " " << d;
   }
 
-  EXPECT_THROW(ScriptedPolicy::Load(path), core::InputError);  // gone
+  EXPECT_THROW(ScriptedPolicy::Load(path), core::IoError);  // gone
   const std::string junk = path + ".junk";
   std::ofstream(junk) << "not a policy";
   EXPECT_THROW(ScriptedPolicy::Load(junk), core::InputError);
   std::filesystem::remove(junk);
+}
+
+// A policy.pt whose output did not fit was undefined behaviour (an empty
+// output segfaulted, a 1-value one gave three results in three runs), a
+// looping one hung the evaluation, a flipped byte loaded without complaint.
+// Each is an error now, on load (which runs one call) or on the call.
+TEST(ScriptedPolicy, ABrokenOrTamperedPolicyIsAnErrorNeverAReadPastItsOutput) {
+  const std::string dir = (std::filesystem::temp_directory_path() / "vvc_bad_policies").string();
+  std::filesystem::create_directories(dir);
+  auto write = [&](const std::string& name, const std::string& forward) {
+    torch::jit::Module m("BadPolicy");
+    m.register_attribute("learner", c10::StringType::get(), c10::IValue(std::string("sac")));
+    m.register_attribute("action_map", c10::StringType::get(), c10::IValue(std::string("linear")));
+    m.register_attribute("state_dim", c10::IntType::get(), c10::IValue(static_cast<int64_t>(6)));
+    m.register_attribute("action_dim", c10::IntType::get(), c10::IValue(static_cast<int64_t>(4)));
+    m.define("def forward(self, state):\n" + forward);
+    const std::string path = dir + "/" + name + ".pt";
+    m.save(path);
+    return path;
+  };
+  auto error = [](const std::string& path, int limit_ms = 0) {
+    try {
+      ScriptedPolicy::Load(path, std::chrono::milliseconds(limit_ms));
+    } catch (const core::InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("loaded");
+  };
+  EXPECT_EQ(error(write("good", "    return state[0:4].double()\n")), "loaded");
+  EXPECT_NE(error(write("short", "    return state[0:1]\n")).find("returned 1 values for 4 devices"),
+            std::string::npos);
+  EXPECT_NE(error(write("empty", "    return state[0:0]\n")).find("returned 0 values"), std::string::npos);
+  EXPECT_NE(error(write("nan", "    return (state[0:4] * float('nan')).double()\n")).find("non-finite"),
+            std::string::npos);
+  EXPECT_NE(error(write("ints", "    return state[0:4].long()\n")).find("floating-point"), std::string::npos);
+  const std::string loops = write("loops",
+                                  "    x = state\n"
+                                  "    while bool(x.sum() > -1.0e30):\n"
+                                  "        x = x + 1.0\n"
+                                  "    return x[0:4]\n");
+  EXPECT_NE(error(loops, 200).find("took more than 200 ms"), std::string::npos);
+
+  // A real policy with one parameter changed after export: its checksum no
+  // longer matches.
+  const grid::Environment env = MakeEnv(1);
+  Training training(env, nullptr, SmallOptions(Method::kSac, 96));
+  training.Run();
+  const std::string exported = dir + "/exported.pt";
+  training.ExportPolicy(exported, "method=sac seed=0 config=0123");
+  EXPECT_EQ(ScriptedPolicy::Load(exported).identity(), "method=sac seed=0 config=0123");
+  std::unordered_map<std::string, std::string> extra = {{"vvc_checksum", ""}, {"vvc_identity", ""}};
+  torch::jit::Module m = torch::jit::load(exported, c10::nullopt, extra);
+  {
+    at::NoGradGuard no_grad;
+    m.attr("w0").toTensor().view({-1})[3] += 1e-3;
+  }
+  const std::string tampered = dir + "/tampered.pt";
+  m.save(tampered, extra);  // the checksum of the parameters before the change
+  EXPECT_NE(error(tampered).find("checksum"), std::string::npos) << error(tampered);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

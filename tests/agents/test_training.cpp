@@ -201,7 +201,8 @@ TEST(Training, ResidualAtLambdaZeroFollowsTheReferenceOpf) {
 }
 
 // A few hundred steps through the library alone, on the real reference OPF
-// (Ipopt, the 1.5x R/X model): it runs to the end, reports every day, and
+// (Ipopt, the 1.5x R/X model): it runs to the end, reports every whole day
+// (not the partial last one, which a longer run would finish), and
 // the critic learns the reward (its loss falls more than 4x from the first
 // learning day to the fourth day).
 TEST(Training, AShortRunThroughTheLibraryAloneLearns) {
@@ -222,8 +223,9 @@ TEST(Training, AShortRunThroughTheLibraryAloneLearns) {
   EXPECT_EQ(r.status, TrainingStatus::kDone) << r.message;
   EXPECT_EQ(r.steps, o.total_steps);
   EXPECT_EQ(r.updates, 4 * (o.total_steps - 96 + 1));  // from the last random step on
-  ASSERT_EQ(rec.days.size(), 5u);
-  EXPECT_EQ(rec.days[4].steps, 20);
+  ASSERT_EQ(rec.days.size(), 4u);
+  EXPECT_EQ(r.days, 4);
+  for (const TrainingDay& d : rec.days) EXPECT_EQ(d.steps, 96);
   EXPECT_TRUE(std::isnan(rec.days[0].critic_loss) || rec.days[0].critic_loss > 0);
   ASSERT_TRUE(std::isfinite(rec.days[1].critic_loss));
   EXPECT_LT(rec.days[3].critic_loss, 0.25 * rec.days[1].critic_loss)

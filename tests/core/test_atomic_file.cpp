@@ -94,6 +94,37 @@ TEST(AtomicFile, FullDiskKeepsTheOldFileAndLeavesNoTemporary) {
   fs::remove_all(dir);
 }
 
+// Input files are regular files within their limit: /dev/zero (16.9 GB read
+// before), a FIFO (a hang) and a directory are refused at once.
+TEST(ReadInputFile, RegularFilesWithinTheirLimitOnly) {
+  const fs::path dir = TempDir();
+  const std::string small = (dir / "small.txt").string();
+  vvc::core::WriteFileAtomically(small, "12345");
+  EXPECT_EQ(vvc::core::ReadInputFile(small, 5, "test"), "12345");
+  try {
+    vvc::core::ReadInputFile(small, 4, "test");
+    ADD_FAILURE() << "read past the limit";
+  } catch (const vvc::core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("at most 4 bytes"), std::string::npos) << e.what();
+  }
+  auto error = [](const std::string& path) {
+    try {
+      vvc::core::ReadInputFile(path, 1 << 20, "MATPOWER case");
+    } catch (const vvc::core::InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("read");
+  };
+  EXPECT_NE(error("/dev/zero").find("a device"), std::string::npos);
+  const std::string fifo = (dir / "fifo").string();
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_NE(error(fifo).find("a FIFO"), std::string::npos);  // returns: no writer needed, no hang
+  EXPECT_NE(error(dir.string()).find("a directory"), std::string::npos);
+  EXPECT_NE(error((dir / "missing.m").string()).find("no such MATPOWER case file"), std::string::npos);
+  EXPECT_THROW(vvc::core::CheckInputFile("/dev/zero", 1 << 20, "policy"), vvc::core::InputError);
+  fs::remove_all(dir);
+}
+
 TEST(AppendFile, AppendsAcrossReopens) {
   const fs::path dir = TempDir();
   const std::string path = (dir / "rows.csv").string();

@@ -133,7 +133,7 @@ TEST(Matpower, NaNIsRejectedWithLine) {
 TEST(Matpower, GarbageTokenIsRejected) {
   std::string text = kSmallCase;
   text.replace(text.find("0.1\t0.06"), 3, "0.1x");
-  EXPECT_NE(ErrorOf(text).find("not a number"), std::string::npos) << ErrorOf(text);
+  EXPECT_NE(ErrorOf(text).find("'0.1x' is not a decimal number"), std::string::npos) << ErrorOf(text);
 }
 
 TEST(Matpower, UnknownBusInBranch) {
@@ -165,6 +165,34 @@ TEST(Matpower, VersionOneRejected) {
 }
 
 TEST(Matpower, MissingFileIsIoError) { EXPECT_THROW(ReadMatpowerCase("/nonexistent/case.m"), core::IoError); }
+
+// What the hardening pass found accepted: a negative bus number, hexadecimal
+// numbers, NUL bytes; and an isolated bus, which the power flow took and the
+// OPF refused (both refuse it now, here).
+TEST(Matpower, BusNumbersNumbersAndBytesAreChecked) {
+  const std::string good = core::ReadFile(test::SharedData("cases/case33bw.m"));
+  auto error = [](const std::string& text) {
+    try {
+      ParseMatpowerCase(text, "bad.m");
+    } catch (const core::InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("parsed");
+  };
+  ASSERT_EQ(error(good), "parsed");
+  std::string negative = good;
+  negative.replace(negative.find("\n\t1\t3\t") + 2, 1, "-5");
+  EXPECT_NE(error(negative).find("positive integer"), std::string::npos) << error(negative);
+  std::string hex = good;
+  hex.replace(hex.find("12.66"), 5, "0x1p3");
+  EXPECT_NE(error(hex).find("not a decimal number"), std::string::npos) << error(hex);
+  std::string nul = good;
+  nul.insert(nul.size() / 2, 1, '\0');
+  EXPECT_NE(error(nul).find("NUL"), std::string::npos);
+  std::string isolated = good;
+  isolated.replace(isolated.find("\n\t33\t1\t") + 5, 1, "4");
+  EXPECT_NE(error(isolated).find("isolated"), std::string::npos) << error(isolated);
+}
 
 }  // namespace
 }  // namespace vvc::grid

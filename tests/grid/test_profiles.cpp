@@ -229,6 +229,17 @@ std::string DayCsv(double bad_load = 0.5, const std::string& bad_cell = "") {
   return s;
 }
 
+// A CSV written by a spreadsheet starts with a UTF-8 byte order mark.
+TEST(Profiles, CsvWithAByteOrderMarkReads) {
+  const Network net = BuiltinFeeder("ieee33");
+  const std::string path = ::testing::TempDir() + "/bom.csv";
+  std::string csv = "\xEF\xBB\xBFload96,gen96\n";
+  for (int i = 0; i < 96; ++i) csv += "0.8,0.5\n";
+  std::ofstream(path) << csv;
+  const Profiles p = ReadProfilesCsv(path, {"load96"}, {"gen96"}, net);
+  EXPECT_EQ(p.num_steps, 96);
+}
+
 TEST(Profiles, CsvErrorsNameTheProblem) {
   const Network net = BuiltinFeeder("ieee33");
   EXPECT_NE(CsvError("neg.csv", DayCsv(-0.1), {"l"}, net).find(":12: column 'l': negative load"),
@@ -293,6 +304,22 @@ TEST(Profiles, ValidateScenarioCatchesMismatches) {
   EXPECT_THROW(ValidateScenario(s, net69, "s"), core::InputError);
   s.load_multiplier[17] = -1.0;
   EXPECT_THROW(ValidateScenario(s, net33, "s"), core::InputError);
+  // A load of 1e300 (a typo) and generation of -1e6 MW, which a run met only
+  // as a failed power flow or a non-finite action, are refused up front; a
+  // measurement a little below zero (the paper authors' nights) is taken.
+  Scenario huge = BuiltinScenario(net33, o);
+  huge.load_multiplier[40] = 1e300;
+  EXPECT_THROW(ValidateScenario(huge, net33, "s"), core::InputError);
+  Scenario negative = BuiltinScenario(net33, o);
+  negative.iber_p_mw[10] = -0.002;
+  EXPECT_NO_THROW(ValidateScenario(negative, net33, "s"));
+  negative.iber_p_mw[10] = -1e6;
+  try {
+    ValidateScenario(negative, net33, "s");
+    ADD_FAILURE();
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("IB-ER"), std::string::npos) << e.what();
+  }
   ScenarioOptions bad;
   bad.noise_low = 0.0;
   EXPECT_THROW(bad.Validate(), core::InputError);

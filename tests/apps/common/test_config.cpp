@@ -366,5 +366,22 @@ TEST(TrainerConfig, CaseFileNeedsDevices) {
   EXPECT_NE(ErrorOf("network:\n  case_file: x.m\n  feeder: ieee33\n").find("exactly one"), std::string::npos);
 }
 
+// Found by the hardening pass: a key given twice silently took the first
+// value; `iber_buses: []` meant the paper's devices while config.yaml said [];
+// run.name could leave runs/.
+TEST(TrainerConfig, DuplicateKeysEmptyBusListsAndRunNames) {
+  const std::string twice = ErrorOf("agent:\n  batch_size: 64\n  batch_size: 32\n");
+  EXPECT_NE(twice.find("agent.batch_size' appears twice"), std::string::npos) << twice;
+  EXPECT_NE(twice.find("line 3"), std::string::npos) << twice;
+  EXPECT_NE(ErrorOf("run:\n  seed: 1\nrun:\n  seed: 2\n").find("'run' appears twice"), std::string::npos);
+  YamlReader r = YamlReader::FromString("network:\n  iber_buses: []\n  svc_buses: []\n", "t.yaml");
+  const TrainerConfig c = LoadTrainerConfig(r);
+  EXPECT_EQ(c.experiment.network.iber_buses, (std::vector<int>{17, 21, 24}));  // the paper's, written out
+  EXPECT_EQ(c.experiment.network.svc_buses, (std::vector<int>{32}));
+  EXPECT_NE(ToYaml(c).find("iber_buses: [17, 21, 24]"), std::string::npos);
+  EXPECT_NE(ErrorOf("run:\n  name: ../../escape\n").find("run.name"), std::string::npos);
+  EXPECT_NE(ErrorOf("run:\n  max_memory_gb: -1\n").find("run.max_memory_gb"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace vvc::apps

@@ -128,4 +128,35 @@ TEST(TensorBoard, DropEventsKeepsWhatIsAskedAndCutsATornRecord) {
   fs::remove_all(dir);
 }
 
+// One flipped byte lost every later record of a file on --resume (246 -> 3):
+// now only the record it is in goes, and the repair is reported.
+TEST(TensorBoard, ADamagedRecordLosesItselfOnly) {
+  for (const int where : {0, 1, 2}) {  // in a record's length, its header CRC, its data
+    const std::string dir = TempDir("flip" + std::to_string(where));
+    std::string path;
+    {
+      vvc::apps::TensorBoardWriter w(dir);
+      path = w.path();
+      for (int step = 0; step < 50; ++step) w.Add("x", step, step, 1.0);
+    }
+    std::string bytes = ReadAll(path);
+    const std::vector<Event> before = ReadEventFile(path);
+    ASSERT_EQ(before.size(), 51u);
+    // The 20th record starts at the sum of the lengths before it.
+    size_t at = 0;
+    for (int r = 0; r < 20; ++r) at += 16 + static_cast<size_t>(LittleEndian(bytes, at, 8));
+    const size_t offset = where == 0 ? at + 1 : where == 1 ? at + 9 : at + 14;
+    bytes[offset] = static_cast<char>(bytes[offset] ^ 0x10);
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
+    const std::vector<std::string> repairs =
+        vvc::apps::DropEvents(dir, [](const std::string&, std::int64_t) { return true; });
+    ASSERT_EQ(repairs.size(), 1u);
+    EXPECT_NE(repairs[0].find("damaged"), std::string::npos) << repairs[0];
+    const std::vector<Event> after = ReadEventFile(path);
+    EXPECT_EQ(after.size(), 50u) << "where " << where;  // every record but the damaged one
+    EXPECT_EQ(after.back().step, 49);
+    fs::remove_all(dir);
+  }
+}
+
 }  // namespace

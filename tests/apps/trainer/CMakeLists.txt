@@ -30,6 +30,9 @@ target_include_directories(trainer_run_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests
 add_dependencies(trainer_run_tests trainer)
 # The hardening pass's attacks on paths, links and files vvc did not write.
 vvc_add_test(trainer_path_safety_tests SOURCES test_path_safety.cpp DEPS vvc::core LABELS trainer)
+# Unbounded inputs, sizes, checkpoint integrity and identity, resume semantics, provenance.
+vvc_add_test(trainer_hardening_tests SOURCES test_hardening.cpp DEPS vvc::core LABELS trainer)
+add_dependencies(trainer_hardening_tests trainer)
 add_dependencies(trainer_path_safety_tests trainer report)
 vvc_add_test(trainer_sweep_tests SOURCES test_trainer_sweep.cpp DEPS vvc_sweep_for_tests LABELS apps)
 add_dependencies(trainer_sweep_tests trainer report)

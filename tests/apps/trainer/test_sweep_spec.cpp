@@ -219,6 +219,16 @@ TEST_F(SweepSpecTest, BadSpecsNameTheProblem) {
   ExpectInputError([&] { Parse("base: base.yaml\nfeeder: [ieee13]\n"); }, "ieee13");
   ExpectInputError([&] { Parse("base: base.yaml\nlambda: []\n"); }, "empty");
   ExpectInputError([&] { Parse("base: base.yaml\nseed: [1, 1]\n"); }, "twice");
+  // The same number written twice made two trials of one experiment.
+  ExpectInputError([&] { Parse("base: base.yaml\nlambda: [0.1, 0.10]\n"); }, "twice");
+  ExpectInputError([&] { Parse("base: base.yaml\naxes: {agent.batch_size: [64, 64.0]}\n"); }, "twice");
+  // A key ending in '.' gave a trial named ".." (whose warm-up removed the sweep's directory).
+  ExpectInputError([&] { Parse("base: base.yaml\naxes: {\"a.\": [\"..\"]}\n"); }, "dotted");
+  ExpectInputError(
+      [&] {
+        ExpandTrials(Parse("base: base.yaml\naxes: {run.name: [\"" + std::string(200, 'x') + "\"]}\n"));
+      },
+      "bytes long");
   ExpectInputError([&] { Parse("base: base.yaml\naxes: {agent.hidden: [64, 64]}\n"); }, "list of lists");
   ExpectInputError([&] { Parse("base: base.yaml\nseed: [0]\nset: {run.seed: 3}\n"); },
                    "both in set and an axis");

@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "vvc/agents/action_map.h"
+#include "vvc/core/provenance.h"
 
 namespace vvc::agents {
 
@@ -46,6 +47,24 @@ enum class GemmBackend { kAuto, kBlas, kOneDnn };
 GemmBackend ParseGemmBackend(const std::string& name);
 // What the oneDNN check found, one line for a log ("oneDNN sgemm in use: ...").
 std::string GemmCheckMessage();
+
+// What the learner's arithmetic runs on here, for a run's records: gemm (the
+// library `gemm` resolves to, onednn or blas), gemm_isa (the instructions it
+// uses: oneDNN's effective ISA, or OpenBLAS's kernel), aten_isa (LibTorch's
+// element-wise kernels), blas, the torch and onednn versions, portable.
+core::Provenance ComputeProvenance(GemmBackend gemm, Precision precision);
+
+// Portable arithmetic (run.portable): oneDNN's kernels limited to AVX2
+// (dnnl_set_max_cpu_isa), LibTorch's element-wise ones to AVX2
+// (ATEN_CPU_CAPABILITY) and OpenBLAS on its Haswell kernels, so that a run
+// gives the same bits on every x86-64 CPU with AVX2 (slower on a CPU with
+// AVX-512). Process-wide, for good: a program calls it once, before any
+// learner is built or tensor operation run (the trainer and vvc.train with
+// run.portable). InputError when it is too late for one of them, or when
+// OpenBLAS was not started on its Haswell kernels (OPENBLAS_CORETYPE=Haswell
+// in the environment: OpenBLAS reads it when it loads).
+void SetPortableArithmetic();
+bool PortableArithmetic();
 
 // Process-wide compute threads: at::set_num_threads(threads) for LibTorch's
 // intra-op pool (oneDNN's sgemm follows the same OpenMP setting of the
@@ -197,9 +216,12 @@ class Learner {
   // map kLinear: forward(state) -> action; residual kinds: forward(state, a_m)
   // -> action. state: [n, state_dim] or [state_dim], any float dtype; a_m
   // likewise with action_dim; the action (float64, units of map's bounds) is
-  // map.Map(deterministic Act(transform(state)), a_m). Written atomically.
+  // map.Map(deterministic Act(transform(state)), a_m). Written atomically,
+  // with the checksum of its tensors and `identity` (what made it: the
+  // run's method, seed and configuration hash) as extra files of the archive
+  // (ScriptedPolicy checks the one, shows the other).
   virtual void ExportPolicy(const std::string& path, const ActionMap& map,
-                            const StateTransform& transform = {}) const = 0;
+                            const StateTransform& transform = {}, const std::string& identity = "") const = 0;
 };
 
 std::unique_ptr<Learner> MakeSac(const SacOptions& options);

@@ -78,7 +78,7 @@ struct TrainingRound {
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // The per-day summary the paper plots: `steps` consecutive step records
-// (96, a day; fewer for a run's partial last day).
+// (96, a day).
 struct TrainingDay {
   int day = 0;  // 0-based count of days recorded
   int steps = 0;
@@ -110,7 +110,7 @@ struct TrainingResult {
   std::string message;         // why it failed (kFailed)
   bool update_failed = false;  // kFailed by a learner update (non-finite loss or gradient), not the rollout
   std::int64_t steps = 0, updates = 0;
-  int days = 0;          // days recorded (a partial last day included when kDone)
+  int days = 0;          // whole days recorded
   double seconds = 0.0;  // wall time of this Run call
 };
 
@@ -139,9 +139,10 @@ class Training {
   Training& operator=(const Training&) = delete;
 
   // Rounds until total_steps, a failure, or `stop` returns true (checked
-  // between rounds: the round in progress finishes). The day in progress
-  // stays in the state when stopped; when done, a partial last day is
-  // reported (OnDay) and counted.
+  // between rounds: the round in progress finishes). Only whole days are
+  // reported (OnDay): a day in progress when the run stops, or when
+  // total_steps ends mid-day, stays in the state, and a run continued from it
+  // (to a larger total_steps) reports the days an uninterrupted one does.
   TrainingResult Run(TrainingObserver* observer = nullptr, const std::function<bool()>& stop = {});
 
   const TrainingOptions& options() const;
@@ -154,7 +155,7 @@ class Training {
   // TorchScript policy (Learner::ExportPolicy) that takes physical states:
   // the environment's state normalisation is its input transform. Throws
   // core::InputError for mbo / wmbo (no learner).
-  void ExportPolicy(const std::string& path) const;
+  void ExportPolicy(const std::string& path, const std::string& identity = "") const;
 
   // Everything that decides the rest of the run (counters, the day in
   // progress, random streams, learner, replay buffer, environments) as

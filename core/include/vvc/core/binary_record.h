@@ -25,6 +25,17 @@
 
 namespace vvc::core {
 
+// FNV-1a 64 of `bytes`: the checksum of the project's binary files (a change
+// of any one byte always changes it). `seed` continues an earlier call's value.
+inline std::uint64_t Fnv1a64(std::string_view bytes, std::uint64_t seed = 14695981039346656037ull) {
+  std::uint64_t h = seed;
+  for (const unsigned char c : bytes) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
 class RecordWriter {
  public:
   void U8(std::uint8_t v) { out_.push_back(static_cast<char>(v)); }

@@ -46,6 +46,20 @@ opf::ReferenceActions BuildReferenceActions(const ExperimentOptions& options, co
                                             const grid::Scenario& scenario, double rx_scale,
                                             BuildObserver* observer = nullptr);
 
+// What a run of `options` on `network` needs in memory, estimated from the
+// sizes alone (nothing allocated): the replay buffer, the learner's networks
+// with their gradients and Adam moments, the scenario and its reference
+// tables, each counted as often as a checkpoint's save or resume holds it.
+struct MemoryEstimate {
+  double replay_bytes = 0, networks_bytes = 0, scenario_bytes = 0, total_bytes = 0;
+  std::string Text() const;  // "about 9.1 GB (replay buffer 8.0 GB, networks ...)"
+};
+MemoryEstimate EstimateMemory(const ExperimentOptions& options, const grid::Network& network);
+// InputError with the estimate when it exceeds run.max_memory_gb, or the
+// memory the machine has available (MemAvailable) when that is 0: a run too
+// big is refused before anything is allocated or written.
+void CheckMemory(const ExperimentOptions& options, const grid::Network& network);
+
 // The baselines' actions (run.baselines): MBO's (the accurate model) and
 // WMBO's (the reference model; none without a reference model, with a
 // warning). `own` (the run's own reference actions of factor own_rx_scale)

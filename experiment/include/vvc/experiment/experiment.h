@@ -26,6 +26,7 @@
 #include "vvc/agents/baselines.h"
 #include "vvc/agents/training.h"
 #include "vvc/core/binary_record.h"
+#include "vvc/core/provenance.h"
 #include "vvc/experiment/build.h"
 #include "vvc/experiment/options.h"
 #include "vvc/experiment/summary.h"
@@ -59,7 +60,8 @@ class Experiment {
   void LoadState(std::string_view training_state, std::vector<Day> days, double seconds_before = 0.0);
 
   // The TorchScript policy (learning methods; InputError for mbo / wmbo).
-  void ExportPolicy(const std::string& path) const;
+  // `identity` goes into the file (ScriptedPolicy::identity).
+  void ExportPolicy(const std::string& path, const std::string& identity = "") const;
 
   const ExperimentOptions& options() const { return options_; }
   const grid::Network& network() const { return network_; }
@@ -82,6 +84,12 @@ class Experiment {
   std::string message_;
   bool update_failed_ = false;
 };
+
+// Where a run's records came from: the build and the machine
+// (core::BuildAndMachine), the learner's arithmetic
+// (agents::ComputeProvenance, for the learning methods), the OPF solver and
+// the linear algebra libraries.
+core::Provenance Provenance(const ExperimentOptions& options);
 
 // A saved policy (policy.pt) on the test days of the scenario `options`
 // describe (days train_days .. train_days + test_days - 1), without learning

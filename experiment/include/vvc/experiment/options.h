@@ -94,6 +94,13 @@ struct ExperimentOptions {
   // with it before training (the trainer and vvc.train do); results are
   // bit-identical only for one setting.
   int compute_threads = 1;
+  // run.max_memory_gb: the most memory a run may need (build.h's estimate);
+  // 0: what the machine has available (MemAvailable).
+  double max_memory_gb = 0.0;
+  // run.portable: the same bits on every x86-64 CPU with AVX2 (docs/
+  // REPRODUCTION.md): the process's arithmetic set portable first
+  // (agents::SetPortableArithmetic: the program's call, as the threads are).
+  bool portable = false;
 
   // Every rule, the libraries' own checks included; core::InputError naming
   // the option by its YAML key, before anything is built.

@@ -40,8 +40,12 @@ class SessionHooks : public BuildObserver {
  public:
   // The directory is taken and the experiment built; `resumed` with the
   // checkpoint's days and learner updates (a TensorBoard writer drops what
-  // came after them).
-  virtual void OnStart(RunDirectory& dir, bool resumed, std::int64_t days, std::int64_t updates) {}
+  // came after them; 0 and 0 for a run that starts again from step 0).
+  // Returns lines for the run's log (repairs made).
+  virtual std::vector<std::string> OnStart(RunDirectory& dir, bool resumed, std::int64_t days,
+                                           std::int64_t updates) {
+    return {};
+  }
   virtual void OnRound(const agents::TrainingRound& round, const agents::TrainingCounters& counters,
                        const std::vector<Day>& days) {}
   virtual void OnDay(const Day& day) {}

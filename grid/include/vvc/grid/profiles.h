@@ -102,8 +102,13 @@ struct DaySplit {
 // Throws core::InputError if train_days is not in [1, NumDays()].
 DaySplit SplitDays(const Scenario& scenario, int train_days = 300);
 
+// The largest load multiplier a scenario may hold, and the largest IB-ER
+// power as a multiple of its capacity (a sanity bound: 1e300 is a typo).
+inline constexpr double kMaxProfileMultiplier = 100.0;
+
 // Throws core::InputError if `scenario` does not fit `network` (columns) or
-// holds a non-finite value or a negative load multiplier; `source` names it.
+// holds a non-finite value, a negative load multiplier or IB-ER power, or one
+// above kMaxProfileMultiplier (x the capacity); `source` names it.
 void ValidateScenario(const Scenario& scenario, const Network& network, const std::string& source);
 
 }  // namespace vvc::grid

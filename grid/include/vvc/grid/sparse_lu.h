@@ -6,6 +6,7 @@
 #pragma once
 
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace vvc::grid {
@@ -35,5 +36,9 @@ class SparseLu {
   struct Impl;  // KLU's objects
   std::unique_ptr<Impl> impl_;
 };
+
+// "klu 1.3.9, eigen 3.4.0": the sparse and dense linear algebra libraries
+// this build uses (a run's provenance).
+std::string LinearAlgebraVersions();
 
 }  // namespace vvc::grid

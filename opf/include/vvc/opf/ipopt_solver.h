@@ -62,6 +62,9 @@ class OpfSolver {
 // flags ("Derivative checker detected N error(s)"; 0 for "No errors detected").
 // Returns -1 if the checker's verdict could not be found in Ipopt's output.
 // `log` (optional) receives Ipopt's output.
+// "ipopt 3.11.9 (MUMPS)": the solver of this build (a run's provenance).
+std::string IpoptVersion();
+
 int RunDerivativeCheck(const grid::Network& network, const OpfOptions& options, std::string* log = nullptr);
 
 }  // namespace vvc::opf

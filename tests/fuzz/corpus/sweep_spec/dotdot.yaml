@@ -1,0 +1,5 @@
+base: base.yaml
+set:
+  run.max_steps: 100
+axes:
+  "a.": [".."]
