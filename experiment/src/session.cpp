@@ -50,7 +50,7 @@ std::string WithProvenance(const std::string& config, const core::Provenance& p)
   const size_t first = config.find('\n');
   std::string out = first == std::string::npos ? config + "\n" : config.substr(0, first + 1);
   out += "# Made by:";
-  for (const auto& [key, value] : p) out += " " + key + "=" + value + ";";
+  for (size_t i = 0; i < p.size(); ++i) out += (i ? "; " : " ") + p[i].first + "=" + p[i].second;
   out += "\n";
   if (first != std::string::npos) out += config.substr(first + 1);
   return out;

@@ -76,7 +76,9 @@ def train(config=None, out=None, overrides=None, *, resume=None, overwrite=False
     has a directory, and raises KeyboardInterrupt; vvc.train installs no signal handler.
     Like the trainer, it sets the process-wide compute threads to the configuration's
     agent.threads (vvc.set_compute_threads), so that its results are the trainer's bit for
-    bit. ``_test_nan_at_update``: a testing hook (NaN rewards at that learner update).
+    bit. With run.portable (docs/REPRODUCTION.md), start Python with ATEN_CPU_CAPABILITY=avx2
+    and OPENBLAS_CORETYPE=Haswell in its environment: both libraries choose their kernels
+    when first used. ``_test_nan_at_update``: a testing hook (NaN rewards at that learner update).
 
     Returns a TrainResult; raises TrainingError when the run failed, vvc.InputError /
     vvc.IoError for bad input. (``handle_signals``, which installed the trainer's signal

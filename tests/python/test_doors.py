@@ -7,6 +7,7 @@ third door: scripts/ci_install.sh.)"""
 import math
 import os
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -141,3 +142,23 @@ def test_make_env_takes_exactly_the_trainers_environment_keys():
     obs_b, _ = b.reset(seed=0)
     assert np.array_equal(obs_a, obs_b)
     assert a.setup.cv == b.setup.cv
+
+
+def _python(code, env):
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
+                          env={**os.environ, **env})
+
+
+def test_a_portable_run_from_python_gives_the_committed_portable_days(tmp_path, source_dir, cache_dir):
+    """run.portable from Python: LibTorch chooses its kernels at its first use, so the
+    program must start with ATEN_CPU_CAPABILITY=avx2 (the trainer restarts itself so);
+    with it, the committed record of tests/golden/portable (made by the trainer)."""
+    golden = source_dir / "tests" / "golden" / "portable"
+    train = (f"import vvc; vvc.train({str(golden / 'config.yaml')!r}, out={str(tmp_path / 'run')!r}, "
+             f"quiet=True, overrides=['algorithm.cache_dir={cache_dir}'])")
+    without = _python(train, {"ATEN_CPU_CAPABILITY": ""})
+    assert without.returncode != 0 and "ATEN_CPU_CAPABILITY=avx2" in without.stderr, without.stderr
+    assert not (tmp_path / "run").exists()
+    with_it = _python(train, {"ATEN_CPU_CAPABILITY": "avx2"})
+    assert with_it.returncode == 0, with_it.stderr
+    assert (tmp_path / "run" / "days.csv").read_text() == (golden / "days.csv").read_text()

@@ -214,4 +214,82 @@ TEST(Hardening, RecordsSayWhereTheyCameFrom) {
   fs::remove_all(run);
 }
 
+// The value of `key: ` in a summary.yaml's text ("" when absent).
+std::string SummaryValue(const std::string& summary, const std::string& key) {
+  const size_t at = summary.find("\n" + key + ": ");
+  if (at == std::string::npos) return "";
+  const size_t start = at + key.size() + 3;
+  return summary.substr(start, summary.find('\n', start) - start);
+}
+
+// The first line where two texts differ, both versions.
+std::string FirstDifference(const std::string& a, const std::string& b) {
+  std::istringstream sa(a), sb(b);
+  std::string la, lb;
+  for (int line = 1;; ++line) {
+    const bool more_a = static_cast<bool>(std::getline(sa, la)),
+               more_b = static_cast<bool>(std::getline(sb, lb));
+    if (!more_a && !more_b) return "";
+    if (la != lb || more_a != more_b) {
+      return "line " + std::to_string(line) + ":\n  committed: " + la + "\n  this run:  " + lb;
+    }
+  }
+}
+
+const std::string kGolden = std::string(VVC_SOURCE_DIR) + "/tests/golden/portable";
+
+bool RunsPortable() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}
+
+// run.portable's promise: the same days.csv on every x86-64 CPU with AVX2.
+// The committed record (tests/golden/portable/README.md) was made on an
+// AVX-512 CPU; this test, run on another kind, checks the promise there.
+TEST(Portable, AShortRunGivesTheCommittedDays) {
+  if (!RunsPortable()) GTEST_SKIP() << "portable runs need AVX2 and FMA";
+  const std::string run = TempDir("portable");
+  const CommandRun r = RunCommand(kTrainer + " --config " + kGolden +
+                                  "/config.yaml -q --set algorithm.cache_dir=" + kCache + " --out " + run);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string summary = ReadAll(run + "/summary.yaml");
+  EXPECT_EQ(SummaryValue(summary, "portable"), "true") << summary;
+  EXPECT_EQ(SummaryValue(summary, "aten_isa"), "avx2") << summary;
+  const std::string gemm = SummaryValue(summary, "gemm");
+  EXPECT_EQ(SummaryValue(summary, "gemm_isa"), gemm == "onednn" ? "avx2" : "haswell") << summary;
+  const std::string days = ReadAll(run + "/days.csv"), committed = ReadAll(kGolden + "/days.csv");
+  EXPECT_TRUE(days == committed) << "days.csv differs from the committed portable record at "
+                                 << FirstDifference(committed, days)
+                                 << "\nthis machine: " << SummaryValue(summary, "cpu") << ", "
+                                 << SummaryValue(summary, "isa");
+  fs::remove_all(run);
+}
+
+// On an AVX-512 CPU the default run takes the wider kernels, which round
+// otherwise from the first learning day: the pinning acts (elsewhere the two
+// may agree, and this test has nothing to show).
+TEST(Portable, OnAnAvx512CpuTheDefaultKernelsAreOthers) {
+  __builtin_cpu_init();
+  if (!__builtin_cpu_supports("avx512f") || !RunsPortable()) GTEST_SKIP() << "needs an AVX-512 CPU";
+  const std::string run = TempDir("default_kernels");
+  const CommandRun r =
+      RunCommand(kTrainer + " --config " + kGolden + "/config.yaml -q --set algorithm.cache_dir=" + kCache +
+                 " --set run.portable=false --out " + run);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string summary = ReadAll(run + "/summary.yaml");
+  EXPECT_EQ(SummaryValue(summary, "portable"), "false");
+  EXPECT_EQ(SummaryValue(summary, "aten_isa"), "avx512") << summary;
+  std::istringstream days(ReadAll(run + "/days.csv")), committed(ReadAll(kGolden + "/days.csv"));
+  std::string a, b;
+  for (int line = 0; line < 2; ++line) {  // the header and the day of random actions: the same
+    std::getline(days, a);
+    std::getline(committed, b);
+    EXPECT_EQ(a, b) << "line " << line + 1;
+  }
+  std::getline(days, a);
+  std::getline(committed, b);
+  EXPECT_NE(a, b) << "the first learning day is the same with and without portable kernels";
+  fs::remove_all(run);
+}
+
 }  // namespace
