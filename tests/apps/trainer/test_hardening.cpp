@@ -198,6 +198,21 @@ TEST(Hardening, ARunKilledBeforeItsFirstCheckpointResumesFromStepZero) {
   EXPECT_EQ(Metrics(killed), Metrics(straight));
   fs::remove_all(straight);
   fs::remove_all(killed);
+
+  // A directory whose owner is still before its first checkpoint is in use
+  // (it said "no checkpoint").
+  const std::string busy = TempDir("zero_busy");
+  const pid_t owner = vvc::test::Spawn(
+      {"/bin/sh", "-c",
+       "exec " + kTrainer + SmallArgs(30) + " --set run.checkpoint_every_days=50 --out " + busy},
+      TempDir("zero_busy.log"));
+  while (ReadAll(busy + "/metrics.csv").empty() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ExpectRefused(RunCommand(kTrainer + " --resume " + busy + " -q"), "in use by process");
+  ::kill(owner, SIGKILL);
+  vvc::test::WaitExit(owner);
+  fs::remove_all(busy);
 }
 
 // The records did not say which machine, commit or GEMM library made them.
