@@ -120,7 +120,13 @@ TEST(ReadInputFile, RegularFilesWithinTheirLimitOnly) {
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   EXPECT_NE(error(fifo).find("a FIFO"), std::string::npos);  // returns: no writer needed, no hang
   EXPECT_NE(error(dir.string()).find("a directory"), std::string::npos);
-  EXPECT_NE(error((dir / "missing.m").string()).find("no such MATPOWER case file"), std::string::npos);
+  // A missing file is an I/O error (Python's OSError), naming the file and its kind.
+  try {
+    vvc::core::ReadInputFile((dir / "missing.m").string(), 1 << 20, "MATPOWER case");
+    ADD_FAILURE() << "read a missing file";
+  } catch (const vvc::core::IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("no such MATPOWER case file"), std::string::npos) << e.what();
+  }
   EXPECT_THROW(vvc::core::CheckInputFile("/dev/zero", 1 << 20, "policy"), vvc::core::InputError);
   fs::remove_all(dir);
 }
