@@ -37,7 +37,7 @@ vvc_set_warnings(vvc_python)
 add_dependencies(vvc_python vvc_opf_worker)
 
 # The pure-Python files, copied beside the module.
-set(VVC_PYTHON_SOURCES __init__.py spaces.py envs.py training.py)
+set(VVC_PYTHON_SOURCES __init__.py _names.py spaces.py grid.py envs.py sb3.py training.py)
 set(vvc_python_copies "")
 foreach(f ${VVC_PYTHON_SOURCES})
   add_custom_command(OUTPUT ${VVC_PYTHON_DIR}/vvc/${f}

@@ -1,7 +1,8 @@
-"""WM-SAC in ~150 lines of PyTorch: SAC learning the residual over the reference OPF
-through vvc.ResidualAction on the 33-bus feeder.
+"""Your first WM-SAC in ~150 lines of PyTorch (docs/PYTHON.md, "Your first WM-SAC"): SAC
+learning the residual over the reference OPF through vvc.ResidualAction on the 33-bus
+feeder, with the trainer's hyper-parameters.
 
-    PYTHONPATH=build/python python3 examples/python/sac_residual.py [--days 30] [--lam 0.1]
+    PYTHONPATH=build/python python3 examples/python/sac_residual.py [--days 60] [--lam 0.1]
 
 The paper's single-period SAC (gamma = 0: each critic regresses the immediate reward,
 so no target networks), twin critics, a tanh-squashed Gaussian actor and a learned
@@ -10,10 +11,13 @@ ResidualAction onto a_m + a_r inside the dynamic residual space of half-width
 lam * (a_max - a_min) / 2 around the reference OPF's action a_m (WMBO: the OPF on the
 model with line R and X x 1.5, which misjudges the feeder).
 
-Every step is also tested as in the paper: the deterministic action, a_m itself (WMBO)
-and the accurate model's OPF action (MBO, the bound) are evaluated on the same state
-(env.evaluate, which does not advance). The daily sums show when the learned residual
-beats the reference OPF alone, and how much of the gap to MBO it closes.
+Every day is reported as the trainer's days.csv reports it: the daily sums of the
+training rewards (``train``), of the deterministic action evaluated on the same states
+(``test``, env.evaluate, which does not advance: the paper's testing) and of the two
+baselines on those steps (info["baselines"]: WMBO, the reference OPF alone, and MBO, the
+accurate model's OPF, the bound). ``--csv`` writes them (day,train_reward,test_reward,
+wmbo_reward,mbo_reward); ``vvc.train`` with the same settings gives the same per-day
+rewards up to the two implementations' random streams (tests/python/test_examples.py).
 """
 
 import argparse
@@ -125,56 +129,61 @@ class Replay:
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--days", type=int, default=40, help="days of training (one pass, as the paper)")
+    # The trainer's defaults (configs/README.md: agent.*).
+    parser.add_argument("--days", type=int, default=60, help="days of training (one pass, as the paper)")
     parser.add_argument("--lam", type=float, default=0.1, help="residual half-width factor lambda")
-    parser.add_argument("--hidden", type=int, nargs="+", default=[256, 256])
+    parser.add_argument("--hidden", type=int, nargs="+", default=[512, 512])
     parser.add_argument("--updates-per-step", type=int, default=4)
-    parser.add_argument("--random-steps", type=int, default=192, help="uniform random actions first")
+    parser.add_argument("--random-steps", type=int, default=960, help="uniform random actions first")
     parser.add_argument("--batch", type=int, default=128)
+    parser.add_argument("--buffer", type=int, default=30000)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--csv", help="write the per-day sums here")
     args = parser.parse_args()
     vvc.set_compute_threads(1)  # as the trainer: torch's threads, OpenBLAS's, glibc's heap kept
 
-    env = vvc.make_env(feeder="ieee33", seed=args.seed, days=args.days, reference="reference", lam=args.lam)
-    base = env.unwrapped  # the environment in MVAr: evaluate() and the reference action a_m
-    # MBO's actions on the same scenario (the accurate model's OPF), for the comparison only.
-    mbo = vvc.make_env(feeder="ieee33", seed=args.seed, days=args.days, reference="accurate").reference_table
+    # The residual environment, with the baselines on every step (from the trainer's caches).
+    env = vvc.make_env(feeder="ieee33", seed=args.seed, days=args.days, lam=args.lam, baselines=True)
+    base = env.unwrapped  # the environment in MVAr: evaluate()
     state_dim, action_dim = env.observation_space.shape[0], env.action_space.shape[0]
     agent = Sac(state_dim, action_dim, args.hidden, seed=args.seed)
-    replay = Replay(state_dim, action_dim, capacity=30000, seed=args.seed)
+    replay = Replay(state_dim, action_dim, capacity=args.buffer, seed=args.seed)
     rng = np.random.default_rng(args.seed)
     print(f"{base}, lambda {args.lam}; reference actions: {base.setup.cache_note}")
 
     obs, _ = env.reset(seed=args.seed)
     steps, wins, days, start = 0, 0, [], time.perf_counter()
     for day in range(args.days):
-        train = test = reference = best = 0.0
+        train = test = wmbo = mbo = 0.0
         truncated = False
         while not truncated:
-            # The paper's testing: the deterministic action, a_m and MBO's on this state.
-            test += base.evaluate(env.action(agent.act(obs, deterministic=True)))[0]
-            reference += base.evaluate(base.reference_mvar)[0]
-            best += base.evaluate(mbo[base.state_step])[0]
+            test += env.evaluate(agent.act(obs, deterministic=True))[0]  # the paper's testing
             if steps < args.random_steps:
                 a = rng.uniform(-1, 1, action_dim).astype(np.float32)
             else:
                 a = agent.act(obs)
             next_obs, reward, terminated, truncated, info = env.step(a)
-            replay.add(obs, a, reward, next_obs, terminated)
+            wmbo += info["baselines"]["wmbo"]["reward"]
+            mbo += info["baselines"]["mbo"]["reward"]
+            replay.add(obs, a, reward, next_obs, terminated)  # a time limit is no terminal state
             obs, steps, train = next_obs, steps + 1, train + reward
             if steps >= args.random_steps and replay.size >= args.batch:
                 for _ in range(args.updates_per_step):
                     agent.update(*replay.sample(args.batch))
         obs, _ = env.reset()
-        wins += test > reference
-        days.append((test, reference, best))
-        print(f"day {day:3d}: train {train:8.4f}  test {test:8.4f}  reference OPF {reference:8.4f}  "
-              f"MBO {best:8.4f}  test - reference {test - reference:+.4f}  ({time.perf_counter() - start:.0f} s)",
-              flush=True)
-    test, reference, best = np.mean(days[-10:], axis=0)
+        wins += test > wmbo
+        days.append((train, test, wmbo, mbo))
+        print(f"day {day:3d}: train {train:8.4f}  test {test:8.4f}  WMBO {wmbo:8.4f}  MBO {mbo:8.4f}  "
+              f"test - WMBO {test - wmbo:+.4f}  ({time.perf_counter() - start:.0f} s)", flush=True)
+    if args.csv:
+        with open(args.csv, "w") as f:
+            f.write("day,train_reward,test_reward,wmbo_reward,mbo_reward\n")
+            for d, row in enumerate(days):
+                f.write(f"{d}," + ",".join("%.9g" % v for v in row) + "\n")
+    _, test, wmbo, mbo = np.mean(days[-10:], axis=0)
     print(f"the learned residual beat the reference OPF on {wins} of {args.days} days; last "
-          f"{min(10, args.days)} days: {test - reference:+.4f} reward/day, "
-          f"{100 * (test - reference) / (best - reference):.1f} % of the gap to MBO closed")
+          f"{min(10, args.days)} days: {test - wmbo:+.4f} reward/day, "
+          f"{100 * (test - wmbo) / (mbo - wmbo):.1f} % of the gap to MBO closed")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,7 @@
 #include "vvc/grid/network.h"
 
 #include <cmath>
+#include <map>
 #include <numeric>
 #include <sstream>
 
@@ -166,9 +167,21 @@ void PlaceDevices(Network& network, const std::vector<int>& iber_buses, const st
   if (iber_q < 0.0 || options.svc_q_min_mvar > options.svc_q_max_mvar) {
     throw InputError("device reactive limits are not ordered");
   }
+  // One device per bus: a second one there would be a typo (the state has
+  // one entry per device, and both would act on the same bus).
+  std::map<int, const char*> placed;
+  const auto place = [&](int bus, const char* what) {
+    check_bus(bus, what);
+    const auto [at, fresh] = placed.emplace(bus, what);
+    if (!fresh) {
+      throw InputError("bus " + std::to_string(bus) + " is given twice (" + at->second + " and " + what +
+                       "): place one device per bus");
+    }
+  };
+  for (int bus : iber_buses) place(bus, "IB-ER");
+  for (int bus : svc_buses) place(bus, "SVC");
   network.devices.clear();
   for (int bus : iber_buses) {
-    check_bus(bus, "IB-ER");
     Device d;
     d.kind = DeviceKind::kIber;
     d.bus = bus;
@@ -178,7 +191,6 @@ void PlaceDevices(Network& network, const std::vector<int>& iber_buses, const st
     network.devices.push_back(d);
   }
   for (int bus : svc_buses) {
-    check_bus(bus, "SVC");
     Device d;
     d.kind = DeviceKind::kSvc;
     d.bus = bus;

@@ -12,12 +12,14 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <optional>
 
 #include "bindings.h"
 #include "config.h"
 #include "vvc/agents/action_map.h"
+#include "vvc/agents/baselines.h"
 #include "vvc/agents/residual_policy.h"
 #include "vvc/core/error.h"
 #include "vvc/core/rng.h"
@@ -38,9 +40,10 @@ using core::InputError;
 // interpreter's teardown of the module).
 struct Keys {
   py::str step{"step"}, state_step{"state_step"}, loss_mw{"loss_mw"}, violation_pu{"violation_pu"},
-      violated{"violated"}, vmin{"vmin"}, vmax{"vmax"}, pf_converged{"pf_converged"},
+      violated{"violated"}, v_min_pu{"v_min_pu"}, v_max_pu{"v_max_pu"}, pf_converged{"pf_converged"},
       action_mvar{"action_mvar"}, reference_mvar{"reference_mvar"}, reference_fallback{"reference_fallback"},
-      reward{"reward"}, final_observation{"final_observation"}, final_mask{"_final_observation"};
+      reward{"reward"}, baselines{"baselines"}, mbo{"mbo"}, wmbo{"wmbo"}, final_obs{"final_obs"},
+      final_info{"final_info"}, final_observation{"final_observation"};
 };
 const Keys& K() {
   static const Keys* keys = new Keys();
@@ -87,32 +90,52 @@ struct EnvSetup {
   std::string cache_note;
   int reference_failed_steps = 0;
   grid::DayRange days;  // the episodes' days
+  std::uint64_t scenario_seed = 0;
+  // The model-based baselines (make_env(baselines=True)): the OPF's actions
+  // on the accurate model (MBO) and on the reference model (WMBO), from the
+  // trainer's caches; their tables as the environment clips them.
+  std::shared_ptr<const experiment::BaselineTables> baselines;
+  std::optional<agents::ReferenceTable> mbo, wmbo;
 
   const double* ReferenceRow(int t) const { return reference->Row(t); }
+  const agents::ReferenceTable& Baseline(const std::string& kind) const {
+    if (kind != "mbo" && kind != "wmbo")
+      throw InputError("baseline: expected 'mbo' or 'wmbo', got '" + kind + "'");
+    const std::optional<agents::ReferenceTable>& table = kind == "mbo" ? mbo : wmbo;
+    if (!table) {
+      throw InputError(baselines ? "baseline 'wmbo': this network has no reference model (give rx_scale)"
+                                 : "baselines: make the environment with baselines=True");
+    }
+    return *table;
+  }
 };
 
 namespace {
 
-// Building a reference cache from Python: progress lines on stderr when
-// asked, and Ctrl-C (a pending KeyboardInterrupt) stops it (the library
-// kills its workers).
+// Building a reference cache from Python: `progress(label, done, total)`
+// (when not None) at most every 0.2 s and at the end of each cache, and
+// Ctrl-C (a pending KeyboardInterrupt) stops it (the library kills its
+// workers).
 class PythonBuildObserver : public experiment::BuildObserver {
  public:
-  explicit PythonBuildObserver(bool verbose) : verbose_(verbose) {}
+  explicit PythonBuildObserver(py::object progress) : progress_(std::move(progress)) {}
+  ~PythonBuildObserver() override {
+    py::gil_scoped_acquire acquire;
+    progress_ = py::object();
+  }
   void OnCacheProgress(const std::string& label, int done, int total) override {
+    const auto now = std::chrono::steady_clock::now();
+    const bool last = done >= total;
+    if (!last && now - last_call_ < std::chrono::milliseconds(200)) return;
+    last_call_ = now;
     py::gil_scoped_acquire acquire;
     if (PyErr_CheckSignals() != 0) throw py::error_already_set();
-    const int tenth = total > 0 ? 10 * done / total : 10;
-    if (verbose_ && tenth != last_tenth_) {
-      last_tenth_ = tenth;
-      py::module_::import("sys").attr("stderr").attr("write")("vvc: " + label + " " + std::to_string(done) +
-                                                              "/" + std::to_string(total) + " steps\n");
-    }
+    if (!progress_.is_none()) progress_(label, done, total);
   }
 
  private:
-  bool verbose_;
-  int last_tenth_ = -1;
+  py::object progress_;
+  std::chrono::steady_clock::time_point last_call_{};
 };
 
 // make_env's set-up: the options (a configuration dict in the trainer's keys,
@@ -121,7 +144,7 @@ class PythonBuildObserver : public experiment::BuildObserver {
 std::shared_ptr<EnvSetup> MakeSetup(const py::object& config, const py::object& overrides,
                                     const py::object& network, const py::object& load_profile,
                                     const py::object& gen_profile, const py::object& reference,
-                                    const py::object& day_range, bool verbose) {
+                                    const py::object& day_range, const py::object& progress) {
   std::string kind;
   if (!reference.is_none()) {
     kind = py::cast<std::string>(py::str(reference));
@@ -155,7 +178,7 @@ std::shared_ptr<EnvSetup> MakeSetup(const py::object& config, const py::object& 
       throw InputError("day_range: expected (first_day, num_days), got " + std::string(py::repr(day_range)));
     }
   }
-  PythonBuildObserver observer(verbose);
+  PythonBuildObserver observer(progress);
   {
     py::gil_scoped_release release;
     setup->scenario =
@@ -169,32 +192,74 @@ std::shared_ptr<EnvSetup> MakeSetup(const py::object& config, const py::object& 
                        std::to_string(setup->days.num_days) + ") must be (first_day, num_days) within the " +
                        std::to_string(num_days) + " days");
     }
+    const std::vector<double>& low = setup->prototype->action_low_mvar();
+    const std::vector<double>& high = setup->prototype->action_high_mvar();
+    std::optional<opf::ReferenceActions> own;
+    double own_rx = 0.0;
     if (!kind.empty()) {
-      const double rx = kind == "accurate" ? 1.0 : c.experiment.ReferenceModelRxScale();
-      const opf::ReferenceActions actions =
-          experiment::BuildReferenceActions(c.experiment, setup->network, *setup->scenario, rx, &observer);
-      setup->reference = std::make_shared<const agents::ReferenceTable>(agents::ReferenceTable::FromOpf(
-          actions, setup->prototype->action_low_mvar(), setup->prototype->action_high_mvar()));
-      setup->cache_note = actions.cache_note;
-      setup->reference_failed_steps = actions.failed_steps;
-      setup->rx_scale = rx;
+      own_rx = kind == "accurate" ? 1.0 : c.experiment.ReferenceModelRxScale();
+      own = experiment::BuildReferenceActions(c.experiment, setup->network, *setup->scenario, own_rx,
+                                              &observer);
+      setup->reference =
+          std::make_shared<const agents::ReferenceTable>(agents::ReferenceTable::FromOpf(*own, low, high));
+      setup->cache_note = own->cache_note;
+      setup->reference_failed_steps = own->failed_steps;
+      setup->rx_scale = own_rx;
+    }
+    if (c.experiment.baselines) {
+      auto tables = std::make_shared<experiment::BaselineTables>(experiment::BuildBaselines(
+          c.experiment, setup->network, *setup->scenario, own ? &*own : nullptr, own_rx, &observer));
+      if (tables->mbo) setup->mbo = agents::ReferenceTable::FromOpf(*tables->mbo, low, high);
+      if (tables->wmbo) setup->wmbo = agents::ReferenceTable::FromOpf(*tables->wmbo, low, high);
+      setup->baselines = std::move(tables);
     }
   }
+  setup->scenario_seed = c.experiment.scenario.options.seed;
   setup->reference_kind = kind;
   return setup;
 }
 
 // The info entries of a StepInfo (single environment).
+// Where the power flow did not converge, the loss and voltages are NaN (the
+// last iterate of a diverging Newton means nothing; the reward is the
+// environment's failure penalty).
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+double Solved(const grid::StepInfo& s, double value) { return s.pf_ok() ? value : kNaN; }
+
 void FillStepInfo(py::dict& info, const grid::StepInfo& s) {
   const Keys& k = K();
   info[k.step] = s.step;
-  info[k.loss_mw] = s.loss_mw;
-  info[k.violation_pu] = s.violation_pu;
+  info[k.loss_mw] = Solved(s, s.loss_mw);
+  info[k.violation_pu] = Solved(s, s.violation_pu);
   info[k.violated] = s.violated;
-  info[k.vmin] = s.vmin_pu;
-  info[k.vmax] = s.vmax_pu;
+  info[k.v_min_pu] = Solved(s, s.vmin_pu);
+  info[k.v_max_pu] = Solved(s, s.vmax_pu);
   info[k.pf_converged] = s.pf_ok();
 }
+
+// A baseline's step: what days.csv's mbo_* / wmbo_* columns average.
+py::dict BaselineInfo(const grid::StepInfo& s) {
+  const Keys& k = K();
+  py::dict d;
+  d[k.reward] = s.reward;
+  d[k.loss_mw] = Solved(s, s.loss_mw);
+  d[k.violation_pu] = Solved(s, s.violation_pu);
+  d[k.violated] = s.violated;
+  d[k.pf_converged] = s.pf_ok();
+  return d;
+}
+
+// The baselines' evaluators of one environment (one thread each).
+struct Baselines {
+  std::optional<agents::BaselineEvaluator> mbo, wmbo;
+
+  Baselines(const EnvSetup& setup) {
+    if (!setup.baselines) return;
+    if (setup.baselines->mbo) mbo.emplace(*setup.prototype, *setup.baselines->mbo);
+    if (setup.baselines->wmbo) wmbo.emplace(*setup.prototype, *setup.baselines->wmbo);
+  }
+  bool any() const { return mbo || wmbo; }
+};
 
 }  // namespace
 
@@ -202,12 +267,13 @@ void FillStepInfo(py::dict& info, const grid::StepInfo& s) {
 class Env {
  public:
   Env(std::shared_ptr<const EnvSetup> setup, std::uint64_t seed, const std::string& day_order)
-      : setup_(std::move(setup)), seed_(seed), order_(ParseDayOrder(day_order)) {
+      : setup_(std::move(setup)), seed_(seed), order_(ParseDayOrder(day_order)), baselines_(*setup_) {
     action_.assign(setup_->prototype->ActionDim(), 0.0);
   }
 
   py::tuple Reset(std::optional<std::uint64_t> seed) {
     BusyGuard guard(busy_, "this environment");
+    Open();
     {
       py::gil_scoped_release release;
       if (seed || !env_) {
@@ -234,17 +300,40 @@ class Env {
     BusyGuard guard(busy_, "this environment");
     Ready("step");
     ReadAction(action);
+    std::optional<grid::StepInfo> mbo, wmbo;
     {
       py::gil_scoped_release release;
+      const int t = env_->step();
+      if (baselines_.mbo) mbo = baselines_.mbo->At(t);
+      if (baselines_.wmbo) wmbo = baselines_.wmbo->At(t);
       last_ = env_->Step(action_.data());
     }
     ended_ = last_.done;
     py::dict info;
     FillStepInfo(info, last_);
     info[K().action_mvar] = CopyToArray(env_->applied_action());
+    if (baselines_.any()) {
+      py::dict b;
+      if (mbo) b[K().mbo] = BaselineInfo(*mbo);
+      if (wmbo) b[K().wmbo] = BaselineInfo(*wmbo);
+      info[K().baselines] = b;
+    }
     AddStateInfo(info);
     return py::make_tuple(Obs(), last_.reward, false, last_.done, info);
   }
+
+  // The baseline's action (MVAr) for the current state's step.
+  py::array_t<double> BaselineAction(const std::string& kind) const {
+    const agents::ReferenceTable& table = setup_->Baseline(kind);
+    return CopyToArray(table.Row(env().step()), table.dim());
+  }
+
+  void Close() {
+    BusyGuard guard(busy_, "this environment");
+    env_.reset();
+    closed_ = true;
+  }
+  bool closed() const { return closed_; }
 
   py::tuple Evaluate(const py::handle& action) {
     BusyGuard guard(busy_, "this environment");
@@ -263,6 +352,7 @@ class Env {
   std::uint64_t seed() const { return seed_; }
   std::string day_order() const { return order_ == grid::DayOrder::kStrided ? "sequential" : "random"; }
   const grid::Environment& env() const {
+    Open();
     if (!env_) throw std::runtime_error("call reset() first");
     return *env_;
   }
@@ -278,7 +368,12 @@ class Env {
                                   schedule_rng_);
   }
 
+  void Open() const {
+    if (closed_) throw std::runtime_error("the environment is closed");
+  }
+
   void Ready(const char* what) const {
+    Open();
     if (!env_) throw std::runtime_error(std::string("call reset() before ") + what + "()");
     if (ended_) {
       throw std::runtime_error(std::string("the episode ended (truncated); call reset() before ") + what +
@@ -315,16 +410,62 @@ class Env {
   bool ended_ = false;        // the last step ended the episode
   grid::StepInfo last_;
   std::vector<double> action_;
+  Baselines baselines_;
+  bool closed_ = false;
   std::atomic<bool> busy_{false};
 };
 
+// How a vector environment starts the next episodes of environments whose
+// episode ended (gymnasium.vector.AutoresetMode): on the next step (that
+// call ignores their actions and returns their first observations, reward 0)
+// or within the same step (the ended episodes' last observations and infos in
+// info["final_obs"] / info["final_info"]).
+enum class Autoreset { kNextStep, kSameStep };
+
+Autoreset ParseAutoreset(const std::string& s) {
+  if (s == "NextStep") return Autoreset::kNextStep;
+  if (s == "SameStep") return Autoreset::kSameStep;
+  throw InputError("autoreset_mode must be 'NextStep' or 'SameStep' (gymnasium.vector.AutoresetMode), got '" +
+                   s + "'");
+}
+
+// A vector info in gymnasium's layout: every entry an array over the
+// environments with its mask "_<key>" (which environments have it).
+class VectorInfo {
+ public:
+  explicit VectorInfo(int n) : n_(n) {}
+  template <typename T>
+  void Put(const py::str& key, T&& value, const py::array_t<bool>& mask) {
+    dict_[key] = std::forward<T>(value);
+    dict_[py::str("_" + std::string(key))] = mask;
+  }
+  template <typename T>
+  void Put(const py::str& key, T&& value) {
+    Put(key, std::forward<T>(value), All());
+  }
+  const py::array_t<bool>& All() {
+    if (!all_) {
+      all_ = py::array_t<bool>(n_);
+      std::fill(all_->mutable_data(), all_->mutable_data() + n_, true);
+    }
+    return *all_;
+  }
+  py::dict& dict() { return dict_; }
+
+ private:
+  int n_;
+  py::dict dict_;
+  std::optional<py::array_t<bool>> all_;
+};
+
 // The rollout pool as a vector environment: environment i seeded seed + i,
-// stepped on the pool's threads (GIL released); auto-reset as the pool does.
+// stepped on the pool's threads (GIL released). Every episode is one day, so
+// the environments' episodes end on the same step.
 class VecEnv {
  public:
   VecEnv(std::shared_ptr<const EnvSetup> setup, int num_envs, int num_threads, std::uint64_t seed,
-         const std::string& day_order)
-      : setup_(std::move(setup)) {
+         const std::string& day_order, const std::string& autoreset_mode)
+      : setup_(std::move(setup)), autoreset_(ParseAutoreset(autoreset_mode)), baselines_(*setup_) {
     options_.num_envs = num_envs;
     options_.num_threads = num_threads;
     options_.base_seed = seed;
@@ -333,6 +474,8 @@ class VecEnv {
     options_.Validate();
     const int m = setup_->prototype->ActionDim();
     actions_.assign(static_cast<size_t>(num_envs) * m, 0.0);
+    if (baselines_.mbo) mbo_.resize(num_envs);
+    if (baselines_.wmbo) wmbo_.resize(num_envs);
     py::gil_scoped_release release;
     pool_ = std::make_unique<grid::RolloutPool>(*setup_->prototype, nullptr, options_);
   }
@@ -345,14 +488,13 @@ class VecEnv {
       if (seed) {
         options_.base_seed = *seed;
         pool_ = std::make_unique<grid::RolloutPool>(*setup_->prototype, nullptr, options_);
-      } else if (started_) {
+      } else if (started_ && !pending_reset_) {
         pool_->StartNextEpisodes();
       }
     }
     started_ = true;
-    py::dict info;
-    AddStateInfo(info);
-    return py::make_tuple(Obs(), info);
+    pending_reset_ = false;
+    return py::make_tuple(Obs(), ResetInfo().dict());
   }
 
   py::tuple Step(const py::handle& actions) {
@@ -373,60 +515,64 @@ class VecEnv {
                          std::to_string(i % m) + " is not finite");
       }
     }
+    if (pending_reset_) {
+      // NextStep: the step after the episodes ended starts the next ones
+      // (the pool already has: their first observations), ignoring `actions`.
+      pending_reset_ = false;
+      py::array_t<double> reward(n);
+      py::array_t<bool> terminated(n), truncated(n);
+      std::fill(reward.mutable_data(), reward.mutable_data() + n, 0.0);
+      std::fill(terminated.mutable_data(), terminated.mutable_data() + n, false);
+      std::fill(truncated.mutable_data(), truncated.mutable_data() + n, false);
+      return py::make_tuple(Obs(), reward, terminated, truncated, ResetInfo().dict());
+    }
     std::copy(in, in + actions_.size(), actions_.begin());
     grid::RolloutResult r;
     {
       py::gil_scoped_release release;
+      // The baselines on the steps the actions meet, before the round.
+      for (int e = 0; e < n && baselines_.any(); ++e) {
+        const int t = pool_->state_steps()[e];
+        if (baselines_.mbo) mbo_[e] = baselines_.mbo->At(t);
+        if (baselines_.wmbo) wmbo_[e] = baselines_.wmbo->At(t);
+      }
       // The pool checks and keeps `stored` for a replay buffer; there is none.
       r = pool_->RunRound(grid::ActionBatch{actions_.data(), actions_.data(), nullptr},
                           std::chrono::minutes(10), &records_);
     }
     if (!r.ok()) throw std::runtime_error("vector environment failed (it is stopped): " + r.error);
 
-    const int sd = pool_->state_dim();
-    py::array_t<double> reward(n), loss(n), violation(n), vmin(n), vmax(n);
-    py::array_t<bool> terminated(n), truncated(n), violated(n), converged(n);
-    py::array_t<std::int64_t> step(n);
-    bool any_done = false;
+    py::array_t<double> reward(n);
+    py::array_t<bool> terminated(n), truncated(n);
+    int ended = 0;
     for (int e = 0; e < n; ++e) {
       const grid::StepInfo& s = records_[e].info;
       reward.mutable_data()[e] = s.reward;
-      loss.mutable_data()[e] = s.loss_mw;
-      violation.mutable_data()[e] = s.violation_pu;
-      vmin.mutable_data()[e] = s.vmin_pu;
-      vmax.mutable_data()[e] = s.vmax_pu;
       terminated.mutable_data()[e] = false;
       truncated.mutable_data()[e] = s.done;
-      violated.mutable_data()[e] = s.violated;
-      converged.mutable_data()[e] = s.pf_ok();
-      step.mutable_data()[e] = s.step;
-      any_done = any_done || s.done;
+      ended += s.done ? 1 : 0;
     }
-    const Keys& k = K();
-    py::dict info;
-    info[k.step] = step;
-    info[k.loss_mw] = loss;
-    info[k.violation_pu] = violation;
-    info[k.violated] = violated;
-    info[k.vmin] = vmin;
-    info[k.vmax] = vmax;
-    info[k.pf_converged] = converged;
-    AddStateInfo(info);
-    if (any_done) {
-      // gymnasium's same-step auto-reset: the states the finished episodes
-      // ended in (rows of the others: their current state) and which ended.
-      py::array_t<float> final_obs({n, sd});
-      py::array_t<bool> mask(n);
-      float* out = final_obs.mutable_data();
-      for (int e = 0; e < n; ++e) {
-        const double* s = pool_->next_state(e);
-        for (int j = 0; j < sd; ++j) out[static_cast<size_t>(e) * sd + j] = static_cast<float>(s[j]);
-        mask.mutable_data()[e] = records_[e].info.done;
-      }
-      info[k.final_observation] = final_obs;
-      info[k.final_mask] = mask;
+    if (ended != 0 && ended != n) {
+      throw std::runtime_error("vector environment: " + std::to_string(ended) + " of " + std::to_string(n) +
+                               " episodes ended on one step (they all last one day)");
     }
-    return py::make_tuple(Obs(), reward, terminated, truncated, info);
+    if (ended == 0)
+      return py::make_tuple(Obs(), reward, terminated, truncated, StepInfo(/*final=*/false).dict());
+    if (autoreset_ == Autoreset::kNextStep) {
+      pending_reset_ = true;
+      return py::make_tuple(FinalObs(), reward, terminated, truncated, StepInfo(/*final=*/true).dict());
+    }
+    // SameStep: the next episodes' first observations, the reset's info, and
+    // the ended episodes' last observation (an object array of rows) and info.
+    VectorInfo info = ResetInfo();
+    const py::array_t<float> final_rows = FinalObs();
+    py::array final_obs = py::module_::import("numpy").attr("empty")(n, py::arg("dtype") = "object");
+    for (int e = 0; e < n; ++e) final_obs[py::int_(e)] = final_rows[py::int_(e)];
+    info.Put(K().final_obs, final_obs);
+    info.Put(K().final_info, StepInfo(/*final=*/true).dict());
+    // gymnasium 0.29's name of the final observations (kept for one release).
+    info.Put(K().final_observation, final_rows);
+    return py::make_tuple(Obs(), reward, terminated, truncated, info.dict());
   }
 
   void Close() {
@@ -435,8 +581,22 @@ class VecEnv {
     closed_ = true;
   }
 
+  py::array_t<double> BaselineAction(const std::string& kind) const {
+    Open();
+    const agents::ReferenceTable& table = setup_->Baseline(kind);
+    const int n = options_.num_envs, m = table.dim();
+    py::array_t<double> a({n, m});
+    for (int e = 0; e < n; ++e) {
+      const double* row = table.Row(pool_->state_steps()[e]);
+      std::copy(row, row + m, a.mutable_data() + static_cast<size_t>(e) * m);
+    }
+    return a;
+  }
+
   const grid::RolloutOptions& options() const { return options_; }
   const grid::RolloutPool& pool() const { return *pool_; }
+  std::string autoreset_mode() const { return autoreset_ == Autoreset::kNextStep ? "NextStep" : "SameStep"; }
+  bool closed() const { return closed_; }
 
   py::array_t<float> Obs() const {
     const std::vector<double>& s = pool_->states();
@@ -449,13 +609,7 @@ class VecEnv {
 
   py::object ReferenceNow() const {
     if (!setup_->reference) return py::none();
-    const int n = options_.num_envs, m = setup_->reference->dim();
-    py::array_t<double> a({n, m});
-    for (int e = 0; e < n; ++e) {
-      const double* row = setup_->ReferenceRow(pool_->state_steps()[e]);
-      std::copy(row, row + m, a.mutable_data() + static_cast<size_t>(e) * m);
-    }
-    return a;
+    return ReferenceAt(pool_->state_steps());
   }
 
  private:
@@ -463,27 +617,131 @@ class VecEnv {
     if (closed_) throw std::runtime_error("the vector environment is closed");
   }
 
-  void AddStateInfo(py::dict& info) const {
+  py::array_t<double> ReferenceAt(const std::vector<int>& steps) const {
+    const int n = options_.num_envs, m = setup_->reference->dim();
+    py::array_t<double> a({n, m});
+    for (int e = 0; e < n; ++e) {
+      const double* row = setup_->ReferenceRow(steps[e]);
+      std::copy(row, row + m, a.mutable_data() + static_cast<size_t>(e) * m);
+    }
+    return a;
+  }
+
+  // The ended episodes' last observations (the states their last actions led to).
+  py::array_t<float> FinalObs() const {
+    const int n = options_.num_envs, sd = pool_->state_dim();
+    py::array_t<float> rows({n, sd});
+    float* out = rows.mutable_data();
+    for (int e = 0; e < n; ++e) {
+      const double* s = pool_->next_state(e);
+      for (int j = 0; j < sd; ++j) out[static_cast<size_t>(e) * sd + j] = static_cast<float>(s[j]);
+    }
+    return rows;
+  }
+
+  // The state entries (as a single environment's reset and step give them)
+  // for the observations at scenario steps `steps`.
+  void AddStateInfo(VectorInfo& info, const std::vector<int>& steps) const {
     const Keys& k = K();
     const int n = options_.num_envs;
-    py::array_t<std::int64_t> steps(n);
-    for (int e = 0; e < n; ++e) steps.mutable_data()[e] = pool_->state_steps()[e];
-    info[k.state_step] = steps;
+    py::array_t<std::int64_t> a(n);
+    for (int e = 0; e < n; ++e) a.mutable_data()[e] = steps[e];
+    info.Put(k.state_step, a);
     if (setup_->reference) {
-      info[k.reference_mvar] = ReferenceNow();
+      info.Put(k.reference_mvar, ReferenceAt(steps));
       py::array_t<bool> fallback(n);
-      for (int e = 0; e < n; ++e)
-        fallback.mutable_data()[e] = setup_->reference->Fallback(pool_->state_steps()[e]);
-      info[k.reference_fallback] = fallback;
+      for (int e = 0; e < n; ++e) fallback.mutable_data()[e] = setup_->reference->Fallback(steps[e]);
+      info.Put(k.reference_fallback, fallback);
     }
+  }
+
+  // A reset's info: the step of the first observations and their state entries.
+  VectorInfo ResetInfo() const {
+    VectorInfo info(options_.num_envs);
+    const std::vector<int>& steps = pool_->state_steps();
+    py::array_t<std::int64_t> step(options_.num_envs);
+    std::copy(steps.begin(), steps.end(), step.mutable_data());
+    info.Put(K().step, step);
+    AddStateInfo(info, steps);
+    return info;
+  }
+
+  // A step's info (a single environment's keys, batched); `final`: the step
+  // ended the episodes, whose observations are the final ones.
+  VectorInfo StepInfo(bool final) const {
+    const int n = options_.num_envs, m = setup_->prototype->ActionDim();
+    py::array_t<double> loss(n), violation(n), vmin(n), vmax(n), applied({n, m});
+    py::array_t<bool> violated(n), converged(n);
+    py::array_t<std::int64_t> step(n);
+    const std::vector<double>& low = setup_->prototype->action_low_mvar();
+    const std::vector<double>& high = setup_->prototype->action_high_mvar();
+    std::vector<int> state_steps(n);
+    for (int e = 0; e < n; ++e) {
+      const grid::StepInfo& s = records_[e].info;
+      loss.mutable_data()[e] = Solved(s, s.loss_mw);
+      violation.mutable_data()[e] = Solved(s, s.violation_pu);
+      vmin.mutable_data()[e] = Solved(s, s.vmin_pu);
+      vmax.mutable_data()[e] = Solved(s, s.vmax_pu);
+      violated.mutable_data()[e] = s.violated;
+      converged.mutable_data()[e] = s.pf_ok();
+      step.mutable_data()[e] = s.step;
+      for (int d = 0; d < m; ++d) {
+        const size_t i = static_cast<size_t>(e) * m + d;
+        applied.mutable_data()[i] = std::clamp(actions_[i], low[d], high[d]);
+      }
+      // The observation's step: the next one, or at the scenario's last step
+      // that step itself (grid/environment.h).
+      state_steps[e] =
+          final ? std::min(s.step + 1, setup_->scenario->num_steps - 1) : pool_->state_steps()[e];
+    }
+    const Keys& k = K();
+    VectorInfo info(n);
+    info.Put(k.step, step);
+    info.Put(k.loss_mw, loss);
+    info.Put(k.violation_pu, violation);
+    info.Put(k.violated, violated);
+    info.Put(k.v_min_pu, vmin);
+    info.Put(k.v_max_pu, vmax);
+    info.Put(k.pf_converged, converged);
+    info.Put(k.action_mvar, applied);
+    if (baselines_.any()) {
+      VectorInfo b(n);
+      for (const auto& [key, results] : {std::make_pair(k.mbo, &mbo_), std::make_pair(k.wmbo, &wmbo_)}) {
+        if (results->empty()) continue;
+        py::array_t<double> r(n), l(n), v(n);
+        py::array_t<bool> x(n), c(n);
+        for (int e = 0; e < n; ++e) {
+          const grid::StepInfo& s = (*results)[e];
+          r.mutable_data()[e] = s.reward;
+          l.mutable_data()[e] = Solved(s, s.loss_mw);
+          v.mutable_data()[e] = Solved(s, s.violation_pu);
+          x.mutable_data()[e] = s.violated;
+          c.mutable_data()[e] = s.pf_ok();
+        }
+        VectorInfo one(n);
+        one.Put(k.reward, r);
+        one.Put(k.loss_mw, l);
+        one.Put(k.violation_pu, v);
+        one.Put(k.violated, x);
+        one.Put(k.pf_converged, c);
+        b.Put(key, one.dict());
+      }
+      info.Put(k.baselines, b.dict());
+    }
+    AddStateInfo(info, state_steps);
+    return info;
   }
 
   std::shared_ptr<const EnvSetup> setup_;
   grid::RolloutOptions options_;
+  Autoreset autoreset_;
   std::unique_ptr<grid::RolloutPool> pool_;
   bool started_ = false, closed_ = false;
+  bool pending_reset_ = false;  // NextStep: the episodes ended on the last step
   std::vector<double> actions_;
   std::vector<grid::StepRecord> records_;
+  Baselines baselines_;
+  std::vector<grid::StepInfo> mbo_, wmbo_;  // the baselines on the last round's steps
   std::atomic<bool> busy_{false};
 };
 
@@ -547,6 +805,8 @@ void BindEnv(py::module_& m) {
       .def_readonly("cache_note", &EnvSetup::cache_note)
       .def_readonly("reference_failed_steps", &EnvSetup::reference_failed_steps)
       .def_property_readonly("has_reference", [](const EnvSetup& s) { return s.reference != nullptr; })
+      .def_property_readonly("has_baselines", [](const EnvSetup& s) { return s.baselines != nullptr; })
+      .def_readonly("scenario_seed", &EnvSetup::scenario_seed)
       .def_property_readonly("scenario_steps", [](const EnvSetup& s) { return s.scenario->num_steps; })
       .def_property_readonly("scenario_days", [](const EnvSetup& s) { return s.scenario->NumDays(); })
       .def_property_readonly(
@@ -588,7 +848,7 @@ void BindEnv(py::module_& m) {
 
   m.def("make_setup", &MakeSetup, py::arg("config"), py::arg("overrides"), py::arg("network"),
         py::arg("load_profile"), py::arg("gen_profile"), py::arg("reference"), py::arg("day_range"),
-        py::arg("verbose"));
+        py::arg("progress"));
 
   py::class_<Env>(m, "Env", "One Volt-Var environment (use vvc.make_env).")
       .def(py::init<std::shared_ptr<const EnvSetup>, std::uint64_t, const std::string&>(), py::arg("setup"),
@@ -596,6 +856,9 @@ void BindEnv(py::module_& m) {
       .def("reset", &Env::Reset, py::arg("seed") = py::none())
       .def("step", &Env::Step, py::arg("action"))
       .def("evaluate", &Env::Evaluate, py::arg("action"))
+      .def("baseline_action", &Env::BaselineAction, py::arg("kind"))
+      .def("close", &Env::Close)
+      .def_property_readonly("closed", &Env::closed)
       .def_property_readonly("seed", &Env::seed)
       .def_property_readonly("day_order", &Env::day_order)
       .def_property_readonly("state_step", [](const Env& e) { return e.env().step(); })
@@ -610,12 +873,16 @@ void BindEnv(py::module_& m) {
       .def_property_readonly("reference_mvar", &Env::ReferenceNow);
 
   py::class_<VecEnv>(m, "VecEnv", "The rollout pool as a vector environment (use vvc.make_vec_env).")
-      .def(py::init<std::shared_ptr<const EnvSetup>, int, int, std::uint64_t, const std::string&>(),
+      .def(py::init<std::shared_ptr<const EnvSetup>, int, int, std::uint64_t, const std::string&,
+                    const std::string&>(),
            py::arg("setup"), py::arg("num_envs"), py::arg("num_threads"), py::arg("seed"),
-           py::arg("day_order"))
+           py::arg("day_order"), py::arg("autoreset_mode"))
       .def("reset", &VecEnv::Reset, py::arg("seed") = py::none())
       .def("step", &VecEnv::Step, py::arg("actions"))
       .def("close", &VecEnv::Close)
+      .def("baseline_action", &VecEnv::BaselineAction, py::arg("kind"))
+      .def_property_readonly("autoreset_mode", &VecEnv::autoreset_mode)
+      .def_property_readonly("closed", &VecEnv::closed)
       .def_property_readonly("num_envs", [](const VecEnv& e) { return e.options().num_envs; })
       .def_property_readonly("num_threads", [](const VecEnv& e) { return e.pool().num_threads(); })
       .def_property_readonly("seed", [](const VecEnv& e) { return e.options().base_seed; })

@@ -2,6 +2,7 @@
 #include <pybind11/stl.h>
 
 #include <cmath>
+#include <limits>
 #include <optional>
 
 #include "bindings.h"
@@ -43,10 +44,17 @@ grid::DeviceOptions Devices(std::optional<double> iber_p_max_mw, std::optional<d
   return o;
 }
 
-py::array_t<double> EigenToArray(const Eigen::VectorXd& v, double factor = 1.0) {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// A result's values are NaN where the power flow did not converge: the last
+// iterate of a diverging Newton means nothing (loss_mw 197126664 was one).
+double Solved(const grid::PowerFlowResult& r, double value) { return r.converged() ? value : kNaN; }
+
+py::array_t<double> EigenToArray(const grid::PowerFlowResult& r, const Eigen::VectorXd& v,
+                                 double factor = 1.0) {
   py::array_t<double> a(v.size());
   double* out = a.mutable_data();
-  for (Eigen::Index i = 0; i < v.size(); ++i) out[i] = v[i] * factor;
+  for (Eigen::Index i = 0; i < v.size(); ++i) out[i] = Solved(r, v[i] * factor);
   return a;
 }
 
@@ -54,7 +62,7 @@ template <typename F>
 py::array_t<double> BranchArray(const grid::PowerFlowResult& r, F field) {
   py::array_t<double> a(static_cast<py::ssize_t>(r.branch_flows.size()));
   double* out = a.mutable_data();
-  for (size_t i = 0; i < r.branch_flows.size(); ++i) out[i] = field(r.branch_flows[i]);
+  for (size_t i = 0; i < r.branch_flows.size(); ++i) out[i] = Solved(r, field(r.branch_flows[i]));
   return a;
 }
 
@@ -85,7 +93,15 @@ grid::Network OperatingPoint(const grid::Network& network, double load_scale, co
     } else {
       p = FiniteVector(pv_mw, static_cast<int>(ibers.size()), "pv_mw (one value per IB-ER)");
     }
-    for (size_t k = 0; k < ibers.size(); ++k) net.devices[ibers[k]].p_mw = p[k];
+    for (size_t k = 0; k < ibers.size(); ++k) {
+      const grid::Device& d = net.devices[ibers[k]];
+      if (!(p[k] >= 0.0 && p[k] <= d.p_max_mw)) {
+        throw InputError("pv_mw: IB-ER " + std::to_string(k) + " (bus " + std::to_string(d.bus) + ") at " +
+                         std::to_string(p[k]) + " MW is outside its range [0, " + std::to_string(d.p_max_mw) +
+                         "] MW (iber_p_max_mw)");
+      }
+      net.devices[ibers[k]].p_mw = p[k];
+    }
   }
   if (!q_mvar.is_none()) {
     const std::vector<double> q = FiniteVector(q_mvar, net.DeviceCount(), "q_mvar (one value per device)");
@@ -227,14 +243,25 @@ void BindGrid(py::module_& m) {
                              [](const grid::PowerFlowResult& r) { return grid::ToString(r.status); })
       .def_readonly("iterations", &grid::PowerFlowResult::iterations)
       .def_readonly("max_mismatch_pu", &grid::PowerFlowResult::max_mismatch_pu)
-      .def_readonly("loss_mw", &grid::PowerFlowResult::loss_mw)
-      .def_readonly("vmin_pu", &grid::PowerFlowResult::vmin_pu)
-      .def_readonly("vmax_pu", &grid::PowerFlowResult::vmax_pu)
-      .def_property_readonly("vm_pu", [](const grid::PowerFlowResult& r) { return EigenToArray(r.vm_pu); })
+      .def_property_readonly("loss_mw", [](const grid::PowerFlowResult& r) { return Solved(r, r.loss_mw); })
+      .def_property_readonly("v_min_pu", [](const grid::PowerFlowResult& r) { return Solved(r, r.vmin_pu); })
+      .def_property_readonly("v_max_pu", [](const grid::PowerFlowResult& r) { return Solved(r, r.vmax_pu); })
+      .def_property_readonly("vmin_pu",
+                             [](const grid::PowerFlowResult& r) {
+                               Deprecated("PowerFlowResult.vmin_pu", "v_min_pu");
+                               return Solved(r, r.vmin_pu);
+                             })
+      .def_property_readonly("vmax_pu",
+                             [](const grid::PowerFlowResult& r) {
+                               Deprecated("PowerFlowResult.vmax_pu", "v_max_pu");
+                               return Solved(r, r.vmax_pu);
+                             })
+      .def_property_readonly("vm_pu", [](const grid::PowerFlowResult& r) { return EigenToArray(r, r.vm_pu); })
       .def_property_readonly(
-          "va_deg", [](const grid::PowerFlowResult& r) { return EigenToArray(r.va_rad, kDegPerRad); })
-      .def_property_readonly("p_mw", [](const grid::PowerFlowResult& r) { return EigenToArray(r.p_mw); })
-      .def_property_readonly("q_mvar", [](const grid::PowerFlowResult& r) { return EigenToArray(r.q_mvar); })
+          "va_deg", [](const grid::PowerFlowResult& r) { return EigenToArray(r, r.va_rad, kDegPerRad); })
+      .def_property_readonly("p_mw", [](const grid::PowerFlowResult& r) { return EigenToArray(r, r.p_mw); })
+      .def_property_readonly("q_mvar",
+                             [](const grid::PowerFlowResult& r) { return EigenToArray(r, r.q_mvar); })
       .def_property_readonly("branch_p_from_mw",
                              [](const grid::PowerFlowResult& r) {
                                return BranchArray(r, [](const grid::BranchFlow& b) { return b.p_from_mw; });
@@ -257,30 +284,30 @@ void BindGrid(py::module_& m) {
                              })
       .def("__repr__", [](const grid::PowerFlowResult& r) {
         return "<vvc.PowerFlowResult " + std::string(grid::ToString(r.status)) +
-               ", iterations=" + std::to_string(r.iterations) + ", loss_mw=" + std::to_string(r.loss_mw) +
-               ">";
+               ", iterations=" + std::to_string(r.iterations) +
+               ", loss_mw=" + std::to_string(Solved(r, r.loss_mw)) + ">";
       });
 
   m.def(
       "power_flow",
       [](const grid::Network& network, double load_scale, const py::object& q_mvar, const py::object& pv_mw,
-         std::optional<double> tolerance_pu, std::optional<int> max_iterations) {
+         std::optional<double> pf_tolerance_pu, std::optional<int> pf_max_iterations) {
         const grid::Network net = OperatingPoint(network, load_scale, pv_mw, q_mvar);
         grid::PowerFlowOptions o;
-        if (tolerance_pu) o.tolerance_pu = *tolerance_pu;
-        if (max_iterations) o.max_iterations = *max_iterations;
+        if (pf_tolerance_pu) o.tolerance_pu = *pf_tolerance_pu;
+        if (pf_max_iterations) o.max_iterations = *pf_max_iterations;
         o.Validate();
         py::gil_scoped_release release;
         grid::PowerFlow pf(net, o);
         return pf.Solve();
       },
       py::arg("net"), py::arg("load_scale") = 1.0, py::arg("q_mvar") = py::none(), py::kw_only(),
-      py::arg("pv_mw") = py::none(), py::arg("tolerance_pu") = py::none(),
-      py::arg("max_iterations") = py::none(),
+      py::arg("pv_mw") = py::none(), py::arg("pf_tolerance_pu") = py::none(),
+      py::arg("pf_max_iterations") = py::none(),
       "AC power flow (Newton-Raphson on KLU) of `net` with every load times `load_scale`, the devices at "
       "`q_mvar` (MVAr, device order, clipped to their bounds; None: the network's set-points) and every "
-      "IB-ER at `pv_mw` MW (a number or one per IB-ER; None: as the network holds). A diverging case is "
-      "converged=False, never an exception.");
+      "IB-ER at `pv_mw` MW (a number or one per IB-ER, within [0, its capacity]; None: as the network "
+      "holds). A diverging case is converged=False with NaN values, never an exception.");
 }
 
 }  // namespace vvc::python

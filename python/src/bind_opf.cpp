@@ -48,8 +48,18 @@ void BindOpf(py::module_& m) {
       .def_property_readonly("objective", [](const OpfResult& r) { return r.summary.objective; })
       .def_property_readonly("loss_mw", [](const OpfResult& r) { return r.summary.loss_mw; })
       .def_property_readonly("violation_pu", [](const OpfResult& r) { return r.summary.violation_pu; })
-      .def_property_readonly("vmin_pu", [](const OpfResult& r) { return r.summary.vmin_pu; })
-      .def_property_readonly("vmax_pu", [](const OpfResult& r) { return r.summary.vmax_pu; })
+      .def_property_readonly("v_min_pu", [](const OpfResult& r) { return r.summary.vmin_pu; })
+      .def_property_readonly("v_max_pu", [](const OpfResult& r) { return r.summary.vmax_pu; })
+      .def_property_readonly("vmin_pu",
+                             [](const OpfResult& r) {
+                               Deprecated("OpfResult.vmin_pu", "v_min_pu");
+                               return r.summary.vmin_pu;
+                             })
+      .def_property_readonly("vmax_pu",
+                             [](const OpfResult& r) {
+                               Deprecated("OpfResult.vmax_pu", "v_max_pu");
+                               return r.summary.vmax_pu;
+                             })
       .def_property_readonly("iterations", [](const OpfResult& r) { return r.summary.iterations; })
       .def_property_readonly("solve_seconds", [](const OpfResult& r) { return r.summary.solve_seconds; })
       .def_property_readonly("slack_p_mw", [](const OpfResult& r) { return r.summary.slack_p_mw; })
@@ -70,11 +80,21 @@ void BindOpf(py::module_& m) {
           "true_loss_mw",
           [](const OpfResult& r) { return AccurateValue(r, &grid::PowerFlowResult::loss_mw); })
       .def_property_readonly(
-          "true_vmin_pu",
+          "true_v_min_pu",
           [](const OpfResult& r) { return AccurateValue(r, &grid::PowerFlowResult::vmin_pu); })
       .def_property_readonly(
-          "true_vmax_pu",
+          "true_v_max_pu",
           [](const OpfResult& r) { return AccurateValue(r, &grid::PowerFlowResult::vmax_pu); })
+      .def_property_readonly("true_vmin_pu",
+                             [](const OpfResult& r) {
+                               Deprecated("OpfResult.true_vmin_pu", "true_v_min_pu");
+                               return AccurateValue(r, &grid::PowerFlowResult::vmin_pu);
+                             })
+      .def_property_readonly("true_vmax_pu",
+                             [](const OpfResult& r) {
+                               Deprecated("OpfResult.true_vmax_pu", "true_v_max_pu");
+                               return AccurateValue(r, &grid::PowerFlowResult::vmax_pu);
+                             })
       .def("__repr__", [](const OpfResult& r) {
         return "<vvc.OpfResult " + std::string(opf::ToString(r.summary.status)) +
                ", loss_mw=" + std::to_string(r.summary.loss_mw) + ">";
@@ -83,15 +103,16 @@ void BindOpf(py::module_& m) {
   m.def(
       "opf",
       [](const grid::Network& network, double load_scale, double rx_scale, const std::string& mode,
-         const py::object& pv_mw, std::optional<double> cv, std::optional<double> vmin_pu,
-         std::optional<double> vmax_pu, std::optional<double> tolerance, std::optional<int> max_iterations) {
+         const py::object& pv_mw, std::optional<double> cv, std::optional<double> v_min_pu,
+         std::optional<double> v_max_pu, std::optional<double> opf_tolerance,
+         std::optional<int> opf_max_iterations) {
         opf::OpfOptions o;
         o.mode = opf::ParseVoltageMode(mode, "mode");
         if (cv) o.cv = *cv;
-        if (vmin_pu) o.vmin_pu = *vmin_pu;
-        if (vmax_pu) o.vmax_pu = *vmax_pu;
-        if (tolerance) o.tolerance = *tolerance;
-        if (max_iterations) o.max_iterations = *max_iterations;
+        if (v_min_pu) o.vmin_pu = *v_min_pu;
+        if (v_max_pu) o.vmax_pu = *v_max_pu;
+        if (opf_tolerance) o.tolerance = *opf_tolerance;
+        if (opf_max_iterations) o.max_iterations = *opf_max_iterations;
         o.Validate();
         if (!(rx_scale > 0.0) || !std::isfinite(rx_scale))
           throw InputError("rx_scale must be a finite number > 0, got " + std::to_string(rx_scale));
@@ -113,8 +134,8 @@ void BindOpf(py::module_& m) {
       },
       py::arg("net"), py::arg("load_scale") = 1.0, py::arg("rx_scale") = 1.0, py::arg("mode") = "soft",
       py::kw_only(), py::arg("pv_mw") = py::none(), py::arg("cv") = py::none(),
-      py::arg("vmin_pu") = py::none(), py::arg("vmax_pu") = py::none(), py::arg("tolerance") = py::none(),
-      py::arg("max_iterations") = py::none(),
+      py::arg("v_min_pu") = py::none(), py::arg("v_max_pu") = py::none(),
+      py::arg("opf_tolerance") = py::none(), py::arg("opf_max_iterations") = py::none(),
       "Loss-minimising AC OPF (Ipopt) of `net` with every load times `load_scale` and the IB-ERs at `pv_mw` "
       "MW, solved on the model with R and X times `rx_scale`. mode='hard': voltage limits as bounds (may "
       "be infeasible); 'soft': violations cost cv MW per pu. Not solved is a status ('infeasible', "

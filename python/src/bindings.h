@@ -61,6 +61,10 @@ apps::YamlReader ReaderOf(const py::handle& config, const std::string& source = 
 void ApplyOverrides(apps::YamlReader& reader, const py::handle& overrides, bool run_keys_only = false);
 
 // New numpy arrays holding a copy of `n` values.
+// A DeprecationWarning that `old` is now `now` (an error when warnings are
+// errors: throws py::error_already_set).
+void Deprecated(const std::string& old, const std::string& now);
+
 py::array_t<double> CopyToArray(const double* data, size_t n);
 py::array_t<double> CopyToArray(const std::vector<double>& v);
 

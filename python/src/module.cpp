@@ -54,6 +54,11 @@ std::vector<int> IntList(const py::handle& value, const std::string& what) {
   return out;
 }
 
+void Deprecated(const std::string& old, const std::string& now) {
+  const std::string text = old + " is deprecated: use " + now + " (the old name goes in the next release)";
+  if (PyErr_WarnEx(PyExc_DeprecationWarning, text.c_str(), 1) != 0) throw py::error_already_set();
+}
+
 py::array_t<double> CopyToArray(const double* data, size_t n) {
   py::array_t<double> a(static_cast<py::ssize_t>(n));
   std::copy(data, data + n, a.mutable_data());

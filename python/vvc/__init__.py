@@ -25,12 +25,12 @@ from ._vvc import (
     PowerFlowResult,
     __version__,
     blas_threads,
-    opf,
-    power_flow,
     set_blas_threads,
     set_compute_threads,
 )
-from .envs import ResidualAction, ResidualVecAction, VecEnv, VvcEnv, make_env, make_vec_env
+from . import sb3
+from .envs import AUTORESET_MODES, REGISTERED_IDS, ResidualAction, ResidualVecAction, VecEnv, VvcEnv, make_env, make_vec_env
+from .grid import opf, power_flow
 from .spaces import HAVE_GYMNASIUM, Box
 from .training import (
     FINAL_DAYS,
@@ -47,6 +47,7 @@ from .training import (
 FEEDERS = tuple(Network.builtin_names())
 
 __all__ = [
+    "AUTORESET_MODES",
     "FINAL_DAYS",
     "ActionMap",
     "Box",
@@ -57,6 +58,7 @@ __all__ = [
     "Network",
     "OpfResult",
     "PowerFlowResult",
+    "REGISTERED_IDS",
     "ResidualAction",
     "ResidualVecAction",
     "TrainResult",
@@ -74,6 +76,7 @@ __all__ = [
     "load_config",
     "read_run",
     "read_summary",
+    "sb3",
     "set_blas_threads",
     "set_compute_threads",
     "train",

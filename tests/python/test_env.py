@@ -1,11 +1,8 @@
 """The single environment: spaces, episodes, determinism, the residual action, errors,
-and the package without and with gymnasium (a fake one in a subprocess)."""
+and the package without gymnasium (with it: test_conventions.py, against stand-ins)."""
 
 import os
-import subprocess
-import sys
 import tempfile
-import textwrap
 
 import numpy as np
 import pytest
@@ -43,12 +40,12 @@ def run(env, steps, seed=None):
 def test_spaces_and_observations(env_args):
     env = vvc.make_env(**env_args)
     net = vvc.Network.builtin("ieee33")
-    assert not vvc.HAVE_GYMNASIUM  # not installable here; the fake one is tested below
+    assert not vvc.HAVE_GYMNASIUM  # not installable here; stand-ins in test_conventions.py
     assert isinstance(env.observation_space, vvc.Box) and isinstance(env.action_space, vvc.Box)
     assert env.observation_space.shape == (3 * 33 + 4,) and env.observation_space.dtype == np.float32
-    assert env.action_space.shape == (4,) and env.action_space.dtype == np.float64
-    np.testing.assert_array_equal(env.action_space.low, net.q_min_mvar)
-    np.testing.assert_array_equal(env.action_space.high, net.q_max_mvar)
+    assert env.action_space.shape == (4,) and env.action_space.dtype == np.float32
+    np.testing.assert_array_equal(env.action_space.low, net.q_min_mvar.astype(np.float32))  # exact in float32
+    np.testing.assert_array_equal(env.action_space.high, net.q_max_mvar.astype(np.float32))
     env.action_space.seed(3)
     for _ in range(50):
         a = env.action_space.sample()
@@ -83,7 +80,7 @@ def test_an_episode_is_a_day_and_reset_goes_on_to_the_next(env_args):
         assert terminated is False and truncated == (k == 95)
         assert info["step"] == k and info["state_step"] == k + 1
         assert reward == pytest.approx(-info["loss_mw"] - 50.0 * info["violation_pu"])
-        assert set(info) >= {"reference_mvar", "loss_mw", "violated", "vmin", "vmax", "step", "action_mvar"}
+        assert set(info) >= {"reference_mvar", "loss_mw", "violated", "v_min_pu", "v_max_pu", "step", "action_mvar"}
     with pytest.raises(RuntimeError, match="episode ended"):
         env.step(a)
     # Day 1 follows day 0: the environment continues where it stands.
@@ -148,7 +145,7 @@ def test_residual_action_is_the_papers_dynamic_map(env_args):
     env = vvc.make_env(**env_args)
     res = vvc.ResidualAction(env, lam=0.3)
     obs, info = res.reset(seed=0)
-    low, high = env.action_space.low, env.action_space.high
+    low, high = env.network.q_min_mvar, env.network.q_max_mvar  # the float64 bounds the map uses
     rng = np.random.default_rng(1)
     for _ in range(30):
         p = rng.uniform(-1, 1, 4)
@@ -284,69 +281,3 @@ def test_a_step_releases_the_gil(env_args):
     a = np.zeros(10)
     assert python_progress_during(lambda: [env.step(a) if env.state_step < 95 else env.reset(seed=0)
                                            for _ in range(3000)]) > 20
-
-
-GYM_FAKE = textwrap.dedent(
-    """
-    import sys, types
-    import numpy as np
-    gym = types.ModuleType("gymnasium")
-    spaces = types.ModuleType("gymnasium.spaces")
-    class Box:
-        def __init__(self, low, high, shape=None, dtype=np.float32, seed=None):
-            self.dtype = np.dtype(dtype); self.shape = tuple(shape)
-            self.low = np.broadcast_to(np.asarray(low, self.dtype), self.shape).copy()
-            self.high = np.broadcast_to(np.asarray(high, self.dtype), self.shape).copy()
-        def contains(self, x):
-            x = np.asarray(x); return x.shape == self.shape and bool(np.all(x >= self.low) and np.all(x <= self.high))
-        def sample(self):
-            return np.random.default_rng(0).uniform(self.low, self.high).astype(self.dtype)
-    class Env:
-        def reset(self, *, seed=None, options=None):
-            self.reset_seed = seed
-        @property
-        def unwrapped(self):
-            return self
-    class Wrapper(Env):
-        def __init__(self, env):
-            assert isinstance(env, Env)
-            self.env = env
-        @property
-        def unwrapped(self):
-            return self.env.unwrapped
-        def reset(self, *, seed=None, options=None):
-            return self.env.reset(seed=seed, options=options)
-    class ActionWrapper(Wrapper):
-        def step(self, action):
-            return self.env.step(self.action(action))
-    spaces.Box = Box
-    gym.Env, gym.Wrapper, gym.ActionWrapper, gym.spaces = Env, Wrapper, ActionWrapper, spaces
-    sys.modules["gymnasium"] = gym
-    sys.modules["gymnasium.spaces"] = spaces
-    """
-)
-
-
-def test_with_gymnasium_env_is_a_gymnasium_env(cache_dir):
-    script = GYM_FAKE + textwrap.dedent(
-        f"""
-        import vvc
-        assert vvc.HAVE_GYMNASIUM
-        env = vvc.make_env(days=1, cache_dir={cache_dir!r})
-        assert isinstance(env, gym.Env) and isinstance(env.action_space, Box)
-        assert isinstance(env.observation_space, Box) and env.observation_space.shape == (103,)
-        obs, info = env.reset(seed=5)
-        assert env.reset_seed == 5  # gymnasium.Env.reset(seed=...) was called
-        assert env.observation_space.contains(obs)
-        res = vvc.ResidualAction(env, lam=0.3)
-        assert isinstance(res, gym.ActionWrapper) and isinstance(res.action_space, Box)
-        obs, r, term, trunc, info = res.step(res.action_space.sample())
-        assert res.unwrapped is env and not term
-        venv = vvc.make_vec_env(num_envs=2, num_threads=1, days=1, cache_dir={cache_dir!r})
-        assert isinstance(venv.single_action_space, Box)
-        print("ok")
-        """
-    )
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip().endswith("ok")

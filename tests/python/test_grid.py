@@ -32,7 +32,7 @@ def test_power_flow_matches_matpower(shared_data, case):
     np.testing.assert_allclose(pf.vm_pu, vm, rtol=0, atol=1e-9)
     np.testing.assert_allclose(pf.va_deg, va, rtol=0, atol=1e-8)
     assert pf.loss_mw * 1000 == pytest.approx(BASE_LOSS_KW[case], abs=1e-3)
-    assert pf.vmin_pu == pytest.approx(vm.min(), abs=1e-9) and pf.vmax_pu == pytest.approx(vm.max(), abs=1e-9)
+    assert pf.v_min_pu == pytest.approx(vm.min(), abs=1e-9) and pf.v_max_pu == pytest.approx(vm.max(), abs=1e-9)
     assert pf.branch_loss_mw.sum() == pytest.approx(pf.loss_mw, rel=1e-9)
 
 
@@ -67,8 +67,8 @@ def test_opf_matches_matpower_runopf(shared_data):
         if row["success"] == "1":
             assert r.status == "optimal" and r.optimal, row
             assert r.loss_mw == pytest.approx(float(row["loss_mw"]), abs=1e-6), row
-            assert r.vmin_pu == pytest.approx(float(row["vmin"]), abs=1e-6)
-            assert r.vmax_pu == pytest.approx(float(row["vmax"]), abs=1e-6)
+            assert r.v_min_pu == pytest.approx(float(row["vmin"]), abs=1e-6)
+            assert r.v_max_pu == pytest.approx(float(row["vmax"]), abs=1e-6)
             assert r.q_mvar.shape == (len(ibers) + len(svcs),)
             # At the optimum the power flow with its set-points gives the same loss.
             pf = vvc.power_flow(net, load_scale=float(row["load_scale"]), q_mvar=r.q_mvar, pv_mw=float(row["pv_mw"]))
@@ -161,12 +161,13 @@ def test_bad_input_is_a_clear_exception(tmp_path, shared_data):
     with pytest.raises(vvc.InputError, match="factor"):
         net.with_scaled_impedance(-1)
     with pytest.raises(vvc.InputError):
-        vvc.power_flow(net, tolerance_pu=-1.0)
+        vvc.power_flow(net, pf_tolerance_pu=-1.0)
 
 
 def test_a_diverging_power_flow_is_a_status():
     pf = vvc.power_flow(vvc.Network.builtin("ieee33"), load_scale=40.0)
     assert not pf.converged and pf.status != "converged"
+    assert np.isnan(pf.loss_mw) and np.isnan(pf.vm_pu).all()  # the last iterate means nothing
 
 
 def test_opf_and_power_flow_release_the_gil():

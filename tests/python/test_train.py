@@ -62,8 +62,8 @@ def test_the_python_environment_gives_the_trainers_mbo_rows(tmp_path, cache_dir)
             "loss_mw": "%.9g" % info["loss_mw"],
             "violation": "%.9g" % info["violation_pu"],
             "violated": str(int(info["violated"])),
-            "vmin": "%.9g" % info["vmin"],
-            "vmax": "%.9g" % info["vmax"],
+            "vmin": "%.9g" % info["v_min_pu"],
+            "vmax": "%.9g" % info["v_max_pu"],
         }
         assert got == {key: row[key] for key in got}, f"row {k}"
         if truncated:

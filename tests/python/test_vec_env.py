@@ -24,6 +24,12 @@ def actions_for(obs, k, low, high):
     return np.clip(base + 0.05 * np.arange(n)[:, None], low, high)
 
 
+def step_info(info):
+    """A step's own info: at the step that ends the episodes (SameStep) it is final_info
+    (the top level is the next episodes' reset)."""
+    return info["final_info"] if "final_info" in info else info
+
+
 def test_shapes_dtypes_and_spaces(args):
     venv = vvc.make_vec_env(num_envs=4, num_threads=2, seed=0, **args)
     assert venv.num_envs == 4 and venv.num_threads == 2
@@ -38,17 +44,18 @@ def test_shapes_dtypes_and_spaces(args):
     obs, rew, term, trunc, info = venv.step(np.zeros((4, 4)))
     assert rew.shape == (4,) and rew.dtype == np.float64
     assert term.dtype == np.bool_ and not term.any() and trunc.dtype == np.bool_ and not trunc.any()
-    for key in ("loss_mw", "violation_pu", "vmin", "vmax", "violated", "pf_converged", "step", "state_step"):
+    for key in ("loss_mw", "violation_pu", "v_min_pu", "v_max_pu", "violated", "pf_converged", "step", "state_step"):
         assert info[key].shape == (4,), key
     np.testing.assert_allclose(rew, -info["loss_mw"] - 50.0 * info["violation_pu"])
     np.testing.assert_array_equal(info["step"], [0, 96, 192, 0])
-    assert "final_observation" not in info
+    assert "final_obs" not in info and "final_observation" not in info
 
 
 def test_environment_i_is_seeded_seed_plus_i(args):
     # Random day order: environment i's days and trajectory are those of a
     # single environment with seed seed + i, given the same actions.
-    venv = vvc.make_vec_env(num_envs=3, num_threads=2, seed=10, day_order="random", **args)
+    venv = vvc.make_vec_env(num_envs=3, num_threads=2, seed=10, day_order="random", autoreset_mode="SameStep",
+                            **args)
     # (The vector environment's scenario is seeded by `seed`: one scenario for all.)
     singles = [vvc.make_env(seed=10 + i, scenario_seed=10, day_order="random", **args) for i in range(3)]
     obs, _ = venv.reset()
@@ -64,8 +71,8 @@ def test_environment_i_is_seeded_seed_plus_i(args):
             single_obs[i] = s.reset()[0] if t else o
 
 
-def test_auto_reset_as_gymnasium_vector_envs(args):
-    venv = vvc.make_vec_env(num_envs=2, num_threads=1, seed=0, **args)
+def test_same_step_auto_reset_as_gymnasium_vector_envs(args):
+    venv = vvc.make_vec_env(num_envs=2, num_threads=1, seed=0, autoreset_mode="SameStep", **args)
     obs, info = venv.reset(seed=0)
     single = vvc.make_env(seed=0, **args)  # environment 0: days 0, 2, 1, ...
     s_obs, _ = single.reset(seed=0)
@@ -75,9 +82,12 @@ def test_auto_reset_as_gymnasium_vector_envs(args):
         obs, rew, term, trunc, info = venv.step(a)
         s_obs, s_rew, _, s_trunc, _ = single.step(a[0])
         assert trunc.tolist() == [k == 95, k == 95] and not term.any()
-    assert info["_final_observation"].tolist() == [True, True]
-    final = info["final_observation"]
+    assert info["_final_obs"].tolist() == [True, True] and info["_final_info"].tolist() == [True, True]
+    assert info["final_obs"].dtype == object and info["final_obs"].shape == (2,)  # gymnasium 1.x's layout
+    final = np.stack(info["final_obs"])
     assert final.shape == (2, 103) and final.dtype == np.float32
+    np.testing.assert_array_equal(info["final_observation"], final)  # gymnasium 0.29's name, for one release
+    assert info["final_info"]["step"].tolist() == [95, 96 + 95]
     np.testing.assert_array_equal(final[0], s_obs)  # where day 0 ended
     # Environment 0 goes on to day 2 and environment 1 (day 1) to day 0: fresh starts.
     np.testing.assert_array_equal(info["state_step"], [192, 0])
@@ -86,7 +96,7 @@ def test_auto_reset_as_gymnasium_vector_envs(args):
     np.testing.assert_allclose(obs[0], fresh, atol=1e-6)
     assert prev.shape == obs.shape
     # One environment over consecutive days continues where it stands.
-    one = vvc.make_vec_env(num_envs=1, num_threads=1, seed=0, **args)
+    one = vvc.make_vec_env(num_envs=1, num_threads=1, seed=0, autoreset_mode="SameStep", **args)
     one.reset()
     for _ in range(96):
         obs1, _, _, trunc1, info1 = one.step(np.zeros((1, 4)))
@@ -100,25 +110,25 @@ def test_auto_reset_as_gymnasium_vector_envs(args):
 def test_bit_identical_for_any_thread_count(args):
     runs = []
     for threads in (1, 2, 4):
-        venv = vvc.make_vec_env(num_envs=4, num_threads=threads, seed=3, **args)
+        venv = vvc.make_vec_env(num_envs=4, num_threads=threads, seed=3, autoreset_mode="SameStep", **args)
         obs, _ = venv.reset(seed=3)
         low, high = venv.single_action_space.low, venv.single_action_space.high
         out = []
         for k in range(130):
             obs, rew, _, _, info = venv.step(actions_for(obs, k, low, high))
-            out += [obs.ravel(), rew, info["loss_mw"]]
+            out += [obs.ravel(), rew, step_info(info)["loss_mw"]]
         runs.append(np.concatenate(out))
     np.testing.assert_array_equal(runs[0], runs[1])
     np.testing.assert_array_equal(runs[0], runs[2])
     # reset(seed) rebuilds: the same run again (on the same scenario).
-    venv = vvc.make_vec_env(num_envs=4, num_threads=2, seed=0, scenario_seed=3, **args)
+    venv = vvc.make_vec_env(num_envs=4, num_threads=2, seed=0, scenario_seed=3, autoreset_mode="SameStep", **args)
     venv.reset()
     venv.step(np.zeros((4, 4)))
     obs, _ = venv.reset(seed=3)
     out = []
     for k in range(130):
         obs, rew, _, _, info = venv.step(actions_for(obs, k, low, high))
-        out += [obs.ravel(), rew, info["loss_mw"]]
+        out += [obs.ravel(), rew, step_info(info)["loss_mw"]]
     np.testing.assert_array_equal(np.concatenate(out), runs[0])
 
 

@@ -109,7 +109,8 @@ struct DeviceOptions {
 
 // Replaces the network's devices by IB-ERs and SVCs at the given 0-based bus
 // indices, with limits from `options` (IB-ERs first, then SVCs). Throws
-// InputError for an index out of range or a device at the slack bus.
+// InputError for an index out of range, a device at the slack bus or a bus
+// given twice (one device per bus).
 void PlaceDevices(Network& network, const std::vector<int>& iber_buses, const std::vector<int>& svc_buses,
                   const DeviceOptions& options);
 
