@@ -46,8 +46,10 @@ def single_env(steps):
 
 
 def vec_env(steps, num_envs, num_threads):
+    # SameStep: every call steps every environment, as the C++ pool does (NextStep's call
+    # after a day's end steps none).
     venv = vvc.make_vec_env(num_envs=num_envs, num_threads=num_threads, seed=BASE_SEED, feeder="ieee33",
-                            reference=None, days=DAYS, scenario_seed=SCENARIO_SEED)
+                            reference=None, days=DAYS, scenario_seed=SCENARIO_SEED, autoreset_mode="SameStep")
     rng = np.random.default_rng(BASE_SEED)
     low, high = venv.single_action_space.low, venv.single_action_space.high
     venv.reset(seed=BASE_SEED)

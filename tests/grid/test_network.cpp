@@ -98,6 +98,10 @@ TEST(Network, PlaceDevicesRejectsBadBuses) {
   EXPECT_THROW(PlaceDevices(net, {40}, {}, {}), core::InputError);
   EXPECT_THROW(PlaceDevices(net, {0}, {}, {}), core::InputError);  // the slack
   EXPECT_THROW(PlaceDevices(net, {}, {-1}, {}), core::InputError);
+  // A bus given twice (a typo that doubled a device) is refused, in one list or across both.
+  EXPECT_THROW(PlaceDevices(net, {5, 5}, {}, {}), core::InputError);
+  EXPECT_THROW(PlaceDevices(net, {5}, {5}, {}), core::InputError);
+  EXPECT_NO_THROW(PlaceDevices(net, {5}, {6}, {}));
 }
 
 TEST(Network, ValidationCatchesDisconnectedBus) {
