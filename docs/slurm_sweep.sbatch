@@ -29,6 +29,7 @@ set -euo pipefail
 SPEC=${SPEC:-configs/sweep_lambda_ieee33.yaml}
 OUT=${OUT:-runs/sweep_lambda_ieee33}
 TRAINER=${TRAINER:-build/bin/trainer}
+REPORT=${REPORT:-build/bin/report}
 cd "${SLURM_SUBMIT_DIR:-.}"
 
 echo "vvc sweep $SPEC -> $OUT on $SLURM_JOB_NUM_NODES node(s) x $SLURM_CPUS_PER_TASK job(s) ($(date))"
@@ -51,5 +52,5 @@ srun --mpi=pmix --cpus-per-task="$SLURM_CPUS_PER_TASK" \
 #     "$TRAINER" --sweep "$SPEC" --jobs "$SLURM_CPUS_PER_TASK" --out "$OUT"
 
 # The figures and the summary (one process, after every rank has finished).
-build/bin/report "$OUT" --out "$OUT/report"
+"$REPORT" "$OUT" --out "$OUT/report"
 echo "vvc sweep finished ($(date)): $OUT/index.csv, $OUT/report/summary.md"

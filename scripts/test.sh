@@ -38,6 +38,10 @@ bash scripts/check_format.sh
 # A tiny sweep end to end through the report, locally and under Open MPI.
 bash scripts/ci_sweep.sh build
 
+# A real single-node Slurm: the sbatch template both ways, a time limit's
+# stop and resume, scancel (installs and starts its own daemons).
+bash scripts/ci_slurm.sh build
+
 # The installable package: installed into a temporary prefix, examples/cpp
 # built against it, and one experiment's days equal from the trainer,
 # vvc.train and the installed example.

@@ -43,12 +43,6 @@ std::string Quoted(const std::string& s) {
 // string) as a plain scalar; "" quoted.
 std::string Word(const std::string& s) { return s.empty() ? Quoted(s) : s; }
 
-std::string Join(const std::vector<std::string>& items) {
-  std::string out;
-  for (const auto& s : items) out += (out.empty() ? "" : ", ") + s;
-  return out;
-}
-
 std::string IntList(const std::vector<int>& v) {
   std::string s = "[";
   for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + std::to_string(v[i]);

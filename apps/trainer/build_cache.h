@@ -14,11 +14,19 @@
 
 #include "config.h"
 #include "sweep_mpi.h"
+#include "vvc/core/error.h"
 
 namespace vvc::apps {
 
+// A build that failed on some rank, known to every rank (rank 0's message
+// names the failed ranks and their reasons): each exits non-zero, cleanly.
+struct BuildFailed : core::IoError {
+  using core::IoError::IoError;
+};
+
 // Returns the exit code (0); bad input throws core::InputError on every rank
-// before any solve; a failed solve or transfer throws core::IoError.
+// before any solve; a failed solve or transfer on any rank throws BuildFailed
+// on every rank.
 int BuildCaches(const TrainerConfig& config, Cluster& cluster, bool quiet);
 
 }  // namespace vvc::apps

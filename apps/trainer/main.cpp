@@ -80,6 +80,11 @@ int main(int argc, char** argv) {
       vvc::apps::Cluster cluster;
       try {
         return vvc::apps::BuildCaches(config, cluster, quiet);
+      } catch (const vvc::apps::BuildFailed& e) {
+        if (!cluster.uses_mpi()) throw;
+        // Every rank knows: each says so and ends normally (MPI_Finalize).
+        if (cluster.rank() == 0) std::cerr << "error: " << e.what() << "\n";
+        return kExitFailed;
       } catch (const std::exception& e) {
         if (!cluster.uses_mpi()) throw;
         std::cerr << "error (rank " << cluster.rank() << "): " << e.what() << "\n";

@@ -13,10 +13,16 @@ namespace {
 std::atomic<int> g_signal{0};
 static_assert(std::atomic<int>::is_always_lock_free, "the handler needs a lock-free flag");
 
-// The first signal is recorded; a second one ends the process at once.
+// The first signal is recorded. A later SIGINT (Ctrl-C pressed again) ends
+// the process at once; a later SIGTERM is the same request again and changes
+// nothing: Slurm's time limit and scancel send SIGTERM to every process of
+// the job, and the sweep driver passes its own on, so a trial gets two or
+// three, and the second must not cut its checkpoint short (it did: status
+// `running`, `checkpoint.bin.tmp.*` left, the days since the last
+// checkpoint lost).
 void Record(int signal) {
   int expected = 0;
-  if (!g_signal.compare_exchange_strong(expected, signal)) ::_exit(128 + signal);
+  if (!g_signal.compare_exchange_strong(expected, signal) && signal == SIGINT) ::_exit(128 + signal);
 }
 
 extern "C" void OnStop(int signal) { Record(signal); }

@@ -3,9 +3,11 @@
 //
 // While a StopSignals object lives, the first SIGINT or SIGTERM only records
 // the signal (StopSignal() returns it): the trainer finishes its step,
-// writes a checkpoint and exits with 128 + signal. A second one ends the
-// process at once (_exit(128 + signal)); atomic checkpoint writes keep the
-// last good one whole.
+// writes a checkpoint and exits with 128 + signal. A second SIGINT (Ctrl-C
+// again) ends the process at once (_exit(130)); atomic checkpoint writes
+// keep the last good one whole. Further SIGTERMs are ignored: a batch
+// system sends one to every process of a job, a sweep driver another, and
+// the stop they ask for is already under way (SIGKILL stays the hard stop).
 //
 // The signals are blocked in the constructing thread, so every thread it
 // starts later (rollout workers, LibTorch's and oneDNN's OpenMP threads)

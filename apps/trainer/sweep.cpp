@@ -362,11 +362,23 @@ void SweepRunner::Finish(const Running& run, int exit_code, bool interrupted) {
   s.resume = record.has_checkpoint && record.state != experiment::RunState::kDone;
   const std::string log = (logs_dir_ / (t.name + ".txt")).string();
   if (interrupted || status_line == "interrupted") {
-    // Stopped by the sweep, or by a signal sent to the trial itself: its
-    // checkpoint was written at the stop, and the next sweep resumes it.
+    // Stopped by the sweep, or by a signal sent to the trial itself. A clean
+    // stop wrote its checkpoint (status `interrupted`); a trial killed before
+    // it (SIGKILL, a batch system's kill after its grace period) left status
+    // `running`: the next sweep still takes it up, from its last checkpoint
+    // or from step 0, and index.csv says which.
     s.status = TrialStatus::kInterrupted;
-    s.message = interrupted ? "stopped by the sweep" : "interrupted (" + ExitDescription(exit_code) + ")";
-    std::cerr << Prefix() << "stopped " << t.name << std::endl;
+    if (status_line == "interrupted") {
+      s.message = interrupted
+                      ? "stopped by the sweep; resumes from its checkpoint"
+                      : "interrupted (" + ExitDescription(exit_code) + "); resumes from its checkpoint";
+    } else {
+      s.message = std::string(interrupted ? "stopped by the sweep, but " : "") + "ended (" +
+                  ExitDescription(exit_code) + ") before writing its stop checkpoint; " +
+                  (record.has_checkpoint ? "resumes from its last checkpoint" : "starts again from step 0");
+    }
+    std::cerr << Prefix() << "stopped " << t.name
+              << (status_line == "interrupted" ? "" : " (" + s.message + ")") << std::endl;
   } else if (exit_code == 0 && status_line == "done") {
     s.status = TrialStatus::kDone;
     s.message = run.resumed ? "resumed from checkpoint" : "";

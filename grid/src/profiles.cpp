@@ -187,17 +187,17 @@ Profiles ReadProfilesCsv(const std::string& path, const std::vector<std::string>
       if (c >= static_cast<int>(cells.size())) {
         throw InputError(core::Located(path, line_no, "missing column '" + header[c] + "'"));
       }
-      const std::string& text = cells[c];
+      const std::string& cell = cells[c];
       size_t used = 0;
       double v = 0.0;
       try {
-        v = std::stod(text, &used);
+        v = std::stod(cell, &used);
       } catch (const std::exception&) {
         used = 0;
       }
-      if (used == 0 || used != text.size()) {
+      if (used == 0 || used != cell.size()) {
         throw InputError(
-            core::Located(path, line_no, "column '" + header[c] + "': '" + text + "' is not a number"));
+            core::Located(path, line_no, "column '" + header[c] + "': '" + cell + "' is not a number"));
       }
       if (!std::isfinite(v)) {
         throw InputError(core::Located(path, line_no, "column '" + header[c] + "' is not finite"));

@@ -55,27 +55,6 @@ ReferenceSolverOptions SolverOptions(const ReferenceCacheOptions& o, std::uint64
   return s;
 }
 
-// Exclusive advisory lock on <cache_dir>/<key>.lock for the life of the
-// object (released by the kernel if the process dies).
-class CacheLock {
- public:
-  explicit CacheLock(const std::string& path) {
-    fd_ = core::OpenForWriting(path, O_RDWR | O_CREAT);
-    while (::flock(fd_, LOCK_EX) != 0) {
-      if (errno == EINTR) continue;
-      const std::string reason = std::strerror(errno);
-      ::close(fd_);
-      throw core::IoError("cannot lock " + path + ": " + reason);
-    }
-  }
-  ~CacheLock() { ::close(fd_); }
-  CacheLock(const CacheLock&) = delete;
-  CacheLock& operator=(const CacheLock&) = delete;
-
- private:
-  int fd_ = -1;
-};
-
 }  // namespace
 
 double DefaultRxScale(const std::string& name) {
@@ -114,6 +93,24 @@ std::uint64_t ReferenceCacheKey(const grid::Network& net, const grid::Scenario& 
   WriteScenario(w, s);
   return internal::Fnv1a(w.bytes());
 }
+
+std::string ReferenceCacheLockPath(const std::string& cache_dir, std::uint64_t key) {
+  const std::string path = ReferenceCachePath(cache_dir, key);
+  return path.substr(0, path.size() - std::string(".refcache").size()) + ".lock";
+}
+
+ReferenceCacheLock::ReferenceCacheLock(const std::string& cache_dir, std::uint64_t key) {
+  const std::string path = ReferenceCacheLockPath(cache_dir, key);
+  fd_ = core::OpenForWriting(path, O_RDWR | O_CREAT);
+  while (::flock(fd_, LOCK_EX) != 0) {
+    if (errno == EINTR) continue;
+    const std::string reason = std::strerror(errno);
+    ::close(fd_);
+    throw core::IoError("cannot lock " + path + ": " + reason);
+  }
+}
+
+ReferenceCacheLock::~ReferenceCacheLock() { ::close(fd_); }
 
 std::string ReferenceCachePath(const std::string& cache_dir, std::uint64_t key) {
   char name[32];
@@ -251,7 +248,7 @@ ReferenceActions LoadOrComputeReferenceActions(const grid::Network& network, con
   std::filesystem::create_directories(options.cache_dir, ec);
   if (ec) throw core::IoError("cannot create cache directory " + options.cache_dir + ": " + ec.message());
   // Runs that start together (a sweep) wait here for the first one's build.
-  const CacheLock lock(path.substr(0, path.size() - std::string(".refcache").size()) + ".lock");
+  const ReferenceCacheLock lock(options.cache_dir, key);
   ReferenceActions cached;
   std::string note;
   if (LoadCachedReferenceActions(network, scenario, options, &cached, &note)) {

@@ -290,11 +290,11 @@ void BindTrain(py::module_& m) {
                                       &e);
             s = e.Run(&progress, [&stop] { return stop(); });
           } else {
-            const experiment::RunDirectory::Mode m =
+            const experiment::RunDirectory::Mode run_mode =
                 mode == "resume"      ? experiment::RunDirectory::Mode::kResume
                 : mode == "overwrite" ? experiment::RunDirectory::Mode::kOverwrite
                                       : experiment::RunDirectory::Mode::kNew;
-            experiment::SessionRequest request = apps::SessionRequestOf(c, out, m);
+            experiment::SessionRequest request = apps::SessionRequestOf(c, out, run_mode);
             apps::RunHooks hooks(quiet, c.run.name, c.experiment.TotalSteps(), c.run.log_every_steps);
             request.hooks = &hooks;
             request.stop = [&stop] { return stop(); };

@@ -37,3 +37,7 @@ add_dependencies(trainer_path_safety_tests trainer report)
 vvc_add_test(trainer_sweep_tests SOURCES test_trainer_sweep.cpp DEPS vvc_sweep_for_tests LABELS apps)
 add_dependencies(trainer_sweep_tests trainer report)
 target_compile_definitions(trainer_sweep_tests PRIVATE VVC_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+# The trainer's stop signals: what a second SIGTERM or SIGINT does.
+vvc_add_test(trainer_stop_signals_tests SOURCES test_stop_signals.cpp ${VVC_TRAINER_DIR}/stop_signals.cpp
+  LABELS apps)
+target_include_directories(trainer_stop_signals_tests PRIVATE ${VVC_TRAINER_DIR})

@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <sstream>
 #include <thread>
 
 #include "apps_test_util.h"
@@ -137,7 +138,9 @@ TEST(TrainerBuildCache, TwoRanksWriteTheFilesOneProcessWrites) {
             "run: {name: cache, export_policy: false}\nnetwork: {feeder: ieee33}\n"
             "scenario: {train_days: 3, test_days: 0}\nalgorithm: {name: wm_sac, cache_jobs: 1}\n"
             "agent: {hidden: [8, 8], batch_size: 16, buffer_size: 200, initial_random_steps: 32}\n");
-  const std::string local = dir / "local", ranks = dir / "ranks";
+  // The ranks' directory does not exist: with two workers per rank (the
+  // default cache_jobs) rank 1 once wrote its job file before rank 0 made it.
+  const std::string local = dir / "local", ranks = dir / "new/ranks";
   const pid_t one = Spawn({kTrainer, "--build-cache", "-q", "--config", dir / "base.yaml", "--set",
                            "algorithm.cache_dir=" + local, "--set", "algorithm.cache_jobs=2"},
                           dir / "local.log");
@@ -155,7 +158,9 @@ TEST(TrainerBuildCache, TwoRanksWriteTheFilesOneProcessWrites) {
                                         "--config",
                                         dir / "base.yaml",
                                         "--set",
-                                        "algorithm.cache_dir=" + ranks};
+                                        "algorithm.cache_dir=" + ranks,
+                                        "--set",
+                                        "algorithm.cache_jobs=2"};
   ASSERT_EQ(WaitExit(Spawn(mpi, dir / "mpirun.log")), 0) << ReadText(dir / "mpirun.log");
   const std::string log = ReadText(dir / "mpirun.log");
   EXPECT_NE(log.find("(2 ranks,"), std::string::npos) << log;
@@ -168,6 +173,15 @@ TEST(TrainerBuildCache, TwoRanksWriteTheFilesOneProcessWrites) {
     EXPECT_EQ(ReadText(e.path().string()), ReadText(twin)) << twin;  // byte for byte
   }
   EXPECT_EQ(files, 2) << "the reference model's (wm_sac) and the accurate model's (the MBO baseline)";
+  // The same files whichever way they were built: the caches and their locks.
+  auto listing = [](const std::string& d) {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(d)) names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    return names;
+  };
+  EXPECT_EQ(listing(local), listing(ranks));
+  EXPECT_EQ(listing(local).size(), 4u);
   ASSERT_EQ(WaitExit(Spawn(mpi, dir / "again.log")), 0) << ReadText(dir / "again.log");
   const std::string again = ReadText(dir / "again.log");
   EXPECT_NE(again.find("OPF, accurate model: already built"), std::string::npos) << again;
@@ -253,6 +267,159 @@ TEST(ReproductionRuns, CommittedRecordsMarkTrialsDoneInAFreshCheckout) {
 
   EXPECT_EQ(WaitExit(Spawn({script, "--configs", dir / "configs", "--only", "nope"}, dir / "bad.log")), 2);
   EXPECT_NE(ReadText(dir / "bad.log").find("no sweep nope"), std::string::npos) << ReadText(dir / "bad.log");
+}
+
+// A rank whose share fails (here rank 1 cannot make its cache directory):
+// rank 0 reports it with the rank's reason, every rank exits non-zero, and
+// no cache file is written.
+TEST(TrainerBuildCache, AFailedRankIsReportedByRankZeroAndEveryRankExitsNonZero) {
+  TempDir dir;
+  WriteText(dir / "base.yaml",
+            "run: {name: cache, export_policy: false, baselines: false}\nnetwork: {feeder: ieee33}\n"
+            "scenario: {train_days: 1, test_days: 0}\nalgorithm: {name: wm_sac, cache_jobs: 1}\n");
+  WriteText(dir / "file", "a file, not a directory\n");
+  const std::string good = dir / "cache";
+  const std::vector<std::string> mpi = {VVC_MPIEXEC,
+                                        "--allow-run-as-root",
+                                        "--oversubscribe",
+                                        "--bind-to",
+                                        "none",
+                                        "-np",
+                                        "1",
+                                        kTrainer,
+                                        "--build-cache",
+                                        "-q",
+                                        "--config",
+                                        dir / "base.yaml",
+                                        "--set",
+                                        "algorithm.cache_dir=" + good,
+                                        ":",
+                                        "-np",
+                                        "1",
+                                        kTrainer,
+                                        "--build-cache",
+                                        "-q",
+                                        "--config",
+                                        dir / "base.yaml",
+                                        "--set",
+                                        "algorithm.cache_dir=" + (dir / "file/cache")};
+  const int code = WaitExit(Spawn(mpi, dir / "mpirun.log"));
+  const std::string log = ReadText(dir / "mpirun.log");
+  EXPECT_NE(code, 0) << log;
+  EXPECT_NE(log.find("error: OPF, reference model (R, X x 1.5): the build failed"), std::string::npos) << log;
+  EXPECT_NE(log.find("rank 1: cannot create cache directory " + (dir / "file/cache")), std::string::npos)
+      << log;
+  bool wrote = false;
+  for (const auto& e : fs::directory_iterator(good)) wrote = wrote || e.path().extension() == ".refcache";
+  EXPECT_FALSE(wrote);
+}
+
+// A batch system's stop: Slurm's time limit and scancel send SIGTERM to every
+// process of the job, so a trial gets one from Slurm and one from its sweep
+// driver. The second once ended the trial at once, mid-checkpoint (status
+// `running`, checkpoint.bin.tmp.* left, the days since the last checkpoint
+// lost) while index.csv said "stopped by the sweep". Now every trial stops
+// with its checkpoint, the index says so, and the next launch finishes the
+// sweep with the days of an uninterrupted one.
+TEST(TrainerSweep, SigtermToEveryProcessStopsEachTrialWithItsCheckpoint) {
+  TempDir dir;
+  WriteText(dir / "base.yaml",
+            "run: {name: term, seed: 0, checkpoint_every_days: 1, export_policy: false}\n"
+            "network: {feeder: ieee33}\n"
+            "scenario: {train_days: 12, test_days: 0}\n"
+            "algorithm: {name: wm_sac, lambda: 0.3}\n"
+            "agent: {hidden: [16, 16], batch_size: 32, buffer_size: 2000, initial_random_steps: 48,\n"
+            "        updates_per_step: 1}\n");
+  WriteText(dir / "spec.yaml", "base: base.yaml\nseed: [3]\n");
+  const std::string out = dir / "sweep", straight = dir / "straight";
+  ASSERT_EQ(WaitExit(Spawn({kTrainer, "--sweep", dir / "spec.yaml", "--jobs", "1", "--out", straight},
+                           dir / "straight.log")),
+            0)
+      << ReadText(dir / "straight.log");
+  const std::string run = out + "/trials/seed3";
+  const std::vector<std::string> cmd = {kTrainer, "--sweep", dir / "spec.yaml", "--jobs", "1", "--out", out};
+  const pid_t driver = Spawn(cmd, dir / "driver.log");
+  bool checkpointed = false;
+  for (int i = 0; i < 6000 && !checkpointed; ++i) {
+    checkpointed = fs::exists(run + "/checkpoint.bin");
+    if (!checkpointed) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_TRUE(checkpointed) << ReadText(dir / "driver.log");
+  const std::string log = ReadText(dir / "driver.log");
+  const size_t at = log.find("start seed3 (pid ");
+  ASSERT_NE(at, std::string::npos) << log;
+  const pid_t trial = static_cast<pid_t>(std::stol(log.substr(at + 17)));
+  // As Slurm does: the trial and the driver each get one, and the driver passes its own on.
+  ::kill(trial, SIGTERM);
+  ::kill(driver, SIGTERM);
+  ::kill(trial, SIGTERM);
+  EXPECT_EQ(WaitExit(driver), 128 + SIGTERM) << ReadText(dir / "driver.log");
+  ASSERT_TRUE(WaitGone(trial));
+  ASSERT_NE(vvc::experiment::ReadStatusLine(run), "done") << "the run finished before the stop";
+  EXPECT_EQ(vvc::experiment::ReadStatusLine(run), "interrupted") << ReadText(run + "/log.txt");
+  for (const auto& e : fs::directory_iterator(run))
+    EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
+  const auto rows = ParseCsv(ReadText(out + "/index.csv"));
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[1][1], "interrupted");
+  EXPECT_NE(ReadText(out + "/index.csv").find("stopped by the sweep; resumes from its checkpoint"),
+            std::string::npos)
+      << ReadText(out + "/index.csv");
+  ASSERT_EQ(WaitExit(Spawn(cmd, dir / "again.log")), 0) << ReadText(dir / "again.log");
+  EXPECT_EQ(ReadText(run + "/days.csv"), ReadText(straight + "/trials/seed3/days.csv"));
+}
+
+// One MPI rank killed (SIGKILL: the OOM killer, a node lost): Open MPI ends
+// the job; the killed rank's trial stops with its checkpoint (its driver's
+// death sends it SIGTERM), and the relaunch takes every trial up and finishes
+// them, each step counted once and no temporary file left.
+TEST(TrainerSweep, AKilledRankLeavesNothingARelaunchCannotTakeUp) {
+  TempDir dir;
+  WriteText(dir / "base.yaml",
+            "run: {name: rank, seed: 0, checkpoint_every_days: 1, export_policy: false}\n"
+            "network: {feeder: ieee33}\n"
+            "scenario: {train_days: 8, test_days: 0}\n"
+            "algorithm: {name: wm_sac}\n"
+            "agent: {hidden: [16, 16], batch_size: 32, buffer_size: 2000, initial_random_steps: 48,\n"
+            "        updates_per_step: 1}\n");
+  WriteText(dir / "spec.yaml", "base: base.yaml\nlambda: [0.1, 0.5]\n");
+  const std::string out = dir / "sweep";
+  const std::vector<std::string> mpi = {
+      VVC_MPIEXEC, "--allow-run-as-root", "--oversubscribe", "--bind-to", "none",  "-np", "2", kTrainer,
+      "--sweep",   dir / "spec.yaml",     "--jobs",          "1",         "--out", out};
+  const pid_t job = Spawn(mpi, dir / "mpirun.log");
+  const std::string rank1_trial = out + "/trials/lambda0.5";
+  bool checkpointed = false;
+  for (int i = 0; i < 6000 && !checkpointed; ++i) {
+    checkpointed = fs::exists(rank1_trial + "/checkpoint.bin");
+    if (!checkpointed) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_TRUE(checkpointed) << ReadText(dir / "mpirun.log");
+  const std::string log = ReadText(dir / "mpirun.log");
+  const size_t at = log.find("[sweep rank 1] start lambda0.5 (pid ");
+  ASSERT_NE(at, std::string::npos) << log;
+  const long trial = std::stol(log.substr(at + 36));
+  // Rank 1's driver is the trial's parent.
+  const std::string stat = ReadText("/proc/" + std::to_string(trial) + "/stat");
+  std::istringstream fields(stat.substr(stat.rfind(')') + 2));  // state, then the parent's pid
+  std::string state;
+  long parent = 0;
+  ASSERT_TRUE(fields >> state >> parent) << stat;
+  const pid_t rank1 = static_cast<pid_t>(parent);
+  ::kill(rank1, SIGKILL);
+  EXPECT_NE(WaitExit(job), 0);
+  ASSERT_TRUE(WaitGone(trial));
+  ASSERT_NE(vvc::experiment::ReadStatusLine(rank1_trial), "done") << "the trial finished before the kill";
+  ASSERT_TRUE(vvc::experiment::ReadRun(rank1_trial, /*with_days=*/false).Resumable());
+  ASSERT_EQ(WaitExit(Spawn(mpi, dir / "again.log")), 0) << ReadText(dir / "again.log");
+  for (const std::string& trial_dir : {out + "/trials/lambda0.1", rank1_trial}) {
+    EXPECT_EQ(vvc::experiment::ReadStatusLine(trial_dir), "done");
+    const std::vector<long> steps = FirstColumn(trial_dir + "/metrics.csv");
+    ASSERT_EQ(steps.size(), 8u * 96u) << trial_dir;
+    for (size_t i = 0; i < steps.size(); ++i) ASSERT_EQ(steps[i], static_cast<long>(i)) << trial_dir;
+    for (const auto& e : fs::directory_iterator(trial_dir))
+      EXPECT_EQ(e.path().filename().string().find(".tmp."), std::string::npos) << e.path();
+  }
 }
 
 }  // namespace

@@ -77,6 +77,25 @@ std::uint64_t ReferenceCacheKey(const grid::Network& network, const grid::Scenar
                                 const ReferenceCacheOptions& options);
 std::string ReferenceCachePath(const std::string& cache_dir, std::uint64_t key);
 
+// The lock every build of a cache file holds (an exclusive flock on
+// <cache_dir>/<key>.lock, released by the kernel when the process ends in
+// any way), so that builds started together wait for the first one. The lock
+// file stays: removing one that another build may be waiting on would let
+// two builds run at once. So a cache directory holds <key>.refcache and
+// <key>.lock whichever way the cache was built (here, or by trainer
+// --build-cache under MPI). Throws core::IoError.
+std::string ReferenceCacheLockPath(const std::string& cache_dir, std::uint64_t key);
+class ReferenceCacheLock {
+ public:
+  ReferenceCacheLock(const std::string& cache_dir, std::uint64_t key);
+  ~ReferenceCacheLock();
+  ReferenceCacheLock(const ReferenceCacheLock&) = delete;
+  ReferenceCacheLock& operator=(const ReferenceCacheLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
 // Solves every step (no disk cache). Throws core::InputError when the
 // scenario does not fit the network, core::IoError when the worker program is
 // missing or a worker fails.
