@@ -37,7 +37,7 @@ PIDS=()
 cleanup() {
   for pid in "${PIDS[@]}"; do kill "$pid" 2> /dev/null || true; done
   for pid in "${PIDS[@]}"; do wait "$pid" 2> /dev/null || true; done
-  rm -rf "$WORK"
+  if [ -n "${VVC_CI_SLURM_KEEP:-}" ]; then echo "ci_slurm: kept $WORK"; else rm -rf "$WORK"; fi
 }
 trap cleanup EXIT
 SECONDS=0
@@ -49,7 +49,8 @@ dd if=/dev/urandom of="$WORK/munge/munge.key" bs=1024 count=1 status=none
 chmod 400 "$WORK/munge/munge.key"
 SOCKET=$WORK/munge/munge.socket
 munged --force --foreground --key-file="$WORK/munge/munge.key" --socket="$SOCKET" \
-  --pid-file="$WORK/munge/munged.pid" --seed-file="$WORK/munge/seed" --log-file="$WORK/munge/munged.log" &
+  --pid-file="$WORK/munge/munged.pid" --seed-file="$WORK/munge/seed" --log-file="$WORK/munge/munged.log" \
+  > "$WORK/munge/munged.out" 2>&1 &
 PIDS+=($!)
 PORT=$((20000 + RANDOM % 20000))
 export SLURM_CONF=$WORK/slurm.conf
@@ -98,41 +99,56 @@ done
 echo "ci_slurm: Slurm $(sinfo -V | cut -d' ' -f2) up on localhost (2 CPUs) in ${SECONDS}s"
 
 # ---- the sweeps ---------------------------------------------------------------
-# The sweep of every job: WM-SAC at two lambdas on the 33-bus feeder, tiny
-# networks, a checkpoint every day. DAYS sets its length.
+# The sweep of every job: WM-SAC at two lambdas on the 33-bus feeder, a
+# checkpoint every day. spec NAME DAYS HIDDEN UPDATES [CACHE_DIR] writes the
+# sweep's base config NAME-base.yaml (the cache step's config: the caches
+# depend on its scenario) and its spec NAME.yaml. The long sweeps' trials
+# (about 45-60 s each on the AVX-512 machine) outlast the wait for Slurm's
+# signal, and share one reference cache.
 spec() {
-  cat > "$WORK/$1.yaml" << EOF
-base: $ROOT/configs/wm_sac_ieee33.yaml
-set:
-  run.checkpoint_every_days: 1
-  run.export_policy: false
-  scenario.train_days: $2
-  scenario.test_days: 1
-  agent.hidden: [32, 32]
-  agent.batch_size: 32
-  agent.buffer_size: 2000
-  agent.initial_random_steps: 48
-  agent.updates_per_step: 1
-algorithm: [wm_sac]
-lambda: [0.1, 0.5]
+  local name=$1 days=$2 hidden=$3 updates=$4 cache=${5:-}
+  cat > "$WORK/$name-base.yaml" << EOF
+run: {name: $name, seed: 0, checkpoint_every_days: 1, export_policy: false}
+network: {feeder: ieee33}
+scenario: {train_days: $days, test_days: 1}
+algorithm: {name: wm_sac, lambda: 0.3}
+agent: {hidden: [$hidden, $hidden], batch_size: 128, buffer_size: 2000, initial_random_steps: 48,
+        updates_per_step: $updates}
 EOF
-  echo "$WORK/$1.yaml"
+  printf 'base: %s\nalgorithm: [wm_sac]\nlambda: [0.1, 0.5]\n' "$WORK/$name-base.yaml" > "$WORK/$name.yaml"
+  # A sweep gives its trials <out>/refcache unless its spec sets another.
+  if [ -n "$cache" ]; then printf 'set:\n  algorithm.cache_dir: %s\n' "$cache" >> "$WORK/$name.yaml"; fi
+  echo "$WORK/$name.yaml"
 }
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 TRAINER REPORT
 
-# sbatch of the template; waits for the job's end and echoes its exit code.
+# sbatch of the template; echoes the job id.
 submit() {  # name spec out cache_config sbatch-options...
   local name=$1 spec_file=$2 out=$3 cache=$4
   shift 4
-  set +e
-  SPEC=$spec_file OUT=$out CACHE_CONFIG=$cache sbatch --wait --quiet --output="$WORK/jobs/$name.out" "$@" \
+  SPEC=$spec_file OUT=$out CACHE_CONFIG=$cache sbatch --parsable --output="$WORK/jobs/$name.out" "$@" \
     docs/slurm_sweep.sbatch
-  local code=$?
-  set -e
-  echo "$code"
 }
 
-# index.csv: every trial's status is $2; prints the trials' messages.
+# Waits for job $1 to end (at most $2 s) and echoes "JobState ExitCode".
+wait_job() {
+  local state=""
+  for _ in $(seq $(($2 * 5))); do
+    state=$(scontrol show job "$1" 2> /dev/null | grep -o 'JobState=[A-Z_]*' | cut -d= -f2)
+    case $state in PENDING | RUNNING | CONFIGURING | COMPLETING | "") sleep 0.2 ;; *) break ;; esac
+  done
+  echo "$state $(scontrol show job "$1" | grep -o ' ExitCode=[0-9:]*' | cut -d= -f2)"
+}
+
+# Runs job NAME to its end and checks that it completed (exit 0).
+run_job() {  # name spec out cache_config sbatch-options...
+  local name=$1 job result
+  job=$(submit "$@")
+  result=$(wait_job "$job" 600)
+  [ "$result" = "COMPLETED 0:0" ] || { cat "$WORK/jobs/$name.out"; fail "job $name ended '$result'"; }
+}
+
+# index.csv: every trial's status is $2; prints the trials' lines.
 check_index() {
   "$PY" - "$1" "$2" << 'PYEOF' || fail "index $1"
 import csv, sys
@@ -140,88 +156,112 @@ rows = list(csv.DictReader(open(sys.argv[1])))
 assert rows, "no trials"
 for r in rows:
     assert r["status"] == sys.argv[2], f"{r['trial']}: {r['status']} ({r['message']}), expected {sys.argv[2]}"
-    print(f"ci_slurm:   {r['trial']}: {r['status']} {r['message']}")
+    print(f"ci_slurm:   {r['trial']}: {r['status']} (rank {r['rank']}, {r['wall_seconds']} s) {r['message']}")
 PYEOF
 }
 
-# Every trial of sweep $1 stopped cleanly: status.txt interrupted, a
-# checkpoint, no temporary files left.
+# Waits until both trials of sweep $1 (job name $2) have written a checkpoint.
+wait_checkpoints() {
+  for _ in $(seq 1200); do
+    [ "$(find "$1/trials" -maxdepth 2 -name checkpoint.bin 2> /dev/null | wc -l)" -ge 2 ] && return 0
+    sleep 0.1
+  done
+  cat "$WORK/jobs/$2.out"
+  fail "$1: not every trial wrote a checkpoint within 120 s"
+}
+
+# Both trials of sweep $1 stopped cleanly: status interrupted, a checkpoint,
+# no temporary file left, and index.csv saying they resume from it.
 check_clean_stop() {
   local stopped=0
   for trial in "$1"/trials/*/; do
-    [ -f "$trial/config.yaml" ] || continue
     local status
     status=$(head -1 "$trial/status.txt")
-    [ "$status" = interrupted ] || [ "$status" = done ] || fail "$trial: status '$status' after the stop"
-    if [ "$status" = interrupted ]; then
-      stopped=$((stopped + 1))
-      [ -f "$trial/checkpoint.bin" ] || fail "$trial: interrupted without a checkpoint"
-    fi
+    [ "$status" = interrupted ] || fail "$trial: status '$status' after the stop (the trials must outlast it)"
+    [ -f "$trial/checkpoint.bin" ] || fail "$trial: interrupted without a checkpoint"
     if compgen -G "$trial/*.tmp.*" > /dev/null; then fail "$trial: temporary files left: $(ls "$trial")"; fi
+    stopped=$((stopped + 1))
   done
-  [ "$stopped" -gt 0 ] || fail "$1: no trial was running at the stop"
+  [ "$stopped" = 2 ] || fail "$1: $stopped trials, expected 2"
+  "$PY" - "$1/index.csv" << 'PYEOF' || fail "$1/index.csv after the stop"
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+assert len(rows) == 2, rows
+for r in rows:
+    assert r["status"] == "interrupted", f"{r['trial']}: {r['status']}"
+    assert r["message"] == "stopped by the sweep; resumes from its checkpoint", f"{r['trial']}: {r['message']}"
+PYEOF
 }
 
-same_days() {  # the days.csv of every trial of $1 and $2
+same_days() {  # the days.csv of both trials of $1 and $2
+  local n=0
   for trial in "$1"/trials/*/; do
     local name
     name=$(basename "$trial")
-    cmp -s "$trial/days.csv" "$2/trials/$name/days.csv" || fail "$name: days.csv differs from the uninterrupted sweep's"
+    cmp -s "$trial/days.csv" "$2/trials/$name/days.csv" || fail "$name: days.csv differs between $1 and $2"
+    n=$((n + 1))
   done
+  [ "$n" = 2 ] || fail "$1: $n trials, expected 2"
 }
 
-SHORT=$(spec short 2)
+SHORT=$(spec short 2 32 1)
 echo "ci_slurm: 1. the template, 1 task x 2 CPUs (cache step, sweep, report)"
-code=$(submit one "$SHORT" "$WORK/one" "$ROOT/configs/wm_sac_ieee33.yaml" --nodes=1 --ntasks-per-node=1 \
-  --cpus-per-task=2 --time=10)
-[ "$code" = 0 ] || { cat "$WORK/jobs/one.out"; fail "job 1 exited $code"; }
+t0=$SECONDS
+run_job one "$SHORT" "$WORK/one" "$WORK/short-base.yaml" --nodes=1 --ntasks-per-node=1 \
+  --cpus-per-task=2 --time=10
 check_index "$WORK/one/index.csv" done
 [ -s "$WORK/one/report/summary.md" ] || fail "job 1 made no report"
-ls "$WORK/one/refcache"/*.refcache > /dev/null || fail "job 1's cache step wrote no cache"
+compgen -G "$WORK/one/refcache/*.refcache" > /dev/null || fail "job 1's cache step wrote no cache"
+echo "ci_slurm:   job 1 took $((SECONDS - t0)) s"
 
-echo "ci_slurm: 2. the template, 2 PMIx ranks x 1 CPU"
-code=$(submit two "$SHORT" "$WORK/two" "" --nodes=1 --ntasks-per-node=2 --cpus-per-task=1 --time=10)
-[ "$code" = 0 ] || { cat "$WORK/jobs/two.out"; fail "job 2 exited $code"; }
+echo "ci_slurm: 2. the template, 2 PMIx ranks x 1 CPU (cache step, sweep, report)"
+t0=$SECONDS
+run_job two "$SHORT" "$WORK/two" "$WORK/short-base.yaml" --nodes=1 --ntasks-per-node=2 \
+  --cpus-per-task=1 --time=10
 check_index "$WORK/two/index.csv" done
 grep -q "\[sweep rank 1\] start" "$WORK/jobs/two.out" || { cat "$WORK/jobs/two.out"; fail "rank 1 ran no trial"; }
+[ -s "$WORK/two/report/summary.md" ] || fail "job 2 made no report"
+diff <(cd "$WORK/one/refcache" && ls) <(cd "$WORK/two/refcache" && ls) > /dev/null ||
+  fail "the cache directories built by 1 and 2 ranks hold different files"
+for f in "$WORK/one/refcache"/*.refcache; do
+  cmp -s "$f" "$WORK/two/refcache/$(basename "$f")" || fail "$(basename "$f") differs between 1 and 2 ranks"
+done
 same_days "$WORK/one" "$WORK/two"
+echo "ci_slurm:   job 2 took $((SECONDS - t0)) s"
 
-# Long enough that the stop falls mid-trial: trials of about a minute.
-LONG=$(spec long 40)
-echo "ci_slurm: 3. preemption: a time limit with --signal=TERM@90, then the same sbatch again"
-"$TRAINER" --sweep "$LONG" --jobs 2 --out "$WORK/straight" 2> "$WORK/straight.log" ||
-  { cat "$WORK/straight.log"; fail "the uninterrupted sweep"; }
-code=$(submit cut "$LONG" "$WORK/cut" "" --nodes=1 --ntasks-per-node=1 --cpus-per-task=2 --time=2 --signal=TERM@90)
-[ "$code" != 0 ] || fail "the job cut by its time limit exited 0 (the sweep was not stopped)"
-grep -q "stopping" "$WORK/jobs/cut.out" || grep -q "stopped " "$WORK/jobs/cut.out" ||
-  { cat "$WORK/jobs/cut.out"; fail "the sweep did not stop on the time limit's signal"; }
+LONG=$(spec long 12 256 16 "$WORK/longcache")
+echo "ci_slurm: 3. preemption: the sbatch's --signal=TERM@<s> before a time limit, then the same sbatch again"
+t0=$SECONDS
+run_job whole "$LONG" "$WORK/whole" "" --nodes=1 --ntasks-per-node=2 --cpus-per-task=1 --time=10
+check_index "$WORK/whole/index.csv" done
+echo "ci_slurm:   the uninterrupted sweep (2 ranks) took $((SECONDS - t0)) s"
+t0=$SECONDS
+JOB=$(submit cut "$LONG" "$WORK/cut" "" --nodes=1 --ntasks-per-node=1 --cpus-per-task=2 --time=10 \
+  --signal=TERM@110)
+wait_checkpoints "$WORK/cut" cut
+# The time limit brought to 1-2 minutes from now, mid-trial: Slurm's next
+# time check (every 30 s) sends the warning signal, as it does 110 s before
+# any limit.
+scontrol update JobId="$JOB" TimeLimit=$(((SECONDS - t0) / 60 + 2))
+result=$(wait_job "$JOB" 300)
+echo "ci_slurm:   the job stopped by its time limit's signal ended '$result' after $((SECONDS - t0)) s"
+[ "$result" = "FAILED 143:0" ] || {
+  cat "$WORK/jobs/cut.out"
+  fail "the stopped job ended '$result', expected 'FAILED 143:0' (the trainer's 143, before the limit)"
+}
 check_clean_stop "$WORK/cut"
-"$PY" - "$WORK/cut/index.csv" << 'PYEOF' || fail "index after the time limit"
-import csv, sys
-rows = list(csv.DictReader(open(sys.argv[1])))
-stopped = [r for r in rows if r["status"] == "interrupted"]
-assert stopped, "no trial interrupted"
-for r in stopped:
-    assert "resumes from its checkpoint" in r["message"], f"{r['trial']}: {r['message']}"
-PYEOF
-code=$(submit resume "$LONG" "$WORK/cut" "" --nodes=1 --ntasks-per-node=1 --cpus-per-task=2 --time=10)
-[ "$code" = 0 ] || { cat "$WORK/jobs/resume.out"; fail "the resubmitted job exited $code"; }
+t0=$SECONDS
+run_job resume "$LONG" "$WORK/cut" "" --nodes=1 --ntasks-per-node=1 --cpus-per-task=2 --time=10
 check_index "$WORK/cut/index.csv" done
-same_days "$WORK/straight" "$WORK/cut"
+same_days "$WORK/whole" "$WORK/cut"
+[ -s "$WORK/cut/report/summary.md" ] || fail "the resubmitted job made no report"
+echo "ci_slurm:   the resubmitted job took $((SECONDS - t0)) s"
 
 echo "ci_slurm: 4. scancel mid-trial"
-JOB=$(SPEC=$LONG OUT=$WORK/cancel CACHE_CONFIG= sbatch --parsable --output="$WORK/jobs/cancel.out" --nodes=1 \
-  --ntasks-per-node=1 --cpus-per-task=2 --time=10 docs/slurm_sweep.sbatch)
-for _ in $(seq 600); do
-  compgen -G "$WORK/cancel/trials/*/checkpoint.bin" > /dev/null && break
-  sleep 0.1
-done
-compgen -G "$WORK/cancel/trials/*/checkpoint.bin" > /dev/null || { cat "$WORK/jobs/cancel.out"; fail "no checkpoint before the cancel"; }
+JOB=$(submit cancel "$LONG" "$WORK/cancel" "" --nodes=1 --ntasks-per-node=1 --cpus-per-task=2 --time=10)
+wait_checkpoints "$WORK/cancel" cancel
 scancel "$JOB"
-for _ in $(seq 600); do
-  [ -z "$(squeue -h -j "$JOB" 2> /dev/null)" ] && break
-  sleep 0.1
-done
-[ -z "$(squeue -h -j "$JOB" 2> /dev/null)" ] || fail "the cancelled job did not end"
+result=$(wait_job "$JOB" 120)
+[ "${result%% *}" = CANCELLED ] || { cat "$WORK/jobs/cancel.out"; fail "the cancelled job ended '$result'"; }
 check_clean_stop "$WORK/cancel"
 echo "ci_slurm: passed in ${SECONDS}s"
