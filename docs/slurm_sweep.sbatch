@@ -38,8 +38,8 @@ echo "vvc sweep $SPEC -> $OUT on $SLURM_JOB_NUM_NODES node(s) x $SLURM_CPUS_PER_
 # cache directory; a cache already there is left alone. CACHE_CONFIG is the
 # sweep's base config (the caches depend on the feeder and scenario only).
 if [ -n "${CACHE_CONFIG:-}" ]; then
-  srun --mpi=pmix -n "$((SLURM_JOB_NUM_NODES * SLURM_CPUS_PER_TASK))" \
-    --ntasks-per-node="$SLURM_CPUS_PER_TASK" --cpus-per-task=1 \
+  srun --mpi=pmix -n "$((SLURM_JOB_NUM_NODES * SLURM_CPUS_ON_NODE))" \
+    --ntasks-per-node="$SLURM_CPUS_ON_NODE" --cpus-per-task=1 \
     "$TRAINER" --build-cache --config "$CACHE_CONFIG" --set "algorithm.cache_dir=$OUT/refcache" \
     --set algorithm.cache_jobs=1
 fi

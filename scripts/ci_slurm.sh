@@ -10,13 +10,16 @@
 #      files, index.csv saying so); the same sbatch again resumes, and the
 #      finished sweep's days equal an uninterrupted sweep's, byte for byte;
 #   4. scancel mid-trial: the same clean stop.
-# Usage: scripts/ci_slurm.sh [build dir]. Where the daemons cannot run (not
-# root, no packages and no way to install them), it says so and exits 0:
-# never a silent pass.
+# Usage: scripts/ci_slurm.sh [build dir] [--figures]. Where the daemons
+# cannot run (not root, no packages and no way to install them), it says so
+# and exits 0: never a silent pass. --figures runs, instead of the tests, the
+# wall-time measurements of docs/SWEEPS.md (cache build and sweep on 1 and 2
+# ranks through Slurm, about 5 minutes) and prints their table.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
 BUILD=${1:-build}
+FIGURES=${2:-}
 TRAINER=$ROOT/$BUILD/bin/trainer
 REPORT=$ROOT/$BUILD/bin/report
 PY=/usr/bin/python3
@@ -204,6 +207,53 @@ same_days() {  # the days.csv of both trials of $1 and $2
   [ "$n" = 2 ] || fail "$1: $n trials, expected 2"
 }
 
+# ---- --figures: wall times through Slurm -------------------------------------
+# One sweep spec, four WM-SAC trials on the 118-bus feeder (30 days, 128x128
+# networks), each job building its own reference cache with the template's
+# cache step (one rank per CPU of the job) and then sweeping.
+if [ "$FIGURES" = --figures ]; then
+  cat > "$WORK/fig-base.yaml" << EOF
+run: {name: fig, seed: 0, checkpoint_every_days: 10, export_policy: false}
+network: {feeder: ieee118}
+scenario: {train_days: 30, test_days: 1}
+algorithm: {name: wm_sac, lambda: 0.2}
+agent: {hidden: [128, 128], batch_size: 128, initial_random_steps: 96, updates_per_step: 2}
+EOF
+  printf 'base: %s\nlambda: [0.1, 0.2, 0.3, 0.5]\n' "$WORK/fig-base.yaml" > "$WORK/fig.yaml"
+  cpu=$(grep -m1 "model name" /proc/cpuinfo | cut -d: -f2 | xargs)
+  isa=$(grep -qw avx512f /proc/cpuinfo && echo AVX-512 || echo AVX2)
+  echo "| job | cache ranks | cache build (s) | sweep (s) | job (s) |"
+  echo "|---|---|---|---|---|"
+  for layout in "1 1" "1 2" "2 1"; do
+    set -- $layout
+    name=fig-$1x$2
+    t0=$SECONDS
+    run_job "$name" "$WORK/fig.yaml" "$WORK/$name" "$WORK/fig-base.yaml" --nodes=1 --ntasks-per-node="$1" \
+      --cpus-per-task="$2" --time=30
+    job=$((SECONDS - t0))
+    check_index "$WORK/$name/index.csv" done > /dev/null
+    # The cache lines ("no cache file (2 ranks, 3.1 s, ..." or, on one rank,
+    # "no cache file: computed and wrote <file> (6.2 s)") and the sweep's last
+    # progress line ("... | 1m14s elapsed").
+    read -r ranks cache sweep < <("$PY" - "$WORK/jobs/$name.out" << 'PYEOF'
+import re, sys
+text = open(sys.argv[1]).read()
+ranks, cache = 1, 0.0
+for m in re.finditer(r"no cache file(?: \((\d+) ranks?, ([\d.]+) s|: computed and wrote \S+ \(([\d.]+) s\))", text):
+    if m.group(1):
+        ranks, cache = int(m.group(1)), cache + float(m.group(2))
+    else:
+        cache += float(m.group(3))
+m = re.findall(r"\| (?:(\d+)m)?(\d+)s elapsed\n", text)[-1]
+print(ranks, f"{cache:.1f}", int(m[0] or 0) * 60 + int(m[1]))
+PYEOF
+    )
+    echo "| $1 task(s) x $2 CPU(s) | $ranks | $cache | $sweep | $job |"
+  done
+  echo "machine: $cpu ($isa), $(nproc) cores; Slurm $(sinfo -V | cut -d' ' -f2)"
+  exit 0
+fi
+
 SHORT=$(spec short 2 32 1)
 echo "ci_slurm: 1. the template, 1 task x 2 CPUs (cache step, sweep, report)"
 t0=$SECONDS
@@ -212,6 +262,7 @@ run_job one "$SHORT" "$WORK/one" "$WORK/short-base.yaml" --nodes=1 --ntasks-per-
 check_index "$WORK/one/index.csv" done
 [ -s "$WORK/one/report/summary.md" ] || fail "job 1 made no report"
 compgen -G "$WORK/one/refcache/*.refcache" > /dev/null || fail "job 1's cache step wrote no cache"
+grep -q "no cache file (2 ranks" "$WORK/jobs/one.out" || fail "job 1's cache step did not use both CPUs"
 echo "ci_slurm:   job 1 took $((SECONDS - t0)) s"
 
 echo "ci_slurm: 2. the template, 2 PMIx ranks x 1 CPU (cache step, sweep, report)"
@@ -221,10 +272,11 @@ run_job two "$SHORT" "$WORK/two" "$WORK/short-base.yaml" --nodes=1 --ntasks-per-
 check_index "$WORK/two/index.csv" done
 grep -q "\[sweep rank 1\] start" "$WORK/jobs/two.out" || { cat "$WORK/jobs/two.out"; fail "rank 1 ran no trial"; }
 [ -s "$WORK/two/report/summary.md" ] || fail "job 2 made no report"
+grep -q "no cache file (2 ranks" "$WORK/jobs/two.out" || fail "job 2's cache step did not use both CPUs"
 diff <(cd "$WORK/one/refcache" && ls) <(cd "$WORK/two/refcache" && ls) > /dev/null ||
-  fail "the cache directories built by 1 and 2 ranks hold different files"
+  fail "the cache directories of jobs 1 and 2 hold different files"
 for f in "$WORK/one/refcache"/*.refcache; do
-  cmp -s "$f" "$WORK/two/refcache/$(basename "$f")" || fail "$(basename "$f") differs between 1 and 2 ranks"
+  cmp -s "$f" "$WORK/two/refcache/$(basename "$f")" || fail "$(basename "$f") differs between jobs 1 and 2"
 done
 same_days "$WORK/one" "$WORK/two"
 echo "ci_slurm:   job 2 took $((SECONDS - t0)) s"
