@@ -151,7 +151,9 @@ def test_ctrl_c_stops_the_run_with_a_checkpoint_and_python_gets_it_back(tmp_path
             print("signal lost")
         except KeyboardInterrupt:
             print("python got it")
-        r = vvc.train(resume={str(tmp_path / 'run')!r}, overrides={{"run.max_steps": 150}}, quiet=True)
+        # To the run's end (both training days): the stop's step depends on the
+        # machine's speed, so no smaller max_steps is safe.
+        r = vvc.train(resume={str(tmp_path / 'run')!r}, quiet=True)
         print("resumed", r.status, r.summary["steps"])
         """
     )
@@ -161,4 +163,4 @@ def test_ctrl_c_stops_the_run_with_a_checkpoint_and_python_gets_it_back(tmp_path
     assert lines[0].startswith("interrupted:") and "resume=" in lines[0], out.stdout
     assert lines[1] == "python got it", out.stdout
     assert open(tmp_path / "run" / "status.txt").read().strip() in ("done",)
-    assert lines[2].startswith("resumed done")
+    assert lines[2] == f"resumed done {TRAIN_DAYS * 96}", out.stdout
