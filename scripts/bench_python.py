@@ -12,6 +12,10 @@
    --envs 16`: the same scenario and seeds, random pre-actions drawn by the caller every
    round and mapped linearly; the C++ run also inserts into a replay buffer, the Python
    one has none). The two alternate, `--repeat` times each. Goal: >= 80 % of the C++ rate.
+3. The single Python environment of 1. against one C++ environment doing the same loop on
+   its thread (`bench env --single`: the same scenario, random actions over the whole
+   range, the reset at each day's end, no pool, no buffer), alternating with 1. Goal
+   (issue 29): >= 70 % of the C++ rate.
 
 Prints key=value lines; the last ones are the medians and the ratio.
 """
@@ -62,12 +66,13 @@ def vec_env(steps, num_envs, num_threads):
     return rounds * num_envs / seconds, 1e6 * cpu / (rounds * num_envs)
 
 
-def cpp_env(bench, steps, num_envs, num_threads):
+def cpp_env(bench, steps, num_envs, num_threads, single=False):
     out = subprocess.run([bench, "env", "--builtin", "ieee33", "--threads", str(num_threads), "--envs",
-                          str(num_envs), "--steps", str(steps), "--days", str(DAYS)],
+                          str(num_envs), "--steps", str(steps), "--days", str(DAYS)] + (["--single"] if single else []),
                          capture_output=True, text=True, check=True).stdout
-    fields = dict(kv.split("=", 1) for kv in out.split() if "=" in kv)
-    return float(fields["env_steps_per_s"]), float(fields["cpu_us_per_step"])
+    machine, rest = out.split("\n", 1)  # "machine: cpu=... isa=... cores=..." first
+    fields = dict(kv.split("=", 1) for kv in rest.split() if "=" in kv)
+    return float(fields["env_steps_per_s"]), float(fields["cpu_us_per_step"]), machine
 
 
 def main():
@@ -81,22 +86,32 @@ def main():
     if not os.access(bench, os.X_OK):
         sys.exit(f"bench_python: {bench} not found; run scripts/build.sh first")
     print(f"load_before={os.getloadavg()[0]:.2f} vvc={vvc.__version__} blas_threads={vvc.blas_threads()}", flush=True)
-    single, py_vec, cpp_vec = [], [], []
+    single, cpp_single, py_vec, cpp_vec = [], [], [], []
     for i in range(args.repeat):
         rate, cpu = single_env(args.single_steps)
         single.append(rate)
         print(f"run={i} single_env_steps_per_s={rate:.0f} single_cpu_us_per_step={cpu:.2f}", flush=True)
-        rate, cpu = cpp_env(bench, args.vec_steps, 16, 2)
+        rate, cpu, machine = cpp_env(bench, args.single_steps, 1, 1, single=True)
+        cpp_single.append(rate)
+        if i == 0:
+            print(machine, flush=True)
+        print(f"run={i} cpp_single_env_steps_per_s={rate:.0f} cpp_single_cpu_us_per_step={cpu:.2f}", flush=True)
+        rate, cpu, _ = cpp_env(bench, args.vec_steps, 16, 2)
         cpp_vec.append(rate)
         print(f"run={i} cpp_pool_steps_per_s={rate:.0f} cpp_cpu_us_per_step={cpu:.2f}", flush=True)
         rate, cpu = vec_env(args.vec_steps, 16, 2)
         py_vec.append(rate)
         print(f"run={i} vec_env_steps_per_s={rate:.0f} vec_cpu_us_per_step={cpu:.2f}", flush=True)
     ratios = [p / c for p, c in zip(py_vec, cpp_vec)]
+    single_ratios = [p / c for p, c in zip(single, cpp_single)]
     print(f"load_after={os.getloadavg()[0]:.2f}")
     print(f"single_env_steps_per_s={statistics.median(single):.0f} (min {min(single):.0f}, max {max(single):.0f})")
     print(f"cpp_pool_steps_per_s={statistics.median(cpp_vec):.0f} (min {min(cpp_vec):.0f}, max {max(cpp_vec):.0f})")
     print(f"vec_env_steps_per_s={statistics.median(py_vec):.0f} (min {min(py_vec):.0f}, max {max(py_vec):.0f})")
+    print(f"cpp_single_env_steps_per_s={statistics.median(cpp_single):.0f} (min {min(cpp_single):.0f}, "
+          f"max {max(cpp_single):.0f})")
+    print(f"single_to_cpp_ratio={statistics.median(single_ratios):.3f} (min {min(single_ratios):.3f}, "
+          f"max {max(single_ratios):.3f})")
     print(f"vec_to_cpp_ratio={statistics.median(ratios):.3f} (min {min(ratios):.3f}, max {max(ratios):.3f})")
 
 

@@ -4,16 +4,31 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <thread>
 #include <functional>
 #include <string>
 #include <vector>
 
 #include "vvc/core/error.h"
+#include "vvc/core/provenance.h"
 #include "vvc/grid/builtin.h"
 #include "vvc/grid/matpower.h"
 #include "vvc/grid/network.h"
 
 namespace vvc::bench {
+
+// The first line of every subcommand: which machine gave the figures (CPU
+// model, family and model; the widest vector ISA; the cores this process may
+// use), since figures from different kinds of CPU are never compared.
+inline void PrintMachine() {
+  std::string cpu = "unknown", isa = "unknown";
+  for (const auto& [key, value] : core::BuildAndMachine()) {
+    if (key == "cpu") cpu = value;
+    if (key == "isa") isa = value;
+  }
+  std::printf("machine: cpu=\"%s\" isa=%s cores=%u\n", cpu.c_str(), isa.c_str(), std::thread::hardware_concurrency());
+}
 
 // Runs `body` `warmup` times, then `repetitions` times timing each call, and
 // returns the median duration in microseconds.

@@ -19,6 +19,7 @@ void AddPowerFlowBench(CLI::App& app) {
   feeder->AddOptions(cmd);
   cmd->add_option("--repetitions", *reps, "timed repetitions (median reported)");
   cmd->callback([feeder, reps]() {
+    PrintMachine();
     grid::Network net = feeder->Load();
     grid::PowerFlowOptions options;
     options.compute_branch_flows = false;

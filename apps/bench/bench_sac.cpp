@@ -139,6 +139,7 @@ void AddSacBench(CLI::App& app) {
          "run this many copies at once and report each one's update time (a sweep's parallel trials)")
       ->check(CLI::Range(1, 64));
   cmd->callback([args, cmd]() {
+    PrintMachine();
     if (cmd->count("--case") + cmd->count("--builtin") > 0) {  // the state of that feeder's environment
       const grid::Network net = args->feeder.Load();
       grid::ScenarioOptions so;
@@ -258,6 +259,11 @@ void AddSacBench(CLI::App& app) {
     const double floor_ms = onednn ? std::min(blas_ms, onednn_ms) : blas_ms;
     auto gflops = [&](double ms) { return ms > 0.0 ? flops / 1e9 / (ms / 1e3) : 0.0; };
     std::printf("blas=%s\n", core::BlasDescription().c_str());
+    std::printf("compute:");
+    for (const auto& [key, value] : agents::ComputeProvenance(options.gemm, options.precision)) {
+      std::printf(" %s=%s", key.c_str(), value.c_str());
+    }
+    std::printf("\n");
     std::printf("%s\n", agents::GemmCheckMessage().c_str());
     std::printf(
         "threads=%d state_dim=%d action_dim=%d hidden=%d batch=%d updates=%d failures=%d critic_loss=%.4g "

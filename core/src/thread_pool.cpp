@@ -3,6 +3,10 @@
 #include <exception>
 #include <utility>
 
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
+
 #include "vvc/core/error.h"
 
 namespace vvc::core {
@@ -11,9 +15,12 @@ void ThreadPoolOptions::Validate() const {
   if (num_threads < 1 || num_threads > 1024) {
     throw InputError("thread pool num_threads must be in [1, 1024], got " + std::to_string(num_threads));
   }
+  if (spin < std::chrono::microseconds(0) || spin > std::chrono::seconds(1)) {
+    throw InputError("thread pool spin must be in [0, 1 s], got " + std::to_string(spin.count()) + " us");
+  }
 }
 
-ThreadPool::ThreadPool(const ThreadPoolOptions& options) {
+ThreadPool::ThreadPool(const ThreadPoolOptions& options) : spin_(options.spin) {
   options.Validate();
   threads_.reserve(options.num_threads);
   for (int i = 0; i < options.num_threads; ++i) {
@@ -23,10 +30,27 @@ ThreadPool::ThreadPool(const ThreadPoolOptions& options) {
 
 ThreadPool::~ThreadPool() { Close(); }
 
+template <class Done>
+void ThreadPool::Spin(Done done) const {
+  if (spin_.count() == 0) return;
+  const auto until = std::chrono::steady_clock::now() + spin_;
+  for (int i = 0; !done(); ++i) {
+#if defined(__x86_64__) || defined(__i386__)
+    _mm_pause();
+#endif
+    if ((i & 63) == 63 && std::chrono::steady_clock::now() >= until) return;
+  }
+}
+
 void ThreadPool::ThreadMain(int index) {
   std::uint64_t seen = 0;
   std::unique_lock<std::mutex> lock(mutex_);
   for (;;) {
+    if (spin_.count() > 0 && !closed_ && generation_ == seen) {
+      lock.unlock();
+      Spin([&]() { return closed_.load() || generation_.load() != seen; });
+      lock.lock();
+    }
     work_cv_.wait(lock, [&]() { return closed_ || generation_ != seen; });
     if (generation_ == seen) return;  // closed with no new job
     seen = generation_;
@@ -67,6 +91,7 @@ WaitStatus ThreadPool::Launch(Task task, std::chrono::nanoseconds timeout) {
 }
 
 WaitStatus ThreadPool::Wait(std::chrono::nanoseconds timeout, JobResult* result) {
+  Spin([&]() { return closed_.load() || remaining_.load() == 0; });
   std::unique_lock<std::mutex> lock(mutex_);
   if (!done_cv_.wait_for(lock, timeout, [&]() { return closed_ || remaining_ == 0; })) {
     return WaitStatus::kTimeout;

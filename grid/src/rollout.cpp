@@ -57,13 +57,20 @@ struct EnvSlot {
   EnvSlot(Environment e, std::uint64_t seed) : env(std::move(e)), schedule_rng(seed, /*stream=*/1) {}
 };
 
+constexpr std::chrono::microseconds kWorkerSpin{50};
+
 struct RolloutPool::Impl {
   RolloutOptions options;
   core::ReplayBuffer* buffer;
   int state_dim = 0, action_dim = 0;
   std::vector<std::unique_ptr<EnvSlot>> slots;
   DayRange days;
-  core::ThreadPool threads;
+  int num_threads = 1;
+  // num_threads - 1 workers (none for one thread): the calling thread steps
+  // share 0 itself, so a round costs one hand-off less (a one-thread pool
+  // none at all). A hand-off (wake a worker, wait for it) cost about 27 us
+  // per round on this project's VMs, a fifth of an 8-environment round.
+  std::unique_ptr<core::ThreadPool> workers;
   core::ThreadPool::Task round_task;
   ActionBatch actions;  // of the round in progress
   std::vector<double> states;
@@ -75,8 +82,19 @@ struct RolloutPool::Impl {
   std::string error;
 
   Impl(const Environment& prototype, core::ReplayBuffer* b, const RolloutOptions& o)
-      : options(o), buffer(b), threads(ThreadOptions(o)) {
+      : options(o), buffer(b) {
     options.Validate();
+    num_threads = std::max(1, std::min(options.num_threads, options.num_envs));
+    if (num_threads > 1) {
+      core::ThreadPoolOptions t;
+      t.num_threads = num_threads - 1;
+      // Rounds often follow each other at once (evaluation, baselines, the
+      // vector environment): a worker that polls briefly starts the next
+      // without a wake-up. Between training rounds (the learner's updates,
+      // milliseconds) it sleeps after this.
+      t.spin = kWorkerSpin;
+      workers = std::make_unique<core::ThreadPool>(t);
+    }
     state_dim = prototype.StateDim();
     action_dim = prototype.ActionDim();
     if (buffer != nullptr && (buffer->obs_dim() != state_dim || buffer->action_dim() != action_dim)) {
@@ -105,13 +123,7 @@ struct RolloutPool::Impl {
     states.assign(static_cast<size_t>(options.num_envs) * state_dim, 0.0);
     state_steps.assign(options.num_envs, 0);
     GatherStates();
-    round_task = [this](int thread) { RoundTask(thread); };
-  }
-
-  static core::ThreadPoolOptions ThreadOptions(const RolloutOptions& o) {
-    core::ThreadPoolOptions t;
-    t.num_threads = std::max(1, std::min(o.num_threads, o.num_envs));
-    return t;
+    round_task = [this](int worker) { RoundTask(worker + 1); };
   }
 
   // First step of slot's next episode (advances its episode counter).
@@ -196,9 +208,9 @@ struct RolloutPool::Impl {
     s.record.ticket = buffer->Insert(t);
   }
 
+  // Thread `thread`'s share of a round (0: the calling thread's).
   void RoundTask(int thread) {
-    const int t = threads.size();
-    for (int e = thread; e < options.num_envs; e += t) {
+    for (int e = thread; e < options.num_envs; e += num_threads) {
       if (failed.load(std::memory_order_relaxed) || !StepEnv(e)) return;
     }
   }
@@ -211,7 +223,7 @@ RolloutPool::RolloutPool(const Environment& prototype, core::ReplayBuffer* buffe
 RolloutPool::~RolloutPool() { Close(); }
 
 int RolloutPool::num_envs() const { return impl_->options.num_envs; }
-int RolloutPool::num_threads() const { return impl_->threads.size(); }
+int RolloutPool::num_threads() const { return impl_->num_threads; }
 int RolloutPool::state_dim() const { return impl_->state_dim; }
 int RolloutPool::action_dim() const { return impl_->action_dim; }
 Environment& RolloutPool::env(int e) { return impl_->slots.at(e)->env; }
@@ -245,8 +257,17 @@ RolloutResult RolloutPool::RunRound(const ActionBatch& actions, std::chrono::nan
     throw InputError("rollout: RunRound needs the stored and the applied actions");
   }
   p.actions = actions;
+  // The timeout is the whole round's, the calling thread's share included.
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
   core::JobResult job;
-  const WaitStatus w = p.threads.Run(p.round_task, timeout, &job);
+  WaitStatus w = p.workers ? p.workers->Launch(p.round_task, timeout) : WaitStatus::kOk;
+  if (w == WaitStatus::kOk) {
+    p.RoundTask(0);
+    const auto spent = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - start);
+    if (p.workers) w = p.workers->Wait(std::max(timeout - spent, std::chrono::nanoseconds(0)), &job);
+    if (w == WaitStatus::kOk && Clock::now() - start > timeout) w = WaitStatus::kTimeout;
+  }
   if (w == WaitStatus::kTimeout) p.Fail("a round did not finish within its timeout");
   if (!job.ok()) p.Fail(job.error);
   r.wait = w;
@@ -276,7 +297,7 @@ RolloutCounters RolloutPool::counters() const {
 
 void RolloutPool::Close() {
   impl_->closed = true;
-  impl_->threads.Close();
+  if (impl_->workers) impl_->workers->Close();
 }
 
 std::string RolloutPool::SaveState() const {

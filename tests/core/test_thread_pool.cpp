@@ -85,6 +85,31 @@ TEST(ThreadPool, TimeoutsAndCloseWakeWaiters) {
 TEST(ThreadPool, ValidatesOptions) {
   EXPECT_THROW(ThreadPool(Threads(0)), InputError);
   EXPECT_THROW(ThreadPool(Threads(1025)), InputError);
+  ThreadPoolOptions o = Threads(1);
+  o.spin = std::chrono::microseconds(-1);
+  EXPECT_THROW(ThreadPool{o}, InputError);
+  o.spin = std::chrono::seconds(2);
+  EXPECT_THROW(ThreadPool{o}, InputError);
+}
+
+// Polling workers and callers: jobs back to back and jobs after a pause
+// (the workers asleep again) each run once on every thread, each job sees
+// the previous one's writes, and Close ends polling workers at once.
+TEST(ThreadPool, SpinningWorkersRunEveryJobOnceAndClose) {
+  ThreadPoolOptions o = Threads(2);
+  o.spin = std::chrono::microseconds(200);
+  ThreadPool pool(o);
+  std::vector<int> value(2, 0);  // plain ints: the job hand-offs must order them
+  for (int job = 0; job < 2000; ++job) {
+    if (job % 500 == 499) std::this_thread::sleep_for(milliseconds(2));  // past the spin: asleep
+    ASSERT_EQ(pool.Run([&](int i) { value[i] += 1; }, std::chrono::seconds(60)), WaitStatus::kOk);
+    ASSERT_EQ(value[0], job + 1);
+    ASSERT_EQ(value[1], job + 1);
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  pool.Close();
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(5));
+  EXPECT_EQ(pool.Run([](int) {}, milliseconds(10)), WaitStatus::kClosed);
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 // job runs at a time (Launch refuses while a job is running).
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
@@ -30,6 +31,12 @@ namespace vvc::core {
 
 struct ThreadPoolOptions {
   int num_threads = 1;
+  // Before sleeping on the condition variable, an idle worker waiting for
+  // the next job and a caller in Wait poll for up to this long: a job that
+  // follows within it starts, or is seen done, without a wake-up's latency
+  // (tens of microseconds on a VM). 0: sleep at once. It spends the core
+  // while it polls, so only pools whose jobs come back to back want it.
+  std::chrono::microseconds spin{0};
 
   // Throws InputError naming the bad field.
   void Validate() const;
@@ -68,14 +75,19 @@ class ThreadPool {
 
  private:
   void ThreadMain(int index);
+  // Polls `done` for up to spin_ (none when spin_ is 0).
+  template <class Done>
+  void Spin(Done done) const;
 
+  std::chrono::microseconds spin_{0};
   mutable std::mutex mutex_;
   std::condition_variable work_cv_;  // threads wait for a new job or Close
   std::condition_variable done_cv_;  // callers wait for the job to finish
   Task task_;
-  std::uint64_t generation_ = 0;  // incremented by each Launch
-  int remaining_ = 0;             // threads still running the current job
-  bool closed_ = false;
+  // Written under mutex_; atomic so that Spin may read them without it.
+  std::atomic<std::uint64_t> generation_{0};  // incremented by each Launch
+  std::atomic<int> remaining_{0};             // threads still running the current job
+  std::atomic<bool> closed_{false};
   JobResult current_;
   std::vector<std::thread> threads_;
   std::mutex join_mutex_;

@@ -1,21 +1,22 @@
-// Parallel experience generation, EnvPool style: a fixed pool of worker
-// threads steps `num_envs` copies of an Environment; the CALLER acts.
+// Parallel experience generation, EnvPool style: `num_threads` threads step
+// `num_envs` copies of an Environment; the CALLER acts.
 //
 // A round (RunRound): the caller reads every environment's state (states(),
 // row e for environment e, and state_steps()), computes the whole batch's
 // actions on its own thread (e.g. one batched forward pass of a policy), and
-// hands them over; the workers step each environment once with its row (and
-// first Evaluate another action on the same state when asked), then the
-// calling thread inserts the transitions into the replay buffer (if any) in
-// environment-id order. Worker threads run Environment code only: no policy,
-// learner or other caller state. So, given the prototype, the options and the
-// caller's actions, the environments' trajectories, the buffer's content and
-// the step records are bit-identical from run to run and for ANY num_threads.
+// hands them over; the calling thread and num_threads - 1 worker threads
+// step each environment once with its row (and first Evaluate another action
+// on the same state when asked), then the calling thread inserts the
+// transitions into the replay buffer (if any) in environment-id order. The
+// threads run Environment code only in a round: no policy, learner or other
+// caller state. So, given the prototype, the options and the caller's
+// actions, the environments' trajectories, the buffer's content and the step
+// records are bit-identical from run to run and for ANY num_threads.
 // With num_envs = 1 a round is exactly one step of the paper's sequential
 // algorithm (observe, act, step, store).
 //
 // Environments and threads: environment e (ids 0..num_envs-1) always runs on
-// thread e % num_threads and draws its episode schedule from
+// thread e % num_threads (thread 0: the calling thread) and draws its episode schedule from
 // Rng(base_seed + e, /*stream=*/1) (core/rng.h).
 //
 // Episodes start at the first step of a day of `days`. DayOrder::kStrided:
