@@ -5,9 +5,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <thread>
 #include <functional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "vvc/core/error.h"
@@ -27,7 +27,8 @@ inline void PrintMachine() {
     if (key == "cpu") cpu = value;
     if (key == "isa") isa = value;
   }
-  std::printf("machine: cpu=\"%s\" isa=%s cores=%u\n", cpu.c_str(), isa.c_str(), std::thread::hardware_concurrency());
+  std::printf("machine: cpu=\"%s\" isa=%s cores=%u\n", cpu.c_str(), isa.c_str(),
+              std::thread::hardware_concurrency());
 }
 
 // Runs `body` `warmup` times, then `repetitions` times timing each call, and

@@ -178,7 +178,8 @@ void AddEnvBench(CLI::App& app) {
     if (args->single) {
       const Rate r = SingleRate(prototype, args->days, args->steps, /*insert=*/false);
       std::printf("feeder=%s buses=%d single steps=%lld seconds=%.3f cpu_us_per_step=%.2f\n",
-                  args->feeder.Name().c_str(), net.BusCount(), r.steps, r.seconds, 1e6 * r.cpu_seconds / r.steps);
+                  args->feeder.Name().c_str(), net.BusCount(), r.steps, r.seconds,
+                  1e6 * r.cpu_seconds / r.steps);
       std::printf("env_steps_per_s=%.0f\n", r.PerSecond());
       return;
     }
@@ -190,7 +191,8 @@ void AddEnvBench(CLI::App& app) {
           "pf_failures=%lld mean_reward=%.5f seconds=%.3f cpu_us_per_step=%.2f\n",
           args->feeder.Name().c_str(), net.BusCount(), prototype.StateDim(), prototype.ActionDim(),
           args->threads, envs, static_cast<long long>(c.steps), static_cast<long long>(c.pf_failures),
-          c.steps > 0 ? c.reward_sum / c.steps : 0.0, r.seconds, c.steps > 0 ? 1e6 * r.cpu_seconds / c.steps : 0.0);
+          c.steps > 0 ? c.reward_sum / c.steps : 0.0, r.seconds,
+          c.steps > 0 ? 1e6 * r.cpu_seconds / c.steps : 0.0);
       std::printf("env_steps_per_s=%.0f\n", r.PerSecond());
       return;
     }

@@ -61,7 +61,7 @@ void AddOpfBench(CLI::App& app) {
     cmd->add_option("--days", *days, "timed days (after one warm-up day)")->check(CLI::PositiveNumber);
     cmd->add_option("--rx-scale", *rx, "solve on the model with R and X scaled by this factor");
     cmd->callback([feeder, mode, days, rx]() {
-    PrintMachine();
+      PrintMachine();
       const grid::Network accurate = feeder->Load();
       const grid::Network model = grid::WithScaledImpedance(accurate, *rx);
       const grid::Scenario scenario = DayScenario(accurate, *days + 1, /*seed=*/7);
@@ -111,7 +111,7 @@ void AddOpfBench(CLI::App& app) {
     cmd->add_option("--days", *days, "days of 96 steps")->check(CLI::PositiveNumber);
     cmd->add_option("--jobs", *jobs, "worker processes")->check(CLI::PositiveNumber);
     cmd->callback([feeder, days, jobs, rx]() {
-    PrintMachine();
+      PrintMachine();
       const grid::Network net = feeder->Load();
       const grid::Scenario scenario = DayScenario(net, *days, /*seed=*/11);
       opf::ReferenceCacheOptions options;

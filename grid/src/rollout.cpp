@@ -81,8 +81,7 @@ struct RolloutPool::Impl {
   mutable std::mutex error_mutex;
   std::string error;
 
-  Impl(const Environment& prototype, core::ReplayBuffer* b, const RolloutOptions& o)
-      : options(o), buffer(b) {
+  Impl(const Environment& prototype, core::ReplayBuffer* b, const RolloutOptions& o) : options(o), buffer(b) {
     options.Validate();
     num_threads = std::max(1, std::min(options.num_threads, options.num_envs));
     if (num_threads > 1) {
