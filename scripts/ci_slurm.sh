@@ -28,11 +28,14 @@ PY=/usr/bin/python3
 fail() { echo "ci_slurm: FAILED: $*" >&2; exit 1; }
 skip() { echo "ci_slurm: SKIPPED (not a pass): $*"; exit 0; }
 
+APT_LOG=/tmp/vvc-ci-slurm-apt.log
 if [ "$(id -u)" != 0 ]; then skip "the Slurm daemons need root here (slurmd runs jobs as their users)"; fi
 if ! command -v slurmctld > /dev/null || ! command -v slurmd > /dev/null || ! command -v munged > /dev/null; then
   echo "ci_slurm: installing slurm-wlm and munge (Debian packages)"
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -q slurm-wlm munge > /dev/null ||
-    skip "slurm-wlm and munge cannot be installed on this machine"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get install -y -q slurm-wlm munge > "$APT_LOG" 2>&1 ||
+    { apt-get update -qq && apt-get install -y -q slurm-wlm munge > "$APT_LOG" 2>&1; } ||
+    { tail -5 "$APT_LOG"; skip "slurm-wlm and munge cannot be installed on this machine"; }
 fi
 
 WORK=$(mktemp -d /tmp/vvc-ci-slurm-XXXXXX)
