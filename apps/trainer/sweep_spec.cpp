@@ -60,10 +60,19 @@ std::string Label(const YAML::Node& node) {
   return Sanitize(NodeText(node));
 }
 
+// A mapping key as text; a key that is not a plain scalar (null, a list, a
+// mapping: `{!tag : v}`, `? [a]: v`) is an InputError naming where it is, as
+// YamlReader says it of the mappings it walks (it does not enter `extra`'s list).
+std::string KeyText(const YAML::Node& key, const std::string& source, const std::string& where) {
+  if (!key.IsScalar()) throw InputError(source + ": a key under '" + where + "' is not a plain name");
+  return key.Scalar();
+}
+
 void Flatten(const YAML::Node& node, const std::string& prefix, const std::string& source,
              std::vector<Override>& out) {
   for (const auto& kv : node) {
-    const std::string key = (prefix.empty() ? "" : prefix + ".") + kv.first.as<std::string>();
+    const std::string key = (prefix.empty() ? "" : prefix + ".") +
+                            KeyText(kv.first, source, prefix.empty() ? "set" : "set." + prefix);
     const YAML::Node& value = kv.second;
     if (value.IsMap() && value.size() > 0) {
       Flatten(value, key, source, out);
@@ -185,7 +194,7 @@ std::vector<SweepAxis> ExtraProduct(const YAML::Node& entry, const std::string& 
     }
   }
   for (const auto& kv : entry) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = KeyText(kv.first, source, where);
     if (!IsNamedKey(key)) axes.push_back(GenericAxisFrom(key, kv.second, source, where + "." + key));
   }
   return axes;
@@ -252,7 +261,10 @@ SweepSpec LoadSweepSpec(const std::string& path) {
   return ParseSweepSpec(text, path, dir.string());
 }
 
-SweepSpec ParseSweepSpec(const std::string& text, const std::string& source, const std::string& base_dir) {
+namespace {
+
+SweepSpec ParseSweepSpecOrThrowYaml(const std::string& text, const std::string& source,
+                                    const std::string& base_dir) {
   YamlReader reader = YamlReader::FromString(text, source);
   YAML::Node root = YAML::Load(text);
   if (!root.IsDefined() || root.IsNull()) root = YAML::Node(YAML::NodeType::Map);
@@ -289,7 +301,7 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& source, con
   if (root["axes"] && !root["axes"].IsNull()) {
     if (!root["axes"].IsMap()) reader.Fail("axes", "expected a mapping of config keys to lists of values");
     for (const auto& kv : root["axes"]) {
-      const std::string key = kv.first.as<std::string>();
+      const std::string key = KeyText(kv.first, source, "axes");
       spec.axes.push_back(GenericAxisFrom(key, kv.second, source, "axes." + key));
     }
   }
@@ -333,6 +345,18 @@ SweepSpec ParseSweepSpec(const std::string& text, const std::string& source, con
     spec.base_algorithm = NodeText(base_root["algorithm"]["name"]);
   }
   return spec;
+}
+
+}  // namespace
+
+SweepSpec ParseSweepSpec(const std::string& text, const std::string& source, const std::string& base_dir) {
+  // yaml-cpp throws on conversions the checks above do not foresee (the
+  // fuzzer found a tagged null key): they are the spec's errors, not ours.
+  try {
+    return ParseSweepSpecOrThrowYaml(text, source, base_dir);
+  } catch (const YAML::Exception& e) {
+    throw InputError(source + ": malformed YAML: " + e.what());
+  }
 }
 
 std::vector<Trial> ExpandTrials(const SweepSpec& spec) {

@@ -236,6 +236,14 @@ TEST_F(SweepSpecTest, BadSpecsNameTheProblem) {
                    "swept twice");
   ExpectInputError([&] { Parse("base: base.yaml\naxes: {batch_size: [1]}\n"); }, "dotted");
   ExpectInputError([&] { Parse("base: base.yaml\nset: {agent: {batch_size: }}\n"); }, "no value");
+  // Keys that are not plain names (the fuzzer's find: a tagged null key ended
+  // in an uncaught yaml-cpp conversion error, std::terminate).
+  ExpectInputError([&] { Parse("base: base.yaml\nextra:\n  - {!lgor: [0.3]}\n"); },
+                   "a key under 'extra[0]' is not a plain name");
+  ExpectInputError([&] { Parse("base: base.yaml\naxes: {? [a]: [1]}\n"); },
+                   "a key under 'axes' is not a plain name");
+  ExpectInputError([&] { Parse("base: base.yaml\nset: {agent: {? {x: 1}: 2}}\n"); },
+                   "a key under 'set.agent' is not a plain name");
   ExpectInputError([&] { ExpandTrials(Parse("base: base.yaml\naxes: {run.name: ['a b', 'a_b']}\n")); },
                    "both be named");
   ExpectInputError([&] { Parse("base: base.yaml\nextra: {algorithm: sac}\n"); }, "extra");
