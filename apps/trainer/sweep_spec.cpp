@@ -276,7 +276,10 @@ SweepSpec ParseSweepSpecOrThrowYaml(const std::string& text, const std::string& 
   fs::path base_path(base);
   if (base_path.is_relative()) base_path = fs::path(base_dir) / base_path;
   base_path = base_path.lexically_normal();
-  if (!fs::is_regular_file(base_path)) reader.Fail("base", base_path.string() + ": no such file");
+  std::error_code error;  // a name too long or not a path at all is no file either (the fuzzer's find)
+  if (!fs::is_regular_file(base_path, error)) {
+    reader.Fail("base", base_path.string() + ": " + (error ? error.message() : "no such file"));
+  }
   spec.base_config = base_path.string();
 
   reader.MarkRead("set");
@@ -350,12 +353,15 @@ SweepSpec ParseSweepSpecOrThrowYaml(const std::string& text, const std::string& 
 }  // namespace
 
 SweepSpec ParseSweepSpec(const std::string& text, const std::string& source, const std::string& base_dir) {
-  // yaml-cpp throws on conversions the checks above do not foresee (the
-  // fuzzer found a tagged null key): they are the spec's errors, not ours.
+  // yaml-cpp and std::filesystem throw on inputs the checks above do not
+  // foresee (the fuzzer found a tagged null key and a 'base' too long for a
+  // file name): they are the spec's errors, not ours.
   try {
     return ParseSweepSpecOrThrowYaml(text, source, base_dir);
   } catch (const YAML::Exception& e) {
     throw InputError(source + ": malformed YAML: " + e.what());
+  } catch (const fs::filesystem_error& e) {
+    throw InputError(source + ": " + e.what());
   }
 }
 

@@ -212,6 +212,7 @@ void ExpectInputError(const std::function<void()>& f, const std::string& fragmen
 TEST_F(SweepSpecTest, BadSpecsNameTheProblem) {
   ExpectInputError([&] { Parse("lambda: [0.1]\n"); }, "base");
   ExpectInputError([&] { Parse("base: nothere.yaml\n"); }, "nothere.yaml");
+  ExpectInputError([&] { Parse("base: " + std::string(5000, 'b') + "\n"); }, "File name too long");
   ExpectInputError([&] { Parse("base: base.yaml\nlamda: [0.1]\n"); }, "lamda");
   ExpectInputError([&] { Parse("base: base.yaml\nlambda: [0.1, 1.5]\n"); }, "lambda");
   ExpectInputError([&] { Parse("base: base.yaml\nseed: [-1]\n"); }, "seed");
