@@ -37,7 +37,7 @@ ninja -C build-asan -j "${VVC_JOBS:-2}" "${ASAN_TARGETS[@]}"
   ctest -L "core|grid|opf|experiment|apps" --output-on-failure -j 2 --timeout 900)
 mark AddressSanitizer
 
-# libFuzzer: the MATPOWER, .npy and config readers, a bounded time each.
+# libFuzzer: the MATPOWER, .npy, config and sweep-spec readers, a bounded time each.
 bash scripts/fuzz.sh "${VVC_FUZZ_SECONDS:-20}"
 mark fuzz
 
