@@ -43,6 +43,21 @@ bool WaitGone(long pid) {
   return false;
 }
 
+// True once `path` exists, within five minutes.
+bool WaitForFile(const std::string& path) {
+  for (int i = 0; i < 6000; ++i) {
+    if (fs::exists(path)) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return false;
+}
+
+// The pid a sweep driver's log gives after `marker` ("... start <trial> (pid "), or 0.
+long PidAfter(const std::string& log, const std::string& marker) {
+  const size_t at = log.find(marker);
+  return at == std::string::npos ? 0 : std::stol(log.substr(at + marker.size()));
+}
+
 // The first column of every data row of a CSV file.
 std::vector<long> FirstColumn(const std::string& path) {
   std::vector<long> out;
@@ -339,16 +354,9 @@ TEST(TrainerSweep, SigtermToEveryProcessStopsEachTrialWithItsCheckpoint) {
   const std::string run = out + "/trials/seed3";
   const std::vector<std::string> cmd = {kTrainer, "--sweep", dir / "spec.yaml", "--jobs", "1", "--out", out};
   const pid_t driver = Spawn(cmd, dir / "driver.log");
-  bool checkpointed = false;
-  for (int i = 0; i < 6000 && !checkpointed; ++i) {
-    checkpointed = fs::exists(run + "/checkpoint.bin");
-    if (!checkpointed) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  ASSERT_TRUE(checkpointed) << ReadText(dir / "driver.log");
-  const std::string log = ReadText(dir / "driver.log");
-  const size_t at = log.find("start seed3 (pid ");
-  ASSERT_NE(at, std::string::npos) << log;
-  const pid_t trial = static_cast<pid_t>(std::stol(log.substr(at + 17)));
+  ASSERT_TRUE(WaitForFile(run + "/checkpoint.bin")) << ReadText(dir / "driver.log");
+  const pid_t trial = static_cast<pid_t>(PidAfter(ReadText(dir / "driver.log"), "start seed3 (pid "));
+  ASSERT_NE(trial, 0) << ReadText(dir / "driver.log");
   // As Slurm does: the trial and the driver each get one, and the driver passes its own on.
   ::kill(trial, SIGTERM);
   ::kill(driver, SIGTERM);
@@ -389,16 +397,9 @@ TEST(TrainerSweep, AKilledRankLeavesNothingARelaunchCannotTakeUp) {
       "--sweep",   dir / "spec.yaml",     "--jobs",          "1",         "--out", out};
   const pid_t job = Spawn(mpi, dir / "mpirun.log");
   const std::string rank1_trial = out + "/trials/lambda0.5";
-  bool checkpointed = false;
-  for (int i = 0; i < 6000 && !checkpointed; ++i) {
-    checkpointed = fs::exists(rank1_trial + "/checkpoint.bin");
-    if (!checkpointed) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  ASSERT_TRUE(checkpointed) << ReadText(dir / "mpirun.log");
-  const std::string log = ReadText(dir / "mpirun.log");
-  const size_t at = log.find("[sweep rank 1] start lambda0.5 (pid ");
-  ASSERT_NE(at, std::string::npos) << log;
-  const long trial = std::stol(log.substr(at + 36));
+  ASSERT_TRUE(WaitForFile(rank1_trial + "/checkpoint.bin")) << ReadText(dir / "mpirun.log");
+  const long trial = PidAfter(ReadText(dir / "mpirun.log"), "[sweep rank 1] start lambda0.5 (pid ");
+  ASSERT_NE(trial, 0) << ReadText(dir / "mpirun.log");
   // Rank 1's driver is the trial's parent.
   const std::string stat = ReadText("/proc/" + std::to_string(trial) + "/stat");
   std::istringstream fields(stat.substr(stat.rfind(')') + 2));  // state, then the parent's pid
