@@ -3,11 +3,16 @@
 #include <ATen/Parallel.h>
 #include <ATen/ops/from_blob.h>
 #include <c10/util/Exception.h>
+#include <pthread.h>
+#include <sched.h>
 #include <torch/csrc/jit/api/module.h>
 #include <torch/csrc/jit/serialization/import.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <mutex>
 #include <thread>
@@ -65,8 +70,32 @@ struct ScriptedPolicy::Impl {
   }
 };
 
+namespace {
+
+// exit() after a call overran: the call's thread may still be inside libtorch,
+// whose static objects exit() would destroy under it (a segfault after the
+// process had finished). So the process ends here, before any of them: the
+// status exit() was given, stdio flushed (vvc's own files are written out
+// line by line and atomically, none waits for a destructor).
+void EndBeforeStaticDestructors(int status, void*) {
+  std::fflush(nullptr);
+  _exit(status);
+}
+
+// The thread of a call that overran: it only gets otherwise idle CPU from now
+// on, and the process ends without destroying what it may be using.
+void Abandon(std::thread& worker) {
+  sched_param idle{};
+  pthread_setschedparam(worker.native_handle(), SCHED_IDLE, &idle);
+  static std::once_flag registered;
+  std::call_once(registered, [] { on_exit(EndBeforeStaticDestructors, nullptr); });
+}
+
+}  // namespace
+
 // The call time limit: a worker thread of its own runs the calls; one that
-// overruns is left to it (shared ownership keeps the module alive).
+// overruns is left to it (shared ownership keeps the module alive; see
+// Abandon for the rest of its life).
 struct ScriptedPolicy::Limit {
   std::chrono::milliseconds limit;
   struct Shared {
@@ -193,6 +222,7 @@ void ScriptedPolicy::Act(const double* state, const double* a_m, double* q_mvar)
   l.shared->cv.notify_all();
   if (!l.shared->cv.wait_for(lock, l.limit, [&] { return l.shared->done; })) {
     l.lost = true;
+    Abandon(l.worker);
     throw core::InputError(impl_->path + ": one call of the policy took more than " +
                            std::to_string(l.limit.count()) + " ms (a policy that loops?)");
   }

@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -209,6 +210,36 @@ TEST(ScriptedPolicy, ActsAsTheLearnerThatExportedIt) {
   std::filesystem::remove(junk);
 }
 
+// A TorchScript module with the attributes of a vvc policy and the given
+// body of forward(self, state), saved as <dir>/<name>.pt.
+std::string WriteModule(const std::string& dir, const std::string& name, const std::string& forward) {
+  torch::jit::Module m("BadPolicy");
+  m.register_attribute("learner", c10::StringType::get(), c10::IValue(std::string("sac")));
+  m.register_attribute("action_map", c10::StringType::get(), c10::IValue(std::string("linear")));
+  m.register_attribute("state_dim", c10::IntType::get(), c10::IValue(static_cast<int64_t>(6)));
+  m.register_attribute("action_dim", c10::IntType::get(), c10::IValue(static_cast<int64_t>(4)));
+  m.define("def forward(self, state):\n" + forward);
+  const std::string path = dir + "/" + name + ".pt";
+  m.save(path);
+  return path;
+}
+
+// What Load says of a policy: its InputError, or "loaded".
+std::string LoadError(const std::string& path, int limit_ms = 0) {
+  try {
+    ScriptedPolicy::Load(path, std::chrono::milliseconds(limit_ms));
+  } catch (const core::InputError& e) {
+    return std::string(e.what());
+  }
+  return std::string("loaded");
+}
+
+const char kLoopingForward[] =
+    "    x = state\n"
+    "    while bool(x.sum() > -1.0e30):\n"
+    "        x = x + 1.0\n"
+    "    return x[0:4]\n";
+
 // A policy.pt whose output did not fit was undefined behaviour (an empty
 // output segfaulted, a 1-value one gave three results in three runs), a
 // looping one hung the evaluation, a flipped byte loaded without complaint.
@@ -217,24 +248,9 @@ TEST(ScriptedPolicy, ABrokenOrTamperedPolicyIsAnErrorNeverAReadPastItsOutput) {
   const std::string dir = (std::filesystem::temp_directory_path() / "vvc_bad_policies").string();
   std::filesystem::create_directories(dir);
   auto write = [&](const std::string& name, const std::string& forward) {
-    torch::jit::Module m("BadPolicy");
-    m.register_attribute("learner", c10::StringType::get(), c10::IValue(std::string("sac")));
-    m.register_attribute("action_map", c10::StringType::get(), c10::IValue(std::string("linear")));
-    m.register_attribute("state_dim", c10::IntType::get(), c10::IValue(static_cast<int64_t>(6)));
-    m.register_attribute("action_dim", c10::IntType::get(), c10::IValue(static_cast<int64_t>(4)));
-    m.define("def forward(self, state):\n" + forward);
-    const std::string path = dir + "/" + name + ".pt";
-    m.save(path);
-    return path;
+    return WriteModule(dir, name, forward);
   };
-  auto error = [](const std::string& path, int limit_ms = 0) {
-    try {
-      ScriptedPolicy::Load(path, std::chrono::milliseconds(limit_ms));
-    } catch (const core::InputError& e) {
-      return std::string(e.what());
-    }
-    return std::string("loaded");
-  };
+  auto error = [](const std::string& path, int limit_ms = 0) { return LoadError(path, limit_ms); };
   EXPECT_EQ(error(write("good", "    return state[0:4].double()\n")), "loaded");
   EXPECT_NE(error(write("short", "    return state[0:1]\n")).find("returned 1 values for 4 devices"),
             std::string::npos);
@@ -242,12 +258,7 @@ TEST(ScriptedPolicy, ABrokenOrTamperedPolicyIsAnErrorNeverAReadPastItsOutput) {
   EXPECT_NE(error(write("nan", "    return (state[0:4] * float('nan')).double()\n")).find("non-finite"),
             std::string::npos);
   EXPECT_NE(error(write("ints", "    return state[0:4].long()\n")).find("floating-point"), std::string::npos);
-  const std::string loops = write("loops",
-                                  "    x = state\n"
-                                  "    while bool(x.sum() > -1.0e30):\n"
-                                  "        x = x + 1.0\n"
-                                  "    return x[0:4]\n");
-  EXPECT_NE(error(loops, 200).find("took more than 200 ms"), std::string::npos);
+  EXPECT_NE(error(write("loops", kLoopingForward), 200).find("took more than 200 ms"), std::string::npos);
 
   // A real policy with one parameter changed after export: its checksum no
   // longer matches.
@@ -266,6 +277,29 @@ TEST(ScriptedPolicy, ABrokenOrTamperedPolicyIsAnErrorNeverAReadPastItsOutput) {
   const std::string tampered = dir + "/tampered.pt";
   m.save(tampered, extra);  // the checksum of the parameters before the change
   EXPECT_NE(error(tampered).find("checksum"), std::string::npos) << error(tampered);
+  std::filesystem::remove_all(dir);
+}
+
+// After a call overran, its thread still runs inside libtorch: exit() used to
+// destroy libtorch's static objects under it (a segfault, 2 exits in 30, after
+// every test had passed). The process now ends at exit() with the status it
+// was given and before any static destructor: one constructed before the
+// overrun would change the status to 99 if it ran.
+TEST(ScriptedPolicyDeathTest, AProcessWhoseCallOverranExitsWithItsStatus) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");  // a fresh process, not a fork of this threaded one
+  const std::string dir = (std::filesystem::temp_directory_path() / "vvc_overrun_policy").string();
+  std::filesystem::create_directories(dir);
+  const std::string loops = WriteModule(dir, "loops", kLoopingForward);
+  EXPECT_EXIT(
+      {
+        struct DestructorsRan {
+          ~DestructorsRan() { std::_Exit(99); }
+        };
+        static DestructorsRan marker;
+        const bool overran = LoadError(loops, 100).find("took more than 100 ms") != std::string::npos;
+        std::exit(overran ? 3 : 4);
+      },
+      ::testing::ExitedWithCode(3), "");
   std::filesystem::remove_all(dir);
 }
 

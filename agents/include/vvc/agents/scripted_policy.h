@@ -26,8 +26,10 @@ class ScriptedPolicy {
   // not a vvc policy (no state_dim / action_dim / action_map attributes, a
   // parameter checksum that does not match, an output that does not fit).
   // `call_limit` > 0: each Act that takes longer (a looping module) throws
-  // core::InputError; the call itself cannot be stopped and finishes, or
-  // not, on a thread of its own (the policy refuses further calls).
+  // core::InputError; the call itself cannot be stopped (TorchScript has no
+  // interrupt) and finishes, or not, on a thread of its own at idle priority
+  // (the policy refuses further calls). The process then ends at exit()
+  // without running static destructors, which that thread may be using.
   static ScriptedPolicy Load(const std::string& path,
                              std::chrono::milliseconds call_limit = std::chrono::milliseconds(0));
 
