@@ -4,6 +4,7 @@
 #include <cmath>
 #include <string>
 
+#include "q_sensitivity.h"
 #include "vvc/core/binary_record.h"
 #include "vvc/core/error.h"
 #include "vvc/grid/profiles.h"
@@ -34,36 +35,11 @@ std::shared_ptr<const QSensitivity> BuildQSensitivity(const Network& net, const 
   const PowerFlowResult& r = pf.Solve();
   if (!r.converged()) return nullptr;
   auto out = std::make_shared<QSensitivity>();
-  const int n = net.BusCount();
-  // The unknowns as PowerFlow documents them: angles of PV and PQ buses,
-  // then magnitudes of PQ buses, each in bus order.
-  out->ang_pos.assign(n, -1);
-  out->mag_pos.assign(n, -1);
-  int k = 0;
-  for (int i = 0; i < n; ++i) {
-    if (net.buses[i].type == BusType::kPV || net.buses[i].type == BusType::kPQ) out->ang_pos[i] = k++;
-  }
-  for (int i = 0; i < n; ++i) {
-    if (net.buses[i].type == BusType::kPQ) out->mag_pos[i] = k++;
-  }
-  if (k != pf.UnknownCount()) return nullptr;
-  // One sparse LU of the Jacobian (KLU, as Newton's), one solve per device:
-  // O(nonzeros) per solve, where a dense LU was O(n^3) (minutes at 3,300
-  // buses).
-  const PowerFlow::SparseMatrix jac = pf.SparseJacobian(r.vm_pu, r.va_rad);
+  const detail::UnknownIndex index = detail::IndexUnknowns(net);
+  out->ang_pos = index.ang_pos;
+  out->mag_pos = index.mag_pos;
   SparseLu lu;
-  if (lu.Analyze(jac.n, jac.col_ptr, jac.row_idx) != LuStatus::kOk ||
-      lu.Factor(jac.values.data()) != LuStatus::kOk)
-    return nullptr;
-  out->dx_dq = Eigen::MatrixXd::Zero(k, net.DeviceCount());
-  for (int d = 0; d < net.DeviceCount(); ++d) {
-    const int row = out->mag_pos[net.devices[d].bus];
-    if (row < 0) continue;
-    double* column = out->dx_dq.col(d).data();
-    column[row] = 1.0;
-    if (lu.Solve(column) != LuStatus::kOk) return nullptr;
-  }
-  if (!out->dx_dq.allFinite()) return nullptr;
+  if (!detail::SolveQSensitivity(pf, lu, index, r.vm_pu, r.va_rad, out->dx_dq)) return nullptr;
   return out;
 }
 

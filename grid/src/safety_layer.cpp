@@ -1,0 +1,318 @@
+#include "vvc/grid/safety_layer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "q_sensitivity.h"
+#include "vvc/core/error.h"
+#include "vvc/grid/dense_qp.h"
+#include "vvc/grid/sparse_lu.h"
+
+namespace vvc::grid {
+namespace {
+
+using core::InputError;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// The weight of the distance when the relaxed QP minimises the slack first.
+constexpr double kDistanceWeightWhenRelaxed = 1e-8;
+
+}  // namespace
+
+PowerFlowOptions SafetyLayerOptions::DefaultPowerFlowOptions() {
+  PowerFlowOptions o;
+  o.tolerance_pu = 1e-8;
+  o.warm_start = true;
+  o.compute_branch_flows = false;
+  return o;
+}
+
+void SafetyLayerOptions::Validate() const {
+  if (!(v_min_pu > 0.0 && v_min_pu < v_max_pu) || !std::isfinite(v_max_pu)) {
+    throw InputError("safety layer needs 0 < v_min_pu < v_max_pu, got " + std::to_string(v_min_pu) + ", " +
+                     std::to_string(v_max_pu));
+  }
+  if (!(margin_pu >= 0.0 && 2.0 * margin_pu < v_max_pu - v_min_pu)) {
+    throw InputError("safety margin_pu must be >= 0 and leave a band, got " + std::to_string(margin_pu));
+  }
+  if (!(tolerance_pu >= 0.0 && tolerance_pu < 0.01)) {
+    throw InputError("safety tolerance_pu must be in [0, 0.01), got " + std::to_string(tolerance_pu));
+  }
+  if (max_linearisations < 1 || max_linearisations > 100) {
+    throw InputError("safety max_linearisations must be in [1, 100], got " +
+                     std::to_string(max_linearisations));
+  }
+  power_flow.Validate();
+}
+
+const char* ToString(SafetyStatus status) {
+  switch (status) {
+    case SafetyStatus::kSafe:
+      return "safe";
+    case SafetyStatus::kCorrected:
+      return "corrected";
+    case SafetyStatus::kInfeasible:
+      return "infeasible";
+    case SafetyStatus::kUnresolved:
+      return "unresolved";
+    case SafetyStatus::kPowerFlowFailed:
+      return "power flow failed";
+  }
+  return "?";
+}
+
+struct SafetyLayer::Impl {
+  Network net;
+  SafetyLayerOptions options;
+  PowerFlow pf;
+  SparseLu lu;
+  detail::UnknownIndex index;
+  int n = 0, m = 0;
+  double base_mva = 1.0;
+  Eigen::VectorXd lo, hi, weight;  // bounds (MVAr), 1 / h_d^2
+  std::vector<int> device_bus;
+
+  bool has_point = false;
+  Eigen::VectorXd p_pu, q_base_pu, q_spec;
+  Eigen::MatrixXd dx_dq;
+
+  // A solved action.
+  struct Solved {
+    bool converged = false;
+    Eigen::VectorXd action, vm, va;
+    double violation = 0.0, excursion = 0.0, vmin = 0.0, vmax = 0.0;
+  };
+
+  Impl(const Network& network, const SafetyLayerOptions& opts)
+      : net(network), options(opts), pf(network, WithoutBranchFlows(opts.power_flow)) {
+    options.Validate();
+    n = net.BusCount();
+    m = net.DeviceCount();
+    if (m == 0) throw InputError("safety layer: network '" + net.name + "' has no controllable devices");
+    base_mva = net.base_mva;
+    index = detail::IndexUnknowns(net);
+    lo.resize(m);
+    hi.resize(m);
+    weight.resize(m);
+    for (int d = 0; d < m; ++d) {
+      const Device& dev = net.devices[d];
+      if (!std::isfinite(dev.q_min_mvar) || !std::isfinite(dev.q_max_mvar) ||
+          dev.q_min_mvar > dev.q_max_mvar) {
+        throw InputError("safety layer: device " + std::to_string(d) + " has bounds [" +
+                         std::to_string(dev.q_min_mvar) + ", " + std::to_string(dev.q_max_mvar) + "] MVAr");
+      }
+      lo[d] = dev.q_min_mvar;
+      hi[d] = dev.q_max_mvar;
+      const double half = 0.5 * (hi[d] - lo[d]);
+      weight[d] = half > 0.0 ? 1.0 / (half * half) : 1.0;  // a fixed device is held by its bounds
+      device_bus.push_back(dev.bus);
+    }
+    p_pu.setZero(n);
+    q_base_pu.setZero(n);
+    q_spec.setZero(n);
+  }
+
+  static PowerFlowOptions WithoutBranchFlows(PowerFlowOptions o) {
+    o.compute_branch_flows = false;
+    return o;
+  }
+
+  Solved Solve(const Eigen::VectorXd& a) {
+    q_spec = q_base_pu;
+    for (int d = 0; d < m; ++d) q_spec[device_bus[d]] += a[d] / base_mva;
+    const PowerFlowResult& r = pf.Solve(p_pu, q_spec);
+    Solved s;
+    s.action = a;
+    s.converged = r.converged();
+    if (!s.converged) return s;
+    s.vm = r.vm_pu;
+    s.va = r.va_rad;
+    s.vmin = r.vmin_pu;
+    s.vmax = r.vmax_pu;
+    for (int i = 0; i < n; ++i) {
+      const double out = std::max({r.vm_pu[i] - options.v_max_pu, options.v_min_pu - r.vm_pu[i], 0.0});
+      s.violation += out;
+      s.excursion = std::max(s.excursion, out);
+    }
+    return s;
+  }
+
+  bool InBand(const Solved& s) const { return s.converged && s.excursion <= options.tolerance_pu; }
+
+  // The linearised band at `at` as QP rows over the m set-points (and, when
+  // relaxed, a common slack t as the last variable). Only rows that the
+  // bounds let the linearised voltage break are kept.
+  void BandRows(const Solved& at, bool relaxed, Eigen::MatrixXd& rows, Eigen::VectorXd& rhs) const {
+    const int cols = relaxed ? m + 1 : m;
+    std::vector<Eigen::VectorXd> kept_rows;
+    std::vector<double> kept_rhs;
+    Eigen::VectorXd s(m);
+    const double upper = options.v_max_pu - options.margin_pu, lower = options.v_min_pu + options.margin_pu;
+    for (int i = 0; i < n; ++i) {
+      const int row = index.mag_pos[i];
+      if (row < 0) continue;  // slack and PV buses hold their voltage
+      double reach_hi = at.vm[i], reach_lo = at.vm[i], offset = at.vm[i];
+      for (int d = 0; d < m; ++d) {
+        s[d] = dx_dq(row, d) / base_mva;  // dV_i / dQ_d, pu per MVAr
+        const double a = s[d] * (lo[d] - at.action[d]), b = s[d] * (hi[d] - at.action[d]);
+        reach_hi += std::max(a, b);
+        reach_lo += std::min(a, b);
+        offset -= s[d] * at.action[d];
+      }
+      // V = offset + s.a
+      if (reach_hi > upper) {  // -s.a >= offset - upper
+        Eigen::VectorXd r = Eigen::VectorXd::Zero(cols);
+        r.head(m) = -s;
+        if (relaxed) r[m] = 1.0;
+        kept_rows.push_back(r);
+        kept_rhs.push_back(offset - upper);
+      }
+      if (reach_lo < lower) {  // s.a >= lower - offset
+        Eigen::VectorXd r = Eigen::VectorXd::Zero(cols);
+        r.head(m) = s;
+        if (relaxed) r[m] = 1.0;
+        kept_rows.push_back(r);
+        kept_rhs.push_back(lower - offset);
+      }
+    }
+    rows.resize(static_cast<Eigen::Index>(kept_rows.size()), cols);
+    rhs.resize(static_cast<Eigen::Index>(kept_rows.size()));
+    for (size_t k = 0; k < kept_rows.size(); ++k) {
+      rows.row(static_cast<Eigen::Index>(k)) = kept_rows[k].transpose();
+      rhs[static_cast<Eigen::Index>(k)] = kept_rhs[k];
+    }
+  }
+
+  // The nearest action to `proposal` in the band linearised at `at`; when
+  // there is none, the least violating. False on numerical trouble.
+  bool Linearised(const Solved& at, const Eigen::VectorXd& proposal, Eigen::VectorXd& next,
+                  bool& infeasible) {
+    DiagonalQp qp;
+    qp.hessian_diag = weight;
+    qp.gradient = -(weight.array() * proposal.array()).matrix();
+    qp.lower = lo;
+    qp.upper = hi;
+    BandRows(at, /*relaxed=*/false, qp.rows, qp.rhs);
+    QpResult res = SolveDiagonalQp(qp);
+    infeasible = res.status == QpStatus::kInfeasible;
+    if (infeasible) {
+      DiagonalQp relaxed;
+      relaxed.hessian_diag.resize(m + 1);
+      relaxed.hessian_diag << kDistanceWeightWhenRelaxed * weight, 1.0;
+      relaxed.gradient.resize(m + 1);
+      relaxed.gradient << kDistanceWeightWhenRelaxed * qp.gradient, 0.0;
+      relaxed.lower.resize(m + 1);
+      relaxed.lower << lo, 0.0;
+      relaxed.upper.resize(m + 1);
+      relaxed.upper << hi, kInf;
+      BandRows(at, /*relaxed=*/true, relaxed.rows, relaxed.rhs);
+      res = SolveDiagonalQp(relaxed);
+    }
+    if (res.status != QpStatus::kOptimal) return false;
+    next = res.x.head(m).cwiseMax(lo).cwiseMin(hi);
+    return true;
+  }
+
+  SafetyReport Project(const double* proposed, double* safe) {
+    if (!has_point) throw InputError("safety layer: Project before an operating point was set");
+    Eigen::VectorXd proposal(m);
+    for (int d = 0; d < m; ++d) {
+      if (!std::isfinite(proposed[d])) {
+        throw InputError("safety layer: non-finite proposal for device " + std::to_string(d));
+      }
+      proposal[d] = std::clamp(proposed[d], lo[d], hi[d]);
+    }
+    SafetyReport report;
+    auto finish = [&](const Solved& s, SafetyStatus status) {
+      report.status = status;
+      for (int d = 0; d < m; ++d) safe[d] = s.action[d];
+      report.correction_mvar = (s.action - proposal).norm();
+      if (s.converged) {
+        report.violation_pu = s.violation;
+        report.excursion_pu = s.excursion;
+        report.vmin_pu = s.vmin;
+        report.vmax_pu = s.vmax;
+      }
+      return report;
+    };
+
+    Solved at = Solve(proposal);
+    ++report.power_flows;
+    if (InBand(at)) return finish(at, SafetyStatus::kSafe);
+    if (!at.converged) {
+      // Linearise where the devices are idle instead.
+      at = Solve(Eigen::VectorXd::Zero(m).cwiseMax(lo).cwiseMin(hi));
+      ++report.power_flows;
+      if (!at.converged) {
+        Solved none;
+        none.action = proposal;
+        return finish(none, SafetyStatus::kPowerFlowFailed);
+      }
+    }
+    Solved best = at;
+    bool infeasible = false;
+    for (int k = 0; k < options.max_linearisations; ++k) {
+      if (!detail::SolveQSensitivity(pf, lu, index, at.vm, at.va, dx_dq)) break;
+      Eigen::VectorXd next;
+      ++report.linearisations;
+      if (!Linearised(at, proposal, next, infeasible)) break;
+      Solved tried = Solve(next);
+      ++report.power_flows;
+      if (!tried.converged) break;
+      if (InBand(tried)) return finish(tried, SafetyStatus::kCorrected);
+      if (tried.excursion < best.excursion) best = tried;
+      at = std::move(tried);
+    }
+    return finish(best, infeasible ? SafetyStatus::kInfeasible : SafetyStatus::kUnresolved);
+  }
+};
+
+SafetyLayer::SafetyLayer(const Network& network, const SafetyLayerOptions& options)
+    : impl_(std::make_unique<Impl>(network, options)) {}
+SafetyLayer::~SafetyLayer() = default;
+SafetyLayer::SafetyLayer(SafetyLayer&&) noexcept = default;
+SafetyLayer& SafetyLayer::operator=(SafetyLayer&&) noexcept = default;
+
+void SafetyLayer::SetMeasuredOperatingPoint(const std::vector<double>& p_mw,
+                                            const std::vector<double>& q_mvar,
+                                            const std::vector<double>& applied_mvar) {
+  Impl& s = *impl_;
+  if (static_cast<int>(p_mw.size()) != s.n || static_cast<int>(q_mvar.size()) != s.n ||
+      static_cast<int>(applied_mvar.size()) != s.m) {
+    throw InputError("safety layer: the operating point needs " + std::to_string(s.n) +
+                     " bus injections and " + std::to_string(s.m) + " applied set-points, got " +
+                     std::to_string(p_mw.size()) + ", " + std::to_string(q_mvar.size()) + " and " +
+                     std::to_string(applied_mvar.size()));
+  }
+  Eigen::VectorXd p(s.n), q(s.n);
+  for (int i = 0; i < s.n; ++i) {
+    p[i] = p_mw[i] / s.base_mva;
+    q[i] = q_mvar[i] / s.base_mva;
+  }
+  for (int d = 0; d < s.m; ++d) q[s.device_bus[d]] -= applied_mvar[d] / s.base_mva;
+  SetOperatingPoint(p, q);
+}
+
+void SafetyLayer::SetOperatingPoint(const Eigen::VectorXd& p_pu,
+                                    const Eigen::VectorXd& q_pu_without_devices) {
+  Impl& s = *impl_;
+  if (p_pu.size() != s.n || q_pu_without_devices.size() != s.n) {
+    throw InputError("safety layer: the operating point needs " + std::to_string(s.n) + " bus injections");
+  }
+  if (!p_pu.allFinite() || !q_pu_without_devices.allFinite()) {
+    throw InputError("safety layer: non-finite operating point");
+  }
+  s.p_pu = p_pu;
+  s.q_base_pu = q_pu_without_devices;
+  s.has_point = true;
+}
+
+SafetyReport SafetyLayer::Project(const double* proposed_mvar, double* safe_mvar) {
+  return impl_->Project(proposed_mvar, safe_mvar);
+}
+
+int SafetyLayer::ActionDim() const { return impl_->m; }
+const SafetyLayerOptions& SafetyLayer::options() const { return impl_->options; }
+
+}  // namespace vvc::grid
