@@ -1,6 +1,7 @@
 #include "vvc/grid/environment.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <string>
 
@@ -85,6 +86,19 @@ void EnvironmentOptions::Validate() const {
     if (!std::isfinite(v)) throw InputError("environment initial_action_mvar holds a non-finite value");
   }
   power_flow.Validate();
+  LayerOptions().Validate();
+}
+
+SafetyLayerOptions EnvironmentOptions::LayerOptions() const {
+  SafetyLayerOptions o;
+  o.v_min_pu = v_min_pu;
+  o.v_max_pu = v_max_pu;
+  o.tolerance_pu = violation_tolerance_pu;
+  o.margin_pu = safety_margin_pu;
+  o.max_linearisations = safety_max_linearisations;
+  o.power_flow = power_flow;
+  o.power_flow.compute_branch_flows = false;
+  return o;
 }
 
 struct Environment::Impl {
@@ -124,6 +138,11 @@ struct Environment::Impl {
   std::vector<double> state_action;
   bool state_solution_valid = false;
   PowerFlow::WarmStart predicted;  // preallocated start handed to SetWarmStart
+
+  // The safety layer (null without safety_projection) and its scratch.
+  std::unique_ptr<SafetyLayer> layer;
+  Eigen::VectorXd layer_p, layer_q;
+  std::vector<double> zero_action, safe_action;
 
   Impl(const Network& network, std::shared_ptr<const Scenario> sc, const EnvironmentOptions& opts,
        const std::shared_ptr<const QSensitivity>* shared_sensitivity = nullptr)
@@ -191,6 +210,37 @@ struct Environment::Impl {
     predicted.va_rad.resize(n);
     sensitivity = shared_sensitivity != nullptr ? *shared_sensitivity
                                                 : BuildQSensitivity(net, initial_action, options.power_flow);
+    if (options.safety_projection) {
+      layer = std::make_unique<SafetyLayer>(net, options.LayerOptions());
+      layer_p.resize(n);
+      layer_q.resize(n);
+      zero_action.assign(m, 0.0);
+      safe_action.assign(m, 0.0);
+    }
+  }
+
+  // Passes the clipped action `a` (m values, MVAr) through the safety layer
+  // at step `step`'s loads, in place; says what it did in `info`. The layer's
+  // first power flow starts where the reward solve would (Predict), so its
+  // answer depends only on what a checkpoint holds.
+  void Shield(int step, double* a, StepInfo& info) {
+    const auto begin = std::chrono::steady_clock::now();
+    Specify(step, zero_action.data(), layer_p, layer_q);
+    PowerFlow::WarmStart none;
+    layer->SetOperatingPoint(layer_p, layer_q, PredictStart(a) ? predicted : none);
+    const SafetyReport report = layer->Project(a, safe_action.data());
+    std::copy(safe_action.begin(), safe_action.end(), a);
+    info.safety_status = report.status;
+    info.correction_mvar = report.correction_mvar;
+    info.proposal_violation_pu =
+        report.proposal_converged ? report.proposal_violation_pu : options.failure_violation_pu_per_bus * n;
+    info.safety_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+  }
+
+  // Step's reward after the layer (see the header): the proposal's own
+  // violation is charged when the layer moved it.
+  static bool Moved(SafetyStatus s) {
+    return s != SafetyStatus::kSafe && s != SafetyStatus::kPowerFlowFailed;
   }
 
   // Starts `target` (the trajectory's or the evaluation's power flow) for a
@@ -201,7 +251,12 @@ struct Environment::Impl {
   // Without a converged state solution or a sensitivity, `target` keeps its
   // own warm start.
   void Predict(PowerFlow& target, const double* a) {
-    if (!sensitivity || !state_solution_valid) return;
+    if (PredictStart(a)) target.SetWarmStart(predicted);
+  }
+
+  // The start Predict hands on, in `predicted`; false when there is none.
+  bool PredictStart(const double* a) {
+    if (!sensitivity || !state_solution_valid) return false;
     predicted.vm_pu = state_vm;
     predicted.va_rad = state_va;
     const QSensitivity& q = *sensitivity;
@@ -215,7 +270,7 @@ struct Environment::Impl {
       }
     }
     predicted.valid = true;
-    target.SetWarmStart(predicted);
+    return true;
   }
 
   // Records the solve behind the current state (for Predict).
@@ -286,9 +341,10 @@ struct Environment::Impl {
     }
   }
 
-  // Reward and info of a solve at step `step`.
-  StepInfo Outcome(const PowerFlowResult& r, int step) const {
-    StepInfo info;
+  // Reward and info of a solve at step `step`; `shield` holds what the
+  // safety layer did before it.
+  StepInfo Outcome(const PowerFlowResult& r, int step, const StepInfo& shield) const {
+    StepInfo info = shield;
     info.step = step;
     info.pf_status = r.status;
     info.pf_iterations = r.iterations;
@@ -299,6 +355,7 @@ struct Environment::Impl {
       info.reward = -options.cv * info.violation_pu;
       info.vmin_pu = good_vmin;
       info.vmax_pu = good_vmax;
+      if (!layer) info.proposal_violation_pu = info.violation_pu;
       return info;
     }
     double violation = 0.0;
@@ -315,6 +372,7 @@ struct Environment::Impl {
     info.vmin_pu = r.vmin_pu;
     info.vmax_pu = r.vmax_pu;
     info.reward = -r.loss_mw - options.cv * violation;
+    if (!layer) info.proposal_violation_pu = violation;
     return info;
   }
 
@@ -348,12 +406,15 @@ struct Environment::Impl {
       throw InputError("environment: the scenario ended at step " + std::to_string(t) + "; call Reset");
     }
     ClipToBounds(action_lo, action_hi, a_in, action.data());
+    StepInfo shield;
+    if (layer) Shield(t, action.data(), shield);
     // Reward: step t's loads with the new action.
     Specify(t, action.data(), p_spec, q_spec);
     Predict(pf, action.data());
     const PowerFlowResult& r = pf.Solve(p_spec, q_spec);
     if (r.converged()) RememberGood(r);
-    StepInfo info = Outcome(r, t);
+    StepInfo info = Outcome(r, t, shield);
+    if (Moved(info.safety_status)) info.reward -= options.cv * info.proposal_violation_pu;
     if (episode_step >= options.episode_steps) episode_step = 0;  // continuing past an episode's end
     ++episode_step;
     info.done = episode_step >= options.episode_steps;
@@ -378,10 +439,12 @@ struct Environment::Impl {
         throw InputError("environment: non-finite action for device " + std::to_string(d));
     }
     ClipToBounds(action_lo, action_hi, a_in, scratch_action.data());
+    StepInfo shield;
+    if (layer) Shield(t, scratch_action.data(), shield);
     Specify(t, scratch_action.data(), eval_p_spec, eval_q_spec);
     Predict(eval_pf, scratch_action.data());
     const PowerFlowResult& r = eval_pf.Solve(eval_p_spec, eval_q_spec);
-    return Outcome(r, t);
+    return Outcome(r, t, shield);
   }
 };
 

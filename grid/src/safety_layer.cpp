@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "q_sensitivity.h"
@@ -66,7 +67,7 @@ struct SafetyLayer::Impl {
   Network net;
   SafetyLayerOptions options;
   PowerFlow pf;
-  SparseLu lu;
+  std::unique_ptr<SparseLu> lu;  // fresh in each Project: KLU's pivots then depend on that call only
   detail::UnknownIndex index;
   int n = 0, m = 0;
   double base_mva = 1.0;
@@ -75,6 +76,7 @@ struct SafetyLayer::Impl {
 
   bool has_point = false;
   Eigen::VectorXd p_pu, q_base_pu, q_spec;
+  PowerFlow::WarmStart start;
   Eigen::MatrixXd dx_dq;
 
   // A solved action.
@@ -237,8 +239,16 @@ struct SafetyLayer::Impl {
       return report;
     };
 
+    if (start.valid) {
+      pf.SetWarmStart(start);
+    } else {
+      pf.ResetToFlatStart();
+    }
+    lu = std::make_unique<SparseLu>();
     Solved at = Solve(proposal);
     ++report.power_flows;
+    report.proposal_converged = at.converged;
+    report.proposal_violation_pu = at.violation;
     if (InBand(at)) return finish(at, SafetyStatus::kSafe);
     if (!at.converged) {
       // Linearise where the devices are idle instead.
@@ -253,7 +263,7 @@ struct SafetyLayer::Impl {
     Solved best = at;
     bool infeasible = false;
     for (int k = 0; k < options.max_linearisations; ++k) {
-      if (!detail::SolveQSensitivity(pf, lu, index, at.vm, at.va, dx_dq)) break;
+      if (!detail::SolveQSensitivity(pf, *lu, index, at.vm, at.va, dx_dq)) break;
       Eigen::VectorXd next;
       ++report.linearisations;
       if (!Linearised(at, proposal, next, infeasible)) break;
@@ -294,8 +304,8 @@ void SafetyLayer::SetMeasuredOperatingPoint(const std::vector<double>& p_mw,
   SetOperatingPoint(p, q);
 }
 
-void SafetyLayer::SetOperatingPoint(const Eigen::VectorXd& p_pu,
-                                    const Eigen::VectorXd& q_pu_without_devices) {
+void SafetyLayer::SetOperatingPoint(const Eigen::VectorXd& p_pu, const Eigen::VectorXd& q_pu_without_devices,
+                                    const PowerFlow::WarmStart& start) {
   Impl& s = *impl_;
   if (p_pu.size() != s.n || q_pu_without_devices.size() != s.n) {
     throw InputError("safety layer: the operating point needs " + std::to_string(s.n) + " bus injections");
@@ -305,6 +315,11 @@ void SafetyLayer::SetOperatingPoint(const Eigen::VectorXd& p_pu,
   }
   s.p_pu = p_pu;
   s.q_base_pu = q_pu_without_devices;
+  s.start.valid = start.valid && start.vm_pu.size() == s.n && start.va_rad.size() == s.n;
+  if (s.start.valid) {
+    s.start.vm_pu = start.vm_pu;
+    s.start.va_rad = start.va_rad;
+  }
   s.has_point = true;
 }
 

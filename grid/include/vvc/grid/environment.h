@@ -63,7 +63,22 @@
 // from the reward solve's solution. Results depend on the start only within
 // the power-flow tolerance.
 //
-// Cost: Step and Evaluate allocate no memory.
+// Hard voltage limits (safety_projection, off by default): every action Step
+// and Evaluate apply first passes a SafetyLayer at the step's own loads and
+// generation (the state's operating point), so the grid only ever meets the
+// nearest action found in [v_min, v_max] by the exact power flow. The
+// learner still owns its proposal: the reward is that of the applied action
+// minus c_v times the proposal's own violation when the layer had to move it,
+// r = -loss(P(a)) - c_v (r_v(P(a)) + r_v(a)) for a moved, the paper's soft
+// charge for what it proposed, so a learner also learns to propose within
+// the band (post-posed shielding with a penalty for the unsafe choice:
+// Alshiekh et al., "Safe Reinforcement Learning via Shielding", AAAI 2018).
+// Evaluate's reward is the applied action's alone (nothing learns from it).
+// info.violation_pu is the cost signal either way: the applied action's
+// out-of-band voltage.
+//
+// Cost: Step and Evaluate allocate no memory (with the safety layer: only
+// when it corrects a proposal).
 // Thread-safety: one thread per Environment; Clone() one per worker (the
 // scenario and the warm-start sensitivity are shared, immutable).
 #pragma once
@@ -75,6 +90,7 @@
 
 #include "vvc/grid/network.h"
 #include "vvc/grid/powerflow.h"
+#include "vvc/grid/safety_layer.h"
 #include "vvc/grid/scenario.h"
 
 namespace vvc::grid {
@@ -96,6 +112,11 @@ struct EnvironmentOptions {
   std::vector<double> initial_action_mvar;
   // Power flow settings; compute_branch_flows is always off in the environment.
   PowerFlowOptions power_flow = DefaultPowerFlowOptions();
+  // The safety layer (see above); its band and tolerance are the ones above.
+  bool safety_projection = false;
+  double safety_margin_pu = SafetyLayerOptions().margin_pu;
+  int safety_max_linearisations = SafetyLayerOptions().max_linearisations;
+  SafetyLayerOptions LayerOptions() const;  // the safety layer's options from these
 
   static PowerFlowOptions DefaultPowerFlowOptions();  // tolerance 1e-8 pu, warm start
   // Throws core::InputError naming the bad field.
@@ -114,6 +135,12 @@ struct StepInfo {
   int pf_iterations = 0;
   PowerFlowStatus next_pf_status = PowerFlowStatus::kConverged;  // the next-state solve
   bool done = false;
+  // With safety_projection: what the layer did (safety_status kSafe and the
+  // rest 0 without it).
+  SafetyStatus safety_status = SafetyStatus::kSafe;
+  double correction_mvar = 0.0;        // |applied - clipped proposal|, MVAr
+  double proposal_violation_pu = 0.0;  // the proposal's own r_v (= violation_pu when not moved)
+  double safety_seconds = 0.0;         // the layer's time
 
   bool pf_ok() const { return pf_status == PowerFlowStatus::kConverged; }
 };

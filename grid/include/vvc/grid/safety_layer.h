@@ -81,6 +81,9 @@ struct SafetyReport {
   double violation_pu = 0.0;  // sum over buses of the out-of-band voltage (the reward's r_v)
   double excursion_pu = 0.0;  // the largest out-of-band voltage
   double vmin_pu = 0.0, vmax_pu = 0.0;
+  // The proposal's own power flow (the first one solved):
+  bool proposal_converged = false;
+  double proposal_violation_pu = 0.0;
 
   bool in_band() const { return status == SafetyStatus::kSafe || status == SafetyStatus::kCorrected; }
 };
@@ -101,8 +104,11 @@ class SafetyLayer {
   void SetMeasuredOperatingPoint(const std::vector<double>& p_mw, const std::vector<double>& q_mvar,
                                  const std::vector<double>& applied_mvar);
   // The operating point as specified injections (pu, one per bus) without
-  // the devices' reactive power (their Q columns at 0).
-  void SetOperatingPoint(const Eigen::VectorXd& p_pu, const Eigen::VectorXd& q_pu_without_devices);
+  // the devices' reactive power (their Q columns at 0). Each Project's first
+  // power flow starts from `start` (flat when not valid), so its answer
+  // depends on its inputs only, not on earlier calls.
+  void SetOperatingPoint(const Eigen::VectorXd& p_pu, const Eigen::VectorXd& q_pu_without_devices,
+                         const PowerFlow::WarmStart& start = {});
 
   // Writes the safe set-points (ActionDim() values, MVAr) for the proposal.
   // Throws core::InputError on a non-finite proposal or before an operating
