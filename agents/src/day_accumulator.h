@@ -13,9 +13,10 @@ namespace vvc::agents::detail {
 
 class DayAccumulator {
  public:
-  // Which baselines the steps carry (TrainingStep::mbo / wmbo); the others
-  // stay NaN in the day.
-  DayAccumulator(bool has_mbo, bool has_wmbo) : has_mbo_(has_mbo), has_wmbo_(has_wmbo) {}
+  // Which baselines the steps carry (TrainingStep::mbo / wmbo) and whether
+  // they passed the safety layer; the others stay NaN in the day.
+  DayAccumulator(bool has_mbo, bool has_wmbo, bool has_safety)
+      : has_mbo_(has_mbo), has_wmbo_(has_wmbo), has_safety_(has_safety) {}
 
   int steps() const { return steps_; }
 
@@ -35,6 +36,10 @@ class DayAccumulator {
     test_vmax_ = std::max(test_vmax_, te.vmax_pu);
     mbo_.Add(s.mbo);
     wmbo_.Add(s.wmbo);
+    if (has_safety_) {
+      train_safety_.Add(tr);
+      test_safety_.Add(te);
+    }
     // A round's updates count once per step of the round, as the per-step
     // records show them (their mean is the same either way).
     for (const UpdateStats& u : updates) {
@@ -73,10 +78,21 @@ class DayAccumulator {
       d.wmbo_loss_mw = wmbo_.loss;
       d.wmbo_violation_rate = Rate(wmbo_.violated);
     }
+    if (has_safety_) {
+      d.cost = train_safety_.cost;
+      d.test_cost = test_safety_.cost;
+      d.corrected_rate = Rate(train_safety_.corrected);
+      d.test_corrected_rate = Rate(test_safety_.corrected);
+      d.correction_mvar = train_safety_.MeanCorrection();
+      d.test_correction_mvar = test_safety_.MeanCorrection();
+      d.unsafe_steps = train_safety_.unsafe;
+      d.test_unsafe_steps = test_safety_.unsafe;
+      d.safety_ms = steps_ ? 1e3 * train_safety_.seconds / steps_ : kNaN;
+    }
     return d;
   }
 
-  void Clear() { *this = DayAccumulator(has_mbo_, has_wmbo_); }
+  void Clear() { *this = DayAccumulator(has_mbo_, has_wmbo_, has_safety_); }
 
   void Save(core::RecordWriter& w) const {
     for (int v : {steps_, violated_, test_violated_, pf_failures_, critic_n_, actor_n_, alpha_n_,
@@ -85,6 +101,12 @@ class DayAccumulator {
     for (double v : {train_reward_, test_reward_, loss_, test_loss_, vmin_, vmax_, test_vmin_, test_vmax_,
                      critic_, actor_, alpha_, mbo_.reward, mbo_.loss, wmbo_.reward, wmbo_.loss})
       w.F64(v);
+    if (has_safety_) {  // only then: checkpoints without the layer are as before
+      for (const SafetySums* x : {&train_safety_, &test_safety_}) {
+        for (int v : {x->corrected, x->unsafe}) w.I64(v);
+        for (double v : {x->cost, x->correction, x->seconds}) w.F64(v);
+      }
+    }
   }
   void Load(core::RecordReader& r) {
     for (int* v : {&steps_, &violated_, &test_violated_, &pf_failures_, &critic_n_, &actor_n_, &alpha_n_,
@@ -94,6 +116,12 @@ class DayAccumulator {
          {&train_reward_, &test_reward_, &loss_, &test_loss_, &vmin_, &vmax_, &test_vmin_, &test_vmax_,
           &critic_, &actor_, &alpha_, &mbo_.reward, &mbo_.loss, &wmbo_.reward, &wmbo_.loss})
       *v = r.F64();
+    if (has_safety_) {
+      for (SafetySums* x : {&train_safety_, &test_safety_}) {
+        for (int* v : {&x->corrected, &x->unsafe}) *v = static_cast<int>(r.I64());
+        for (double* v : {&x->cost, &x->correction, &x->seconds}) *v = r.F64();
+      }
+    }
   }
 
  private:
@@ -106,15 +134,30 @@ class DayAccumulator {
       violated += s.violated ? 1 : 0;
     }
   };
+  struct SafetySums {
+    double cost = 0, correction = 0, seconds = 0;
+    int corrected = 0, unsafe = 0;
+    void Add(const grid::StepInfo& s) {
+      cost += s.violation_pu;
+      seconds += s.safety_seconds;
+      if (s.safety_status != grid::SafetyStatus::kSafe) {
+        corrected += s.correction_mvar > 0.0 ? 1 : 0;
+        correction += s.correction_mvar;
+        unsafe += s.safety_status == grid::SafetyStatus::kCorrected ? 0 : 1;
+      }
+    }
+    double MeanCorrection() const { return corrected ? correction / corrected : 0.0; }
+  };
   double Rate(int count) const { return steps_ ? static_cast<double>(count) / steps_ : 0.0; }
 
-  bool has_mbo_ = false, has_wmbo_ = false;
+  bool has_mbo_ = false, has_wmbo_ = false, has_safety_ = false;
   int steps_ = 0, violated_ = 0, test_violated_ = 0, pf_failures_ = 0;
   double train_reward_ = 0, test_reward_ = 0, loss_ = 0, test_loss_ = 0;
   double vmin_ = INFINITY, vmax_ = -INFINITY, test_vmin_ = INFINITY, test_vmax_ = -INFINITY;
   double critic_ = 0, actor_ = 0, alpha_ = 0;
   int critic_n_ = 0, actor_n_ = 0, alpha_n_ = 0;
   Sums mbo_, wmbo_;
+  SafetySums train_safety_, test_safety_;
 };
 
 }  // namespace vvc::agents::detail

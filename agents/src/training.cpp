@@ -83,7 +83,7 @@ struct Training::Impl {
       : options(o),
         env(prototype.Clone()),
         sample_rng(o.seed, /*stream=*/7),
-        day(baselines.mbo != nullptr, baselines.wmbo != nullptr) {
+        day(baselines.mbo != nullptr, baselines.wmbo != nullptr, env.options().safety_projection) {
     options.Validate();
     if (baselines.mbo) mbo.emplace(env, *baselines.mbo);
     if (baselines.wmbo) wmbo.emplace(env, *baselines.wmbo);

@@ -135,6 +135,7 @@ void Validate(const YamlReader& r, const C& c, const std::vector<ConfigKey>& sch
     const std::string word = what.substr(0, what.find(' '));
     const std::string sections = word == "environment" || word == "power" ? "env."
                                  : word == "scenario"                     ? "scenario."
+                                 : word == "safety"                       ? "safety."
                                  : word == "training" || word == "sac" || word == "td3"
                                      ? "algorithm.agent.workers."
                                      : "";
@@ -267,6 +268,19 @@ std::vector<ConfigKey> MakeSchema() {
       Integer<int>(
           "env.pf_max_iterations", [](C& c) -> int& { return c.experiment.env.power_flow.max_iterations; },
           -kAnyInt, kAnyInt, "max_iterations"),
+
+      {"safety.mode",
+       [](YamlReader& r, C& c) {
+         bool& on = c.experiment.env.safety_projection;
+         on = r.GetChoice("safety.mode", on ? "projection" : "none", {"none", "projection"}) == "projection";
+       },
+       [](const C& c) { return Word(c.experiment.env.safety_projection ? "projection" : "none"); }, ""},
+      Number(
+          "safety.margin_pu", [](C& c) -> double& { return c.experiment.env.safety_margin_pu; }, "margin_pu"),
+      Integer<int>(
+          "safety.max_linearisations",
+          [](C& c) -> int& { return c.experiment.env.safety_max_linearisations; }, -kAnyInt, kAnyInt,
+          "max_linearisations"),
 
       EnumChoice<agents::Method>(
           "algorithm.name", [](C& c) -> agents::Method& { return c.experiment.training.method; },

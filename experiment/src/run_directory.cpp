@@ -132,19 +132,24 @@ std::string FormatCell(double v) {
   return buffer;
 }
 
-const std::string& DaysCsvHeader() {
-  static const std::string header = [] {
-    std::string h = "day";
-    for (const auto& [name, field] : DayColumns()) h += std::string(",") + name;
-    return h + ",pf_failures\n";
-  }();
-  return header;
+std::string DaysCsvHeader(bool with_safety) {
+  std::string h = "day";
+  for (const auto& [name, field] : DayColumns()) h += std::string(",") + name;
+  h += ",pf_failures";
+  if (with_safety) {
+    for (const auto& [name, field] : SafetyDayColumns()) h += std::string(",") + name;
+  }
+  return h + "\n";
 }
 
-std::string DaysCsvRow(const Day& d) {
+std::string DaysCsvRow(const Day& d, bool with_safety) {
   std::string s = std::to_string(d.day);
   for (const auto& [name, field] : DayColumns()) s += "," + FormatCell(d.*field);
-  return s + "," + std::to_string(d.pf_failures) + "\n";
+  s += "," + std::to_string(d.pf_failures);
+  if (with_safety) {
+    for (const auto& [name, field] : SafetyDayColumns()) s += "," + FormatCell(d.*field);
+  }
+  return s + "\n";
 }
 
 std::vector<Day> ParseDaysCsv(const std::string& text, const std::string& path) {
@@ -163,6 +168,7 @@ std::vector<Day> ParseDaysCsv(const std::string& text, const std::string& path) 
   if (day_col < 0) throw InputError(path + ": no column 'day' in the header");
   std::vector<std::pair<int, double Day::*>> fields;
   for (const auto& [name, field] : DayColumns()) fields.emplace_back(column(name), field);
+  for (const auto& [name, field] : SafetyDayColumns()) fields.emplace_back(column(name), field);
   std::vector<Day> days;
   int number = 1;
   while (std::getline(in, line)) {

@@ -289,7 +289,7 @@ ExperimentSummary Session::Execute() {
   if (!resume_) dir_->Write("config.yaml", config_text_);
   if (!resume_ || from_start_) {
     dir_->Write("metrics.csv", MetricsCsvHeader());
-    dir_->Write("days.csv", DaysCsvHeader());
+    dir_->Write("days.csv", DaysCsvHeader(r_.experiment.env.safety_projection));
   }
   dir_->SetStatus("running");
   try {
@@ -396,7 +396,7 @@ void Session::OnRound(const agents::TrainingRound& round) {
 }
 
 void Session::OnDay(const agents::TrainingDay& d) {
-  days_csv_.Append(DaysCsvRow(d));
+  days_csv_.Append(DaysCsvRow(d, r_.experiment.env.safety_projection));
   days_csv_.Flush();
   metrics_.Flush();
   hooks_->OnDay(d);
@@ -404,7 +404,14 @@ void Session::OnDay(const agents::TrainingDay& d) {
   std::snprintf(line, sizeof line,
                 "day %d: train reward %.4f, test reward %.4f, loss %.4f MW-step, violation rate %.3f/%.3f",
                 d.day, d.train_reward, d.test_reward, d.loss_mw, d.violation_rate, d.test_violation_rate);
-  log_->Info(line);
+  std::string text = line;
+  if (std::isfinite(d.cost)) {
+    std::snprintf(
+        line, sizeof line, "; safety layer: moved %.1f%%/%.1f%% of the actions, %g/%g not into the band",
+        100.0 * d.corrected_rate, 100.0 * d.test_corrected_rate, d.unsafe_steps, d.test_unsafe_steps);
+    text += line;
+  }
+  log_->Info(text);
 }
 
 void Session::WriteCheckpoint() {
@@ -452,7 +459,7 @@ void Session::LoadCheckpoint() {
   wall_before_ = h.wall_seconds;
   // Cut the CSVs back to what the checkpoint counted, and reload the days.
   TruncateCsv(Path("metrics.csv"), metrics_rows_, MetricsCsvHeader());
-  TruncateCsv(Path("days.csv"), h.day_rows, DaysCsvHeader());
+  TruncateCsv(Path("days.csv"), h.day_rows, DaysCsvHeader(r_.experiment.env.safety_projection));
   std::vector<Day> days = ParseDaysCsv(core::ReadFile(Path("days.csv")), Path("days.csv"));
   if (static_cast<std::int64_t>(days.size()) != h.day_rows) {
     throw InputError(Path("days.csv") + ": holds fewer days than the checkpoint counted");
@@ -527,8 +534,8 @@ EvaluationSummary EvaluateIntoDirectory(const EvaluationRequest& request) {
   const EvaluationSummary e = Evaluate(o, policy_path, &build);
 
   dir.Write("config.yaml", WithProvenance(request.config_text, Provenance(o)));
-  std::string csv = DaysCsvHeader();
-  for (const Day& d : e.records) csv += DaysCsvRow(d);
+  std::string csv = DaysCsvHeader(o.env.safety_projection);
+  for (const Day& d : e.records) csv += DaysCsvRow(d, o.env.safety_projection);
   dir.Write("days.csv", csv);
   SummaryFile f;
   f.Add("status", "done");

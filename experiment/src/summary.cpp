@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "vvc/grid/scenario.h"
+
 namespace vvc::experiment {
 namespace {
 
@@ -42,6 +44,20 @@ const std::vector<std::pair<const char*, double Day::*>>& DayColumns() {
   return columns;
 }
 
+const std::vector<std::pair<const char*, double Day::*>>& SafetyDayColumns() {
+  static const std::vector<std::pair<const char*, double Day::*>> columns = {
+      {"cost", &Day::cost},
+      {"test_cost", &Day::test_cost},
+      {"corrected_rate", &Day::corrected_rate},
+      {"test_corrected_rate", &Day::test_corrected_rate},
+      {"correction_mvar", &Day::correction_mvar},
+      {"test_correction_mvar", &Day::test_correction_mvar},
+      {"unsafe_steps", &Day::unsafe_steps},
+      {"test_unsafe_steps", &Day::test_unsafe_steps},
+      {"safety_ms", &Day::safety_ms}};
+  return columns;
+}
+
 double GapClosedPercent(double reward, double wmbo, double mbo) {
   if (!std::isfinite(reward) || !std::isfinite(wmbo) || !std::isfinite(mbo)) return NAN;
   if (!(mbo - wmbo > 1e-5 * std::max(std::fabs(mbo), std::fabs(wmbo)))) return NAN;
@@ -66,6 +82,25 @@ FinalMetrics MeansFrom(const std::vector<Day>& days, std::size_t first) {
   m.wmbo_test_loss_mw = Mean(days, first, &Day::wmbo_loss_mw);
   m.wmbo_test_violation_rate = Mean(days, first, &Day::wmbo_violation_rate);
   m.gap_closed_percent = GapClosedPercent(m.test_reward, m.wmbo_test_reward, m.mbo_test_reward);
+  m.safety = false;
+  for (std::size_t i = first; i < days.size(); ++i) m.safety = m.safety || std::isfinite(days[i].cost);
+  if (m.safety) {
+    m.cost = Mean(days, first, &Day::cost);
+    m.test_cost = Mean(days, first, &Day::test_cost);
+    m.corrected_rate = Mean(days, first, &Day::corrected_rate);
+    m.test_corrected_rate = Mean(days, first, &Day::test_corrected_rate);
+    m.correction_mvar = Mean(days, first, &Day::correction_mvar);
+    m.safety_ms = Mean(days, first, &Day::safety_ms);
+    m.violating_steps = m.test_violating_steps = m.unsafe_steps = m.test_unsafe_steps = 0;
+    for (std::size_t i = first; i < days.size(); ++i) {
+      const Day& d = days[i];
+      const int steps = d.steps > 0 ? d.steps : grid::kStepsPerDay;  // days.csv holds whole days only
+      m.violating_steps += std::round(d.violation_rate * steps);
+      m.test_violating_steps += std::round(d.test_violation_rate * steps);
+      if (std::isfinite(d.unsafe_steps)) m.unsafe_steps += d.unsafe_steps;
+      if (std::isfinite(d.test_unsafe_steps)) m.test_unsafe_steps += d.test_unsafe_steps;
+    }
+  }
   return m;
 }
 
@@ -75,20 +110,33 @@ FinalMetrics FinalMeans(const std::vector<Day>& days) {
 }
 
 std::vector<std::pair<std::string, double>> ResultKeys(const FinalMetrics& m) {
-  return {{"final_train_reward", m.train_reward},
-          {"final_test_reward", m.test_reward},
-          {"final_critic_loss", m.critic_loss},
-          {"final_loss_mw", m.loss_mw},
-          {"final_test_loss_mw", m.test_loss_mw},
-          {"final_violation_rate", m.violation_rate},
-          {"final_test_violation_rate", m.test_violation_rate},
-          {"mbo_test_reward", m.mbo_test_reward},
-          {"mbo_test_loss_mw", m.mbo_test_loss_mw},
-          {"mbo_test_violation_rate", m.mbo_test_violation_rate},
-          {"wmbo_test_reward", m.wmbo_test_reward},
-          {"wmbo_test_loss_mw", m.wmbo_test_loss_mw},
-          {"wmbo_test_violation_rate", m.wmbo_test_violation_rate},
-          {"gap_closed_percent", m.gap_closed_percent}};
+  std::vector<std::pair<std::string, double>> keys = {
+      {"final_train_reward", m.train_reward},
+      {"final_test_reward", m.test_reward},
+      {"final_critic_loss", m.critic_loss},
+      {"final_loss_mw", m.loss_mw},
+      {"final_test_loss_mw", m.test_loss_mw},
+      {"final_violation_rate", m.violation_rate},
+      {"final_test_violation_rate", m.test_violation_rate},
+      {"mbo_test_reward", m.mbo_test_reward},
+      {"mbo_test_loss_mw", m.mbo_test_loss_mw},
+      {"mbo_test_violation_rate", m.mbo_test_violation_rate},
+      {"wmbo_test_reward", m.wmbo_test_reward},
+      {"wmbo_test_loss_mw", m.wmbo_test_loss_mw},
+      {"wmbo_test_violation_rate", m.wmbo_test_violation_rate},
+      {"gap_closed_percent", m.gap_closed_percent}};
+  if (!m.safety) return keys;
+  keys.insert(keys.end(), {{"final_cost", m.cost},
+                           {"final_test_cost", m.test_cost},
+                           {"final_corrected_rate", m.corrected_rate},
+                           {"final_test_corrected_rate", m.test_corrected_rate},
+                           {"final_correction_mvar", m.correction_mvar},
+                           {"final_safety_ms", m.safety_ms},
+                           {"final_violating_steps", m.violating_steps},
+                           {"final_test_violating_steps", m.test_violating_steps},
+                           {"final_unsafe_steps", m.unsafe_steps},
+                           {"final_test_unsafe_steps", m.test_unsafe_steps}});
+  return keys;
 }
 
 const char* ToString(ExperimentStatus status) {

@@ -7,6 +7,7 @@
 #include <pybind11/stl.h>
 #include <signal.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <optional>
@@ -76,12 +77,19 @@ py::dict DaysDict(const std::vector<experiment::Day>& days) {
     pf.mutable_data()[i] = days[i].pf_failures;
   }
   out["day"] = day;
-  for (const auto& [name, field] : experiment::DayColumns()) {
+  auto add = [&](const char* name, double experiment::Day::*field) {
     py::array_t<double> a(static_cast<py::ssize_t>(days.size()));
     for (size_t i = 0; i < days.size(); ++i) a.mutable_data()[i] = days[i].*field;
     out[py::str(name)] = a;
-  }
+  };
+  for (const auto& [name, field] : experiment::DayColumns()) add(name, field);
   out["pf_failures"] = pf;
+  // The safety layer's columns, as days.csv has them: only from a run with it.
+  const bool safety =
+      std::any_of(days.begin(), days.end(), [](const experiment::Day& d) { return std::isfinite(d.cost); });
+  if (safety) {
+    for (const auto& [name, field] : experiment::SafetyDayColumns()) add(name, field);
+  }
   return out;
 }
 
@@ -332,7 +340,9 @@ void BindTrain(py::module_& m) {
         const py::array_t<double> day = py::cast<py::array_t<double>>(days["day"]);
         std::vector<experiment::Day> records(static_cast<size_t>(day.size()));
         for (size_t i = 0; i < records.size(); ++i) records[i].day = static_cast<int>(day.at(i));
-        for (const auto& [name, field] : experiment::DayColumns()) {
+        std::vector<std::pair<const char*, double experiment::Day::*>> columns = experiment::DayColumns();
+        for (const auto& c : experiment::SafetyDayColumns()) columns.push_back(c);
+        for (const auto& [name, field] : columns) {
           if (!days.contains(name)) continue;
           const py::array_t<double> a = py::cast<py::array_t<double>>(days[name]);
           if (static_cast<size_t>(a.size()) != records.size())

@@ -91,6 +91,17 @@ struct TrainingDay {
   // sums, violation rate; NaN when not evaluated.
   double mbo_reward = kNaN, mbo_loss_mw = kNaN, mbo_violation_rate = kNaN;
   double wmbo_reward = kNaN, wmbo_loss_mw = kNaN, wmbo_violation_rate = kNaN;
+  // With the safety layer (grid::EnvironmentOptions::safety_projection),
+  // NaN without it. The cost signal: sums of the applied actions' violation
+  // (StepInfo::violation_pu), training and testing steps; the share of steps
+  // whose proposal the layer moved; the mean correction (MVAr) over those;
+  // steps the layer could not bring into the band (infeasible, unresolved or
+  // no power flow); its mean time per training step (ms).
+  double cost = kNaN, test_cost = kNaN;
+  double corrected_rate = kNaN, test_corrected_rate = kNaN;
+  double correction_mvar = kNaN, test_correction_mvar = kNaN;
+  double unsafe_steps = kNaN, test_unsafe_steps = kNaN;
+  double safety_ms = kNaN;
 };
 
 class TrainingObserver {

@@ -37,9 +37,10 @@ const std::vector<std::string>& EvaluationFileNames();
 
 // A CSV cell or summary value: 9 significant digits; "" when not finite.
 std::string FormatCell(double v);
-// days.csv: `day`, DayColumns(), `pf_failures`.
-const std::string& DaysCsvHeader();
-std::string DaysCsvRow(const Day& day);
+// days.csv: `day`, DayColumns(), `pf_failures`, and SafetyDayColumns() for
+// a run with the safety layer.
+std::string DaysCsvHeader(bool with_safety = false);
+std::string DaysCsvRow(const Day& day, bool with_safety = false);
 // A whole days.csv back into days, columns found by name (any order, extra
 // columns ignored; an empty cell is NaN); InputError naming `path` and the
 // line for a missing column or a malformed row.

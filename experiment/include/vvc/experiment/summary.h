@@ -25,6 +25,10 @@ inline constexpr int kFinalDays = 50;
 // header and rows, its reader, the TensorBoard tags (`day/<column>`) and
 // Python's per-day arrays.
 const std::vector<std::pair<const char*, double Day::*>>& DayColumns();
+// The safety layer's day columns (TrainingDay::cost ... safety_ms), written
+// after `pf_failures` only by runs with it, so that days.csv of a run
+// without it is what it always was.
+const std::vector<std::pair<const char*, double Day::*>>& SafetyDayColumns();
 
 // The share of the WMBO -> MBO testing-reward gap that `reward` closes, in %
 // (0: as good as the reference OPF alone, 100: as good as the accurate
@@ -46,12 +50,19 @@ struct FinalMetrics {
   double mbo_test_reward = 0, mbo_test_loss_mw = 0, mbo_test_violation_rate = 0;
   double wmbo_test_reward = 0, wmbo_test_loss_mw = 0, wmbo_test_violation_rate = 0;
   double gap_closed_percent = 0;
+  // With the safety layer (the days carry its columns): means of the cost and
+  // the layer's columns; sums of violating, corrected and unsafe steps.
+  bool safety = false;
+  double cost = 0, test_cost = 0, corrected_rate = 0, test_corrected_rate = 0;
+  double correction_mvar = 0, safety_ms = 0;
+  double violating_steps = 0, test_violating_steps = 0, unsafe_steps = 0, test_unsafe_steps = 0;
 };
 // Over the final min(kFinalDays, days.size()) days, or over days [first, end).
 FinalMetrics FinalMeans(const std::vector<Day>& days);
 FinalMetrics MeansFrom(const std::vector<Day>& days, std::size_t first);
 // summary.yaml's result keys in order ("final_test_reward", ...) with their
-// values; the one list behind the file and Python's summary.
+// values; the one list behind the file and Python's summary. The safety
+// layer's keys ("final_test_cost", ...) only when m.safety.
 std::vector<std::pair<std::string, double>> ResultKeys(const FinalMetrics& m);
 
 enum class ExperimentStatus { kDone, kStopped, kFailed };
