@@ -80,6 +80,7 @@ void RunHooks::OnDay(const experiment::Day& d) {
   for (const auto& [name, field] : experiment::SafetyDayColumns()) {  // NaN without the layer
     if (std::isfinite(d.*field)) tb_->Add(std::string("day/") + name, d.day, d.*field, now);
   }
+  if (std::isfinite(d.safety_ms)) tb_->Add("day/safety_ms", d.day, d.safety_ms, now);
   tb_->Flush();
 }
 

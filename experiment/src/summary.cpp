@@ -53,8 +53,7 @@ const std::vector<std::pair<const char*, double Day::*>>& SafetyDayColumns() {
       {"correction_mvar", &Day::correction_mvar},
       {"test_correction_mvar", &Day::test_correction_mvar},
       {"unsafe_steps", &Day::unsafe_steps},
-      {"test_unsafe_steps", &Day::test_unsafe_steps},
-      {"safety_ms", &Day::safety_ms}};
+      {"test_unsafe_steps", &Day::test_unsafe_steps}};
   return columns;
 }
 
@@ -154,7 +153,7 @@ const char* ToString(ExperimentStatus status) {
 std::string ResultTable(const std::string& label, const FinalMetrics& m, const std::string& over) {
   std::string out =
       "results over " + over + " (daily sums; violation: % of steps with a bus outside the band)\n";
-  char line[160];
+  char line[200];
   std::snprintf(line, sizeof(line), "  %-22s %12s %12s %10s\n", "", "reward", "loss MW", "violation");
   out += line;
   auto row = [&](const std::string& name, double reward, double loss, double violation) {
@@ -172,6 +171,14 @@ std::string ResultTable(const std::string& label, const FinalMetrics& m, const s
                   gap >= 100.0 ? "at or beyond the accurate model's OPF"
                   : gap > 0.0  ? "better than the reference OPF alone"
                                : "not yet better than the reference OPF alone");
+    out += line;
+  }
+  if (m.safety) {
+    std::snprintf(line, sizeof(line),
+                  "  safety layer: moved %.1f%% of the testing and %.1f%% of the training actions; "
+                  "%g testing and %g training steps not brought into the band\n",
+                  100.0 * m.test_corrected_rate, 100.0 * m.corrected_rate, m.test_unsafe_steps,
+                  m.unsafe_steps);
     out += line;
   }
   return out;

@@ -35,7 +35,9 @@ ExperimentOptions Small(agents::Method method = agents::Method::kSac) {
 bool SameDays(const std::vector<Day>& a, const std::vector<Day>& b) {
   if (a.size() != b.size()) return false;
   for (size_t i = 0; i < a.size(); ++i) {
-    for (const auto& [name, field] : DayColumns()) {
+    std::vector<std::pair<const char*, double Day::*>> columns = DayColumns();
+    for (const auto& c : SafetyDayColumns()) columns.push_back(c);
+    for (const auto& [name, field] : columns) {
       const double x = a[i].*field, y = b[i].*field;
       if (!(x == y || (std::isnan(x) && std::isnan(y)))) return false;
     }
@@ -65,6 +67,42 @@ TEST(Experiment, AStopAndLoadStateContinueBitForBit) {
   core::RecordWriter w;
   first.SaveState(w);
   Experiment second(Small());
+  second.LoadState(w.bytes(), first.days());
+  const ExperimentSummary resumed = second.Run();
+  ASSERT_EQ(resumed.status, ExperimentStatus::kDone);
+  EXPECT_TRUE(SameDays(resumed.days, reference.days));
+}
+
+// With the safety layer (safety.mode: projection): no training or testing
+// step leaves the band, the days carry the layer's columns (and only then),
+// the layer moved some of the random warm-up's actions, and a stop and
+// LoadState still continue bit for bit (the layer's sums are in the state).
+TEST(Experiment, WithTheSafetyLayerNoStepLeavesTheBandAndAStopContinuesBitForBit) {
+  ExperimentOptions o = Small();
+  o.env.safety_projection = true;
+  Experiment whole(o);
+  const ExperimentSummary reference = whole.Run();
+  ASSERT_EQ(reference.status, ExperimentStatus::kDone);
+  double moved = 0;
+  for (const Day& d : reference.days) {
+    EXPECT_EQ(d.violation_rate, 0.0) << d.day;
+    EXPECT_EQ(d.test_violation_rate, 0.0) << d.day;
+    EXPECT_EQ(d.unsafe_steps, 0.0) << d.day;
+    EXPECT_LE(d.cost, 96 * 1e-6) << d.day;  // within the band's tolerance at every bus
+    EXPECT_GT(d.safety_ms, 0.0) << d.day;
+    moved += d.corrected_rate;
+  }
+  EXPECT_GT(moved, 0.0);
+  EXPECT_TRUE(reference.final.safety);
+  EXPECT_EQ(reference.final.violating_steps, 0.0);
+  EXPECT_FALSE(Experiment(Small()).Run().final.safety);  // none: no safety keys
+
+  Experiment first(o);
+  int rounds = 0;
+  ASSERT_EQ(first.Run(nullptr, [&rounds] { return ++rounds > 120; }).status, ExperimentStatus::kStopped);
+  core::RecordWriter w;
+  first.SaveState(w);
+  Experiment second(o);
   second.LoadState(w.bytes(), first.days());
   const ExperimentSummary resumed = second.Run();
   ASSERT_EQ(resumed.status, ExperimentStatus::kDone);

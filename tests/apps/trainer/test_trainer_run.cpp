@@ -140,6 +140,40 @@ TEST(Trainer, ResumeGivesIdenticalMetrics) {
   fs::remove_all(split);
 }
 
+// safety.mode: projection through the trainer: days.csv carries the
+// layer's columns, no step leaves the band, a stopped run resumes to the
+// same bytes, and a policy trained without the layer is evaluated with it.
+TEST(Trainer, TheSafetyLayerRunsResumesAndEvaluates) {
+  const std::string straight = TempDir("safe_straight"), split = TempDir("safe_split"),
+                    plain = TempDir("safe_plain"), eval = TempDir("safe_eval");
+  const std::string args =
+      SmallArgs(2, "sac") + " --set run.checkpoint_every_days=1 --set safety.mode=projection";
+  ASSERT_EQ(RunCommand(kTrainer + args + " --out " + straight).exit_code, 0);
+  ASSERT_EQ(RunCommand(kTrainer + args + " --out " + split + " --set run.max_steps=96").exit_code, 0);
+  const CommandRun resumed = RunCommand(kTrainer + " --resume " + split + " -q --set run.max_steps=0");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_EQ(ReadAll(straight + "/days.csv"), ReadAll(split + "/days.csv"));
+  EXPECT_EQ(DayColumn(straight, "test_violation_rate"), std::vector<double>(2, 0.0));
+  EXPECT_EQ(DayColumn(straight, "violation_rate"), std::vector<double>(2, 0.0));  // the random phase too
+  EXPECT_EQ(DayColumn(straight, "unsafe_steps"), std::vector<double>(2, 0.0));
+  EXPECT_GT(DayColumn(straight, "corrected_rate")[0], 0.0);
+  EXPECT_EQ(SummaryValue(straight, "final_violating_steps"), 0.0);
+  EXPECT_GT(SummaryValue(straight, "final_safety_ms"), 0.0);
+
+  ASSERT_EQ(
+      RunCommand(kTrainer + SmallArgs(2, "sac") + " --set run.export_policy=true --out " + plain).exit_code,
+      0);
+  EXPECT_EQ(ReadAll(plain + "/days.csv").find("corrected_rate"), std::string::npos);  // none: as before
+  EXPECT_TRUE(std::isnan(SummaryValue(plain, "final_test_cost")));
+  const CommandRun shielded =
+      RunCommand(kTrainer + " --evaluate " + plain + " --set safety.mode=projection --out " + eval);
+  ASSERT_EQ(shielded.exit_code, 0) << shielded.output;
+  EXPECT_NE(shielded.output.find("safety layer: moved"), std::string::npos) << shielded.output;
+  EXPECT_EQ(DayColumn(eval, "test_violation_rate"), std::vector<double>(1, 0.0));
+  EXPECT_EQ(SummaryValue(eval, "final_test_unsafe_steps"), 0.0);
+  for (const std::string& d : {straight, split, plain, eval}) fs::remove_all(d);
+}
+
 // A committed record is reproducible from its own config.yaml: rerunning it
 // with run.max_steps = N gives the first N / 96 rows of its days.csv, byte
 // for byte (docs/REPRODUCTION.md relies on this).

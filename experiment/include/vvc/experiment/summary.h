@@ -25,9 +25,10 @@ inline constexpr int kFinalDays = 50;
 // header and rows, its reader, the TensorBoard tags (`day/<column>`) and
 // Python's per-day arrays.
 const std::vector<std::pair<const char*, double Day::*>>& DayColumns();
-// The safety layer's day columns (TrainingDay::cost ... safety_ms), written
-// after `pf_failures` only by runs with it, so that days.csv of a run
-// without it is what it always was.
+// The safety layer's day columns (TrainingDay::cost ... test_unsafe_steps),
+// written after `pf_failures` only by runs with it, so that days.csv of a
+// run without it is what it always was. Its time (safety_ms) is not one:
+// days.csv holds no timing, so that a rerun gives the same bytes.
 const std::vector<std::pair<const char*, double Day::*>>& SafetyDayColumns();
 
 // The share of the WMBO -> MBO testing-reward gap that `reward` closes, in %
@@ -51,7 +52,9 @@ struct FinalMetrics {
   double wmbo_test_reward = 0, wmbo_test_loss_mw = 0, wmbo_test_violation_rate = 0;
   double gap_closed_percent = 0;
   // With the safety layer (the days carry its columns): means of the cost and
-  // the layer's columns; sums of violating, corrected and unsafe steps.
+  // the layer's columns; sums of violating and unsafe steps. safety_ms: the
+  // mean over the days this process recorded (days read back from days.csv
+  // have no timing).
   bool safety = false;
   double cost = 0, test_cost = 0, corrected_rate = 0, test_corrected_rate = 0;
   double correction_mvar = 0, safety_ms = 0;
