@@ -115,6 +115,7 @@ struct RolloutPool::Impl {
       slot->obs.assign(state_dim, 0.0);
       slot->next_obs.assign(state_dim, 0.0);
       slot->record.env_id = e;
+      slot->record.applied_mvar.assign(action_dim, 0.0);
       slot->env.Reset(EpisodeStart(*slot, e));
       std::copy(slot->env.state().begin(), slot->env.state().end(), slot->next_obs.begin());
       slots.push_back(std::move(slot));
@@ -169,6 +170,7 @@ struct RolloutPool::Impl {
       s.record.evaluated = actions.eval_mvar != nullptr;
       if (s.record.evaluated) s.record.eval = env.Evaluate(actions.eval_mvar + row);
       s.record.info = env.Step(actions.applied_mvar + row);
+      std::copy(env.applied_action().begin(), env.applied_action().end(), s.record.applied_mvar.begin());
       std::copy(env.state().begin(), env.state().end(), s.next_obs.begin());
       if (s.record.info.done) {
         const int next = EpisodeStart(s, e);

@@ -43,7 +43,9 @@ struct Keys {
       violated{"violated"}, v_min_pu{"v_min_pu"}, v_max_pu{"v_max_pu"}, pf_converged{"pf_converged"},
       action_mvar{"action_mvar"}, reference_mvar{"reference_mvar"}, reference_fallback{"reference_fallback"},
       reward{"reward"}, baselines{"baselines"}, mbo{"mbo"}, wmbo{"wmbo"}, final_obs{"final_obs"},
-      final_info{"final_info"}, final_observation{"final_observation"};
+      final_info{"final_info"}, final_observation{"final_observation"}, cost{"cost"},
+      safety_status{"safety_status"}, correction_mvar{"correction_mvar"},
+      proposal_violation_pu{"proposal_violation_pu"};
 };
 const Keys& K() {
   static const Keys* keys = new Keys();
@@ -235,6 +237,17 @@ void FillStepInfo(py::dict& info, const grid::StepInfo& s) {
   info[k.v_min_pu] = Solved(s, s.vmin_pu);
   info[k.v_max_pu] = Solved(s, s.vmax_pu);
   info[k.pf_converged] = s.pf_ok();
+  // The cost signal (Safety-Gymnasium's info["cost"]): the applied action's
+  // out-of-band voltage, pu, the failure penalty's when no power flow converged.
+  info[k.cost] = s.violation_pu;
+}
+
+// What the safety layer did (environments with safety.mode: projection).
+void FillSafetyInfo(py::dict& info, const grid::StepInfo& s) {
+  const Keys& k = K();
+  info[k.safety_status] = grid::ToString(s.safety_status);
+  info[k.correction_mvar] = s.correction_mvar;
+  info[k.proposal_violation_pu] = s.proposal_violation_pu;
 }
 
 // A baseline's step: what days.csv's mbo_* / wmbo_* columns average.
@@ -311,6 +324,7 @@ class Env {
     ended_ = last_.done;
     py::dict info;
     FillStepInfo(info, last_);
+    if (env_->options().safety_projection) FillSafetyInfo(info, last_);
     info[K().action_mvar] = CopyToArray(env_->applied_action());
     if (baselines_.any()) {
       py::dict b;
@@ -346,6 +360,7 @@ class Env {
     }
     py::dict info;
     FillStepInfo(info, s);
+    if (env_->options().safety_projection) FillSafetyInfo(info, s);
     return py::make_tuple(s.reward, info);
   }
 
@@ -670,16 +685,20 @@ class VecEnv {
   // ended the episodes, whose observations are the final ones.
   VectorInfo StepInfo(bool final) const {
     const int n = options_.num_envs, m = setup_->prototype->ActionDim();
-    py::array_t<double> loss(n), violation(n), vmin(n), vmax(n), applied({n, m});
+    py::array_t<double> loss(n), violation(n), vmin(n), vmax(n), cost(n), correction(n), proposal(n),
+        applied({n, m});
+    py::list status;
     py::array_t<bool> violated(n), converged(n);
     py::array_t<std::int64_t> step(n);
-    const std::vector<double>& low = setup_->prototype->action_low_mvar();
-    const std::vector<double>& high = setup_->prototype->action_high_mvar();
     std::vector<int> state_steps(n);
     for (int e = 0; e < n; ++e) {
       const grid::StepInfo& s = records_[e].info;
       loss.mutable_data()[e] = Solved(s, s.loss_mw);
       violation.mutable_data()[e] = Solved(s, s.violation_pu);
+      cost.mutable_data()[e] = s.violation_pu;
+      correction.mutable_data()[e] = s.correction_mvar;
+      proposal.mutable_data()[e] = s.proposal_violation_pu;
+      status.append(grid::ToString(s.safety_status));
       vmin.mutable_data()[e] = Solved(s, s.vmin_pu);
       vmax.mutable_data()[e] = Solved(s, s.vmax_pu);
       violated.mutable_data()[e] = s.violated;
@@ -687,7 +706,7 @@ class VecEnv {
       step.mutable_data()[e] = s.step;
       for (int d = 0; d < m; ++d) {
         const size_t i = static_cast<size_t>(e) * m + d;
-        applied.mutable_data()[i] = std::clamp(actions_[i], low[d], high[d]);
+        applied.mutable_data()[i] = records_[e].applied_mvar[static_cast<size_t>(d)];
       }
       // The observation's step: the next one, or at the scenario's last step
       // that step itself (grid/environment.h).
@@ -703,6 +722,12 @@ class VecEnv {
     info.Put(k.v_min_pu, vmin);
     info.Put(k.v_max_pu, vmax);
     info.Put(k.pf_converged, converged);
+    info.Put(k.cost, cost);
+    if (setup_->prototype->options().safety_projection) {
+      info.Put(k.safety_status, py::array(status));
+      info.Put(k.correction_mvar, correction);
+      info.Put(k.proposal_violation_pu, proposal);
+    }
     info.Put(k.action_mvar, applied);
     if (baselines_.any()) {
       VectorInfo b(n);

@@ -10,6 +10,7 @@
 #include "vvc/grid/builtin.h"
 #include "vvc/grid/matpower.h"
 #include "vvc/grid/powerflow.h"
+#include "vvc/grid/safety_layer.h"
 
 namespace vvc::python {
 
@@ -308,6 +309,67 @@ void BindGrid(py::module_& m) {
       "`q_mvar` (MVAr, device order, clipped to their bounds; None: the network's set-points) and every "
       "IB-ER at `pv_mw` MW (a number or one per IB-ER, within [0, its capacity]; None: as the network "
       "holds). A diverging case is converged=False with NaN values, never an exception.");
+
+  py::class_<grid::SafetyLayer>(
+      m, "SafetyLayer",
+      "Hard voltage limits for any controller (grid/safety_layer.h): project(...) maps a proposed set of "
+      "device set-points to the nearest one (device-range-weighted distance) whose voltages, by the exact "
+      "power flow at the measured operating point, lie in [v_min_pu, v_max_pu]. One thread at a time.")
+      .def(py::init([](const grid::Network& network, std::optional<double> v_min_pu,
+                       std::optional<double> v_max_pu, std::optional<double> margin_pu,
+                       std::optional<int> max_linearisations, std::optional<double> tolerance_pu) {
+             grid::SafetyLayerOptions o;  // its defaults, the library's
+             if (v_min_pu) o.v_min_pu = *v_min_pu;
+             if (v_max_pu) o.v_max_pu = *v_max_pu;
+             if (margin_pu) o.margin_pu = *margin_pu;
+             if (max_linearisations) o.max_linearisations = *max_linearisations;
+             if (tolerance_pu) o.tolerance_pu = *tolerance_pu;
+             return grid::SafetyLayer(network, o);
+           }),
+           py::arg("network"), py::kw_only(), py::arg("v_min_pu") = py::none(),
+           py::arg("v_max_pu") = py::none(), py::arg("margin_pu") = py::none(),
+           py::arg("max_linearisations") = py::none(), py::arg("tolerance_pu") = py::none())
+      .def(
+          "project",
+          [](grid::SafetyLayer& layer, const py::handle& proposal_mvar, const py::handle& p_mw,
+             const py::handle& q_mvar, const py::handle& applied_mvar) {
+            const int m = layer.ActionDim();
+            const int n = static_cast<int>(py::len(p_mw));
+            const std::vector<double> proposal =
+                FiniteVector(proposal_mvar, m, "proposal_mvar (one per device)");
+            const std::vector<double> p = FiniteVector(p_mw, n, "p_mw (one per bus)");
+            const std::vector<double> q = FiniteVector(q_mvar, n, "q_mvar (one per bus)");
+            const std::vector<double> applied =
+                FiniteVector(applied_mvar, m, "applied_mvar (one per device)");
+            std::vector<double> safe(static_cast<size_t>(m));
+            grid::SafetyReport r;
+            {
+              py::gil_scoped_release release;
+              layer.SetMeasuredOperatingPoint(p, q, applied);
+              r = layer.Project(proposal.data(), safe.data());
+            }
+            py::dict report;
+            report["status"] = grid::ToString(r.status);
+            report["in_band"] = r.in_band();
+            report["correction_mvar"] = r.correction_mvar;
+            report["violation_pu"] = r.violation_pu;
+            report["excursion_pu"] = r.excursion_pu;
+            report["v_min_pu"] = r.vmin_pu;
+            report["v_max_pu"] = r.vmax_pu;
+            report["proposal_violation_pu"] = r.proposal_violation_pu;
+            report["power_flows"] = r.power_flows;
+            report["linearisations"] = r.linearisations;
+            py::array_t<double> out(m);
+            std::copy(safe.begin(), safe.end(), out.mutable_data());
+            return py::make_tuple(out, report);
+          },
+          py::arg("proposal_mvar"), py::kw_only(), py::arg("p_mw"), py::arg("q_mvar"),
+          py::arg("applied_mvar"),
+          "(safe_mvar, report): the set-points to apply for `proposal_mvar` (MVAr, device order) at the "
+          "operating point measured as each bus's net injection `p_mw`, `q_mvar` (the slack's ignored) with "
+          "the devices at `applied_mvar`. report['status']: 'safe' (unchanged), 'corrected', 'infeasible' "
+          "(nothing within the bounds holds the band: the least violating), 'unresolved', or 'power flow "
+          "failed'. Never raises on a numerical outcome.");
 }
 
 }  // namespace vvc::python

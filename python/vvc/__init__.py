@@ -23,6 +23,7 @@ from ._vvc import (
     Network,
     OpfResult,
     PowerFlowResult,
+    SafetyLayer,
     __version__,
     blas_threads,
     set_blas_threads,

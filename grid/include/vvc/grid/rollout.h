@@ -99,6 +99,9 @@ struct RolloutOptions {
 struct StepRecord {
   int env_id = 0;
   StepInfo info;
+  // The set-points the step applied (MVAr): clipped, and moved by the safety
+  // layer when the environment has one.
+  std::vector<double> applied_mvar;
   bool evaluated = false;
   StepInfo eval;             // when evaluated: the Evaluate outcome on the same state
   std::uint64_t ticket = 0;  // the transition's replay-buffer ticket
