@@ -4,6 +4,7 @@
 //   bench opf --builtin ieee33|ieee69|ieee118   -> opf_ms=<median>
 //   bench env --builtin ieee33 --threads N --steps S -> env_steps_per_s=<value>
 //   bench sac --threads 1                       -> sac_update_ms=, flop_floor_ms=
+//   bench safety --builtin ieee33 --copies N    -> shielded_over_plain_step=<ratio>
 //
 // The last line of each subcommand is <name>=<value>; see docs/BENCHMARKS.md.
 #include <CLI/CLI.hpp>
@@ -11,6 +12,7 @@
 
 namespace vvc::bench {
 void AddPowerFlowBench(CLI::App& app);
+void AddSafetyBench(CLI::App& app);
 #ifdef VVC_BENCH_OPF
 void AddOpfBench(CLI::App& app);
 #endif
@@ -26,6 +28,7 @@ int main(int argc, char** argv) {
   CLI::App app{"vvc benchmarks"};
   app.require_subcommand(1);
   vvc::bench::AddPowerFlowBench(app);
+  vvc::bench::AddSafetyBench(app);
 #ifdef VVC_BENCH_OPF
   vvc::bench::AddOpfBench(app);
 #endif

@@ -15,12 +15,16 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // The constraints as one list: the general rows, then each finite lower
 // bound (x_i >= lower_i), then each finite upper bound (-x_i >= -upper_i).
 struct Constraints {
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   const DiagonalQp& qp;
   int rows = 0;
-  std::vector<int> var;     // box constraints: the variable
-  std::vector<double> sgn;  // +1 lower, -1 upper
+  RowMajor normals;           // the general rows, contiguous each
+  Eigen::VectorXd row_norms;  // their lengths
+  std::vector<int> var;       // box constraints: the variable
+  std::vector<double> sgn;    // +1 lower, -1 upper
 
-  explicit Constraints(const DiagonalQp& q) : qp(q), rows(static_cast<int>(q.rows.rows())) {
+  explicit Constraints(const DiagonalQp& q)
+      : qp(q), rows(static_cast<int>(q.rows.rows())), normals(q.rows), row_norms(normals.rowwise().norm()) {
     const int n = static_cast<int>(q.hessian_diag.size());
     for (int i = 0; i < n; ++i) {
       if (std::isfinite(q.lower[i])) var.push_back(i), sgn.push_back(1.0);
@@ -32,22 +36,22 @@ struct Constraints {
   int count() const { return rows + static_cast<int>(var.size()); }
   // s_c(x) = n_c . x - b_c, >= 0 when met.
   double Slack(int c, const Eigen::VectorXd& x) const {
-    if (c < rows) return qp.rows.row(c).dot(x) - qp.rhs[c];
+    if (c < rows) return normals.row(c).dot(x) - qp.rhs[c];
     const int b = c - rows, i = var[b];
     return sgn[b] > 0 ? x[i] - qp.lower[i] : qp.upper[i] - x[i];
   }
-  double NormalNorm(int c) const { return c < rows ? qp.rows.row(c).norm() : 1.0; }
+  double NormalNorm(int c) const { return c < rows ? row_norms[c] : 1.0; }
   // d = J^T n_c.
   void Project(int c, const Eigen::MatrixXd& j, Eigen::VectorXd& d) const {
     if (c < rows) {
-      d.noalias() = j.transpose() * qp.rows.row(c).transpose();
+      d.noalias() = j.transpose() * normals.row(c).transpose();
     } else {
       const int b = c - rows;
       d = sgn[b] * j.row(var[b]).transpose();
     }
   }
   double Dot(int c, const Eigen::VectorXd& z) const {
-    if (c < rows) return qp.rows.row(c).dot(z);
+    if (c < rows) return normals.row(c).dot(z);
     const int b = c - rows;
     return sgn[b] * z[var[b]];
   }
@@ -129,7 +133,7 @@ QpResult SolveDiagonalQp(const DiagonalQp& qp, const QpOptions& options) {
   std::vector<int> active;  // constraint of each active position
   std::vector<double> u;    // multiplier of each active position
   std::vector<char> is_active(total, 0);
-  Eigen::VectorXd d(n), z(n), step_dual(n);
+  Eigen::VectorXd d(n), z(n), step_dual(n), row_slack(cons.rows), reflector(n), jv(n);
 
   // Removes the constraint at active position l, restoring R's triangle.
   auto drop = [&](int l) {
@@ -154,20 +158,23 @@ QpResult SolveDiagonalQp(const DiagonalQp& qp, const QpOptions& options) {
 
   int iterations = 0;
   while (true) {
-    // The most violated constraint, relative to its normal's length.
+    // The most violated constraint, relative to its normal's length (the
+    // general rows' slacks in one product).
+    if (cons.rows > 0) row_slack.noalias() = cons.normals * out.x - qp.rhs;
     int p = -1;
     double worst = 0.0;
     for (int c = 0; c < total; ++c) {
       if (is_active[c]) continue;
       const double norm = cons.NormalNorm(c);
+      const double slack = c < cons.rows ? row_slack[c] : cons.Slack(c, out.x);
       if (norm == 0.0) {
-        if (cons.Slack(c, out.x) < -options.feasibility_tolerance) {
+        if (slack < -options.feasibility_tolerance) {
           out.status = QpStatus::kInfeasible;  // 0 >= b > 0
           break;
         }
         continue;
       }
-      const double s = cons.Slack(c, out.x) / norm;
+      const double s = slack / norm;
       if (s < -options.feasibility_tolerance && s < worst) {
         worst = s;
         p = c;
@@ -216,13 +223,24 @@ QpResult SolveDiagonalQp(const DiagonalQp& qp, const QpOptions& options) {
       u_p += t;
       if (t2 != kInf) out.x += t * z;
       if (t == t2) {
-        // p joins: rotate d's tail onto its first entry, R gains a column.
-        for (int c = n - 1; c > q; --c) {
-          double cs, sn;
-          Givens(d[c - 1], d[c], cs, sn);
-          d[c - 1] = cs * d[c - 1] + sn * d[c];
-          d[c] = 0.0;
-          RotateColumns(j, c - 1, c, cs, sn);
+        // p joins: one Householder reflection of J's last n - q columns maps
+        // d's tail onto its first entry (one rank-1 update: the Givens
+        // rotations of the textbook do the same in n - q passes over J);
+        // R gains the column d[0..q].
+        const int tail = n - q;
+        if (tail > 1) {
+          const double norm = d.tail(tail).norm();
+          const double head = d[q] >= 0.0 ? -norm : norm;  // the reflected first entry, no cancellation
+          reflector.head(tail) = d.tail(tail);
+          reflector[0] -= head;
+          const double vv = reflector.head(tail).squaredNorm();
+          if (vv > 0.0) {
+            auto jt = j.rightCols(tail);
+            jv.noalias() = jt * reflector.head(tail);
+            jt.noalias() -= (2.0 / vv) * jv * reflector.head(tail).transpose();
+          }
+          d.tail(tail).setZero();
+          d[q] = head;
         }
         r.col(q).head(q + 1) = d.head(q + 1);
         active.push_back(p);

@@ -28,11 +28,9 @@ bool SolveQSensitivity(PowerFlow& pf, SparseLu& lu, const UnknownIndex& index, c
   dx_dq.setZero(index.count, net.DeviceCount());
   for (int d = 0; d < net.DeviceCount(); ++d) {
     const int row = index.mag_pos[net.devices[d].bus];
-    if (row < 0) continue;  // a device at the slack or a PV bus moves nothing
-    double* column = dx_dq.col(d).data();
-    column[row] = 1.0;
-    if (lu.Solve(column) != LuStatus::kOk) return false;
+    if (row >= 0) dx_dq(row, d) = 1.0;  // a device at the slack or a PV bus moves nothing
   }
+  if (lu.Solve(dx_dq.data(), net.DeviceCount()) != LuStatus::kOk) return false;
   return dx_dq.allFinite();
 }
 

@@ -18,6 +18,8 @@ using core::InputError;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 // The weight of the distance when the relaxed QP minimises the slack first.
 constexpr double kDistanceWeightWhenRelaxed = 1e-8;
+// Rounds of rows joining a linearised projection (SolveBand), at most.
+constexpr int kMaxRowRounds = 50;
 
 }  // namespace
 
@@ -78,6 +80,9 @@ struct SafetyLayer::Impl {
   Eigen::VectorXd p_pu, q_base_pu, q_spec;
   PowerFlow::WarmStart start;
   Eigen::MatrixXd dx_dq;
+  std::vector<int> pq_buses;  // the buses whose voltage the devices move
+  Eigen::MatrixXd band_s;     // dV/dQ of those buses, pu per MVAr (Linearise)
+  Eigen::VectorXd band_offset;
 
   // A solved action.
   struct Solved {
@@ -94,6 +99,9 @@ struct SafetyLayer::Impl {
     if (m == 0) throw InputError("safety layer: network '" + net.name + "' has no controllable devices");
     base_mva = net.base_mva;
     index = detail::IndexUnknowns(net);
+    for (int i = 0; i < n; ++i) {
+      if (index.mag_pos[i] >= 0) pq_buses.push_back(i);
+    }
     lo.resize(m);
     hi.resize(m);
     weight.resize(m);
@@ -142,77 +150,97 @@ struct SafetyLayer::Impl {
 
   bool InBand(const Solved& s) const { return s.converged && s.excursion <= options.tolerance_pu; }
 
-  // The linearised band at `at` as QP rows over the m set-points (and, when
-  // relaxed, a common slack t as the last variable). Only rows that the
-  // bounds let the linearised voltage break are kept.
-  void BandRows(const Solved& at, bool relaxed, Eigen::MatrixXd& rows, Eigen::VectorXd& rhs) const {
+  // The band linearised at `at`: V_k = offset_k + S_k . a over the PQ buses
+  // (S in pu per MVAr), narrowed by the margin.
+  void Linearise(const Solved& at, bool new_sensitivity) {
+    if (new_sensitivity) {
+      band_s.resize(static_cast<Eigen::Index>(pq_buses.size()), m);
+      for (size_t k = 0; k < pq_buses.size(); ++k) {
+        const int row = index.mag_pos[pq_buses[k]];
+        for (int d = 0; d < m; ++d) band_s(static_cast<Eigen::Index>(k), d) = dx_dq(row, d) / base_mva;
+      }
+    }
+    band_offset.resize(static_cast<Eigen::Index>(pq_buses.size()));
+    for (size_t k = 0; k < pq_buses.size(); ++k)
+      band_offset[static_cast<Eigen::Index>(k)] = at.vm[pq_buses[k]];
+    band_offset.noalias() -= band_s * at.action;
+  }
+
+  // The nearest action to `proposal` (within the bounds) in the linearised
+  // band; `relaxed`: with a common slack t (the last variable) on every
+  // voltage row, t first. Rows join lazily: those the current answer breaks,
+  // from the proposal on, until it breaks none (a feeder's deepest buses
+  // bind, most others follow: a handful of rounds over a fraction of them).
+  QpStatus SolveBand(const Eigen::VectorXd& proposal, bool relaxed, Eigen::VectorXd& x) {
     const int cols = relaxed ? m + 1 : m;
-    std::vector<Eigen::VectorXd> kept_rows;
-    std::vector<double> kept_rhs;
-    Eigen::VectorXd s(m);
     const double upper = options.v_max_pu - options.margin_pu, lower = options.v_min_pu + options.margin_pu;
-    for (int i = 0; i < n; ++i) {
-      const int row = index.mag_pos[i];
-      if (row < 0) continue;  // slack and PV buses hold their voltage
-      double reach_hi = at.vm[i], reach_lo = at.vm[i], offset = at.vm[i];
-      for (int d = 0; d < m; ++d) {
-        s[d] = dx_dq(row, d) / base_mva;  // dV_i / dQ_d, pu per MVAr
-        const double a = s[d] * (lo[d] - at.action[d]), b = s[d] * (hi[d] - at.action[d]);
-        reach_hi += std::max(a, b);
-        reach_lo += std::min(a, b);
-        offset -= s[d] * at.action[d];
-      }
-      // V = offset + s.a
-      if (reach_hi > upper) {  // -s.a >= offset - upper
-        Eigen::VectorXd r = Eigen::VectorXd::Zero(cols);
-        r.head(m) = -s;
-        if (relaxed) r[m] = 1.0;
-        kept_rows.push_back(r);
-        kept_rhs.push_back(offset - upper);
-      }
-      if (reach_lo < lower) {  // s.a >= lower - offset
-        Eigen::VectorXd r = Eigen::VectorXd::Zero(cols);
-        r.head(m) = s;
-        if (relaxed) r[m] = 1.0;
-        kept_rows.push_back(r);
-        kept_rhs.push_back(lower - offset);
-      }
+    DiagonalQp qp;
+    qp.hessian_diag.resize(cols);
+    qp.gradient.resize(cols);
+    qp.lower.resize(cols);
+    qp.upper.resize(cols);
+    const double w = relaxed ? kDistanceWeightWhenRelaxed : 1.0;
+    qp.hessian_diag.head(m) = w * weight;
+    qp.gradient.head(m) = -(w * weight.array() * proposal.array()).matrix();
+    qp.lower.head(m) = lo;
+    qp.upper.head(m) = hi;
+    if (relaxed) {
+      qp.hessian_diag[m] = 1.0;
+      qp.gradient[m] = 0.0;
+      qp.lower[m] = 0.0;
+      qp.upper[m] = kInf;
     }
-    rows.resize(static_cast<Eigen::Index>(kept_rows.size()), cols);
-    rhs.resize(static_cast<Eigen::Index>(kept_rows.size()));
-    for (size_t k = 0; k < kept_rows.size(); ++k) {
-      rows.row(static_cast<Eigen::Index>(k)) = kept_rows[k].transpose();
-      rhs[static_cast<Eigen::Index>(k)] = kept_rhs[k];
+    std::vector<std::pair<int, bool>> chosen;  // (PQ bus k, its upper limit?)
+    std::vector<char> has_upper(pq_buses.size(), 0), has_lower(pq_buses.size(), 0);
+    x = Eigen::VectorXd::Zero(cols);
+    x.head(m) = proposal;
+    Eigen::VectorXd v(band_offset.size());
+    constexpr double kRowTolerance = 1e-10;
+    for (int round = 0; round <= kMaxRowRounds; ++round) {
+      v.noalias() = band_s * x.head(m);
+      v += band_offset;
+      const double t = relaxed ? x[m] : 0.0;
+      const size_t before = chosen.size();
+      for (size_t k = 0; k < pq_buses.size(); ++k) {
+        if (!has_upper[k] && v[static_cast<Eigen::Index>(k)] - t > upper + kRowTolerance) {
+          has_upper[k] = 1;
+          chosen.emplace_back(static_cast<int>(k), true);
+        }
+        if (!has_lower[k] && v[static_cast<Eigen::Index>(k)] + t < lower - kRowTolerance) {
+          has_lower[k] = 1;
+          chosen.emplace_back(static_cast<int>(k), false);
+        }
+      }
+      if (chosen.size() == before && round > 0) return QpStatus::kOptimal;
+      // The rows: upper -s.a (+ t) >= offset - upper; lower s.a (+ t) >= lower - offset.
+      qp.rows.resize(static_cast<Eigen::Index>(chosen.size()), cols);
+      qp.rhs.resize(static_cast<Eigen::Index>(chosen.size()));
+      for (size_t r = 0; r < chosen.size(); ++r) {
+        const auto [k, is_upper] = chosen[r];
+        const Eigen::Index row = static_cast<Eigen::Index>(r);
+        const double sign = is_upper ? -1.0 : 1.0;
+        qp.rows.row(row).head(m) = sign * band_s.row(k);
+        if (relaxed) qp.rows(row, m) = 1.0;
+        qp.rhs[row] = is_upper ? band_offset[k] - upper : lower - band_offset[k];
+      }
+      const QpResult res = SolveDiagonalQp(qp);
+      if (res.status != QpStatus::kOptimal) return res.status;
+      x = res.x;
     }
+    return QpStatus::kIterationLimit;
   }
 
   // The nearest action to `proposal` in the band linearised at `at`; when
   // there is none, the least violating. False on numerical trouble.
-  bool Linearised(const Solved& at, const Eigen::VectorXd& proposal, Eigen::VectorXd& next,
-                  bool& infeasible) {
-    DiagonalQp qp;
-    qp.hessian_diag = weight;
-    qp.gradient = -(weight.array() * proposal.array()).matrix();
-    qp.lower = lo;
-    qp.upper = hi;
-    BandRows(at, /*relaxed=*/false, qp.rows, qp.rhs);
-    QpResult res = SolveDiagonalQp(qp);
-    infeasible = res.status == QpStatus::kInfeasible;
-    if (infeasible) {
-      DiagonalQp relaxed;
-      relaxed.hessian_diag.resize(m + 1);
-      relaxed.hessian_diag << kDistanceWeightWhenRelaxed * weight, 1.0;
-      relaxed.gradient.resize(m + 1);
-      relaxed.gradient << kDistanceWeightWhenRelaxed * qp.gradient, 0.0;
-      relaxed.lower.resize(m + 1);
-      relaxed.lower << lo, 0.0;
-      relaxed.upper.resize(m + 1);
-      relaxed.upper << hi, kInf;
-      BandRows(at, /*relaxed=*/true, relaxed.rows, relaxed.rhs);
-      res = SolveDiagonalQp(relaxed);
-    }
-    if (res.status != QpStatus::kOptimal) return false;
-    next = res.x.head(m).cwiseMax(lo).cwiseMin(hi);
+  bool Linearised(const Solved& at, bool new_sensitivity, const Eigen::VectorXd& proposal,
+                  Eigen::VectorXd& next, bool& infeasible) {
+    Linearise(at, new_sensitivity);
+    Eigen::VectorXd x;
+    QpStatus status = SolveBand(proposal, /*relaxed=*/false, x);
+    infeasible = status == QpStatus::kInfeasible;
+    if (infeasible) status = SolveBand(proposal, /*relaxed=*/true, x);
+    if (status != QpStatus::kOptimal) return false;
+    next = x.head(m).cwiseMax(lo).cwiseMin(hi);
     return true;
   }
 
@@ -263,10 +291,13 @@ struct SafetyLayer::Impl {
     Solved best = at;
     bool infeasible = false;
     for (int k = 0; k < options.max_linearisations; ++k) {
+      // The sensitivity at the first point only: later rounds move the
+      // linearisation's voltages to the true ones of the last answer and
+      // keep S (a chord step; the corrections left are second order).
       if (!detail::SolveQSensitivity(pf, *lu, index, at.vm, at.va, dx_dq)) break;
       Eigen::VectorXd next;
       ++report.linearisations;
-      if (!Linearised(at, proposal, next, infeasible)) break;
+      if (!Linearised(at, /*new_sensitivity=*/true, proposal, next, infeasible)) break;
       Solved tried = Solve(next);
       ++report.power_flows;
       if (!tried.converged) break;

@@ -77,6 +77,14 @@ LuStatus SparseLu::Solve(double* rhs) {
   return ok ? LuStatus::kOk : LuStatus::kFailed;
 }
 
+LuStatus SparseLu::Solve(double* rhs, int count) {
+  Impl& m = *impl_;
+  if (m.numeric == nullptr || count < 0) return LuStatus::kFailed;
+  if (count == 0) return LuStatus::kOk;
+  const int ok = klu_solve(m.symbolic, m.numeric, m.n, count, rhs, &m.common);
+  return ok ? LuStatus::kOk : LuStatus::kFailed;
+}
+
 std::string LinearAlgebraVersions() {
   return "klu " + std::to_string(KLU_MAIN_VERSION) + "." + std::to_string(KLU_SUB_VERSION) + "." +
          std::to_string(KLU_SUBSUB_VERSION) + ", eigen " + std::to_string(EIGEN_WORLD_VERSION) + "." +

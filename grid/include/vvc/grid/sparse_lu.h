@@ -29,6 +29,9 @@ class SparseLu {
   LuStatus Factor(const double* values);
   // Solves A x = b in place (b has n entries).
   LuStatus Solve(double* rhs);
+  // Solves A X = B in place for `count` right-hand sides, the columns of B
+  // (n x count, column-major): one pass of KLU over the factors per four.
+  LuStatus Solve(double* rhs, int count);
 
   bool analysed() const;
 
