@@ -13,10 +13,11 @@ namespace vvc::agents::detail {
 
 class DayAccumulator {
  public:
-  // Which baselines the steps carry (TrainingStep::mbo / wmbo) and whether
-  // they passed the safety layer; the others stay NaN in the day.
-  DayAccumulator(bool has_mbo, bool has_wmbo, bool has_safety)
-      : has_mbo_(has_mbo), has_wmbo_(has_wmbo), has_safety_(has_safety) {}
+  // Which baselines the steps carry (TrainingStep::mbo / wmbo), whether the
+  // day records the cost (a run with safety.mode projection or lagrangian)
+  // and the safety layer's work (projection); the others stay NaN.
+  DayAccumulator(bool has_mbo, bool has_wmbo, bool has_cost, bool has_layer)
+      : has_mbo_(has_mbo), has_wmbo_(has_wmbo), has_cost_(has_cost), has_layer_(has_layer) {}
 
   int steps() const { return steps_; }
 
@@ -36,7 +37,7 @@ class DayAccumulator {
     test_vmax_ = std::max(test_vmax_, te.vmax_pu);
     mbo_.Add(s.mbo);
     wmbo_.Add(s.wmbo);
-    if (has_safety_) {
+    if (has_cost_) {
       train_safety_.Add(tr);
       test_safety_.Add(te);
     }
@@ -78,9 +79,11 @@ class DayAccumulator {
       d.wmbo_loss_mw = wmbo_.loss;
       d.wmbo_violation_rate = Rate(wmbo_.violated);
     }
-    if (has_safety_) {
+    if (has_cost_) {
       d.cost = train_safety_.cost;
       d.test_cost = test_safety_.cost;
+    }
+    if (has_layer_) {
       d.corrected_rate = Rate(train_safety_.corrected);
       d.test_corrected_rate = Rate(test_safety_.corrected);
       d.correction_mvar = train_safety_.MeanCorrection();
@@ -92,7 +95,7 @@ class DayAccumulator {
     return d;
   }
 
-  void Clear() { *this = DayAccumulator(has_mbo_, has_wmbo_, has_safety_); }
+  void Clear() { *this = DayAccumulator(has_mbo_, has_wmbo_, has_cost_, has_layer_); }
 
   void Save(core::RecordWriter& w) const {
     for (int v : {steps_, violated_, test_violated_, pf_failures_, critic_n_, actor_n_, alpha_n_,
@@ -101,7 +104,7 @@ class DayAccumulator {
     for (double v : {train_reward_, test_reward_, loss_, test_loss_, vmin_, vmax_, test_vmin_, test_vmax_,
                      critic_, actor_, alpha_, mbo_.reward, mbo_.loss, wmbo_.reward, wmbo_.loss})
       w.F64(v);
-    if (has_safety_) {  // only then: checkpoints without the layer are as before
+    if (has_cost_) {  // only then: checkpoints of the paper's method are as before
       for (const SafetySums* x : {&train_safety_, &test_safety_}) {
         for (int v : {x->corrected, x->unsafe}) w.I64(v);
         for (double v : {x->cost, x->correction, x->seconds}) w.F64(v);
@@ -116,7 +119,7 @@ class DayAccumulator {
          {&train_reward_, &test_reward_, &loss_, &test_loss_, &vmin_, &vmax_, &test_vmin_, &test_vmax_,
           &critic_, &actor_, &alpha_, &mbo_.reward, &mbo_.loss, &wmbo_.reward, &wmbo_.loss})
       *v = r.F64();
-    if (has_safety_) {
+    if (has_cost_) {
       for (SafetySums* x : {&train_safety_, &test_safety_}) {
         for (int* v : {&x->corrected, &x->unsafe}) *v = static_cast<int>(r.I64());
         for (double* v : {&x->cost, &x->correction, &x->seconds}) *v = r.F64();
@@ -150,7 +153,7 @@ class DayAccumulator {
   };
   double Rate(int count) const { return steps_ ? static_cast<double>(count) / steps_ : 0.0; }
 
-  bool has_mbo_ = false, has_wmbo_ = false, has_safety_ = false;
+  bool has_mbo_ = false, has_wmbo_ = false, has_cost_ = false, has_layer_ = false;
   int steps_ = 0, violated_ = 0, test_violated_ = 0, pf_failures_ = 0;
   double train_reward_ = 0, test_reward_ = 0, loss_ = 0, test_loss_ = 0;
   double vmin_ = INFINITY, vmax_ = -INFINITY, test_vmin_ = INFINITY, test_vmax_ = -INFINITY;

@@ -23,7 +23,8 @@ std::vector<TrainingDay> EvaluateDays(const grid::Environment& prototype, const 
   std::optional<BaselineEvaluator> mbo, wmbo;
   if (options.baselines.mbo) mbo.emplace(env, *options.baselines.mbo);
   if (options.baselines.wmbo) wmbo.emplace(env, *options.baselines.wmbo);
-  detail::DayAccumulator day(mbo.has_value(), wmbo.has_value(), env.options().safety_projection);
+  detail::DayAccumulator day(mbo.has_value(), wmbo.has_value(), /*has_cost=*/env.options().safety_projection,
+                             /*has_layer=*/env.options().safety_projection);
   std::vector<double> q(env.ActionDim());
   std::vector<TrainingDay> rows;
   for (int d = days.first_day; d < days.first_day + days.num_days; ++d) {

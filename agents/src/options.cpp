@@ -131,6 +131,13 @@ ActionMapKind MapKindOf(Method m) {
   }
 }
 
+void LagrangianOptions::Validate() const {
+  if (!(multiplier_lr >= 0.0) || !std::isfinite(multiplier_lr))
+    throw InputError("lagrangian multiplier_lr must be >= 0, got " + std::to_string(multiplier_lr));
+  if (!(cost_limit_pu >= 0.0) || !std::isfinite(cost_limit_pu))
+    throw InputError("lagrangian cost_limit_pu must be >= 0, got " + std::to_string(cost_limit_pu));
+}
+
 void TrainingOptions::Validate() const {
   if (total_steps < 1) throw InputError("training total_steps must be >= 1");
   if (initial_random_steps < 0) throw InputError("training initial_random_steps must be >= 0");
@@ -143,6 +150,7 @@ void TrainingOptions::Validate() const {
     throw InputError("training lambda must be in [0, 1], got " + std::to_string(lambda));
   if (test_nan_at_update < 0) throw InputError("training test_nan_at_update must be >= 0");
   if (round_timeout.count() <= 0) throw InputError("training round_timeout must be > 0");
+  lagrangian.Validate();
   // Both learners' options (a configuration sets their shared fields alike),
   // with the dimensions the environment will give them.
   SacOptions s = sac;

@@ -76,14 +76,19 @@ struct Training::Impl {
   int num_envs = 0, state_dim = 0, action_dim = 0, batch = 0;
   std::vector<double> stored, applied, deterministic, eval;
   std::vector<grid::StepRecord> records;
-  std::vector<float> obs, act, rew, next_obs, done;
+  std::vector<float> obs, act, rew, next_obs, done, cost;
+  // The Lagrangian multiplier mu of the cost (options.lagrangian; c_v at first).
+  double multiplier = 0.0;
 
   Impl(const grid::Environment& prototype, const opf::ReferenceActions* reference, const TrainingOptions& o,
        const BaselineActions& baselines)
       : options(o),
         env(prototype.Clone()),
         sample_rng(o.seed, /*stream=*/7),
-        day(baselines.mbo != nullptr, baselines.wmbo != nullptr, env.options().safety_projection) {
+        day(baselines.mbo != nullptr, baselines.wmbo != nullptr,
+            /*has_cost=*/env.options().safety_projection || o.lagrangian.enabled,
+            /*has_layer=*/env.options().safety_projection),
+        multiplier(env.options().cv) {
     options.Validate();
     if (baselines.mbo) mbo.emplace(env, *baselines.mbo);
     if (baselines.wmbo) wmbo.emplace(env, *baselines.wmbo);
@@ -119,6 +124,7 @@ struct Training::Impl {
     bo.capacity = options.buffer_size;
     bo.obs_dim = state_dim;
     bo.action_dim = action_dim;
+    bo.cost = options.lagrangian.enabled;
     buffer = std::make_unique<core::ReplayBuffer>(bo);
     grid::RolloutOptions ro;
     ro.num_envs = options.num_envs;
@@ -138,6 +144,22 @@ struct Training::Impl {
     act.resize(static_cast<size_t>(batch) * action_dim);
     rew.resize(batch);
     done.resize(batch);
+    if (options.lagrangian.enabled) cost.resize(batch);
+  }
+
+  // Lagrangian: a sampled reward -loss - c_v c becomes -loss - mu c.
+  void Reweigh() {
+    const double shift = env.options().cv - multiplier;
+    for (int i = 0; i < batch; ++i) rew[i] = static_cast<float>(rew[i] + shift * cost[i]);
+  }
+
+  // Lagrangian: dual ascent on the round's mean training cost.
+  void AscendMultiplier(const TrainingRound& round) {
+    double mean = 0.0;
+    for (const TrainingStep& s : round.steps) mean += s.train.violation_pu;
+    mean /= static_cast<double>(round.steps.size());
+    const LagrangianOptions& l = options.lagrangian;
+    multiplier = std::max(0.0, multiplier + l.multiplier_lr * (mean - l.cost_limit_pu));
   }
 
   // Fills the round's actions from the pool's states (this thread only).
@@ -167,7 +189,9 @@ struct Training::Impl {
     if (!learner || counters.steps < options.initial_random_steps || buffer->size() < batch) return true;
     for (int u = 0; u < options.updates_per_step * num_envs; ++u) {
       core::BatchOut out{obs.data(), act.data(), rew.data(), next_obs.data(), done.data(), nullptr};
+      out.cost = cost.empty() ? nullptr : cost.data();
       buffer->Sample(batch, sample_rng, out);
+      if (options.lagrangian.enabled) Reweigh();
       if (options.test_nan_at_update > 0 && counters.updates + 1 == options.test_nan_at_update) {
         std::fill(rew.begin(), rew.end(), std::numeric_limits<float>::quiet_NaN());
       }
@@ -235,13 +259,17 @@ TrainingResult Training::Run(TrainingObserver* observer, const std::function<boo
       if (p.mbo) s.mbo = p.mbo->At(s.step);
       if (p.wmbo) s.wmbo = p.wmbo->At(s.step);
     }
+    // The multiplier's step on this round's costs; the days it completes
+    // record the result.
+    if (p.options.lagrangian.enabled) p.AscendMultiplier(round);
     // The round's steps are recorded even when an update failed: they happened.
     for (const TrainingStep& s : round.steps) {
       if (!s.train.pf_ok()) ++p.counters.pf_failures;
       if (s.reference_fallback) ++p.counters.ref_fallbacks;
       p.day.Add(s, round.updates);
       if (p.day.steps() == grid::kStepsPerDay) {
-        const TrainingDay day = p.day.Day(p.counters.days++);
+        TrainingDay day = p.day.Day(p.counters.days++);
+        if (p.options.lagrangian.enabled) day.multiplier = p.multiplier;
         p.day.Clear();
         if (observer) observer->OnDay(day);
       }
@@ -293,6 +321,7 @@ void Training::SaveState(core::RecordWriter& w) const {
   w.I64(p.counters.ref_fallbacks);
   w.I32(p.counters.days);
   p.day.Save(w);
+  if (p.options.lagrangian.enabled) w.F64(p.multiplier);  // only then: other states are as before
   for (std::uint64_t word : p.sample_rng.GetState()) w.U64(word);
   w.I32(p.num_envs);
   for (const core::Rng& rng : p.explore_rngs) {
@@ -317,6 +346,7 @@ void Training::LoadState(std::string_view bytes) {
   c.days = r.I32();
   detail::DayAccumulator day = p.day;
   day.Load(r);
+  const double multiplier = p.options.lagrangian.enabled ? r.F64() : p.multiplier;
   core::Rng::State sample;
   for (std::uint64_t& word : sample) word = r.U64();
   if (r.I32() != p.num_envs) r.Fail("saved with another number of environments");
@@ -335,6 +365,7 @@ void Training::LoadState(std::string_view bytes) {
   r.ExpectEnd();
   p.counters = c;
   p.day = day;
+  p.multiplier = multiplier;
   p.sample_rng.SetState(sample);
   for (int e = 0; e < p.num_envs; ++e) p.explore_rngs[e].SetState(explore[e]);
 }

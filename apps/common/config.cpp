@@ -133,9 +133,9 @@ void Validate(const YamlReader& r, const C& c, const std::vector<ConfigKey>& sch
       if (what.rfind(k.key + ": ", 0) == 0) r.Fail(k.key, what.substr(k.key.size() + 2));
     }
     const std::string word = what.substr(0, what.find(' '));
-    const std::string sections = word == "environment" || word == "power" ? "env."
-                                 : word == "scenario"                     ? "scenario."
-                                 : word == "safety"                       ? "safety."
+    const std::string sections = word == "environment" || word == "power"   ? "env."
+                                 : word == "scenario"                       ? "scenario."
+                                 : word == "safety" || word == "lagrangian" ? "safety."
                                  : word == "training" || word == "sac" || word == "td3"
                                      ? "algorithm.agent.workers."
                                      : "";
@@ -155,6 +155,12 @@ void Validate(const YamlReader& r, const C& c, const std::vector<ConfigKey>& sch
 const std::vector<std::string> kGemmNames = {"auto", "blas", "onednn"};  // agents::GemmBackend order
 const std::vector<std::string> kQLimitNames = {"box", "capability"};     // grid::QLimitMode order
 const std::vector<std::string> kVoltageModeNames = {"hard", "soft"};     // opf::VoltageMode order
+
+// safety.mode from the two fields it sets.
+std::string SafetyMode(const C& c) {
+  if (c.experiment.training.lagrangian.enabled) return "lagrangian";
+  return c.experiment.env.safety_projection ? "projection" : "none";
+}
 
 std::vector<ConfigKey> MakeSchema() {
   static_assert(static_cast<int>(agents::GemmBackend::kAuto) == 0 &&
@@ -271,16 +277,26 @@ std::vector<ConfigKey> MakeSchema() {
 
       {"safety.mode",
        [](YamlReader& r, C& c) {
-         bool& on = c.experiment.env.safety_projection;
-         on = r.GetChoice("safety.mode", on ? "projection" : "none", {"none", "projection"}) == "projection";
+         bool& projection = c.experiment.env.safety_projection;
+         bool& lagrangian = c.experiment.training.lagrangian.enabled;
+         const std::string mode =
+             r.GetChoice("safety.mode", SafetyMode(c), {"none", "projection", "lagrangian"});
+         projection = mode == "projection";
+         lagrangian = mode == "lagrangian";
        },
-       [](const C& c) { return Word(c.experiment.env.safety_projection ? "projection" : "none"); }, ""},
+       [](const C& c) { return Word(SafetyMode(c)); }, ""},
       Number(
           "safety.margin_pu", [](C& c) -> double& { return c.experiment.env.safety_margin_pu; }, "margin_pu"),
       Integer<int>(
           "safety.max_linearisations",
           [](C& c) -> int& { return c.experiment.env.safety_max_linearisations; }, -kAnyInt, kAnyInt,
           "max_linearisations"),
+      Number(
+          "safety.multiplier_lr",
+          [](C& c) -> double& { return c.experiment.training.lagrangian.multiplier_lr; }, "multiplier_lr"),
+      Number(
+          "safety.cost_limit_pu",
+          [](C& c) -> double& { return c.experiment.training.lagrangian.cost_limit_pu; }, "cost_limit_pu"),
 
       EnumChoice<agents::Method>(
           "algorithm.name", [](C& c) -> agents::Method& { return c.experiment.training.method; },

@@ -40,6 +40,7 @@ ReplayBuffer::ReplayBuffer(const ReplayBufferOptions& options) : options_(option
   reward_ = Zeros(c);
   next_obs_ = Zeros(c * options_.obs_dim);
   done_ = Zeros(c);
+  if (options_.cost) cost_ = Zeros(c);
 }
 
 std::int64_t ReplayBuffer::size() const {
@@ -66,6 +67,7 @@ std::uint64_t ReplayBuffer::Insert(const TransitionIn& t) {
   reward_[slot].store(static_cast<float>(t.reward), kRelaxed);
   for (int j = 0; j < od; ++j) no[j].store(static_cast<float>(t.next_obs[j]), kRelaxed);
   done_[slot].store(t.done ? 1.0f : 0.0f, kRelaxed);
+  if (cost_) cost_[slot].store(static_cast<float>(t.cost), kRelaxed);
   seq.store(2 * generation + 2, std::memory_order_release);
   return ticket;
 }
@@ -90,6 +92,7 @@ std::uint64_t ReplayBuffer::ReadSlot(std::int64_t slot, int row, const BatchOut&
     out.reward[row] = reward_[slot].load(kRelaxed);
     for (int j = 0; j < od; ++j) ono[j] = no[j].load(kRelaxed);
     out.done[row] = done_[slot].load(kRelaxed);
+    if (cost_ && out.cost != nullptr) out.cost[row] = cost_[slot].load(kRelaxed);
     std::atomic_thread_fence(std::memory_order_acquire);
     if (seq.load(kRelaxed) == before) return before;
   }
@@ -138,6 +141,7 @@ ReplayBuffer::Snapshot ReplayBuffer::Export() const {
   copy(reward_, c, s.reward);
   copy(next_obs_, c * options_.obs_dim, s.next_obs);
   copy(done_, c, s.done);
+  if (cost_) copy(cost_, c, s.cost);
   return s;
 }
 
@@ -154,8 +158,11 @@ void ReplayBuffer::Import(const Snapshot& s) {
       static_cast<std::int64_t>(s.action.size()) != c * ad ||
       static_cast<std::int64_t>(s.reward.size()) != c ||
       static_cast<std::int64_t>(s.next_obs.size()) != c * od ||
-      static_cast<std::int64_t>(s.done.size()) != c) {
-    throw InputError("replay buffer snapshot arrays have the wrong sizes");
+      static_cast<std::int64_t>(s.done.size()) != c ||
+      static_cast<std::int64_t>(s.cost.size()) != (options_.cost ? c : 0)) {
+    throw InputError(
+        "replay buffer snapshot arrays have the wrong sizes (or a cost field where the buffer "
+        "has none, or none where it has one)");
   }
   const std::uint64_t cap = static_cast<std::uint64_t>(c);
   for (std::int64_t i = 0; i < c; ++i) {
@@ -178,6 +185,7 @@ void ReplayBuffer::Import(const Snapshot& s) {
   copy(s.reward, reward_);
   copy(s.next_obs, next_obs_);
   copy(s.done, done_);
+  if (cost_) copy(s.cost, cost_);
   std::atomic_thread_fence(std::memory_order_release);
 }
 
@@ -190,8 +198,9 @@ std::string ReplayBuffer::SaveState() const {
 
 std::size_t ReplayBuffer::StateBytes() const {
   const std::size_t c = static_cast<std::size_t>(options_.capacity);
-  const std::size_t floats = c * (2 * static_cast<std::size_t>(options_.obs_dim) + options_.action_dim + 2);
-  return 8 + 4 + 4 + 8 + (8 + 8 * c) + 5 * 8 + 4 * floats;
+  const std::size_t per_slot = 2 * static_cast<std::size_t>(options_.obs_dim) + options_.action_dim + 2;
+  const std::size_t floats = c * (per_slot + (options_.cost ? 1 : 0));
+  return 8 + 4 + 4 + 8 + (8 + 8 * c) + (options_.cost ? 6 : 5) * 8 + 4 * floats;
 }
 
 // The layout of Export's snapshot written field by field (what
@@ -226,6 +235,7 @@ void ReplayBuffer::SaveState(RecordWriter& w) const {
   write(reward_, c);
   write(next_obs_, c * options_.obs_dim);
   write(done_, c);
+  if (cost_) write(cost_, c);  // only then: a buffer without costs saves what it always did
 }
 
 void ReplayBuffer::LoadState(std::string_view bytes) {
@@ -239,6 +249,7 @@ void ReplayBuffer::LoadState(std::string_view bytes) {
   for (std::vector<float>* v : {&snap.obs, &snap.action, &snap.reward, &snap.next_obs, &snap.done}) {
     *v = r.Vector<float>();
   }
+  if (options_.cost) snap.cost = r.Vector<float>();
   r.ExpectEnd();
   Import(snap);
 }

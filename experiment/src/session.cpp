@@ -289,7 +289,7 @@ ExperimentSummary Session::Execute() {
   if (!resume_) dir_->Write("config.yaml", config_text_);
   if (!resume_ || from_start_) {
     dir_->Write("metrics.csv", MetricsCsvHeader());
-    dir_->Write("days.csv", DaysCsvHeader(r_.experiment.env.safety_projection));
+    dir_->Write("days.csv", DaysCsvHeader(r_.experiment.RecordsSafety()));
   }
   dir_->SetStatus("running");
   try {
@@ -396,7 +396,7 @@ void Session::OnRound(const agents::TrainingRound& round) {
 }
 
 void Session::OnDay(const agents::TrainingDay& d) {
-  days_csv_.Append(DaysCsvRow(d, r_.experiment.env.safety_projection));
+  days_csv_.Append(DaysCsvRow(d, r_.experiment.RecordsSafety()));
   days_csv_.Flush();
   metrics_.Flush();
   hooks_->OnDay(d);
@@ -459,7 +459,7 @@ void Session::LoadCheckpoint() {
   wall_before_ = h.wall_seconds;
   // Cut the CSVs back to what the checkpoint counted, and reload the days.
   TruncateCsv(Path("metrics.csv"), metrics_rows_, MetricsCsvHeader());
-  TruncateCsv(Path("days.csv"), h.day_rows, DaysCsvHeader(r_.experiment.env.safety_projection));
+  TruncateCsv(Path("days.csv"), h.day_rows, DaysCsvHeader(r_.experiment.RecordsSafety()));
   std::vector<Day> days = ParseDaysCsv(core::ReadFile(Path("days.csv")), Path("days.csv"));
   if (static_cast<std::int64_t>(days.size()) != h.day_rows) {
     throw InputError(Path("days.csv") + ": holds fewer days than the checkpoint counted");

@@ -53,7 +53,8 @@ const std::vector<std::pair<const char*, double Day::*>>& SafetyDayColumns() {
       {"correction_mvar", &Day::correction_mvar},
       {"test_correction_mvar", &Day::test_correction_mvar},
       {"unsafe_steps", &Day::unsafe_steps},
-      {"test_unsafe_steps", &Day::test_unsafe_steps}};
+      {"test_unsafe_steps", &Day::test_unsafe_steps},
+      {"multiplier", &Day::multiplier}};
   return columns;
 }
 
@@ -90,6 +91,7 @@ FinalMetrics MeansFrom(const std::vector<Day>& days, std::size_t first) {
     m.test_corrected_rate = Mean(days, first, &Day::test_corrected_rate);
     m.correction_mvar = Mean(days, first, &Day::correction_mvar);
     m.safety_ms = Mean(days, first, &Day::safety_ms);
+    m.multiplier = days.empty() ? NAN : days.back().multiplier;
     m.violating_steps = m.test_violating_steps = m.unsafe_steps = m.test_unsafe_steps = 0;
     for (std::size_t i = first; i < days.size(); ++i) {
       const Day& d = days[i];
@@ -134,7 +136,8 @@ std::vector<std::pair<std::string, double>> ResultKeys(const FinalMetrics& m) {
                            {"final_violating_steps", m.violating_steps},
                            {"final_test_violating_steps", m.test_violating_steps},
                            {"final_unsafe_steps", m.unsafe_steps},
-                           {"final_test_unsafe_steps", m.test_unsafe_steps}});
+                           {"final_test_unsafe_steps", m.test_unsafe_steps},
+                           {"final_multiplier", m.multiplier}});
   return keys;
 }
 
@@ -173,7 +176,7 @@ std::string ResultTable(const std::string& label, const FinalMetrics& m, const s
                                : "not yet better than the reference OPF alone");
     out += line;
   }
-  if (m.safety) {
+  if (m.safety && std::isfinite(m.test_corrected_rate)) {
     std::snprintf(line, sizeof(line),
                   "  safety layer: moved %.1f%% of the testing and %.1f%% of the training actions; "
                   "%g testing and %g training steps not brought into the band\n",

@@ -206,6 +206,7 @@ struct RolloutPool::Impl {
     t.reward = s.record.info.reward;
     t.next_obs = s.next_obs.data();
     t.done = s.record.info.done;
+    t.cost = s.record.info.violation_pu;  // kept by a buffer with a cost field
     s.record.ticket = buffer->Insert(t);
   }
 

@@ -136,6 +136,53 @@ TEST(ReplayBuffer, SaveStateIsTheSnapshotsRecord) {
   }
 }
 
+// The optional cost field: kept per transition, sampled with its row, in the
+// snapshot and the state (after the five fields); a buffer without it saves
+// exactly the five, and states of one kind do not load into the other.
+TEST(ReplayBuffer, TheCostFieldTravelsWithItsTransition) {
+  ReplayBufferOptions o = Small(6, 2, 1);
+  o.cost = true;
+  ReplayBuffer a(o);
+  EXPECT_TRUE(a.has_cost());
+  std::vector<double> obs(2), act(1), next(2);
+  for (int k = 0; k < 9; ++k) {
+    obs[0] = k;
+    TransitionIn t;
+    t.obs = obs.data();
+    t.action = act.data();
+    t.next_obs = next.data();
+    t.reward = -k;
+    t.cost = 0.125 * k;
+    a.Insert(t);
+  }
+  Batch batch(a, 100);
+  std::vector<float> cost(100, -1.0f);
+  BatchOut out = batch.Out();
+  out.cost = cost.data();
+  Rng rng(2);
+  ASSERT_TRUE(a.Sample(100, rng, out));
+  for (int r = 0; r < 100; ++r) EXPECT_EQ(cost[r], 0.125f * batch.obs[r * 2]) << r;
+  const ReplayBuffer::Snapshot s = a.Export();
+  ASSERT_EQ(s.cost.size(), 6u);
+  RecordWriter oracle;
+  oracle.I64(s.capacity);
+  oracle.I32(s.obs_dim);
+  oracle.I32(s.action_dim);
+  oracle.U64(s.next_ticket);
+  oracle.Vector(s.sequence);
+  for (const std::vector<float>* v : {&s.obs, &s.action, &s.reward, &s.next_obs, &s.done, &s.cost})
+    oracle.Vector(*v);
+  const std::string state = a.SaveState();
+  EXPECT_EQ(state, oracle.bytes());
+  EXPECT_EQ(state.size(), a.StateBytes());
+  ReplayBuffer b(o);
+  b.LoadState(state);
+  EXPECT_EQ(b.Export().cost, s.cost);
+  ReplayBuffer plain(Small(6, 2, 1));
+  EXPECT_THROW(plain.LoadState(state), InputError);
+  EXPECT_THROW(b.LoadState(plain.SaveState()), InputError);
+}
+
 TEST(ReplayBuffer, RejectsBadOptions) {
   EXPECT_THROW(ReplayBuffer(Small(0)), InputError);
   EXPECT_THROW(ReplayBuffer(Small(10, 0)), InputError);

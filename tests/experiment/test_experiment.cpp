@@ -109,6 +109,55 @@ TEST(Experiment, WithTheSafetyLayerNoStepLeavesTheBandAndAStopContinuesBitForBit
   EXPECT_TRUE(SameDays(resumed.days, reference.days));
 }
 
+// Lagrangian learning: the multiplier follows its dual ascent exactly (one
+// environment: each round is one step, so after day d it is c_v + lr times
+// the training cost of days 0..d, the cost never being negative); with a zero
+// rate it stays c_v and the run is the paper's, bit for bit; a stop and
+// LoadState continue bit for bit (the costs in the buffer, mu in the state).
+TEST(Experiment, TheLagrangianMultiplierAscendsOnTheCostAndResumesBitForBit) {
+  ExperimentOptions o = Small();
+  o.training.lagrangian.enabled = true;
+  o.training.lagrangian.multiplier_lr = 200.0;
+  Experiment whole(o);
+  const ExperimentSummary reference = whole.Run();
+  ASSERT_EQ(reference.status, ExperimentStatus::kDone);
+  double mu = o.env.cv;
+  for (const Day& d : reference.days) {
+    ASSERT_TRUE(std::isfinite(d.cost)) << d.day;
+    mu += 200.0 * d.cost;
+    EXPECT_NEAR(d.multiplier, mu, 1e-9 * mu) << d.day;
+    EXPECT_TRUE(std::isnan(d.corrected_rate));  // no layer
+  }
+  EXPECT_GT(reference.days.back().multiplier, o.env.cv);  // the random phase violates
+  EXPECT_EQ(reference.final.multiplier, reference.days.back().multiplier);
+
+  ExperimentOptions still = o;
+  still.training.lagrangian.multiplier_lr = 0.0;
+  const ExperimentSummary paper = Experiment(Small()).Run(), fixed = Experiment(still).Run();
+  EXPECT_TRUE(SameDays(std::vector<Day>(fixed.days.begin(), fixed.days.end()), [&] {
+    std::vector<Day> days = paper.days;  // the paper's days, with the cost columns this run adds
+    for (size_t i = 0; i < days.size(); ++i) {
+      days[i].cost = fixed.days[i].cost;
+      days[i].test_cost = fixed.days[i].test_cost;
+      days[i].multiplier = fixed.days[i].multiplier;
+    }
+    return days;
+  }()));
+  EXPECT_EQ(fixed.days.back().multiplier, o.env.cv);
+  EXPECT_FALSE(SameDays(reference.days, fixed.days));
+
+  Experiment first(o);
+  int rounds = 0;
+  ASSERT_EQ(first.Run(nullptr, [&rounds] { return ++rounds > 120; }).status, ExperimentStatus::kStopped);
+  core::RecordWriter w;
+  first.SaveState(w);
+  Experiment second(o);
+  second.LoadState(w.bytes(), first.days());
+  const ExperimentSummary resumed = second.Run();
+  ASSERT_EQ(resumed.status, ExperimentStatus::kDone);
+  EXPECT_TRUE(SameDays(resumed.days, reference.days));
+}
+
 TEST(Experiment, BadOptionsAreInputErrorsBeforeAnythingIsBuilt) {
   ExperimentOptions o = Small();
   o.scenario.noise = 2.0;

@@ -27,6 +27,27 @@ bool UsesReference(Method method);  // needs the reference actions a_m
 bool IsTd3(Method method);
 ActionMapKind MapKindOf(Method method);
 
+// Lagrangian constrained learning (safety.mode: lagrangian): the voltage
+// violation (StepInfo::violation_pu, the cost c) is charged at a learned
+// multiplier mu instead of the fixed c_v. The replay buffer keeps each
+// transition's cost and a sampled reward r = -loss - c_v c becomes
+// r + (c_v - mu) c = -loss - mu c with the current mu (for gamma = 0 the
+// critic's target is the expected reward, linear in mu, so one critic
+// follows a slowly moving mu). After each round, dual ascent on the mean
+// cost of its training steps: mu <- max(0, mu + multiplier_lr (c_mean -
+// cost_limit_pu)), from mu = c_v (the paper's weight). As in Lagrangian SAC
+// (Ha, Xu, Tan, Levine, Tan: "Learning to walk in the real world with
+// minimal human effort", CoRL 2020) and the constrained-MDP safe RL of
+// Safety-Gymnasium's baselines, with a cost per step in place of an
+// episode's.
+struct LagrangianOptions {
+  bool enabled = false;
+  double multiplier_lr = 100.0;  // per pu of cost above the limit, per round
+  double cost_limit_pu = 0.0;    // the mean cost per step allowed
+  // Throws core::InputError naming the bad field.
+  void Validate() const;
+};
+
 struct TrainingOptions {
   Method method = Method::kWmSac;
   double lambda = 0.3;               // residual half-width factor of wm_sac / wm_td3, in [0, 1]
@@ -42,6 +63,7 @@ struct TrainingOptions {
   // wm_td3); state_dim and action_dim are set from the environment.
   SacOptions sac;
   Td3Options td3;
+  LagrangianOptions lagrangian;
   std::chrono::nanoseconds round_timeout = std::chrono::minutes(10);
   // Testing hook, off (0) for every user run: poisons the batch of this
   // update (1-based) with NaN rewards, to exercise the NaN handling end to end.

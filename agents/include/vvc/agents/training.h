@@ -102,6 +102,9 @@ struct TrainingDay {
   double correction_mvar = kNaN, test_correction_mvar = kNaN;
   double unsafe_steps = kNaN, test_unsafe_steps = kNaN;
   double safety_ms = kNaN;
+  // With Lagrangian learning (TrainingOptions::lagrangian): the multiplier
+  // mu at the day's end; NaN otherwise. cost and test_cost are recorded too.
+  double multiplier = kNaN;
 };
 
 class TrainingObserver {

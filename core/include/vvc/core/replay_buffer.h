@@ -59,6 +59,10 @@ struct ReplayBufferOptions {
   std::int64_t capacity = 30000;
   int obs_dim = 0;
   int action_dim = 0;
+  // A sixth field, the transition's cost (constrained learning: a
+  // Lagrangian learner re-weighs it at each sample). Off: the buffer and its
+  // state are the five fields alone.
+  bool cost = false;
 
   // Throws InputError naming the bad field.
   void Validate() const;
@@ -71,6 +75,7 @@ struct TransitionIn {
   double reward = 0.0;
   const double* next_obs = nullptr;
   bool done = false;
+  double cost = 0.0;  // kept only by a buffer with options.cost
 };
 
 // Caller-owned output arrays for a batch of B rows, row-major ([row * dim + j]).
@@ -82,6 +87,7 @@ struct BatchOut {
   float* next_obs = nullptr;         // B * obs_dim
   float* done = nullptr;             // B, 1.0f or 0.0f
   std::uint64_t* tickets = nullptr;  // B, the insert number of each row
+  float* cost = nullptr;             // B; with options.cost, optional (ignored without)
 };
 
 class ReplayBuffer {
@@ -104,6 +110,7 @@ class ReplayBuffer {
   std::int64_t capacity() const { return options_.capacity; }
   int obs_dim() const { return options_.obs_dim; }
   int action_dim() const { return options_.action_dim; }
+  bool has_cost() const { return options_.cost; }
   // Number of tickets claimed so far.
   std::uint64_t inserted() const { return next_ticket_.load(std::memory_order_acquire); }
   // min(inserted(), capacity()).
@@ -116,6 +123,7 @@ class ReplayBuffer {
     std::uint64_t next_ticket = 0;
     std::vector<std::uint64_t> sequence;  // per slot: 0 empty, 2 (g + 1) holds generation g
     std::vector<float> obs, action, reward, next_obs, done;
+    std::vector<float> cost;  // empty without options.cost
   };
   Snapshot Export() const;
   // Replaces the content; throws InputError if the dimensions differ or the
@@ -140,6 +148,7 @@ class ReplayBuffer {
   std::atomic<std::uint64_t> next_ticket_{0};
   std::unique_ptr<std::atomic<std::uint64_t>[]> sequence_;
   std::unique_ptr<std::atomic<float>[]> obs_, action_, reward_, next_obs_, done_;
+  std::unique_ptr<std::atomic<float>[]> cost_;  // null without options.cost
 };
 
 }  // namespace vvc::core

@@ -102,6 +102,10 @@ struct ExperimentOptions {
   // (agents::SetPortableArithmetic: the program's call, as the threads are).
   bool portable = false;
 
+  // safety.mode is projection or lagrangian: days.csv and summary.yaml carry
+  // the cost and the safety columns (summary.h).
+  bool RecordsSafety() const { return env.safety_projection || training.lagrangian.enabled; }
+
   // Every rule, the libraries' own checks included; core::InputError naming
   // the option by its YAML key, before anything is built.
   void Validate() const;

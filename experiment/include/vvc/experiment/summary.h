@@ -58,6 +58,7 @@ struct FinalMetrics {
   bool safety = false;
   double cost = 0, test_cost = 0, corrected_rate = 0, test_corrected_rate = 0;
   double correction_mvar = 0, safety_ms = 0;
+  double multiplier = 0;  // the last day's (Lagrangian learning), NaN otherwise
   double violating_steps = 0, test_violating_steps = 0, unsafe_steps = 0, test_unsafe_steps = 0;
 };
 // Over the final min(kFinalDays, days.size()) days, or over days [first, end).
