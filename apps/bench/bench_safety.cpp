@@ -63,7 +63,7 @@ void AddSafetyBench(CLI::App& app) {
     grid::SafetyLayer layer(net);
     grid::PowerFlow pf(net, grid::SafetyLayerOptions::DefaultPowerFlowOptions());
     double layer_s = 0, corrected_s = 0, floor_s = 0;
-    int corrected = 0, unresolved = 0, flows = 0;
+    int corrected = 0, unresolved = 0, infeasible = 0, flows = 0;
     std::vector<double> proposal(m), safe(m);
     for (int k = 0; k < *points; ++k) {
       grid::Network point = net;
@@ -95,17 +95,20 @@ void AddSafetyBench(CLI::App& app) {
         ++corrected;
         corrected_s += Seconds(t0, t1);
       }
-      if (!r.in_band()) ++unresolved;
+      if (r.status == grid::SafetyStatus::kInfeasible) ++infeasible;
+      if (r.status == grid::SafetyStatus::kUnresolved || r.status == grid::SafetyStatus::kPowerFlowFailed)
+        ++unresolved;
     }
     const double pf_us = 1e6 * floor_s / *points, layer_us = 1e6 * layer_s / *points;
     std::printf(
-        "feeder=%s copies=%d buses=%d devices=%d points=%d corrected=%.1f%% not_in_band=%d "
+        "feeder=%s copies=%d buses=%d devices=%d points=%d corrected=%.1f%% infeasible=%d unresolved=%d "
         "mean_power_flows=%.2f\n",
-        feeder->Name().c_str(), *copies, n, m, *points, 100.0 * corrected / *points, unresolved,
+        feeder->Name().c_str(), *copies, n, m, *points, 100.0 * corrected / *points, infeasible, unresolved,
         static_cast<double>(flows) / *points);
     std::printf("pf_us=%.2f layer_us=%.2f corrected_layer_us=%.2f layer_over_pf=%.2f\n", pf_us, layer_us,
                 corrected ? 1e6 * corrected_s / corrected : 0.0, layer_us / pf_us);
 
+    if (*days < 1) return;
     // An environment's step with and without the layer, alternating days.
     grid::ScenarioOptions so;
     so.num_days = *days;
