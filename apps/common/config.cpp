@@ -156,12 +156,6 @@ const std::vector<std::string> kGemmNames = {"auto", "blas", "onednn"};  // agen
 const std::vector<std::string> kQLimitNames = {"box", "capability"};     // grid::QLimitMode order
 const std::vector<std::string> kVoltageModeNames = {"hard", "soft"};     // opf::VoltageMode order
 
-// safety.mode from the two fields it sets.
-std::string SafetyMode(const C& c) {
-  if (c.experiment.training.lagrangian.enabled) return "lagrangian";
-  return c.experiment.env.safety_projection ? "projection" : "none";
-}
-
 std::vector<ConfigKey> MakeSchema() {
   static_assert(static_cast<int>(agents::GemmBackend::kAuto) == 0 &&
                 static_cast<int>(agents::GemmBackend::kBlas) == 1 &&
@@ -280,11 +274,11 @@ std::vector<ConfigKey> MakeSchema() {
          bool& projection = c.experiment.env.safety_projection;
          bool& lagrangian = c.experiment.training.lagrangian.enabled;
          const std::string mode =
-             r.GetChoice("safety.mode", SafetyMode(c), {"none", "projection", "lagrangian"});
+             r.GetChoice("safety.mode", SafetyModeName(c), {"none", "projection", "lagrangian"});
          projection = mode == "projection";
          lagrangian = mode == "lagrangian";
        },
-       [](const C& c) { return Word(SafetyMode(c)); }, ""},
+       [](const C& c) { return Word(SafetyModeName(c)); }, ""},
       Number(
           "safety.margin_pu", [](C& c) -> double& { return c.experiment.env.safety_margin_pu; }, "margin_pu"),
       Integer<int>(
@@ -384,6 +378,11 @@ void CheckRunName(const YamlReader& r, const C& c) {
 }  // namespace
 
 const std::vector<std::string>& FeederNames() { return experiment::FeederNames(); }
+
+std::string SafetyModeName(const TrainerConfig& c) {
+  if (c.experiment.training.lagrangian.enabled) return "lagrangian";
+  return c.experiment.env.safety_projection ? "projection" : "none";
+}
 
 const std::vector<ConfigKey>& ConfigSchema() {
   static const std::vector<ConfigKey> schema = MakeSchema();

@@ -46,6 +46,10 @@ struct ConfigKey {
   // (ExperimentOptions::Validate names them by their keys).
   std::string library_field;
 };
+// safety.mode of a configuration ("none", "projection", "lagrangian"): the
+// key's value, from the two options fields it sets.
+std::string SafetyModeName(const TrainerConfig& config);
+
 // Every key, grouped by section, in the order ToYaml writes them.
 const std::vector<ConfigKey>& ConfigSchema();
 

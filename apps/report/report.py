@@ -7,7 +7,9 @@
 Inputs are sweep directories (their index.csv lists the trials), run
 directories (holding days.csv and config.yaml, docs/RUN_DIRECTORY.md) or any
 directory with run directories below it. Runs are grouped by feeder, method
-(algorithm, plus lambda for wm_sac and wm_td3) and seed. Writes into --out, per
+(algorithm, plus lambda for wm_sac and wm_td3) and seed; the paper's tables
+and figures use the runs of safety.mode none, a "hard limits" table and figure
+compare the safety modes. Writes into --out, per
 feeder that has the data:
 
   comparison_<feeder>.png   testing reward, power loss and violation rate per
@@ -18,6 +20,9 @@ feeder that has the data:
   lambda_days_<feeder>.png  the day-by-day testing curves of selected lambdas
   error_<feeder>.png        MBO - method over the final days (reward, loss,
                             violation rate), seeds as spread
+  hard_limits_<feeder>.png  with runs of safety.mode projection or lagrangian
+                            (docs/SAFETY.md): violating testing steps and testing
+                            reward per day, by method and safety mode
   summary.md                the numbers behind the figures, as markdown tables
 
 Every number of the final-days tables is a mean over the last --final-days
@@ -58,6 +63,8 @@ DISPLAY = {"mbo": "MBO", "wmbo": "WMBO", "sac": "SAC", "wm_sac_w": "WM-SAC-W", "
 COLORS = {"mbo": "black", "wmbo": "tab:gray", "sac": "tab:blue", "wm_sac_w": "tab:orange", "wm_sac": "tab:red",
           "td3": "tab:green", "wm_td3": "tab:purple"}
 LAMBDA_METHODS = ("wm_sac", "wm_td3")  # methods whose residual space scales with lambda
+SAFETY_ORDER = ["none", "projection", "lagrangian"]  # safety.mode (docs/SAFETY.md)
+SAFETY_STYLES = {"none": "-", "projection": "--", "lagrangian": ":"}
 STEPS_PER_DAY = 96
 # days.csv columns whose final-days mean is one of summary.yaml's result keys.
 FINAL_KEYS = {"train_reward": "final_train_reward", "test_reward": "final_test_reward",
@@ -219,6 +226,7 @@ class Run:
         self.feeder = config.feeder if config.case_file == "" else os.path.basename(config.case_file)
         self.seed = config.seed
         self.v_band = (config.v_min_pu, config.v_max_pu)
+        self.safety = config.safety_mode  # none | projection | lagrangian (docs/SAFETY.md)
         # "running" that nobody holds was killed or crashed: the reader says interrupted.
         self.status = {"none": "unknown", "running": "running"}.get(record["state"], record["state"])
         if record["state"] == "failed":
@@ -246,6 +254,18 @@ class Run:
     def series(self, column):
         return self.days.get(column, [])
 
+    def summary_value(self, key):
+        """A number of the run's summary.yaml (nan when absent)."""
+        try:
+            value = vvc.read_summary(self.path).get(key, math.nan)
+        except (vvc.InputError, vvc.IoError, OSError):
+            return math.nan
+        return float(value) if isinstance(value, (int, float)) else math.nan
+
+    def final_multiplier(self):
+        vals = [v for v in self.series("multiplier") if math.isfinite(v)]
+        return vals[-1] if vals else math.nan
+
     def first(self, column, days):
         values = self.days.get(column, [])
         return nan_mean(values[:days]) if values else math.nan
@@ -254,9 +274,13 @@ class Run:
         vals = [v for v in self.series(column) if math.isfinite(v)]
         return min(vals) if vals else math.nan
 
-    def violating_steps(self):
-        """Testing steps outside the band over the whole run (daily rate x steps per day)."""
-        vals = [v for v in self.series("test_violation_rate") if math.isfinite(v)]
+    def violating_steps(self, column="test_violation_rate", last_days=None):
+        """Steps outside the band (testing by default) over the whole run or its last days
+        (daily rate x steps per day)."""
+        series = self.series(column)
+        if last_days is not None:
+            series = series[-last_days:]
+        vals = [v for v in series if math.isfinite(v)]
         return round(sum(vals) * STEPS_PER_DAY) if vals else math.nan
 
     def largest_excursion(self):
@@ -301,6 +325,7 @@ class BaselineView(Run):
         self.feeder = run.feeder
         self.seed = run.seed
         self.v_band = run.v_band
+        self.safety = run.safety
         self.status = run.status
         self.days = {"day": run.days.get("day", [])}
         for suffix, columns in (("reward", ("train_reward", "test_reward")), ("loss_mw", ("loss_mw", "test_loss_mw")),
@@ -399,9 +424,16 @@ class FeederReport:
         self.feeder = feeder
         self.runs = runs
         self.args = args
+        # The paper's comparison: the runs of its own method (safety.mode none); the
+        # hard-limits table and figure compare the safety modes (docs/SAFETY.md).
         self.by_method = {}
         for r in runs:
-            self.by_method.setdefault(r.method, []).append(r)
+            if r.safety == "none":
+                self.by_method.setdefault(r.method, []).append(r)
+        self.by_safety = {}
+        for r in runs:
+            self.by_safety.setdefault((r.method, r.safety), []).append(r)
+        self.has_safety = any(r.safety != "none" for r in runs)
         self.notes = []
         for baseline in ("mbo", "wmbo"):  # from the runs' own baseline columns when no such run was given
             if (baseline, None) in self.by_method:
@@ -463,6 +495,69 @@ class FeederReport:
             self.lambda_days_figure(out)
         if ("mbo", None) in self.by_method and any(m[0] != "mbo" for m in methods):
             self.error_figure(out, [m for m in methods if m[0] != "mbo"])
+        if self.has_safety:
+            self.hard_limits_figure(out)
+
+    def safety_groups(self):
+        return sorted(self.by_safety, key=lambda k: (method_sort_key(k[0]), SAFETY_ORDER.index(k[1])))
+
+    def hard_limits_figure(self, out):
+        f = f"hard_limits_{self.feeder}.png"
+        fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
+        for (method, safety) in self.safety_groups():
+            runs = self.by_safety[(method, safety)]
+            label = f"{method_label(method)}, {safety}"
+            color = COLORS.get(method[0], None)
+            style = SAFETY_STYLES[safety]
+            plot_days(axes[0], runs, "test_violation_rate", STEPS_PER_DAY, label, color, style)
+            plot_days(axes[1], runs, "test_reward", 1.0, label, color, style)
+        for ax, ylabel in zip(axes, ("testing steps outside the band (per day)", f"testing reward ({REWARD_UNIT})")):
+            ax.set_xlabel("training day")
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+            ax.set_ylabel(ylabel)
+            ax.grid(True, alpha=0.3)
+        axes[0].legend(fontsize=8, loc="best")
+        fig.suptitle(f"{self.feeder}: hard voltage limits (safety.mode none, projection, lagrangian)")
+        fig.tight_layout()
+        save_figure(fig, os.path.join(out, f))
+        plt.close(fig)
+        self.figures.append((f, "violating testing steps and testing reward per day, by method and safety mode"))
+
+    def hard_limits_lines(self):
+        """The safety modes side by side: violations over the whole run and its final days,
+        the largest excursion, the final reward and loss against MBO, the layer's cost."""
+        fd = self.args.final_days
+        mbo = self.by_method.get(("mbo", None))
+        mbo_reward = nan_mean(self.final(mbo, "test_reward")) if mbo else math.nan
+        mbo_loss = nan_mean(self.final(mbo, "test_loss_mw")) if mbo else math.nan
+        lines = [f"### Hard limits (docs/SAFETY.md; seeds as mean [min, max])", "",
+                 "| method | safety.mode | seeds | days | testing steps violating, all days "
+                 f"| testing steps violating, final {fd} days | training steps violating, all days "
+                 f"| largest testing excursion (pu) | testing reward, final {fd} days | vs MBO (%) "
+                 f"| testing power loss (MW), final {fd} days | vs MBO (%) | layer corrects (% of steps) "
+                 "| layer time (ms per step) | final multiplier |",
+                 "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for key in self.safety_groups():
+            runs = self.by_safety[key]
+            method, safety = key
+            rewards = [r.final("test_reward", fd) for r in runs]
+            losses = [r.final("test_loss_mw", fd) for r in runs]
+            def versus(values, ref):
+                return [100.0 * (v - ref) / abs(ref) if math.isfinite(ref) and ref != 0 else math.nan for v in values]
+            lines.append(
+                f"| {method_label(method)} | {safety} | {len(runs)} | {min(r.num_days for r in runs)} "
+                f"| {fmt_spread([r.violating_steps() for r in runs])} "
+                f"| {fmt_spread([r.violating_steps(last_days=fd) for r in runs])} "
+                f"| {fmt_spread([r.violating_steps('violation_rate') for r in runs])} "
+                f"| {fmt_spread([r.largest_excursion() for r in runs])} "
+                f"| {fmt_spread(rewards)} | {fmt_spread(versus(rewards, mbo_reward))} "
+                f"| {fmt_spread(losses)} | {fmt_spread(versus(losses, mbo_loss))} "
+                f"| {fmt_spread([100.0 * r.final('corrected_rate', fd) for r in runs])} "
+                f"| {fmt_spread([r.summary_value('final_safety_ms') for r in runs])} "
+                f"| {fmt_spread([r.final_multiplier() for r in runs])} |")
+        lines += ["", "\"vs MBO\": (method − MBO) / |MBO| over the same final days, MBO being the paper's method "
+                  "(safety.mode none, the OPF on the accurate model). Layer columns: – where there is no layer.", ""]
+        return lines
 
     def lambda_rows(self):
         rows = []
@@ -610,7 +705,8 @@ class FeederReport:
         for r in sorted(self.runs, key=lambda r: (method_sort_key(r.method), r.lam, r.seed, r.name)):
             train, test = r.final("train_reward", fd), r.final("test_reward", fd)
             lam = f"{r.lam:g}" if r.algorithm in LAMBDA_METHODS else "–"
-            lines.append(f"| {r.name} | {DISPLAY.get(r.algorithm, r.algorithm)} | {lam} | {r.seed} | {r.status} "
+            shown = DISPLAY.get(r.algorithm, r.algorithm) + ("" if r.safety == "none" else f" ({r.safety})")
+            lines.append(f"| {r.name} | {shown} | {lam} | {r.seed} | {r.status} "
                          f"| {r.num_days} | {min(fd, r.num_days)} | {fmt(train)} | {fmt(test)} | {fmt(train - test)} "
                          f"| {fmt(r.final('critic_loss', fd))} | {fmt(r.final('test_loss_mw', fd))} "
                          f"| {fmt(100.0 * r.final('test_violation_rate', fd))} |")
@@ -658,6 +754,8 @@ class FeederReport:
                     lines.append(f"- {method_label(row['method'])}: " + ", ".join(parts))
                 lines.append("")
         lines += self.whole_run_lines()
+        if self.has_safety:
+            lines += self.hard_limits_lines()
         if self.notes:
             lines += self.notes + [""]
         if self.figures:

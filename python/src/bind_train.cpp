@@ -251,6 +251,7 @@ void BindTrain(py::module_& m) {
                              [](const apps::TrainerConfig& c) { return c.experiment.env.v_min_pu; })
       .def_property_readonly("v_max_pu",
                              [](const apps::TrainerConfig& c) { return c.experiment.env.v_max_pu; })
+      .def_property_readonly("safety_mode", &apps::SafetyModeName)
       .def_property_readonly("train_days",
                              [](const apps::TrainerConfig& c) { return c.experiment.scenario.train_days; })
       .def_property_readonly("test_days",

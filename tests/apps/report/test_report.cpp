@@ -464,5 +464,99 @@ TEST(ReportBaselines, OneRunIsComparedWithTheBaselinesBesideIt) {
   EXPECT_EQ(md.find("[MBO baseline]"), std::string::npos) << md;
 }
 
+// Runs of the three safety modes (docs/SAFETY.md): the paper's tables use the
+// `none` runs only, the hard-limits table compares the modes with numbers
+// that follow from the synthetic days, and its figure is drawn.
+TEST(ReportSafety, TheHardLimitsTableComparesTheSafetyModes) {
+  TempDir dir;
+  const int days = 60;
+  // (name, algorithm, mode, seed, test reward offset, testing violation rate on every third day)
+  struct Spec {
+    std::string name, algorithm, mode;
+    int seed;
+    double reward, viol;
+  };
+  const std::vector<Spec> specs = {{"mbo", "mbo", "none", 0, -4.0, 0.0},
+                                   {"sac-none", "sac", "none", 0, -4.5, 0.03125},
+                                   {"sac-projection-0", "sac", "projection", 0, -4.6, 0.0},
+                                   {"sac-projection-1", "sac", "projection", 1, -4.7, 0.0},
+                                   {"sac-lagrangian", "sac", "lagrangian", 0, -4.55, 0.0104166667}};
+  for (const Spec& sp : specs) {
+    const std::string run = dir / ("runs/" + sp.name);
+    WriteText(run + "/config.yaml", "run:\n  name: " + sp.name + "\n  seed: " + std::to_string(sp.seed) +
+                                        "\nnetwork:\n  feeder: ieee33\nalgorithm:\n  name: " + sp.algorithm +
+                                        "\nsafety:\n  mode: " + sp.mode + "\n");
+    WriteText(run + "/status.txt", "done\n");
+    std::string csv =
+        "day,train_reward,test_reward,loss_mw,test_loss_mw,violation_rate,test_violation_rate,vmin,vmax,test_"
+        "vmin,"
+        "test_vmax,critic_loss,actor_loss,alpha,pf_failures";
+    if (sp.mode != "none") csv += ",cost,test_cost,corrected_rate,test_corrected_rate,multiplier";
+    csv += "\n";
+    for (int d = 0; d < days; ++d) {
+      const double viol = d % 3 == 0 ? sp.viol : 0.0;
+      char row[512];
+      std::snprintf(row, sizeof row, "%d,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,0.96,1.04,0.96,%.9g,,,,0", d,
+                    sp.reward - 1, sp.reward, -sp.reward, -sp.reward, 2 * viol, viol, viol > 0 ? 1.06 : 1.04);
+      csv += row;
+      if (sp.mode == "projection") {
+        std::snprintf(row, sizeof row, ",0,0,%.9g,0.1,", 0.25 + 0.01 * sp.seed);
+        csv += row;
+      } else if (sp.mode == "lagrangian") {
+        std::snprintf(row, sizeof row, ",0.01,0.005,,,%.9g", 50.0 + d);
+        csv += row;
+      }
+      csv += "\n";
+    }
+    WriteText(run + "/days.csv", csv);
+  }
+  const std::string cmd =
+      kReport + " " + (dir / "runs") + " --out " + (dir / "out") + " > " + (dir / "log") + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << ReadText(dir / "log");
+  ExpectPng(dir / "out/hard_limits_ieee33.png", 800, 300);
+  const std::string md = ReadText(dir / "out/summary.md");
+  // The row of (method, mode) in the hard-limits table.
+  auto row = [&](const std::string& mode) {
+    bool in = false;
+    for (const std::string& line : Lines(md)) {
+      if (line.rfind("#", 0) == 0) in = line.rfind("### Hard limits", 0) == 0;
+      if (in && line.rfind("| SAC | " + mode + " |", 0) == 0) {
+        std::vector<std::string> cells;
+        for (size_t pos = 1, next; (next = line.find('|', pos)) != std::string::npos; pos = next + 1) {
+          std::string c = line.substr(pos, next - pos);
+          c.erase(0, c.find_first_not_of(' '));
+          c.erase(c.find_last_not_of(' ') + 1);
+          cells.push_back(c);
+        }
+        return cells;
+      }
+    }
+    ADD_FAILURE() << "no hard-limits row for SAC, " << mode << "\n" << md;
+    return std::vector<std::string>{};
+  };
+  const auto none = row("none"), projection = row("projection"), lagrangian = row("lagrangian");
+  ASSERT_EQ(none.size(), 15u);
+  ASSERT_EQ(projection.size(), 15u);
+  ASSERT_EQ(lagrangian.size(), 15u);
+  // 20 violating days (d % 3 == 0) of 3 steps (0.03125 x 96) over the run; 16 of them (days 12 to
+  // 57) in the final 50 days.
+  EXPECT_EQ(none[4], "60");
+  EXPECT_EQ(none[5], "48");
+  EXPECT_EQ(none[6], "120");  // training: twice the rate
+  ExpectNear6(0.01, none[7], "largest excursion, 1.06 - 1.05");
+  EXPECT_EQ(projection[2], "2");
+  EXPECT_EQ(projection[4], "0 [0, 0]");
+  ExpectSpread({-4.6, -4.7}, projection[8], "projection's testing reward");
+  ExpectSpread({100.0 * (-4.6 + 4.0) / 4.0, 100.0 * (-4.7 + 4.0) / 4.0}, projection[9], "vs MBO");
+  ExpectSpread({25.0, 26.0}, projection[12], "layer corrects");
+  EXPECT_EQ(projection[14], "–");
+  EXPECT_EQ(lagrangian[12], "–");
+  ExpectNear6(50.0 + days - 1, lagrangian[14], "final multiplier");
+  EXPECT_EQ(lagrangian[4], "20");  // 1 step on each of 20 days
+  // The paper's tables hold the none runs only: one SAC row in the runs' comparison.
+  EXPECT_FALSE(Row(md, "### Error against MBO", "SAC").empty());
+  EXPECT_NE(md.find("| sac-projection-0 | SAC (projection) |"), std::string::npos) << md;
+}
+
 }  // namespace
 }  // namespace vvc::apps
