@@ -201,15 +201,16 @@ std::vector<Day> ParseDaysCsv(const std::string& text, const std::string& path) 
   return days;
 }
 
-const std::string& MetricsCsvHeader() {
-  static const std::string header =
+std::string MetricsCsvHeader(bool with_safety) {
+  std::string header =
       "step,day,train_reward,test_reward,loss_mw,test_loss_mw,violation,test_violation,violated,test_"
       "violated,"
-      "vmin,vmax,test_vmin,test_vmax,critic_loss,actor_loss,alpha,update_ms,pf_ok,ref_fallback\n";
-  return header;
+      "vmin,vmax,test_vmin,test_vmax,critic_loss,actor_loss,alpha,update_ms,pf_ok,ref_fallback";
+  if (with_safety) header += ",safety_status,test_safety_status,correction_mvar,test_correction_mvar";
+  return header + "\n";
 }
 
-std::string MetricsCsvRows(const agents::TrainingRound& round, std::int64_t first_row) {
+std::string MetricsCsvRows(const agents::TrainingRound& round, std::int64_t first_row, bool with_safety) {
   double critic = 0, actor = 0, alpha = 0;
   int critic_n = 0, actor_n = 0, alpha_n = 0;
   for (const auto& u : round.updates) {
@@ -231,7 +232,12 @@ std::string MetricsCsvRows(const agents::TrainingRound& round, std::int64_t firs
         << FormatCell(tr.violation_pu) << ',' << FormatCell(te.violation_pu) << ',' << (tr.violated ? 1 : 0)
         << ',' << (te.violated ? 1 : 0) << ',' << FormatCell(tr.vmin_pu) << ',' << FormatCell(tr.vmax_pu)
         << ',' << FormatCell(te.vmin_pu) << ',' << FormatCell(te.vmax_pu) << ',' << learner << ','
-        << (tr.pf_ok() ? 1 : 0) << ',' << (st.reference_fallback ? 1 : 0) << '\n';
+        << (tr.pf_ok() ? 1 : 0) << ',' << (st.reference_fallback ? 1 : 0);
+    if (with_safety) {
+      row << ',' << grid::ToString(tr.safety_status) << ',' << grid::ToString(te.safety_status) << ','
+          << FormatCell(tr.correction_mvar) << ',' << FormatCell(te.correction_mvar);
+    }
+    row << '\n';
     rows += row.str();
     ++step;
   }

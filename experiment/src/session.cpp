@@ -288,7 +288,7 @@ ExperimentSummary Session::Execute() {
   }
   if (!resume_) dir_->Write("config.yaml", config_text_);
   if (!resume_ || from_start_) {
-    dir_->Write("metrics.csv", MetricsCsvHeader());
+    dir_->Write("metrics.csv", MetricsCsvHeader(r_.experiment.RecordsSafety()));
     dir_->Write("days.csv", DaysCsvHeader(r_.experiment.RecordsSafety()));
   }
   dir_->SetStatus("running");
@@ -383,7 +383,7 @@ ExperimentSummary Session::Train() {
 }
 
 void Session::OnRound(const agents::TrainingRound& round) {
-  metrics_.Append(MetricsCsvRows(round, metrics_rows_));
+  metrics_.Append(MetricsCsvRows(round, metrics_rows_, r_.experiment.RecordsSafety()));
   metrics_rows_ += static_cast<std::int64_t>(round.steps.size());
   hooks_->OnRound(round, experiment_->counters(), experiment_->days());
   if (!round.failure.empty()) return;  // the run ends; its last good checkpoint stays
@@ -458,7 +458,7 @@ void Session::LoadCheckpoint() {
   metrics_rows_ = h.metrics_rows;
   wall_before_ = h.wall_seconds;
   // Cut the CSVs back to what the checkpoint counted, and reload the days.
-  TruncateCsv(Path("metrics.csv"), metrics_rows_, MetricsCsvHeader());
+  TruncateCsv(Path("metrics.csv"), metrics_rows_, MetricsCsvHeader(r_.experiment.RecordsSafety()));
   TruncateCsv(Path("days.csv"), h.day_rows, DaysCsvHeader(r_.experiment.RecordsSafety()));
   std::vector<Day> days = ParseDaysCsv(core::ReadFile(Path("days.csv")), Path("days.csv"));
   if (static_cast<std::int64_t>(days.size()) != h.day_rows) {

@@ -153,6 +153,11 @@ TEST(Trainer, TheSafetyLayerRunsResumesAndEvaluates) {
   const CommandRun resumed = RunCommand(kTrainer + " --resume " + split + " -q --set run.max_steps=0");
   ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
   EXPECT_EQ(ReadAll(straight + "/days.csv"), ReadAll(split + "/days.csv"));
+  EXPECT_EQ(MetricsWithoutTiming(straight), MetricsWithoutTiming(split));
+  const std::string metrics = ReadAll(straight + "/metrics.csv");
+  EXPECT_NE(metrics.substr(0, metrics.find('\n')).find(",safety_status,test_safety_status,correction_mvar"),
+            std::string::npos);
+  EXPECT_NE(metrics.find(",corrected,"), std::string::npos);  // the random phase needs the layer
   EXPECT_EQ(DayColumn(straight, "test_violation_rate"), std::vector<double>(2, 0.0));
   EXPECT_EQ(DayColumn(straight, "violation_rate"), std::vector<double>(2, 0.0));  // the random phase too
   EXPECT_EQ(DayColumn(straight, "unsafe_steps"), std::vector<double>(2, 0.0));
@@ -164,6 +169,7 @@ TEST(Trainer, TheSafetyLayerRunsResumesAndEvaluates) {
       RunCommand(kTrainer + SmallArgs(2, "sac") + " --set run.export_policy=true --out " + plain).exit_code,
       0);
   EXPECT_EQ(ReadAll(plain + "/days.csv").find("corrected_rate"), std::string::npos);  // none: as before
+  EXPECT_EQ(ReadAll(plain + "/metrics.csv").find("safety_status"), std::string::npos);
   EXPECT_TRUE(std::isnan(SummaryValue(plain, "final_test_cost")));
   const CommandRun shielded =
       RunCommand(kTrainer + " --evaluate " + plain + " --set safety.mode=projection --out " + eval);

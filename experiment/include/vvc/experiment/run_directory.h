@@ -46,9 +46,12 @@ std::string DaysCsvRow(const Day& day, bool with_safety = false);
 // line for a missing column or a malformed row.
 std::vector<Day> ParseDaysCsv(const std::string& text, const std::string& path);
 // metrics.csv: one row per environment step (docs/RUN_DIRECTORY.md).
-const std::string& MetricsCsvHeader();
+// With the safety layer's columns for a run with safety.mode projection or
+// lagrangian (safety_status as grid::ToString names it: safe, corrected, ...).
+std::string MetricsCsvHeader(bool with_safety = false);
 // The round's rows, the first numbered `first_row` (the run's step count before it).
-std::string MetricsCsvRows(const agents::TrainingRound& round, std::int64_t first_row);
+std::string MetricsCsvRows(const agents::TrainingRound& round, std::int64_t first_row,
+                           bool with_safety = false);
 
 // summary.yaml: flat "key: value" lines, numbers as FormatCell (".nan" when
 // not finite), in the order added.
