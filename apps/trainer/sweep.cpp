@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -17,6 +18,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <sstream>
 #include <thread>
 
 #include "config.h"
@@ -36,6 +38,34 @@ extern char** environ;
 
 namespace vvc::apps {
 namespace {
+
+// One line on stderr, written whole by a single write(2): under mpirun the
+// ranks' lines are forwarded as they are written, so a line written piece by
+// piece (std::cerr is unbuffered) came out cut into by another rank's.
+class StderrLine {
+ public:
+  StderrLine() = default;
+  StderrLine(const StderrLine&) = delete;
+  StderrLine& operator=(const StderrLine&) = delete;
+  template <typename T>
+  StderrLine& operator<<(const T& value) {
+    text_ << value;
+    return *this;
+  }
+  ~StderrLine() {
+    text_ << '\n';
+    const std::string line = text_.str();
+    for (size_t done = 0; done < line.size();) {
+      const ssize_t n = ::write(STDERR_FILENO, line.data() + done, line.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) break;  // stderr gone: nothing else to tell
+      done += static_cast<size_t>(n);
+    }
+  }
+
+ private:
+  std::ostringstream text_;
+};
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
@@ -282,8 +312,8 @@ void SweepRunner::WarmUpCaches() {
     try {
       experiment::ClearRunDirectory(dir.string());
     } catch (const std::exception& e) {
-      std::cerr << Prefix() << "warning: no cache warm-up (" << e.what()
-                << "); the trials will build what they need" << std::endl;
+      StderrLine() << Prefix() << "warning: no cache warm-up (" << e.what()
+                   << "); the trials will build what they need";
       continue;
     }
     ProcessSpec p{exe_, TrialArgs(t, dir, false), env_, (logs_dir_ / ("warmup-" + t.name + ".txt")).string()};
@@ -294,8 +324,8 @@ void SweepRunner::WarmUpCaches() {
     p.args.insert(p.args.end() - 2,
                   {"--set", "algorithm.cache_jobs=" + std::to_string(std::min(args_.jobs, kMaxCacheJobs))});
     const std::string cache = CacheDir(t);
-    std::cerr << Prefix() << "building the reference-action cache in " << cache << " (one-step run like "
-              << t.name << ", log " << p.log_path << ")" << std::endl;
+    StderrLine() << Prefix() << "building the reference-action cache in " << cache << " (one-step run like "
+                 << t.name << ", log " << p.log_path << ")";
     AppendToLog(p.log_path, "=== " + Timestamp() + " sweep warm-up\n" + CommandLine(p) + "\n");
     const auto t0 = Clock::now();
     const int code = RunToCompletion(p, &g_stop_signal);
@@ -306,14 +336,14 @@ void SweepRunner::WarmUpCaches() {
       cache_files += it->path().extension() == ".refcache";
     }
     if (code != 0) {
-      std::cerr << Prefix() << "warning: the cache warm-up ended with " << ExitDescription(code)
-                << "; the trials will build what they need (see " << p.log_path << ")" << std::endl;
+      StderrLine() << Prefix() << "warning: the cache warm-up ended with " << ExitDescription(code)
+                   << "; the trials will build what they need (see " << p.log_path << ")";
     } else if (cache_files == 0) {
-      std::cerr << Prefix() << "warning: the warm-up left no *.refcache file in " << cache
-                << "; each trial will build its own" << std::endl;
+      StderrLine() << Prefix() << "warning: the warm-up left no *.refcache file in " << cache
+                   << "; each trial will build its own";
     } else {
-      std::cerr << Prefix() << "cache ready in " << FormatDuration(wall) << " (" << cache_files << " file(s))"
-                << std::endl;
+      StderrLine() << Prefix() << "cache ready in " << FormatDuration(wall) << " (" << cache_files
+                   << " file(s))";
     }
   }
 }
@@ -335,7 +365,7 @@ void SweepRunner::Start(int i) {
     s.status = TrialStatus::kFailed;
     s.attempts += 1;
     s.message = e.what();
-    std::cerr << Prefix() << "FAILED " << t.name << ": " << s.message << std::endl;
+    StderrLine() << Prefix() << "FAILED " << t.name << ": " << s.message;
     Update(i);
     return;
   }
@@ -344,8 +374,8 @@ void SweepRunner::Start(int i) {
   s.exit_code = -1;
   s.wall_seconds = -1;
   s.message = s.resume ? "resumed from checkpoint" : "";
-  std::cerr << Prefix() << (s.resume ? "resume " : "start ") << t.name << " (pid "
-            << running_.back().child.pid() << ", log " << p.log_path << ")" << std::endl;
+  StderrLine() << Prefix() << (s.resume ? "resume " : "start ") << t.name << " (pid "
+               << running_.back().child.pid() << ", log " << p.log_path << ")";
   Update(i);
 }
 
@@ -377,12 +407,12 @@ void SweepRunner::Finish(const Running& run, int exit_code, bool interrupted) {
                   ExitDescription(exit_code) + ") before writing its stop checkpoint; " +
                   (record.has_checkpoint ? "resumes from its last checkpoint" : "starts again from step 0");
     }
-    std::cerr << Prefix() << "stopped " << t.name
-              << (status_line == "interrupted" ? "" : " (" + s.message + ")") << std::endl;
+    StderrLine() << Prefix() << "stopped " << t.name
+                 << (status_line == "interrupted" ? "" : " (" + s.message + ")");
   } else if (exit_code == 0 && status_line == "done") {
     s.status = TrialStatus::kDone;
     s.message = run.resumed ? "resumed from checkpoint" : "";
-    std::cerr << Prefix() << "done " << t.name << " in " << FormatDuration(wall_seconds) << std::endl;
+    StderrLine() << Prefix() << "done " << t.name << " in " << FormatDuration(wall_seconds);
   } else {
     s.status = TrialStatus::kFailed;
     if (status_line.rfind("failed", 0) == 0) {
@@ -392,7 +422,7 @@ void SweepRunner::Finish(const Running& run, int exit_code, bool interrupted) {
     } else {
       s.message = ExitDescription(exit_code);
     }
-    std::cerr << Prefix() << "FAILED " << t.name << ": " << s.message << " (log " << log << ")" << std::endl;
+    StderrLine() << Prefix() << "FAILED " << t.name << ": " << s.message << " (log " << log << ")";
   }
   Update(i);
 }
@@ -467,8 +497,8 @@ void SweepRunner::PrintProgress(bool force) {
   last_progress_ = now;
   const std::string eta = pending + running == 0 ? "" : Eta();
   const double elapsed = std::chrono::duration<double>(now - start_).count();
-  std::cerr << "[sweep] " << counts << " | " << FormatDuration(elapsed) << " elapsed"
-            << (eta.empty() ? "" : " | ") << eta << std::endl;
+  StderrLine() << "[sweep] " << counts << " | " << FormatDuration(elapsed) << " elapsed"
+               << (eta.empty() ? "" : " | ") << eta;
 }
 
 int SweepRunner::Run() {
@@ -517,9 +547,9 @@ int SweepRunner::Run() {
   // ranks to cores by default) would squeeze every trial onto them.
   cpu_set_t cpus;
   if (sched_getaffinity(0, sizeof cpus, &cpus) == 0 && CPU_COUNT(&cpus) < args_.jobs) {
-    std::cerr << Prefix() << "warning: this process may run on " << CPU_COUNT(&cpus)
-              << " core(s) only, fewer than --jobs " << args_.jobs
-              << " (under mpirun add --bind-to none, see docs/SWEEPS.md)" << std::endl;
+    StderrLine() << Prefix() << "warning: this process may run on " << CPU_COUNT(&cpus)
+                 << " core(s) only, fewer than --jobs " << args_.jobs
+                 << " (under mpirun add --bind-to none, see docs/SWEEPS.md)";
   }
   SweepStopSignals signals;
   // One sweep at a time in a directory (rank 0 holds it for all ranks);
@@ -529,10 +559,9 @@ int SweepRunner::Run() {
   if (cluster_.rank() == 0) {
     lock = TakeSweepDirectory(out_, trials_);
     WriteIndex();
-    std::cerr << "[sweep] " << trials_.size() << " trials in " << out_.string() << ", " << args_.jobs
-              << " at a time"
-              << (cluster_.size() > 1 ? " on each of " + std::to_string(cluster_.size()) + " ranks" : "")
-              << std::endl;
+    StderrLine() << "[sweep] " << trials_.size() << " trials in " << out_.string() << ", " << args_.jobs
+                 << " at a time"
+                 << (cluster_.size() > 1 ? " on each of " + std::to_string(cluster_.size()) + " ranks" : "");
     PrintProgress(/*force=*/true);
     WarmUpCaches();
   }
@@ -599,7 +628,7 @@ int SweepRunner::Run() {
   if (cluster_.rank() == 0) {
     WriteIndex();
     PrintProgress(/*force=*/false);
-    std::cerr << "[sweep] index: " << (out_ / "index.csv").string() << std::endl;
+    StderrLine() << "[sweep] index: " << (out_ / "index.csv").string();
   }
   if (g_stop_signal) return 128 + g_stop_signal;
   return any_failed ? 1 : 0;
@@ -615,10 +644,10 @@ int RunSweep(const SweepArgs& args) {
     SweepRunner runner(args, *cluster);
     return runner.Run();
   } catch (const core::InputError& e) {
-    std::cerr << "sweep: error: " << e.what() << std::endl;
+    StderrLine() << "sweep: error: " << e.what();
     code = 2;
   } catch (const std::exception& e) {
-    std::cerr << "sweep: " << e.what() << std::endl;
+    StderrLine() << "sweep: " << e.what();
     code = 1;
   }
   // Other ranks may wait for this one: end the whole job.
