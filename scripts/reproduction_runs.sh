@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The long runs of docs/REPRODUCTION.md, one sweep after the other on this
-# machine's 2 cores (about 12 hours in all), each resumable: run the script
+# machine's 2 cores (about 12 hours in all for the paper's, then the safety
+# sweeps of docs/SAFETY.md), each resumable: run the script
 # again after a stop and finished trials are skipped, interrupted ones resume
 # from their last checkpoint. Finished trials' records are copied into
 # docs/reproduction/runs/<sweep>/ (scripts/collect_records.sh) every 10
@@ -33,7 +34,7 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 SWEEPS=(sweep_lambda_ieee33 sweep_compare_ieee33 sweep_compare_ieee69 sweep_compare_ieee118
-        sweep_lambda_ieee69 sweep_lambda_ieee118)
+        sweep_lambda_ieee69 sweep_lambda_ieee118 sweep_safety_ieee33 sweep_safety_ieee69 sweep_safety_ieee118)
 child=0
 collector=0
 trap 'if [[ $collector -ne 0 ]]; then kill "$collector" 2>/dev/null; fi
