@@ -37,12 +37,28 @@ __all__ = ["VvcEnv", "VecEnv", "ResidualAction", "ResidualVecAction", "make_env"
 _gym_vector = getattr(_gymnasium, "vector", None) if _gymnasium is not None else None
 _AutoresetMode = getattr(_gym_vector, "AutoresetMode", None) if _gym_vector is not None else None
 
+class _ClosesOnExit:
+    """`with env:` closes it, and `unwrapped` is the object itself: what gymnasium's Env
+    and VectorEnv give, for the classes that do without them."""
+
+    @property
+    def unwrapped(self):
+        return self
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *args):
+        self.close()
+        return False
+
+
 if _gymnasium is not None:
     _EnvBase = _gymnasium.Env
     _ActionWrapperBase = _gymnasium.ActionWrapper
 else:
 
-    class _EnvBase:
+    class _EnvBase(_ClosesOnExit):
         """gymnasium.Env's interface, for when gymnasium is not installed."""
 
         metadata = {"render_modes": []}
@@ -64,17 +80,6 @@ else:
 
         def close(self):
             pass
-
-        @property
-        def unwrapped(self):
-            return self
-
-        def __enter__(self):
-            return self
-
-        def __exit__(self, *args):
-            self.close()
-            return False
 
         def __str__(self):
             return f"<{type(self).__name__} instance>"
@@ -124,24 +129,13 @@ if _gym_vector is not None and hasattr(_gym_vector, "VectorEnv"):
     _VectorEnvBase = _gym_vector.VectorEnv
 else:
 
-    class _VectorEnvBase:
+    class _VectorEnvBase(_ClosesOnExit):
         """gymnasium.vector.VectorEnv's interface, for when gymnasium (1.x) is not installed."""
 
         metadata = {"render_modes": []}
         render_mode = None
         spec = None
         closed = False
-
-        @property
-        def unwrapped(self):
-            return self
-
-        def __enter__(self):
-            return self
-
-        def __exit__(self, *args):
-            self.close()
-            return False
 
 
 # gymnasium.vector.AutoresetMode's values (its enum when gymnasium 1.x is there).
@@ -506,7 +500,7 @@ class ResidualAction(_ActionWrapperBase):
         return _refuse(self, name)
 
 
-class ResidualVecAction:
+class ResidualVecAction(_ClosesOnExit):
     """ResidualAction for a VecEnv: actions (num_envs, devices) in [-1, 1]; the same
     rules (its methods act in its action space; no other attribute is forwarded)."""
 
@@ -546,13 +540,6 @@ class ResidualVecAction:
 
     def __reduce__(self):
         return (ResidualVecAction, (self.venv, self.lam))
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *args):
-        self.close()
-        return False
 
     def __getattr__(self, name):
         return _refuse(self, name)
