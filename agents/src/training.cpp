@@ -259,9 +259,12 @@ TrainingResult Training::Run(TrainingObserver* observer, const std::function<boo
       if (p.mbo) s.mbo = p.mbo->At(s.step);
       if (p.wmbo) s.wmbo = p.wmbo->At(s.step);
     }
-    // The multiplier's step on this round's costs; the days it completes
-    // record the result.
-    if (p.options.lagrangian.enabled) p.AscendMultiplier(round);
+    // The multiplier's step on this round's costs, once the policy acts (the
+    // random warm-up's violations say nothing of it); the days the round
+    // completes record the result.
+    if (p.options.lagrangian.enabled && round.first_row >= p.options.initial_random_steps) {
+      p.AscendMultiplier(round);
+    }
     // The round's steps are recorded even when an update failed: they happened.
     for (const TrainingStep& s : round.steps) {
       if (!s.train.pf_ok()) ++p.counters.pf_failures;

@@ -111,29 +111,33 @@ TEST(Experiment, WithTheSafetyLayerNoStepLeavesTheBandAndAStopContinuesBitForBit
 
 // Lagrangian learning: the multiplier follows its dual ascent exactly (one
 // environment: each round is one step, so after day d it is c_v + lr times
-// the training cost of days 0..d, the cost never being negative); with a zero
+// the training cost of days 1..d, the cost never being negative; day 0 is the
+// random warm-up, which leaves it at c_v); with a zero
 // rate it stays c_v and the run is the paper's, bit for bit; a stop and
 // LoadState continue bit for bit (the costs in the buffer, mu in the state).
 TEST(Experiment, TheLagrangianMultiplierAscendsOnTheCostAndResumesBitForBit) {
   ExperimentOptions o = Small();
   o.training.lagrangian.enabled = true;
   o.training.lagrangian.multiplier_lr = 200.0;
+  o.training.initial_random_steps = 96;  // day 0
   Experiment whole(o);
   const ExperimentSummary reference = whole.Run();
   ASSERT_EQ(reference.status, ExperimentStatus::kDone);
   double mu = o.env.cv;
   for (const Day& d : reference.days) {
     ASSERT_TRUE(std::isfinite(d.cost)) << d.day;
-    mu += 200.0 * d.cost;
+    if (d.day > 0) mu += 200.0 * d.cost;
     EXPECT_NEAR(d.multiplier, mu, 1e-9 * mu) << d.day;
     EXPECT_TRUE(std::isnan(d.corrected_rate));  // no layer
   }
-  EXPECT_GT(reference.days.back().multiplier, o.env.cv);  // the random phase violates
+  EXPECT_EQ(reference.days[0].multiplier, o.env.cv);  // the warm-up's violations do not count
+  EXPECT_GT(reference.days[0].cost, 0.0);             // though it has some
   EXPECT_EQ(reference.final.multiplier, reference.days.back().multiplier);
 
-  ExperimentOptions still = o;
+  ExperimentOptions still = o, plain = o;
   still.training.lagrangian.multiplier_lr = 0.0;
-  const ExperimentSummary paper = Experiment(Small()).Run(), fixed = Experiment(still).Run();
+  plain.training.lagrangian.enabled = false;
+  const ExperimentSummary paper = Experiment(plain).Run(), fixed = Experiment(still).Run();
   EXPECT_TRUE(SameDays(std::vector<Day>(fixed.days.begin(), fixed.days.end()), [&] {
     std::vector<Day> days = paper.days;  // the paper's days, with the cost columns this run adds
     for (size_t i = 0; i < days.size(); ++i) {

@@ -33,9 +33,11 @@ ActionMapKind MapKindOf(Method method);
 // transition's cost and a sampled reward r = -loss - c_v c becomes
 // r + (c_v - mu) c = -loss - mu c with the current mu (for gamma = 0 the
 // critic's target is the expected reward, linear in mu, so one critic
-// follows a slowly moving mu). After each round, dual ascent on the mean
-// cost of its training steps: mu <- max(0, mu + multiplier_lr (c_mean -
-// cost_limit_pu)), from mu = c_v (the paper's weight). As in Lagrangian SAC
+// follows a slowly moving mu). After each round of the policy's own steps
+// (not the random warm-up's: its violations say nothing of the policy, and
+// counting them took mu from 50 to 12,500 in the 33-bus SAC run), dual
+// ascent on the mean cost of its training steps: mu <- max(0, mu +
+// multiplier_lr (c_mean - cost_limit_pu)), from mu = c_v (the paper's weight). As in Lagrangian SAC
 // (Ha, Xu, Tan, Levine, Tan: "Learning to walk in the real world with
 // minimal human effort", CoRL 2020) and the constrained-MDP safe RL of
 // Safety-Gymnasium's baselines, with a cost per step in place of an
