@@ -45,6 +45,24 @@ bool SameDays(const std::vector<Day>& a, const std::vector<Day>& b) {
   return true;
 }
 
+// The days of a run of `o` stopped after 120 rounds (mid-day), saved, and
+// continued to the end by a second Experiment from that state.
+std::vector<Day> StoppedAndResumed(const ExperimentOptions& o) {
+  Experiment first(o);
+  int rounds = 0;
+  if (first.Run(nullptr, [&rounds] { return ++rounds > 120; }).status != ExperimentStatus::kStopped) {
+    ADD_FAILURE() << "the first run did not stop";
+    return {};
+  }
+  core::RecordWriter w;
+  first.SaveState(w);
+  Experiment second(o);
+  second.LoadState(w.bytes(), first.days());
+  const ExperimentSummary resumed = second.Run();
+  EXPECT_EQ(resumed.status, ExperimentStatus::kDone);
+  return resumed.days;
+}
+
 TEST(Experiment, ARunRecordsItsDaysAndSummary) {
   Experiment e(Small());
   const ExperimentSummary s = e.Run();
@@ -97,16 +115,7 @@ TEST(Experiment, WithTheSafetyLayerNoStepLeavesTheBandAndAStopContinuesBitForBit
   EXPECT_EQ(reference.final.violating_steps, 0.0);
   EXPECT_FALSE(Experiment(Small()).Run().final.safety);  // none: no safety keys
 
-  Experiment first(o);
-  int rounds = 0;
-  ASSERT_EQ(first.Run(nullptr, [&rounds] { return ++rounds > 120; }).status, ExperimentStatus::kStopped);
-  core::RecordWriter w;
-  first.SaveState(w);
-  Experiment second(o);
-  second.LoadState(w.bytes(), first.days());
-  const ExperimentSummary resumed = second.Run();
-  ASSERT_EQ(resumed.status, ExperimentStatus::kDone);
-  EXPECT_TRUE(SameDays(resumed.days, reference.days));
+  EXPECT_TRUE(SameDays(StoppedAndResumed(o), reference.days));
 }
 
 // Lagrangian learning: the multiplier follows its dual ascent exactly (one
@@ -150,16 +159,7 @@ TEST(Experiment, TheLagrangianMultiplierAscendsOnTheCostAndResumesBitForBit) {
   EXPECT_EQ(fixed.days.back().multiplier, o.env.cv);
   EXPECT_FALSE(SameDays(reference.days, fixed.days));
 
-  Experiment first(o);
-  int rounds = 0;
-  ASSERT_EQ(first.Run(nullptr, [&rounds] { return ++rounds > 120; }).status, ExperimentStatus::kStopped);
-  core::RecordWriter w;
-  first.SaveState(w);
-  Experiment second(o);
-  second.LoadState(w.bytes(), first.days());
-  const ExperimentSummary resumed = second.Run();
-  ASSERT_EQ(resumed.status, ExperimentStatus::kDone);
-  EXPECT_TRUE(SameDays(resumed.days, reference.days));
+  EXPECT_TRUE(SameDays(StoppedAndResumed(o), reference.days));
 }
 
 TEST(Experiment, BadOptionsAreInputErrorsBeforeAnythingIsBuilt) {
