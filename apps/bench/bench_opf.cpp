@@ -115,15 +115,15 @@ void AddOpfBench(CLI::App& app) {
       const grid::Network net = feeder->Load();
       const grid::Scenario scenario = DayScenario(net, *days, /*seed=*/11);
       opf::ReferenceCacheOptions options;
-      options.rx_scale = *rx > 0.0                   ? *rx
-                         : feeder->case_file.empty() ? opf::DefaultRxScale(feeder->builtin)
-                                                     : 1.5;
+      options.model.rx_scale = *rx > 0.0                   ? *rx
+                               : feeder->case_file.empty() ? opf::DefaultRxScale(feeder->builtin)
+                                                           : 1.5;
       options.jobs = *jobs;
       const auto t0 = std::chrono::steady_clock::now();
       const opf::ReferenceActions actions = opf::ComputeReferenceActions(net, scenario, options);
       const double seconds = Seconds(t0);
       std::printf("feeder=%s days=%d steps=%d jobs=%d rx_scale=%g failed_steps=%d ms_per_step=%.3f\n",
-                  feeder->Name().c_str(), *days, actions.num_steps, *jobs, options.rx_scale,
+                  feeder->Name().c_str(), *days, actions.num_steps, *jobs, options.model.rx_scale,
                   actions.failed_steps, 1e3 * seconds / actions.num_steps);
       std::printf("cache_s=%.2f\n", seconds);
     });

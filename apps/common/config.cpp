@@ -155,6 +155,10 @@ void Validate(const YamlReader& r, const C& c, const std::vector<ConfigKey>& sch
 const std::vector<std::string> kGemmNames = {"auto", "blas", "onednn"};  // agents::GemmBackend order
 const std::vector<std::string> kQLimitNames = {"box", "capability"};     // grid::QLimitMode order
 const std::vector<std::string> kVoltageModeNames = {"hard", "soft"};     // opf::VoltageMode order
+const std::vector<std::string> kModelErrorNames = {"uniform", "per_line",
+                                                   "lines"};  // grid::ModelErrorKind order
+const std::vector<std::string> kPerLineDistributionNames = {"lognormal",
+                                                            "uniform"};  // grid::PerLineDistribution
 
 std::vector<ConfigKey> MakeSchema() {
   static_assert(static_cast<int>(agents::GemmBackend::kAuto) == 0 &&
@@ -164,6 +168,11 @@ std::vector<ConfigKey> MakeSchema() {
                 static_cast<int>(grid::QLimitMode::kCapability) == 1);
   static_assert(static_cast<int>(opf::VoltageMode::kHard) == 0 &&
                 static_cast<int>(opf::VoltageMode::kSoft) == 1);
+  static_assert(static_cast<int>(grid::ModelErrorKind::kUniform) == 0 &&
+                static_cast<int>(grid::ModelErrorKind::kPerLine) == 1 &&
+                static_cast<int>(grid::ModelErrorKind::kLines) == 2);
+  static_assert(static_cast<int>(grid::PerLineDistribution::kLogNormal) == 0 &&
+                static_cast<int>(grid::PerLineDistribution::kUniform) == 1);
   // Integer keys whose meaning the experiment's or a library's Validate()
   // checks take any int here.
   constexpr double kAnyInt = 2147483647.0;
@@ -297,7 +306,26 @@ std::vector<ConfigKey> MakeSchema() {
           agents::MethodNames(), "method"),
       Number(
           "algorithm.lambda", [](C& c) -> double& { return c.experiment.training.lambda; }, "lambda"),
-      Number("algorithm.rx_scale", [](C& c) -> double& { return c.experiment.reference.rx_scale; }),
+      EnumChoice<grid::ModelErrorKind>(
+          "algorithm.reference_error",
+          [](C& c) -> grid::ModelErrorKind& { return c.experiment.reference.error.kind; }, kModelErrorNames),
+      Number("algorithm.rx_scale", [](C& c) -> double& { return c.experiment.reference.error.rx_scale; }),
+      EnumChoice<grid::PerLineDistribution>(
+          "algorithm.per_line_distribution",
+          [](C& c) -> grid::PerLineDistribution& {
+            return c.experiment.reference.error.per_line_distribution;
+          },
+          kPerLineDistributionNames),
+      Number("algorithm.per_line_spread",
+             [](C& c) -> double& { return c.experiment.reference.error.per_line_spread; }),
+      Seed("algorithm.per_line_seed",
+           [](C& c) -> std::uint64_t& { return c.experiment.reference.error.per_line_seed; }),
+      Ints("algorithm.error_lines",
+           [](C& c) -> std::vector<int>& { return c.experiment.reference.error.lines; }),
+      Ints("algorithm.switched_lines",
+           [](C& c) -> std::vector<int>& { return c.experiment.reference.error.switched_lines; }),
+      Number("algorithm.model_load_scale",
+             [](C& c) -> double& { return c.experiment.reference.error.load_scale; }),
       EnumChoice<opf::VoltageMode>(
           "algorithm.opf_mode", [](C& c) -> opf::VoltageMode& { return c.experiment.reference.opf_mode; },
           kVoltageModeNames),

@@ -148,10 +148,10 @@ grid::Scenario BuildScenario(const ExperimentOptions& o, const grid::Network& ne
 }
 
 opf::ReferenceActions BuildReferenceActions(const ExperimentOptions& o, const grid::Network& net,
-                                            const grid::Scenario& scenario, double rx_scale,
+                                            const grid::Scenario& scenario, const grid::ModelError& model,
                                             BuildObserver* observer) {
-  opf::ReferenceCacheOptions co = o.CacheOptions(rx_scale);
-  const std::string label = CacheLabel(rx_scale);
+  opf::ReferenceCacheOptions co = o.CacheOptions(model);
+  const std::string label = CacheLabel(model);
   if (observer) {
     co.progress = [observer, &label](int done, int total) { observer->OnCacheProgress(label, done, total); };
   }
@@ -162,8 +162,8 @@ opf::ReferenceActions BuildReferenceActions(const ExperimentOptions& o, const gr
   if (observer) {
     observer->OnCacheDone(label);
     observer->OnLog("reference actions: " + std::to_string(ref.num_steps) + " steps x " +
-                    std::to_string(ref.num_devices) + " devices, rx_scale " + Format("%g", co.rx_scale) +
-                    ", " + ref.cache_note + " (" + Format("%.1f", SecondsSince(t0)) + " s), " +
+                    std::to_string(ref.num_devices) + " devices, model " + co.model.Label() + ", " +
+                    ref.cache_note + " (" + Format("%.1f", SecondsSince(t0)) + " s), " +
                     std::to_string(ref.failed_steps) + " failed steps");
   }
   return ref;
@@ -171,18 +171,18 @@ opf::ReferenceActions BuildReferenceActions(const ExperimentOptions& o, const gr
 
 BaselineTables BuildBaselines(const ExperimentOptions& o, const grid::Network& net,
                               const grid::Scenario& scenario, const opf::ReferenceActions* own,
-                              double own_rx_scale, BuildObserver* observer) {
+                              const grid::ModelError& own_model, BuildObserver* observer) {
   BaselineTables b;
   if (!o.baselines) return b;
   if (!o.HasReferenceModel() && observer) {
     observer->OnWarning("baselines: no algorithm.rx_scale for this network, so no WMBO baseline");
   }
-  auto actions = [&](double rx_scale) {
-    if (own != nullptr && own_rx_scale == rx_scale) return *own;
-    return BuildReferenceActions(o, net, scenario, rx_scale, observer);
+  auto actions = [&](const grid::ModelError& model) {
+    if (own != nullptr && own_model == model) return *own;
+    return BuildReferenceActions(o, net, scenario, model, observer);
   };
-  b.mbo = actions(1.0);
-  if (o.HasReferenceModel()) b.wmbo = actions(o.ReferenceModelRxScale());
+  b.mbo = actions(grid::ModelError::Exact());
+  if (o.HasReferenceModel()) b.wmbo = actions(o.ReferenceModelError());
   return b;
 }
 
@@ -191,20 +191,20 @@ CachePlan PlanCaches(const ExperimentOptions& options) {
   CachePlan plan;
   plan.network = BuildNetwork(options);
   plan.scenario = BuildScenario(options, plan.network);
-  std::vector<double> scales;
+  std::vector<grid::ModelError> models;
   if (!options.reference.disk_cache) return plan;  // solved in memory: no cache files
-  if (agents::UsesReference(options.training.method)) scales.push_back(options.OwnReferenceRxScale());
+  if (agents::UsesReference(options.training.method)) models.push_back(options.OwnReferenceModel());
   if (options.baselines) {
-    scales.push_back(1.0);
-    if (options.HasReferenceModel()) scales.push_back(options.ReferenceModelRxScale());
+    models.push_back(grid::ModelError::Exact());
+    if (options.HasReferenceModel()) models.push_back(options.ReferenceModelError());
   }
-  for (const double rx : scales) {
+  for (const grid::ModelError& model : models) {
     bool seen = false;
-    for (const PlannedCache& c : plan.caches) seen = seen || c.options.rx_scale == rx;
+    for (const PlannedCache& c : plan.caches) seen = seen || c.options.model == model;
     if (seen) continue;
     PlannedCache c;
-    c.label = CacheLabel(rx);
-    c.options = options.CacheOptions(rx);
+    c.label = CacheLabel(model);
+    c.options = options.CacheOptions(model);
     c.key = opf::ReferenceCacheKey(plan.network, plan.scenario, c.options);
     plan.caches.push_back(std::move(c));
   }

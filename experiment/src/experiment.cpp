@@ -73,13 +73,13 @@ Experiment::Experiment(const ExperimentOptions& options, BuildObserver* observer
                     std::to_string(scenario.NumDays()) + " days (" + std::to_string(split_.train.num_days) +
                     " train, " + std::to_string(split_.test.num_days) + " test)");
   }
-  double own_rx_scale = 0.0;
+  grid::ModelError own_model;
   if (agents::UsesReference(training.method)) {
-    own_rx_scale = options_.OwnReferenceRxScale();
-    reference_ = BuildReferenceActions(options_, network_, scenario, own_rx_scale, observer);
+    own_model = options_.OwnReferenceModel();
+    reference_ = BuildReferenceActions(options_, network_, scenario, own_model, observer);
   }
-  baselines_ = BuildBaselines(options_, network_, scenario, reference_ ? &*reference_ : nullptr, own_rx_scale,
-                              observer);
+  baselines_ =
+      BuildBaselines(options_, network_, scenario, reference_ ? &*reference_ : nullptr, own_model, observer);
   const grid::Environment env(network_, std::make_shared<const grid::Scenario>(std::move(scenario)),
                               options_.env);
   training_ = std::make_unique<agents::Training>(env, reference_ ? &*reference_ : nullptr, training,
@@ -168,10 +168,10 @@ EvaluationSummary Evaluate(const ExperimentOptions& options, const std::string& 
   }
   const auto t0 = Clock::now();
   std::optional<opf::ReferenceActions> reference;
-  const double rx_scale = policy.residual() ? options.ReferenceModelRxScale() : 0.0;
-  if (policy.residual()) reference = BuildReferenceActions(options, network, scenario, rx_scale, observer);
+  const grid::ModelError model = policy.residual() ? options.ReferenceModelError() : grid::ModelError{};
+  if (policy.residual()) reference = BuildReferenceActions(options, network, scenario, model, observer);
   const BaselineTables baselines =
-      BuildBaselines(options, network, scenario, reference ? &*reference : nullptr, rx_scale, observer);
+      BuildBaselines(options, network, scenario, reference ? &*reference : nullptr, model, observer);
   std::optional<agents::ReferenceTable> table;
   if (reference)
     table = agents::ReferenceTable::FromOpf(*reference, env.action_low_mvar(), env.action_high_mvar());

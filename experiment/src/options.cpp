@@ -77,6 +77,42 @@ void CheckScenario(const ScenarioSource& s) {
   s.ResolvedOptions().Validate();
 }
 
+// algorithm.rx_scale, reference_error and its keys (the network's branch
+// range is checked when the model is built: grid::ApplyModelError).
+void CheckReferenceError(const grid::ModelError& e) {
+  RequireIn("algorithm.rx_scale", e.rx_scale, 0, 100);
+  if (!(e.load_scale > 0.0 && e.load_scale <= 100.0))
+    Fail("algorithm.model_load_scale", "= " + Num(e.load_scale) + ": must be in (0, 100]");
+  if (e.per_line_distribution == grid::PerLineDistribution::kLogNormal) {
+    RequireIn("algorithm.per_line_spread", e.per_line_spread, 0, 3);
+  } else if (!(e.per_line_spread >= 0.0 && e.per_line_spread < 1.0)) {
+    Fail("algorithm.per_line_spread",
+         "= " + Num(e.per_line_spread) + ": a uniform spread (half-width) must be in [0, 1)");
+  }
+  const bool lines = e.kind == grid::ModelErrorKind::kLines;
+  if (lines && e.lines.empty())
+    Fail("algorithm.error_lines", "reference_error 'lines' needs the branches whose R and X are wrong");
+  if (!lines && !e.lines.empty()) {
+    Fail("algorithm.error_lines", std::string("given, but algorithm.reference_error is '") +
+                                      grid::ToString(e.kind) + "' (error_lines are for 'lines')");
+  }
+  for (const int l : e.lines) {
+    if (l < 0)
+      Fail("algorithm.error_lines", "branch " + std::to_string(l) + ": branches are 0-based indices");
+  }
+  for (const int l : e.switched_lines) {
+    if (l < 0)
+      Fail("algorithm.switched_lines", "branch " + std::to_string(l) + ": branches are 0-based indices");
+  }
+  grid::ModelError scaled = e;
+  scaled.rx_scale = 1.0;  // 0 (the feeder's default) is resolved later
+  try {
+    scaled.Validate();
+  } catch (const InputError& error) {
+    Fail("algorithm.reference_error", error.what());
+  }
+}
+
 }  // namespace
 
 const std::vector<std::string>& FeederNames() {
@@ -96,7 +132,7 @@ void ExperimentOptions::Validate() const {
   CheckNetwork(network);
   CheckScenario(scenario);
   env.Validate();
-  RequireIn("algorithm.rx_scale", reference.rx_scale, 0, 100);
+  CheckReferenceError(reference.error);
   RequireIn("algorithm.cache_jobs", reference.cache_jobs, 1, 256);
   if (agents::UsesReference(training.method) && training.method != agents::Method::kMbo &&
       !HasReferenceModel()) {
@@ -131,26 +167,28 @@ agents::TrainingOptions ExperimentOptions::ResolvedTraining(const grid::DayRange
 }
 
 bool ExperimentOptions::HasReferenceModel() const {
-  return reference.rx_scale > 0.0 || !network.feeder.empty();
+  return reference.error.rx_scale > 0.0 || !network.feeder.empty();
 }
 
-double ExperimentOptions::ReferenceModelRxScale() const {
-  if (reference.rx_scale > 0.0) return reference.rx_scale;
+grid::ModelError ExperimentOptions::ReferenceModelError() const {
+  grid::ModelError e = reference.error;
+  if (e.rx_scale > 0.0) return e;
   if (network.feeder.empty()) {
     Fail("algorithm.rx_scale",
          std::string("required for ") + (network.network ? "a given network" : "a network.case_file") +
              " (the reference model's R and X factor; no default but on a built-in feeder)");
   }
-  return opf::DefaultRxScale(network.feeder);
+  e.rx_scale = opf::DefaultRxScale(network.feeder);
+  return e;
 }
 
-double ExperimentOptions::OwnReferenceRxScale() const {
-  return training.method == agents::Method::kMbo ? 1.0 : ReferenceModelRxScale();
+grid::ModelError ExperimentOptions::OwnReferenceModel() const {
+  return training.method == agents::Method::kMbo ? grid::ModelError::Exact() : ReferenceModelError();
 }
 
-opf::ReferenceCacheOptions ExperimentOptions::CacheOptions(double rx_scale) const {
+opf::ReferenceCacheOptions ExperimentOptions::CacheOptions(const grid::ModelError& model) const {
   opf::ReferenceCacheOptions o;
-  o.rx_scale = rx_scale;
+  o.model = model;
   o.opf.mode = reference.opf_mode;
   o.opf.cv = env.cv;
   o.opf.vmin_pu = env.v_min_pu;
@@ -168,11 +206,9 @@ std::string ExperimentOptions::FeederLabel() const {
   return network.network ? network.network->name : "";
 }
 
-std::string CacheLabel(double rx_scale) {
-  if (rx_scale == 1.0) return "OPF, accurate model";
-  char text[64];
-  std::snprintf(text, sizeof text, "OPF, reference model (R, X x %g)", rx_scale);
-  return text;
+std::string CacheLabel(const grid::ModelError& model) {
+  if (model.IsExact()) return "OPF, accurate model";
+  return "OPF, reference model (" + model.Label() + ")";
 }
 
 }  // namespace vvc::experiment

@@ -73,10 +73,7 @@ std::string DefaultReferenceCacheDir() {
 }
 
 void ReferenceCacheOptions::Validate() const {
-  if (!(rx_scale > 0.0) || !std::isfinite(rx_scale)) {
-    throw core::InputError("reference cache options: rx_scale must be a positive number, got " +
-                           std::to_string(rx_scale));
-  }
+  model.Validate();
   SolverOptions(*this, 0).Validate();
 }
 
@@ -87,10 +84,14 @@ std::uint64_t ReferenceCacheKey(const grid::Network& net, const grid::Scenario& 
   w.U32(internal::kFormatVersion);
   w.Bytes(internal::kAlgorithmTag);
   WriteNetwork(w, net);
-  w.F64(options.rx_scale);
+  w.F64(options.model.rx_scale);
   WriteOpfOptions(w, options.opf);
   w.I64(options.block_steps);
   WriteScenario(w, s);
+  if (!options.model.IsUniformOnly()) {
+    w.Bytes("model error");
+    WriteNetwork(w, grid::ApplyModelError(net, options.model));
+  }
   return internal::Fnv1a(w.bytes());
 }
 
@@ -144,7 +145,7 @@ SolvedSteps ComputeReferencePart(const grid::Network& network, const grid::Scena
   solved.num_devices = network.DeviceCount();
   solved.first_step = first;
   if (end > first) {
-    const grid::Network model = grid::WithScaledImpedance(network, options.rx_scale);
+    const grid::Network model = grid::ApplyModelError(network, options.model);
     // `first` starts a block, so the slice's blocks are the scenario's.
     solved = SolveReferenceSteps(model, internal::SliceScenario(scenario, first, end - first),
                                  SolverOptions(options, ReferenceCacheKey(network, scenario, options)));

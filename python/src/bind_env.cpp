@@ -87,8 +87,9 @@ struct EnvSetup {
   std::shared_ptr<const grid::Scenario> scenario;
   std::unique_ptr<grid::Environment> prototype;  // Reset(0); only cloned
   std::shared_ptr<const agents::ReferenceTable> reference;
-  std::string reference_kind;  // "reference", "accurate" or "" (none)
-  double rx_scale = 0.0;       // of the reference model (0 without one)
+  std::string reference_kind;   // "reference", "accurate" or "" (none)
+  double rx_scale = 0.0;        // of the reference model (0 without one)
+  std::string reference_model;  // its error (grid::ModelError::Label), "" without one
   std::string cache_note;
   int reference_failed_steps = 0;
   grid::DayRange days;  // the episodes' days
@@ -197,20 +198,21 @@ std::shared_ptr<EnvSetup> MakeSetup(const py::object& config, const py::object& 
     const std::vector<double>& low = setup->prototype->action_low_mvar();
     const std::vector<double>& high = setup->prototype->action_high_mvar();
     std::optional<opf::ReferenceActions> own;
-    double own_rx = 0.0;
+    grid::ModelError own_model;
     if (!kind.empty()) {
-      own_rx = kind == "accurate" ? 1.0 : c.experiment.ReferenceModelRxScale();
-      own = experiment::BuildReferenceActions(c.experiment, setup->network, *setup->scenario, own_rx,
+      own_model = kind == "accurate" ? grid::ModelError::Exact() : c.experiment.ReferenceModelError();
+      own = experiment::BuildReferenceActions(c.experiment, setup->network, *setup->scenario, own_model,
                                               &observer);
       setup->reference =
           std::make_shared<const agents::ReferenceTable>(agents::ReferenceTable::FromOpf(*own, low, high));
       setup->cache_note = own->cache_note;
       setup->reference_failed_steps = own->failed_steps;
-      setup->rx_scale = own_rx;
+      setup->rx_scale = own_model.rx_scale;
+      setup->reference_model = own_model.Label();
     }
     if (c.experiment.baselines) {
       auto tables = std::make_shared<experiment::BaselineTables>(experiment::BuildBaselines(
-          c.experiment, setup->network, *setup->scenario, own ? &*own : nullptr, own_rx, &observer));
+          c.experiment, setup->network, *setup->scenario, own ? &*own : nullptr, own_model, &observer));
       if (tables->mbo) setup->mbo = agents::ReferenceTable::FromOpf(*tables->mbo, low, high);
       if (tables->wmbo) setup->wmbo = agents::ReferenceTable::FromOpf(*tables->wmbo, low, high);
       setup->baselines = std::move(tables);
@@ -827,6 +829,7 @@ void BindEnv(py::module_& m) {
       .def_readonly("network", &EnvSetup::network)
       .def_readonly("reference_kind", &EnvSetup::reference_kind)
       .def_readonly("rx_scale", &EnvSetup::rx_scale)
+      .def_readonly("reference_model", &EnvSetup::reference_model)
       .def_readonly("cache_note", &EnvSetup::cache_note)
       .def_readonly("reference_failed_steps", &EnvSetup::reference_failed_steps)
       .def_property_readonly("has_reference", [](const EnvSetup& s) { return s.reference != nullptr; })

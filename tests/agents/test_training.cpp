@@ -208,7 +208,7 @@ TEST(Training, ResidualAtLambdaZeroFollowsTheReferenceOpf) {
 TEST(Training, AShortRunThroughTheLibraryAloneLearns) {
   const grid::Environment env = MakeEnv(4);
   opf::ReferenceCacheOptions co;
-  co.rx_scale = 1.5;
+  co.model.rx_scale = 1.5;
   const opf::ReferenceActions ref = opf::ComputeReferenceActions(env.network(), env.scenario(), co);
   TrainingOptions o = SmallOptions(Method::kWmSac, 1, 1);
   o.total_steps = 4 * 96 + 20;  // a partial last day too

@@ -189,6 +189,46 @@ TEST(CachePlan, KeysFollowTheReferenceModelsInputsOnly) {
   ExperimentOptions with_baselines = Small(agents::Method::kSac);
   with_baselines.baselines = true;
   EXPECT_EQ(PlanCaches(with_baselines).caches.size(), 2u);  // MBO and WMBO
+  // Another reference error is another model: its own key and label; the
+  // accurate model's cache is shared with the uniform error's runs.
+  ExperimentOptions per_line = with_baselines;
+  per_line.reference.error.kind = grid::ModelErrorKind::kPerLine;
+  const CachePlan p = PlanCaches(per_line), u = PlanCaches(with_baselines);
+  ASSERT_EQ(p.caches.size(), 2u);
+  EXPECT_EQ(p.caches[0].key, u.caches[0].key);
+  EXPECT_EQ(p.caches[0].label, "OPF, accurate model");
+  EXPECT_NE(p.caches[1].key, u.caches[1].key);
+  EXPECT_EQ(p.caches[1].label, "OPF, reference model (per-line R, X (lognormal, sigma 0.2, seed 0) x 1.5)");
+}
+
+// A residual run on a model with a wrong tie line and a low load forecast:
+// its reference actions are the OPF's on exactly that model, and the run
+// trains on them (the experiment's path, not only the cache's).
+TEST(Experiment, AResidualRunLearnsAroundTheConfiguredModelError) {
+  ExperimentOptions o = Small(agents::Method::kWmbo);
+  o.reference.error.switched_lines = {35};
+  o.reference.error.load_scale = 0.8;
+  const grid::Network net = BuildNetwork(o);
+  const grid::Scenario scenario = BuildScenario(o, net);
+  const opf::ReferenceActions model = BuildReferenceActions(o, net, scenario, o.ReferenceModelError());
+  grid::Network edited = grid::WithScaledImpedance(net, 1.5);
+  edited.branches[35].in_service = true;
+  grid::ScaleLoads(edited, 0.8);
+  const opf::ReferenceActions by_hand = BuildReferenceActions(o, edited, scenario, grid::ModelError::Exact());
+  EXPECT_EQ(model.q_mvar, by_hand.q_mvar);
+  const opf::ReferenceActions uniform =
+      BuildReferenceActions(o, net, scenario, grid::ModelError::Uniform(1.5));
+  EXPECT_NE(model.q_mvar, uniform.q_mvar);
+  // WMBO applies them: its rewards are another model's than the paper's.
+  Experiment wrong(o);
+  wrong.Run();
+  ExperimentOptions paper = o;
+  paper.reference.error = ReferenceModel::WithFeederDefaultScale();
+  Experiment right(paper);
+  right.Run();
+  ASSERT_EQ(wrong.days().size(), right.days().size());
+  ASSERT_FALSE(wrong.days().empty());
+  EXPECT_NE(wrong.days()[0].train_reward, right.days()[0].train_reward);
 }
 
 }  // namespace

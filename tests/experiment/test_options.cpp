@@ -26,8 +26,9 @@ TEST(ExperimentOptions, DefaultsAreThePapersAndValid) {
   EXPECT_EQ(ErrorOf(o), "");
   EXPECT_EQ(o.network.feeder, "ieee33");
   EXPECT_EQ(o.TotalSteps(), 300 * 96);
-  EXPECT_DOUBLE_EQ(o.ReferenceModelRxScale(), 1.5);
-  EXPECT_DOUBLE_EQ(o.CacheOptions(1.0).opf.vmax_pu, o.env.v_max_pu);  // the OPF follows the environment
+  EXPECT_DOUBLE_EQ(o.ReferenceModelError().rx_scale, 1.5);
+  // The OPF follows the environment.
+  EXPECT_DOUBLE_EQ(o.CacheOptions(grid::ModelError::Exact()).opf.vmax_pu, o.env.v_max_pu);
 }
 
 TEST(ExperimentOptions, RulesNameTheirKeys) {
@@ -60,6 +61,51 @@ TEST(ExperimentOptions, RulesNameTheirKeys) {
             std::string::npos);  // the library's words
 }
 
+// The reference model's error: the feeder's factor filled in, the rest kept;
+// MBO's own model is exact; each bad value named by its key.
+TEST(ExperimentOptions, TheReferenceErrorKeepsItsKindAndTakesTheFeedersFactor) {
+  ExperimentOptions o;
+  o.network.feeder = "ieee118";
+  o.reference.error.kind = grid::ModelErrorKind::kPerLine;
+  o.reference.error.per_line_seed = 4;
+  o.reference.error.switched_lines = {120};
+  EXPECT_EQ(ErrorOf(o), "");
+  const grid::ModelError e = o.ReferenceModelError();
+  EXPECT_EQ(e.kind, grid::ModelErrorKind::kPerLine);
+  EXPECT_DOUBLE_EQ(e.rx_scale, 1.3);
+  EXPECT_EQ(e.per_line_seed, 4u);
+  EXPECT_EQ(e.switched_lines, std::vector<int>{120});
+  EXPECT_EQ(
+      CacheLabel(e),
+      "OPF, reference model (per-line R, X (lognormal, sigma 0.2, seed 4) x 1.3; line(s) 120 switched)");
+  EXPECT_EQ(CacheLabel(grid::ModelError::Uniform(1.5)), "OPF, reference model (R, X x 1.5)");
+  EXPECT_EQ(CacheLabel(grid::ModelError::Exact()), "OPF, accurate model");
+  o.training.method = agents::Method::kMbo;
+  EXPECT_TRUE(o.OwnReferenceModel().IsExact());
+
+  auto error = [](auto&& change) {
+    ExperimentOptions x;
+    change(x.reference.error);
+    return ErrorOf(x);
+  };
+  EXPECT_EQ(error([](grid::ModelError& m) { m.rx_scale = -1; }).rfind("algorithm.rx_scale: ", 0), 0u);
+  EXPECT_EQ(error([](grid::ModelError& m) { m.load_scale = 0; }).rfind("algorithm.model_load_scale: ", 0),
+            0u);
+  EXPECT_EQ(error([](grid::ModelError& m) { m.per_line_spread = 5; }).rfind("algorithm.per_line_spread: ", 0),
+            0u);
+  EXPECT_EQ(error([](grid::ModelError& m) {
+              m.kind = grid::ModelErrorKind::kLines;
+            }).rfind("algorithm.error_lines: ", 0),
+            0u);
+  EXPECT_EQ(error([](grid::ModelError& m) { m.lines = {3}; }).rfind("algorithm.error_lines: ", 0), 0u);
+  EXPECT_EQ(
+      error([](grid::ModelError& m) { m.switched_lines = {-2}; }).rfind("algorithm.switched_lines: ", 0), 0u);
+  EXPECT_EQ(error([](grid::ModelError& m) {
+              m.switched_lines = {3, 3};
+            }).rfind("algorithm.reference_error: ", 0),
+            0u);
+}
+
 // A case file or a caller's network has no default reference model: the
 // residual methods and WMBO need algorithm.rx_scale there, whatever the
 // file's name (a copy of case33bw.m is not the built-in feeder).
@@ -74,9 +120,9 @@ TEST(ExperimentOptions, ANetworkThatIsNotBuiltInHasNoDefaultReferenceModel) {
   o.training.method = agents::Method::kMbo;  // the accurate model: no reference model needed
   EXPECT_EQ(ErrorOf(o), "");
   o.training.method = agents::Method::kWmSac;
-  o.reference.rx_scale = 1.5;
+  o.reference.error.rx_scale = 1.5;
   EXPECT_EQ(ErrorOf(o), "");
-  EXPECT_DOUBLE_EQ(o.ReferenceModelRxScale(), 1.5);
+  EXPECT_DOUBLE_EQ(o.ReferenceModelError().rx_scale, 1.5);
   EXPECT_EQ(o.FeederLabel(), o.network.network->name);
 }
 

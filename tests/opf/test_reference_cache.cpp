@@ -119,7 +119,7 @@ class ReferenceCache : public testing::Test {
 
 TEST_F(ReferenceCache, ActionsAreTheSoftOpfOnTheScaledModel) {
   ReferenceCacheOptions options;
-  options.rx_scale = vvc::opf::DefaultRxScale("ieee33");
+  options.model.rx_scale = vvc::opf::DefaultRxScale("ieee33");
   const ReferenceActions a = vvc::opf::ComputeReferenceActions(net_, scenario_, options);
   ASSERT_EQ(a.num_steps, 30);
   ASSERT_EQ(a.num_devices, net_.DeviceCount());
@@ -134,11 +134,43 @@ TEST_F(ReferenceCache, ActionsAreTheSoftOpfOnTheScaledModel) {
   }
 }
 
+// Another model error's actions are the OPF's on that model: the per-line
+// error against the network edited by hand and solved as an exact model.
+TEST_F(ReferenceCache, ActionsOfAPerLineErrorAreTheOpfOnThatModel) {
+  ReferenceCacheOptions options;
+  options.model.kind = vvc::grid::ModelErrorKind::kPerLine;
+  options.model.rx_scale = 1.0;
+  options.model.per_line_spread = 0.3;
+  options.model.per_line_seed = 3;
+  options.model.switched_lines = {34};
+  const ReferenceActions a = vvc::opf::ComputeReferenceActions(net_, scenario_, options);
+  vvc::grid::Network edited = net_;
+  const std::vector<double> f =
+      vvc::grid::PerLineFactors(options.model, static_cast<int>(edited.branches.size()));
+  for (size_t l = 0; l < edited.branches.size(); ++l) {
+    edited.branches[l].r_pu *= f[l];
+    edited.branches[l].x_pu *= f[l];
+  }
+  edited.branches[34].in_service = !edited.branches[34].in_service;
+  ReferenceCacheOptions exact;
+  exact.model = vvc::grid::ModelError::Exact();
+  const ReferenceActions b = vvc::opf::ComputeReferenceActions(edited, scenario_, exact);
+  ASSERT_EQ(a.q_mvar.size(), b.q_mvar.size());
+  EXPECT_EQ(a.status, b.status);
+  EXPECT_EQ(a.q_mvar, b.q_mvar);  // the same doubles
+  EXPECT_NE(a.key, b.key);        // keyed by the model error and the model
+  // ... and not the uniform model's.
+  const ReferenceActions u = vvc::opf::ComputeReferenceActions(net_, scenario_, ReferenceCacheOptions{});
+  double diff = 0;
+  for (size_t i = 0; i < a.q_mvar.size(); ++i) diff = std::max(diff, std::abs(a.q_mvar[i] - u.q_mvar[i]));
+  EXPECT_GT(diff, 1e-3);
+}
+
 TEST_F(ReferenceCache, BlocksStartColdAndWarmStartWithin) {
   // Oracle: a fresh OpfSolver per block of 10 steps, run by hand.
   const ReferenceCacheOptions options = Blocks(/*jobs=*/1);
   const ReferenceActions a = vvc::opf::ComputeReferenceActions(net_, scenario_, options);
-  const vvc::grid::Network model = vvc::grid::WithScaledImpedance(net_, options.rx_scale);
+  const vvc::grid::Network model = vvc::grid::WithScaledImpedance(net_, options.model.rx_scale);
   vvc::grid::Network step = model;
   std::optional<vvc::opf::OpfSolver> solver;
   for (int t = 0; t < scenario_.num_steps; ++t) {
@@ -228,7 +260,7 @@ TEST_F(ReferenceCache, PartsAssembleToTheSingleBuildBitForBit) {
   ASSERT_TRUE(vvc::opf::LoadCachedReferenceActions(net_, scenario_, options, &loaded, &note)) << note;
   ExpectIdenticalActions(single, loaded);
   EXPECT_TRUE(vvc::opf::LoadOrComputeReferenceActions(net_, scenario_, options).loaded_from_disk);
-  options.rx_scale = 1.3;
+  options.model.rx_scale = 1.3;
   EXPECT_FALSE(vvc::opf::LoadCachedReferenceActions(net_, scenario_, options, &loaded, &note));
   EXPECT_EQ(note, "no cache file");
   EXPECT_TRUE(NoChildren());
@@ -430,7 +462,7 @@ TEST_F(ReferenceCache, KeyChangesWithEveryInput) {
     change(o);
     keys.push_back(vvc::opf::ReferenceCacheKey(net_, scenario_, o));
   };
-  with_options([](ReferenceCacheOptions& o) { o.rx_scale = 1.3; });
+  with_options([](ReferenceCacheOptions& o) { o.model.rx_scale = 1.3; });
   with_options([](ReferenceCacheOptions& o) { o.opf.mode = vvc::opf::VoltageMode::kHard; });
   with_options([](ReferenceCacheOptions& o) { o.opf.cv = 49.0; });
   with_options([](ReferenceCacheOptions& o) { o.opf.vmin_pu = 0.94; });
@@ -439,6 +471,17 @@ TEST_F(ReferenceCache, KeyChangesWithEveryInput) {
   with_options([](ReferenceCacheOptions& o) { o.opf.max_iterations = 100; });
   with_options([](ReferenceCacheOptions& o) { o.opf.warm_start = false; });
   with_options([](ReferenceCacheOptions& o) { o.block_steps = 48; });
+  with_options([](ReferenceCacheOptions& o) { o.model.kind = vvc::grid::ModelErrorKind::kPerLine; });
+  with_options([](ReferenceCacheOptions& o) {
+    o.model.kind = vvc::grid::ModelErrorKind::kPerLine;
+    o.model.per_line_seed = 1;
+  });
+  with_options([](ReferenceCacheOptions& o) {
+    o.model.kind = vvc::grid::ModelErrorKind::kLines;
+    o.model.lines = {4};
+  });
+  with_options([](ReferenceCacheOptions& o) { o.model.switched_lines = {33}; });
+  with_options([](ReferenceCacheOptions& o) { o.model.load_scale = 0.9; });
   auto with_scenario = [&](auto change) {
     vvc::grid::Scenario s = scenario_;
     change(s);
@@ -462,6 +505,8 @@ TEST_F(ReferenceCache, KeyChangesWithEveryInput) {
   same.opf.print_level = 5;
   same.progress = [](int, int) {};
   same.worker_executable = "/somewhere/vvc-opf-worker";
+  same.model.per_line_seed = 7;  // unused by a uniform error
+  same.model.per_line_spread = 0.9;
   EXPECT_EQ(vvc::opf::ReferenceCacheKey(net_, scenario_, same), k0);
 }
 
@@ -587,7 +632,7 @@ TEST(ReferenceCacheFallback, FailedStepsTakeTheLastGoodActionOrZero) {
     for (int k = 0; k < s.num_ibers; ++k) s.iber_p_mw.push_back(pv);
   }
   ReferenceCacheOptions options;
-  options.rx_scale = 1.0;
+  options.model.rx_scale = 1.0;
   options.opf.mode = vvc::opf::VoltageMode::kHard;
   const ReferenceActions a = vvc::opf::ComputeReferenceActions(net, s, options);
   EXPECT_EQ(a.failed_steps, 4);
@@ -642,7 +687,7 @@ TEST(ReferenceCacheInput, BadInputsAreRejected) {
   EXPECT_THROW(vvc::opf::DefaultRxScale("mycase"), vvc::core::InputError);
   vvc::grid::Scenario s = MakeScenario(net, 4, 1);
   ReferenceCacheOptions options;
-  options.rx_scale = 0.0;
+  options.model.rx_scale = 0.0;
   EXPECT_THROW(vvc::opf::ComputeReferenceActions(net, s, options), vvc::core::InputError);
   options = ReferenceCacheOptions{};
   options.jobs = 0;

@@ -175,6 +175,23 @@ def test_residual_action_is_the_papers_dynamic_map(env_args):
     np.testing.assert_allclose(m.linear_pre_action([2, -2, 0, 2]), [1, -1, 0, 1])
 
 
+def test_a_reference_model_error_from_the_trainers_keys():
+    # The trainer's algorithm.reference_error keys through a configuration: the
+    # model's label, its own reference actions, and an island named as an error.
+    config = {"scenario": {"train_days": 1, "test_days": 0},
+              "algorithm": {"reference_error": "per_line", "per_line_spread": 0.3, "rx_scale": 1.0,
+                            "disk_cache": False}}
+    per_line = vvc.make_env(config=config, quiet=True)
+    assert per_line.setup.reference_model == "per-line R, X (lognormal, sigma 0.3, seed 0)"
+    config["algorithm"].update(reference_error="uniform", rx_scale=1.5)
+    uniform = vvc.make_env(config=config, quiet=True)
+    assert uniform.setup.reference_model == "R, X x 1.5"
+    assert not np.array_equal(per_line.reference_table, uniform.reference_table)
+    config["algorithm"]["switched_lines"] = [16]  # bus 18's only line
+    with pytest.raises(vvc.InputError, match="not connected to the slack bus"):
+        vvc.make_env(config=config, quiet=True)
+
+
 def test_reference_actions_come_from_the_cache(env_args, cache_dir):
     a = vvc.make_env(**env_args)
     b = vvc.make_env(**env_args)

@@ -44,8 +44,8 @@ ActionMapKind MapKindOf(Method method);
 // episode's.
 struct LagrangianOptions {
   bool enabled = false;
-  double multiplier_lr = 10.0;   // per pu of cost above the limit, per round
-  double cost_limit_pu = 0.0;    // the mean cost per step allowed
+  double multiplier_lr = 10.0;  // per pu of cost above the limit, per round
+  double cost_limit_pu = 0.0;   // the mean cost per step allowed
   // Throws core::InputError naming the bad field.
   void Validate() const;
 };

@@ -39,11 +39,11 @@ class BuildObserver {
 grid::Network BuildNetwork(const ExperimentOptions& options);
 // The scenario (train_days + test_days days) of the network, checked against it.
 grid::Scenario BuildScenario(const ExperimentOptions& options, const grid::Network& network);
-// The reference OPF's actions for every step on the model with R and X times
-// rx_scale (1: the accurate model), from the cache (built when missing), or
-// solved in memory without reference.disk_cache.
+// The reference OPF's actions for every step on `model` (exact: the accurate
+// model), from the cache (built when missing), or solved in memory without
+// reference.disk_cache.
 opf::ReferenceActions BuildReferenceActions(const ExperimentOptions& options, const grid::Network& network,
-                                            const grid::Scenario& scenario, double rx_scale,
+                                            const grid::Scenario& scenario, const grid::ModelError& model,
                                             BuildObserver* observer = nullptr);
 
 // What a run of `options` on `network` needs in memory, estimated from the
@@ -62,15 +62,15 @@ void CheckMemory(const ExperimentOptions& options, const grid::Network& network)
 
 // The baselines' actions (run.baselines): MBO's (the accurate model) and
 // WMBO's (the reference model; none without a reference model, with a
-// warning). `own` (the run's own reference actions of factor own_rx_scale)
-// stands in for the one it is.
+// warning). `own` (the run's own reference actions, on own_model) stands in
+// for the one it is.
 struct BaselineTables {
   std::optional<opf::ReferenceActions> mbo, wmbo;
   agents::BaselineActions Pointers() const { return {mbo ? &*mbo : nullptr, wmbo ? &*wmbo : nullptr}; }
 };
 BaselineTables BuildBaselines(const ExperimentOptions& options, const grid::Network& network,
                               const grid::Scenario& scenario, const opf::ReferenceActions* own,
-                              double own_rx_scale, BuildObserver* observer = nullptr);
+                              const grid::ModelError& own_model, BuildObserver* observer = nullptr);
 
 // The reference-action caches a run of `options` reads: its own reference
 // actions and, with baselines, the accurate and reference models' (each

@@ -17,6 +17,7 @@
 
 #include "vvc/agents/options.h"
 #include "vvc/grid/environment.h"
+#include "vvc/grid/model_error.h"
 #include "vvc/grid/network.h"
 #include "vvc/grid/profiles.h"
 #include "vvc/opf/options.h"
@@ -62,19 +63,30 @@ struct ScenarioSource {
   grid::ScenarioOptions ResolvedOptions() const;
 };
 
-// algorithm.rx_scale, opf_mode, cache_dir, cache_jobs: the reference model
-// (WMBO's, and the residual methods' a_m) and the OPF caches.
+// algorithm.rx_scale, reference_error and its keys, opf_mode, cache_dir,
+// cache_jobs: the reference model (WMBO's, and the residual methods' a_m) and
+// the OPF caches.
 struct ReferenceModel {
-  // R and X factor of the reference model. 0: the built-in feeder's default
+  // How the reference model differs from the network (grid/model_error.h):
+  // algorithm.reference_error (kind), rx_scale, per_line_distribution,
+  // per_line_spread, per_line_seed, error_lines, switched_lines and
+  // model_load_scale. Its rx_scale 0: the built-in feeder's default
   // (opf::DefaultRxScale: 1.5 or 1.3); a case file or a caller's network has
-  // none, so 0 there means "no reference model".
-  double rx_scale = 0.0;
+  // none, so 0 there means "no reference model". The paper's error (uniform)
+  // by default.
+  grid::ModelError error = WithFeederDefaultScale();
   opf::VoltageMode opf_mode = opf::VoltageMode::kSoft;
   std::string cache_dir;  // "": the user's cache directory (opf::DefaultReferenceCacheDir)
   int cache_jobs = 2;     // worker processes that build a missing cache
   // false: the actions are solved in memory every time, no cache file read
   // or written (the worker processes' scratch files in the system's temp dir).
   bool disk_cache = true;
+
+  static grid::ModelError WithFeederDefaultScale() {
+    grid::ModelError e;
+    e.rx_scale = 0.0;
+    return e;
+  }
 };
 
 struct ExperimentOptions {
@@ -116,23 +128,24 @@ struct ExperimentOptions {
   // and the training days (`train_days`, from the scenario split) set.
   agents::TrainingOptions ResolvedTraining(const grid::DayRange& train_days) const;
 
-  // A built-in feeder, or a reference.rx_scale: there is a reference model.
+  // A built-in feeder, or a reference.error.rx_scale: there is a reference model.
   bool HasReferenceModel() const;
-  // Its R/X factor; InputError when there is none (a case file without rx_scale).
-  double ReferenceModelRxScale() const;
-  // The R/X factor of the run's own reference actions: 1 for MBO (the
+  // Its error, rx_scale resolved; InputError when there is none (a case file
+  // without rx_scale).
+  grid::ModelError ReferenceModelError() const;
+  // The model of the run's own reference actions: exact for MBO (the
   // accurate model), the reference model's for the other methods that use them.
-  double OwnReferenceRxScale() const;
-  // The cache options of the OPF on the model with R and X times rx_scale
-  // (1: the accurate model): the OPF's voltage band and c_v follow the
-  // environment's, so every door reads the same cache file.
-  opf::ReferenceCacheOptions CacheOptions(double rx_scale) const;
+  grid::ModelError OwnReferenceModel() const;
+  // The cache options of the OPF on `model` (exact: the accurate model): the
+  // OPF's voltage band and c_v follow the environment's, so every door reads
+  // the same cache file.
+  opf::ReferenceCacheOptions CacheOptions(const grid::ModelError& model) const;
   // "ieee33", the case file's path, or the caller's network's name.
   std::string FeederLabel() const;
 };
 
 // "OPF, accurate model" or "OPF, reference model (R, X x 1.5)": a cache's
 // label in progress lines.
-std::string CacheLabel(double rx_scale);
+std::string CacheLabel(const grid::ModelError& model);
 
 }  // namespace vvc::experiment

@@ -1,9 +1,10 @@
 // Reference actions for a whole scenario, and their on-disk cache.
 //
 // The reference action of step t is the soft-mode OPF optimum (by default) on
-// the *reference model*: the accurate network with every branch's R and X
-// multiplied by rx_scale, after grid::ApplyScenarioStep(t). It depends only on
-// the network, its devices, rx_scale, the OPF options, the warm-start blocks
+// the *reference model*: the accurate network with a grid::ModelError applied
+// (the paper's: every branch's R and X multiplied by one factor), after
+// grid::ApplyScenarioStep(t). It depends only on
+// the network, its devices, the model error, the OPF options, the warm-start blocks
 // and the scenario, so it is computed once per scenario and reused by every
 // run that shares them.
 //
@@ -27,6 +28,7 @@
 #include <string_view>
 #include <vector>
 
+#include "vvc/grid/model_error.h"
 #include "vvc/grid/network.h"
 #include "vvc/grid/scenario.h"
 #include "vvc/opf/options.h"
@@ -46,9 +48,11 @@ double DefaultRxScale(const std::string& feeder_name);
 std::string DefaultReferenceCacheDir();
 
 struct ReferenceCacheOptions {
-  double rx_scale = 1.5;  // R and X factor of the reference model (> 0)
-  OpfOptions opf;         // soft mode by default
-  int jobs = 1;           // worker processes (1: solve in this thread)
+  // How the reference model differs from the network (grid/model_error.h);
+  // the paper's 33-bus error by default. Exact: the accurate model's OPF.
+  grid::ModelError model = grid::ModelError::Uniform(1.5);
+  OpfOptions opf;  // soft mode by default
+  int jobs = 1;    // worker processes (1: solve in this thread)
   // Directory of the cache files (created if missing) and of the workers'
   // temporary job and part files; empty: no disk cache, those files in the
   // system temp dir.
@@ -70,9 +74,11 @@ struct ReferenceCacheOptions {
 };
 
 // FNV-1a 64 of the records (records.h) of everything the actions depend on:
-// the algorithm, the network (not its name), rx_scale, the OPF options (not
-// print_level), block_steps and the scenario; not of jobs, cache_dir,
-// progress or worker_executable.
+// the algorithm, the network (not its name), the model error's rx_scale, the
+// OPF options (not print_level), block_steps and the scenario, and for any
+// error but a uniform factor, the model network itself (so a uniform
+// factor's key is the one of every vvc version before other errors); not of
+// jobs, cache_dir, progress or worker_executable.
 std::uint64_t ReferenceCacheKey(const grid::Network& network, const grid::Scenario& scenario,
                                 const ReferenceCacheOptions& options);
 std::string ReferenceCachePath(const std::string& cache_dir, std::uint64_t key);
