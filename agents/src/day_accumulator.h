@@ -6,6 +6,7 @@
 #include <cmath>
 #include <vector>
 
+#include "vvc/agents/baselines.h"
 #include "vvc/agents/training.h"
 #include "vvc/core/binary_record.h"
 
@@ -13,11 +14,13 @@ namespace vvc::agents::detail {
 
 class DayAccumulator {
  public:
-  // Which baselines the steps carry (TrainingStep::mbo / wmbo), whether the
-  // day records the cost (a run with safety.mode projection or lagrangian)
-  // and the safety layer's work (projection); the others stay NaN.
-  DayAccumulator(bool has_mbo, bool has_wmbo, bool has_cost, bool has_layer)
-      : has_mbo_(has_mbo), has_wmbo_(has_wmbo), has_cost_(has_cost), has_layer_(has_layer) {}
+  // Which baselines the steps carry (TrainingStep::mbo / wmbo / volt_var /
+  // droop: the BaselineActions given), whether the day records the cost (a
+  // run with safety.mode projection or lagrangian) and the safety layer's
+  // work (projection); the others stay NaN.
+  DayAccumulator(const BaselineActions& baselines, bool has_cost, bool has_layer)
+      : DayAccumulator(Has{baselines.mbo != nullptr, baselines.wmbo != nullptr, baselines.volt_var != nullptr,
+                           baselines.droop != nullptr, has_cost, has_layer}) {}
 
   int steps() const { return steps_; }
 
@@ -37,7 +40,9 @@ class DayAccumulator {
     test_vmax_ = std::max(test_vmax_, te.vmax_pu);
     mbo_.Add(s.mbo);
     wmbo_.Add(s.wmbo);
-    if (has_cost_) {
+    volt_var_.Add(s.volt_var);
+    droop_.Add(s.droop);
+    if (has_.cost) {
       train_safety_.Add(tr);
       test_safety_.Add(te);
     }
@@ -69,21 +74,31 @@ class DayAccumulator {
     d.actor_loss = actor_n_ ? actor_ / actor_n_ : kNaN;
     d.alpha = alpha_n_ ? alpha_ / alpha_n_ : kNaN;
     d.pf_failures = pf_failures_;
-    if (has_mbo_) {
+    if (has_.mbo) {
       d.mbo_reward = mbo_.reward;
       d.mbo_loss_mw = mbo_.loss;
       d.mbo_violation_rate = Rate(mbo_.violated);
     }
-    if (has_wmbo_) {
+    if (has_.wmbo) {
       d.wmbo_reward = wmbo_.reward;
       d.wmbo_loss_mw = wmbo_.loss;
       d.wmbo_violation_rate = Rate(wmbo_.violated);
     }
-    if (has_cost_) {
+    if (has_.volt_var) {
+      d.volt_var_reward = volt_var_.reward;
+      d.volt_var_loss_mw = volt_var_.loss;
+      d.volt_var_violation_rate = Rate(volt_var_.violated);
+    }
+    if (has_.droop) {
+      d.droop_reward = droop_.reward;
+      d.droop_loss_mw = droop_.loss;
+      d.droop_violation_rate = Rate(droop_.violated);
+    }
+    if (has_.cost) {
       d.cost = train_safety_.cost;
       d.test_cost = test_safety_.cost;
     }
-    if (has_layer_) {
+    if (has_.layer) {
       d.corrected_rate = Rate(train_safety_.corrected);
       d.test_corrected_rate = Rate(test_safety_.corrected);
       d.correction_mvar = train_safety_.MeanCorrection();
@@ -95,7 +110,7 @@ class DayAccumulator {
     return d;
   }
 
-  void Clear() { *this = DayAccumulator(has_mbo_, has_wmbo_, has_cost_, has_layer_); }
+  void Clear() { *this = DayAccumulator(has_); }
 
   void Save(core::RecordWriter& w) const {
     for (int v : {steps_, violated_, test_violated_, pf_failures_, critic_n_, actor_n_, alpha_n_,
@@ -104,14 +119,19 @@ class DayAccumulator {
     for (double v : {train_reward_, test_reward_, loss_, test_loss_, vmin_, vmax_, test_vmin_, test_vmax_,
                      critic_, actor_, alpha_, mbo_.reward, mbo_.loss, wmbo_.reward, wmbo_.loss})
       w.F64(v);
-    if (has_cost_) {  // only then: checkpoints of the paper's method are as before
+    if (has_.cost) {  // only then: checkpoints of the paper's method are as before
       for (const SafetySums* x : {&train_safety_, &test_safety_}) {
         for (int v : {x->corrected, x->unsafe}) w.I64(v);
         for (double v : {x->cost, x->correction, x->seconds}) w.F64(v);
       }
     }
+    for (const Sums* x : {&volt_var_, &droop_}) {  // since VVCTRAIN3 (training.cpp)
+      w.I64(x->violated);
+      for (double v : {x->reward, x->loss}) w.F64(v);
+    }
   }
-  void Load(core::RecordReader& r) {
+  // `local_sums`: the state holds the local baselines' sums (VVCTRAIN3).
+  void Load(core::RecordReader& r, bool local_sums) {
     for (int* v : {&steps_, &violated_, &test_violated_, &pf_failures_, &critic_n_, &actor_n_, &alpha_n_,
                    &mbo_.violated, &wmbo_.violated})
       *v = static_cast<int>(r.I64());
@@ -119,11 +139,16 @@ class DayAccumulator {
          {&train_reward_, &test_reward_, &loss_, &test_loss_, &vmin_, &vmax_, &test_vmin_, &test_vmax_,
           &critic_, &actor_, &alpha_, &mbo_.reward, &mbo_.loss, &wmbo_.reward, &wmbo_.loss})
       *v = r.F64();
-    if (has_cost_) {
+    if (has_.cost) {
       for (SafetySums* x : {&train_safety_, &test_safety_}) {
         for (int* v : {&x->corrected, &x->unsafe}) *v = static_cast<int>(r.I64());
         for (double* v : {&x->cost, &x->correction, &x->seconds}) *v = r.F64();
       }
+    }
+    if (!local_sums) return;
+    for (Sums* x : {&volt_var_, &droop_}) {
+      x->violated = static_cast<int>(r.I64());
+      for (double* v : {&x->reward, &x->loss}) *v = r.F64();
     }
   }
 
@@ -153,13 +178,18 @@ class DayAccumulator {
   };
   double Rate(int count) const { return steps_ ? static_cast<double>(count) / steps_ : 0.0; }
 
-  bool has_mbo_ = false, has_wmbo_ = false, has_cost_ = false, has_layer_ = false;
+  struct Has {
+    bool mbo, wmbo, volt_var, droop, cost, layer;
+  };
+  explicit DayAccumulator(const Has& has) : has_(has) {}
+
+  Has has_;
   int steps_ = 0, violated_ = 0, test_violated_ = 0, pf_failures_ = 0;
   double train_reward_ = 0, test_reward_ = 0, loss_ = 0, test_loss_ = 0;
   double vmin_ = INFINITY, vmax_ = -INFINITY, test_vmin_ = INFINITY, test_vmax_ = -INFINITY;
   double critic_ = 0, actor_ = 0, alpha_ = 0;
   int critic_n_ = 0, actor_n_ = 0, alpha_n_ = 0;
-  Sums mbo_, wmbo_;
+  Sums mbo_, wmbo_, volt_var_, droop_;
   SafetySums train_safety_, test_safety_;
 };
 

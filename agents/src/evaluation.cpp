@@ -3,6 +3,7 @@
 #include <optional>
 #include <string>
 
+#include "baseline_set.h"
 #include "day_accumulator.h"
 #include "vvc/core/error.h"
 
@@ -20,10 +21,8 @@ std::vector<TrainingDay> EvaluateDays(const grid::Environment& prototype, const 
   }
   if (!policy) throw core::InputError("evaluation: no policy");
   grid::Environment env = prototype.Clone();
-  std::optional<BaselineEvaluator> mbo, wmbo;
-  if (options.baselines.mbo) mbo.emplace(env, *options.baselines.mbo);
-  if (options.baselines.wmbo) wmbo.emplace(env, *options.baselines.wmbo);
-  detail::DayAccumulator day(mbo.has_value(), wmbo.has_value(), /*has_cost=*/env.options().safety_projection,
+  detail::Baselines baselines(env, options.baselines);
+  detail::DayAccumulator day(options.baselines, /*has_cost=*/env.options().safety_projection,
                              /*has_layer=*/env.options().safety_projection);
   std::vector<double> q(env.ActionDim());
   std::vector<TrainingDay> rows;
@@ -34,8 +33,7 @@ std::vector<TrainingDay> EvaluateDays(const grid::Environment& prototype, const 
       s.step = env.step();
       policy(env, q.data());
       s.train = s.test = env.Step(q.data());
-      if (mbo) s.mbo = mbo->At(s.step);
-      if (wmbo) s.wmbo = wmbo->At(s.step);
+      baselines.Fill(s);
       day.Add(s, {});
     }
     rows.push_back(day.Day(static_cast<int>(rows.size())));

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <optional>
 
+#include "baseline_set.h"
 #include "day_accumulator.h"
 #include "vvc/core/binary_record.h"
 #include "vvc/core/error.h"
@@ -16,7 +17,10 @@ namespace {
 
 using core::InputError;
 
-constexpr char kStateMagic[] = "VVCTRAIN2";  // 2: the day in progress holds the baselines
+// 2: the day in progress holds the baselines; 3: and the local baselines'
+// sums (a state of 2 is still read: a run made before them resumes).
+constexpr char kStateMagic[] = "VVCTRAIN3";
+constexpr char kStateMagicWithoutLocal[] = "VVCTRAIN2";
 
 // The learner's options with the environment's dimensions.
 template <typename Options>
@@ -69,7 +73,7 @@ struct Training::Impl {
   std::vector<core::Rng> explore_rngs;  // environment e's uniform initial actions
   core::Rng sample_rng;                 // the learner's batches
   TrainingCounters counters;
-  std::optional<BaselineEvaluator> mbo, wmbo;
+  detail::Baselines baselines;
   detail::DayAccumulator day;
 
   // Round buffers (sized once).
@@ -81,17 +85,16 @@ struct Training::Impl {
   double multiplier = 0.0;
 
   Impl(const grid::Environment& prototype, const opf::ReferenceActions* reference, const TrainingOptions& o,
-       const BaselineActions& baselines)
+       const BaselineActions& baseline_actions)
       : options(o),
         env(prototype.Clone()),
         sample_rng(o.seed, /*stream=*/7),
-        day(baselines.mbo != nullptr, baselines.wmbo != nullptr,
+        baselines(prototype, baseline_actions),
+        day(baseline_actions,
             /*has_cost=*/env.options().safety_projection || o.lagrangian.enabled,
             /*has_layer=*/env.options().safety_projection),
         multiplier(env.options().cv) {
     options.Validate();
-    if (baselines.mbo) mbo.emplace(env, *baselines.mbo);
-    if (baselines.wmbo) wmbo.emplace(env, *baselines.wmbo);
     num_envs = options.num_envs;
     state_dim = env.StateDim();
     action_dim = env.ActionDim();
@@ -256,8 +259,7 @@ TrainingResult Training::Run(TrainingObserver* observer, const std::function<boo
       s.train = rec.info;
       s.test = rec.evaluated ? rec.eval : rec.info;
       s.reference_fallback = UsesReference(p.options.method) && p.policy->Fallback(rec.info.step);
-      if (p.mbo) s.mbo = p.mbo->At(s.step);
-      if (p.wmbo) s.wmbo = p.wmbo->At(s.step);
+      p.baselines.Fill(s);
     }
     // The multiplier's step on this round's costs, once the policy acts (the
     // random warm-up's violations say nothing of it); the days the round
@@ -340,7 +342,9 @@ void Training::SaveState(core::RecordWriter& w) const {
 void Training::LoadState(std::string_view bytes) {
   Impl& p = *impl_;
   core::RecordReader r(bytes, "training state");
-  if (r.Bytes() != kStateMagic) r.Fail("not a training state of this version");
+  const std::string magic(r.Bytes());
+  if (magic != kStateMagic && magic != kStateMagicWithoutLocal)
+    r.Fail("not a training state of this version");
   TrainingCounters c;
   c.steps = r.I64();
   c.updates = r.I64();
@@ -348,7 +352,7 @@ void Training::LoadState(std::string_view bytes) {
   c.ref_fallbacks = r.I64();
   c.days = r.I32();
   detail::DayAccumulator day = p.day;
-  day.Load(r);
+  day.Load(r, /*local_sums=*/magic == kStateMagic);
   const double multiplier = p.options.lagrangian.enabled ? r.F64() : p.multiplier;
   core::Rng::State sample;
   for (std::uint64_t& word : sample) word = r.U64();

@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <regex>
 
@@ -119,6 +120,25 @@ ConfigKey Doubles(const std::string& key, Place<std::vector<double>> place, std:
           field};
 }
 
+// Four numbers (the volt-var curve's points).
+ConfigKey Points(const std::string& key, Place<std::array<double, 4>> place) {
+  return {key,
+          [key, place](YamlReader& r, C& c) {
+            std::array<double, 4>& points = place(c);
+            const std::vector<double> v =
+                r.GetDoubleList(key, std::vector<double>(points.begin(), points.end()));
+            if (v.size() != 4)
+              r.Fail(key, "needs 4 numbers (V1..V4 or Q1..Q4), got " + std::to_string(v.size()));
+            std::copy(v.begin(), v.end(), points.begin());
+          },
+          [place](const C& c) {
+            std::string out = "[";
+            for (const double v : Get(place, c)) out += (out.size() > 1 ? ", " : "") + Fmt(v);
+            return out + "]";
+          },
+          ""};
+}
+
 // Every rule about values, after every key is read: ExperimentOptions::
 // Validate(), its message given the file and the key it is about. Its own
 // messages start with the key ("scenario.noise: ..."); a library Options'
@@ -157,6 +177,8 @@ const std::vector<std::string> kQLimitNames = {"box", "capability"};     // grid
 const std::vector<std::string> kVoltageModeNames = {"hard", "soft"};     // opf::VoltageMode order
 const std::vector<std::string> kModelErrorNames = {"uniform", "per_line",
                                                    "lines"};  // grid::ModelErrorKind order
+const std::vector<std::string> kResidualBaseNames = {"wmbo", "volt_var",
+                                                     "droop"};  // experiment::ResidualBase
 const std::vector<std::string> kPerLineDistributionNames = {"lognormal",
                                                             "uniform"};  // grid::PerLineDistribution
 
@@ -171,6 +193,9 @@ std::vector<ConfigKey> MakeSchema() {
   static_assert(static_cast<int>(grid::ModelErrorKind::kUniform) == 0 &&
                 static_cast<int>(grid::ModelErrorKind::kPerLine) == 1 &&
                 static_cast<int>(grid::ModelErrorKind::kLines) == 2);
+  static_assert(static_cast<int>(experiment::ResidualBase::kWmbo) == 0 &&
+                static_cast<int>(experiment::ResidualBase::kVoltVar) == 1 &&
+                static_cast<int>(experiment::ResidualBase::kDroop) == 2);
   static_assert(static_cast<int>(grid::PerLineDistribution::kLogNormal) == 0 &&
                 static_cast<int>(grid::PerLineDistribution::kUniform) == 1);
   // Integer keys whose meaning the experiment's or a library's Validate()
@@ -183,6 +208,7 @@ std::vector<ConfigKey> MakeSchema() {
           "run.checkpoint_every_days", [](C& c) -> int& { return c.run.checkpoint_every_days; }, 0, 1e6),
       Flag("run.export_policy", [](C& c) -> bool& { return c.run.export_policy; }),
       Flag("run.baselines", [](C& c) -> bool& { return c.experiment.baselines; }),
+      Flag("run.local_baselines", [](C& c) -> bool& { return c.experiment.local_baselines; }),
       Integer<int>(
           "run.log_every_steps", [](C& c) -> int& { return c.run.log_every_steps; }, 1, 1e9),
       Integer<std::int64_t>(
@@ -326,6 +352,9 @@ std::vector<ConfigKey> MakeSchema() {
            [](C& c) -> std::vector<int>& { return c.experiment.reference.error.switched_lines; }),
       Number("algorithm.model_load_scale",
              [](C& c) -> double& { return c.experiment.reference.error.load_scale; }),
+      EnumChoice<experiment::ResidualBase>(
+          "algorithm.base", [](C& c) -> experiment::ResidualBase& { return c.experiment.base; },
+          kResidualBaseNames),
       EnumChoice<opf::VoltageMode>(
           "algorithm.opf_mode", [](C& c) -> opf::VoltageMode& { return c.experiment.reference.opf_mode; },
           kVoltageModeNames),
@@ -334,6 +363,20 @@ std::vector<ConfigKey> MakeSchema() {
           "algorithm.cache_jobs", [](C& c) -> int& { return c.experiment.reference.cache_jobs; }, -kAnyInt,
           kAnyInt),
       Flag("algorithm.disk_cache", [](C& c) -> bool& { return c.experiment.reference.disk_cache; }),
+
+      Points("local_control.volt_var_v_pu",
+             [](C& c) -> std::array<double, 4>& { return c.experiment.local_control.volt_var_v_pu; }),
+      Points("local_control.volt_var_q_pu",
+             [](C& c) -> std::array<double, 4>& { return c.experiment.local_control.volt_var_q_pu; }),
+      Number("local_control.droop_v_ref_pu",
+             [](C& c) -> double& { return c.experiment.local_control.droop_v_ref_pu; }),
+      Number("local_control.droop_gain",
+             [](C& c) -> double& { return c.experiment.local_control.droop_gain; }),
+      Number("local_control.tolerance_mvar",
+             [](C& c) -> double& { return c.experiment.local_control.tolerance_mvar; }),
+      Integer<int>(
+          "local_control.max_iterations",
+          [](C& c) -> int& { return c.experiment.local_control.max_iterations; }, -kAnyInt, kAnyInt),
 
       {"agent.hidden",
        [](YamlReader& r, C& c) {

@@ -77,6 +77,9 @@ void RunHooks::OnDay(const experiment::Day& d) {
     if (std::isfinite(d.*field)) tb_->Add(std::string("day/") + name, d.day, d.*field, now);
   }
   tb_->Add("day/pf_failures", d.day, d.pf_failures, now);
+  for (const auto& [name, field] : experiment::LocalBaselineDayColumns()) {  // NaN without them
+    if (std::isfinite(d.*field)) tb_->Add(std::string("day/") + name, d.day, d.*field, now);
+  }
   for (const auto& [name, field] : experiment::SafetyDayColumns()) {  // NaN without the layer
     if (std::isfinite(d.*field)) tb_->Add(std::string("day/") + name, d.day, d.*field, now);
   }

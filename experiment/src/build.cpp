@@ -169,20 +169,75 @@ opf::ReferenceActions BuildReferenceActions(const ExperimentOptions& o, const gr
   return ref;
 }
 
+opf::ReferenceActions BuildLocalControlActions(const ExperimentOptions& o, const grid::Network& net,
+                                               const grid::Scenario& scenario, grid::LocalControlKind kind,
+                                               BuildObserver* observer) {
+  const auto t0 = Clock::now();
+  const grid::LocalControlActions local = grid::SolveLocalControl(net, scenario, o.LocalControl(kind));
+  opf::ReferenceActions a;
+  a.num_steps = local.num_steps;
+  a.num_devices = local.num_devices;
+  a.q_mvar = local.q_mvar;
+  a.status.reserve(local.status.size());
+  for (const grid::LocalControlStatus s : local.status) {
+    a.status.push_back(s == grid::LocalControlStatus::kConverged ? opf::OpfStatus::kOptimal
+                                                                 : opf::OpfStatus::kFailed);
+  }
+  a.failed_steps = local.failed_steps;
+  a.cache_note = "solved in memory";
+  if (observer) {
+    observer->OnLog(std::string("local control ") + grid::ToString(kind) + ": " +
+                    std::to_string(a.num_steps) + " steps x " + std::to_string(a.num_devices) + " devices, " +
+                    Format("%.1f", static_cast<double>(local.power_flows) / std::max(a.num_steps, 1)) +
+                    " power flows per step (" + Format("%.1f", SecondsSince(t0)) + " s), " +
+                    std::to_string(a.failed_steps) + " steps not converged");
+    if (a.failed_steps > 0) {
+      observer->OnWarning("local control " + std::string(grid::ToString(kind)) + ": " +
+                          std::to_string(a.failed_steps) +
+                          " steps did not reach the equilibrium; their last iterate stands");
+    }
+  }
+  return a;
+}
+
+namespace {
+
+grid::LocalControlKind LocalKindOf(ResidualBase base) {
+  return base == ResidualBase::kDroop ? grid::LocalControlKind::kDroop : grid::LocalControlKind::kVoltVar;
+}
+
+}  // namespace
+
+opf::ReferenceActions BuildOwnReference(const ExperimentOptions& o, const grid::Network& net,
+                                        const grid::Scenario& scenario, BuildObserver* observer) {
+  if (o.UsesLocalBase()) return BuildLocalControlActions(o, net, scenario, LocalKindOf(o.base), observer);
+  return BuildReferenceActions(o, net, scenario, o.OwnReferenceModel(), observer);
+}
+
 BaselineTables BuildBaselines(const ExperimentOptions& o, const grid::Network& net,
                               const grid::Scenario& scenario, const opf::ReferenceActions* own,
-                              const grid::ModelError& own_model, BuildObserver* observer) {
+                              BuildObserver* observer) {
   BaselineTables b;
   if (!o.baselines) return b;
   if (!o.HasReferenceModel() && observer) {
     observer->OnWarning("baselines: no algorithm.rx_scale for this network, so no WMBO baseline");
   }
+  const bool own_opf = own != nullptr && !o.UsesLocalBase();
+  const grid::ModelError own_model = own_opf ? o.OwnReferenceModel() : grid::ModelError{};
   auto actions = [&](const grid::ModelError& model) {
-    if (own != nullptr && own_model == model) return *own;
+    if (own_opf && own_model == model) return *own;
     return BuildReferenceActions(o, net, scenario, model, observer);
   };
   b.mbo = actions(grid::ModelError::Exact());
   if (o.HasReferenceModel()) b.wmbo = actions(o.ReferenceModelError());
+  if (o.RecordsLocalBaselines()) {
+    auto local = [&](ResidualBase base) {
+      if (own != nullptr && o.UsesLocalBase() && o.base == base) return *own;
+      return BuildLocalControlActions(o, net, scenario, LocalKindOf(base), observer);
+    };
+    b.volt_var = local(ResidualBase::kVoltVar);
+    b.droop = local(ResidualBase::kDroop);
+  }
   return b;
 }
 
@@ -193,7 +248,8 @@ CachePlan PlanCaches(const ExperimentOptions& options) {
   plan.scenario = BuildScenario(options, plan.network);
   std::vector<grid::ModelError> models;
   if (!options.reference.disk_cache) return plan;  // solved in memory: no cache files
-  if (agents::UsesReference(options.training.method)) models.push_back(options.OwnReferenceModel());
+  if (agents::UsesReference(options.training.method) && !options.UsesLocalBase())
+    models.push_back(options.OwnReferenceModel());
   if (options.baselines) {
     models.push_back(grid::ModelError::Exact());
     if (options.HasReferenceModel()) models.push_back(options.ReferenceModelError());

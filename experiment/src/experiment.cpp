@@ -73,13 +73,9 @@ Experiment::Experiment(const ExperimentOptions& options, BuildObserver* observer
                     std::to_string(scenario.NumDays()) + " days (" + std::to_string(split_.train.num_days) +
                     " train, " + std::to_string(split_.test.num_days) + " test)");
   }
-  grid::ModelError own_model;
-  if (agents::UsesReference(training.method)) {
-    own_model = options_.OwnReferenceModel();
-    reference_ = BuildReferenceActions(options_, network_, scenario, own_model, observer);
-  }
-  baselines_ =
-      BuildBaselines(options_, network_, scenario, reference_ ? &*reference_ : nullptr, own_model, observer);
+  if (agents::UsesReference(training.method))
+    reference_ = BuildOwnReference(options_, network_, scenario, observer);
+  baselines_ = BuildBaselines(options_, network_, scenario, reference_ ? &*reference_ : nullptr, observer);
   const grid::Environment env(network_, std::make_shared<const grid::Scenario>(std::move(scenario)),
                               options_.env);
   training_ = std::make_unique<agents::Training>(env, reference_ ? &*reference_ : nullptr, training,
@@ -168,10 +164,9 @@ EvaluationSummary Evaluate(const ExperimentOptions& options, const std::string& 
   }
   const auto t0 = Clock::now();
   std::optional<opf::ReferenceActions> reference;
-  const grid::ModelError model = policy.residual() ? options.ReferenceModelError() : grid::ModelError{};
-  if (policy.residual()) reference = BuildReferenceActions(options, network, scenario, model, observer);
+  if (policy.residual()) reference = BuildOwnReference(options, network, scenario, observer);
   const BaselineTables baselines =
-      BuildBaselines(options, network, scenario, reference ? &*reference : nullptr, model, observer);
+      BuildBaselines(options, network, scenario, reference ? &*reference : nullptr, observer);
   std::optional<agents::ReferenceTable> table;
   if (reference)
     table = agents::ReferenceTable::FromOpf(*reference, env.action_low_mvar(), env.action_high_mvar());

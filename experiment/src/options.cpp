@@ -113,7 +113,45 @@ void CheckReferenceError(const grid::ModelError& e) {
   }
 }
 
+// local_control.*, named by the field the library's message names.
+void CheckLocalControl(const grid::LocalControlOptions& o) {
+  try {
+    o.Validate();
+  } catch (const InputError& error) {
+    const std::string what = error.what();
+    for (const char* field : {"volt_var_v_pu", "volt_var_q_pu", "droop_v_ref_pu", "droop_gain",
+                              "tolerance_mvar", "max_iterations"}) {
+      if (what.find(field) != std::string::npos) Fail(std::string("local_control.") + field, what);
+    }
+    Fail("local_control", what);
+  }
+}
+
 }  // namespace
+
+const char* ToString(ResidualBase base) {
+  switch (base) {
+    case ResidualBase::kWmbo:
+      return "wmbo";
+    case ResidualBase::kVoltVar:
+      return "volt_var";
+    case ResidualBase::kDroop:
+      return "droop";
+  }
+  return "?";
+}
+
+bool ExperimentOptions::UsesLocalBase() const {
+  return base != ResidualBase::kWmbo && agents::UsesReference(training.method) &&
+         training.method != agents::Method::kMbo && training.method != agents::Method::kWmbo;
+}
+
+grid::LocalControlOptions ExperimentOptions::LocalControl(grid::LocalControlKind kind) const {
+  grid::LocalControlOptions o = local_control;
+  o.kind = kind;
+  o.power_flow = env.power_flow;
+  return o;
+}
 
 const std::vector<std::string>& FeederNames() {
   static const std::vector<std::string> names = {"ieee33", "ieee69", "ieee118"};
@@ -133,8 +171,17 @@ void ExperimentOptions::Validate() const {
   CheckScenario(scenario);
   env.Validate();
   CheckReferenceError(reference.error);
+  CheckLocalControl(local_control);
+  const bool residual = agents::UsesReference(training.method) && training.method != agents::Method::kMbo &&
+                        training.method != agents::Method::kWmbo;
+  if (base != ResidualBase::kWmbo && !residual) {
+    Fail("algorithm.base", std::string(ToString(base)) +
+                               " is the base of a residual method (wm_sac, wm_sac_w, "
+                               "wm_td3); " +
+                               agents::ToString(training.method) + " has none");
+  }
   RequireIn("algorithm.cache_jobs", reference.cache_jobs, 1, 256);
-  if (agents::UsesReference(training.method) && training.method != agents::Method::kMbo &&
+  if (agents::UsesReference(training.method) && training.method != agents::Method::kMbo && !UsesLocalBase() &&
       !HasReferenceModel()) {
     Fail("algorithm.rx_scale", std::string("required for ") + agents::ToString(training.method) + " on " +
                                    (network.network ? "a given network" : "a network.case_file") +

@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -132,21 +133,35 @@ std::string FormatCell(double v) {
   return buffer;
 }
 
-std::string DaysCsvHeader(bool with_safety) {
+DaysCsvColumns DaysCsvColumns::OfHeader(const std::string& header) {
+  const std::vector<std::string> names = SplitCsvLine(header);
+  auto has = [&names](const char* name) {
+    return std::find(names.begin(), names.end(), name) != names.end();
+  };
+  return {has(LocalBaselineDayColumns().front().first), has(SafetyDayColumns().front().first)};
+}
+
+std::string DaysCsvHeader(const DaysCsvColumns& columns) {
   std::string h = "day";
   for (const auto& [name, field] : DayColumns()) h += std::string(",") + name;
   h += ",pf_failures";
-  if (with_safety) {
+  if (columns.local_baselines) {
+    for (const auto& [name, field] : LocalBaselineDayColumns()) h += std::string(",") + name;
+  }
+  if (columns.safety) {
     for (const auto& [name, field] : SafetyDayColumns()) h += std::string(",") + name;
   }
   return h + "\n";
 }
 
-std::string DaysCsvRow(const Day& d, bool with_safety) {
+std::string DaysCsvRow(const Day& d, const DaysCsvColumns& columns) {
   std::string s = std::to_string(d.day);
   for (const auto& [name, field] : DayColumns()) s += "," + FormatCell(d.*field);
   s += "," + std::to_string(d.pf_failures);
-  if (with_safety) {
+  if (columns.local_baselines) {
+    for (const auto& [name, field] : LocalBaselineDayColumns()) s += "," + FormatCell(d.*field);
+  }
+  if (columns.safety) {
     for (const auto& [name, field] : SafetyDayColumns()) s += "," + FormatCell(d.*field);
   }
   return s + "\n";
@@ -169,6 +184,7 @@ std::vector<Day> ParseDaysCsv(const std::string& text, const std::string& path) 
   std::vector<std::pair<int, double Day::*>> fields;
   for (const auto& [name, field] : DayColumns()) fields.emplace_back(column(name), field);
   for (const auto& [name, field] : SafetyDayColumns()) fields.emplace_back(column(name), field);
+  for (const auto& [name, field] : LocalBaselineDayColumns()) fields.emplace_back(column(name), field);
   std::vector<Day> days;
   int number = 1;
   while (std::getline(in, line)) {

@@ -223,6 +223,11 @@ class Session : private agents::TrainingObserver {
   }
 
   const SessionRequest& r_;
+  // The request's options; a resume of a run whose days.csv has no local
+  // baseline columns (made before vvc had them) turns those baselines off, so
+  // that its records and checkpoint go on in their own format.
+  ExperimentOptions options_;
+  DaysCsvColumns columns_;
   SessionHooks no_hooks_;
   SessionHooks* hooks_;
   bool resume_ = false;
@@ -243,12 +248,13 @@ class Session : private agents::TrainingObserver {
 
 ExperimentSummary Session::Execute() {
   resume_ = r_.mode == RunDirectory::Mode::kResume;
+  options_ = r_.experiment;
   // Everything that can reject the user's input, before anything is written.
-  r_.experiment.Validate();
+  options_.Validate();
   {
-    const grid::Network network = BuildNetwork(r_.experiment);
-    CheckMemory(r_.experiment, network);
-    BuildScenario(r_.experiment, network);
+    const grid::Network network = BuildNetwork(options_);
+    CheckMemory(options_, network);
+    BuildScenario(options_, network);
   }
   dir_.emplace(RunDirectory::Take(r_.dir, kRunKind, r_.mode, "run directory"));
   // Held: a resume's checkpoint is checked before anything else is written.
@@ -261,7 +267,7 @@ ExperimentSummary Session::Execute() {
       from_start_ = true;  // killed before its first checkpoint: again from step 0, the same bits
     }
   } else {
-    config_text_ = WithProvenance(r_.config_text, Provenance(r_.experiment));
+    config_text_ = WithProvenance(r_.config_text, Provenance(options_));
     config_hash_ = core::Fnv1a64(config_text_);
   }
   // We hold the lock, so a "running" left there was a process that died.
@@ -287,9 +293,23 @@ ExperimentSummary Session::Execute() {
     log_->Warn("checkpoint.bin is of vvc's format without a checksum (VVCCKPT3): resumed unchecked");
   }
   if (!resume_) dir_->Write("config.yaml", config_text_);
+  columns_ = DaysCsvColumns::Of(options_);
+  if (resume_ && !from_start_) {
+    // The run's days.csv keeps its columns: a run made before vvc had the
+    // local baselines resumes without them, one made with them keeps them.
+    std::istringstream days(core::ReadFile(Path("days.csv")));
+    std::string header;
+    std::getline(days, header);
+    const bool local = DaysCsvColumns::OfHeader(header).local_baselines;
+    if (local != columns_.local_baselines) {
+      log_->Info(std::string("days.csv ") + (local ? "has" : "has no") +
+                 " volt-var and droop columns: resumed " + (local ? "with" : "without") + " those baselines");
+    }
+    columns_.local_baselines = options_.local_baselines = local;
+  }
   if (!resume_ || from_start_) {
-    dir_->Write("metrics.csv", MetricsCsvHeader(r_.experiment.RecordsSafety()));
-    dir_->Write("days.csv", DaysCsvHeader(r_.experiment.RecordsSafety()));
+    dir_->Write("metrics.csv", MetricsCsvHeader(options_.RecordsSafety()));
+    dir_->Write("days.csv", DaysCsvHeader(columns_));
   }
   dir_->SetStatus("running");
   try {
@@ -305,13 +325,13 @@ ExperimentSummary Session::Execute() {
 }
 
 ExperimentSummary Session::Train() {
-  const agents::TrainingOptions& t = r_.experiment.training;
+  const agents::TrainingOptions& t = options_.training;
   if (t.test_nan_at_update > 0) {
     log_->Warn("a testing hook is set: update " + std::to_string(t.test_nan_at_update) +
                " gets NaN rewards and the run will fail");
   }
   LoggingObserver build(*log_, hooks_);
-  experiment_ = std::make_unique<Experiment>(r_.experiment, &build);
+  experiment_ = std::make_unique<Experiment>(options_, &build);
   if (const agents::Learner* learner = experiment_->training().learner()) {
     const grid::Environment& env = experiment_->training().environment();
     log_->Info(std::string("learner ") + learner->name() + ": state " + std::to_string(env.StateDim()) +
@@ -366,7 +386,7 @@ ExperimentSummary Session::Train() {
   WriteCheckpoint();
   if (experiment_->training().learner() && r_.session.export_policy) {
     experiment_->ExportPolicy(dir_->Claim("policy.pt"), "method=" + std::string(agents::ToString(t.method)) +
-                                                            " seed=" + std::to_string(r_.experiment.seed) +
+                                                            " seed=" + std::to_string(options_.seed) +
                                                             " config=" + Hex(config_hash_));
     log_->Info("exported " + Path("policy.pt"));
   }
@@ -383,7 +403,7 @@ ExperimentSummary Session::Train() {
 }
 
 void Session::OnRound(const agents::TrainingRound& round) {
-  metrics_.Append(MetricsCsvRows(round, metrics_rows_, r_.experiment.RecordsSafety()));
+  metrics_.Append(MetricsCsvRows(round, metrics_rows_, options_.RecordsSafety()));
   metrics_rows_ += static_cast<std::int64_t>(round.steps.size());
   hooks_->OnRound(round, experiment_->counters(), experiment_->days());
   if (!round.failure.empty()) return;  // the run ends; its last good checkpoint stays
@@ -396,7 +416,7 @@ void Session::OnRound(const agents::TrainingRound& round) {
 }
 
 void Session::OnDay(const agents::TrainingDay& d) {
-  days_csv_.Append(DaysCsvRow(d, r_.experiment.RecordsSafety()));
+  days_csv_.Append(DaysCsvRow(d, columns_));
   days_csv_.Flush();
   metrics_.Flush();
   hooks_->OnDay(d);
@@ -418,8 +438,8 @@ void Session::WriteCheckpoint() {
   core::RecordWriter w;
   w.Bytes(kCheckpointMagic);
   w.U64(config_hash_);
-  w.Bytes(agents::ToString(r_.experiment.training.method));
-  w.U64(r_.experiment.seed);
+  w.Bytes(agents::ToString(options_.training.method));
+  w.U64(options_.seed);
   w.I64(metrics_rows_);
   w.F64(WallSeconds());
   w.I64(static_cast<std::int64_t>(experiment_->days().size()));
@@ -446,8 +466,8 @@ void Session::CheckResumable(const CheckpointHeader& h) const {
         ": config.yaml was edited after the run started, or the checkpoint comes from another run. "
         "Restore the run's own config.yaml (change only run.* keys, with --set), or start a new run");
   }
-  if (h.metrics_rows > r_.experiment.TotalSteps()) {
-    throw InputError("run.max_steps = " + std::to_string(r_.experiment.max_steps) + ": below the " +
+  if (h.metrics_rows > options_.TotalSteps()) {
+    throw InputError("run.max_steps = " + std::to_string(options_.max_steps) + ": below the " +
                      std::to_string(h.metrics_rows) + " steps " + r_.dir +
                      " has done; give a larger one (or 0: every training day)");
   }
@@ -458,8 +478,8 @@ void Session::LoadCheckpoint() {
   metrics_rows_ = h.metrics_rows;
   wall_before_ = h.wall_seconds;
   // Cut the CSVs back to what the checkpoint counted, and reload the days.
-  TruncateCsv(Path("metrics.csv"), metrics_rows_, MetricsCsvHeader(r_.experiment.RecordsSafety()));
-  TruncateCsv(Path("days.csv"), h.day_rows, DaysCsvHeader(r_.experiment.RecordsSafety()));
+  TruncateCsv(Path("metrics.csv"), metrics_rows_, MetricsCsvHeader(options_.RecordsSafety()));
+  TruncateCsv(Path("days.csv"), h.day_rows, DaysCsvHeader(columns_));
   std::vector<Day> days = ParseDaysCsv(core::ReadFile(Path("days.csv")), Path("days.csv"));
   if (static_cast<std::int64_t>(days.size()) != h.day_rows) {
     throw InputError(Path("days.csv") + ": holds fewer days than the checkpoint counted");
@@ -470,8 +490,8 @@ void Session::LoadCheckpoint() {
 }
 
 void Session::WriteSummary(const ExperimentSummary& s, const std::string& status) {
-  SummaryFile f = SummaryOf(r_.experiment, s, status);
-  for (const auto& [key, value] : Provenance(r_.experiment)) f.Add(key, value);
+  SummaryFile f = SummaryOf(options_, s, status);
+  for (const auto& [key, value] : Provenance(options_)) f.Add(key, value);
   dir_->Write("summary.yaml", f.Text());
 }
 
@@ -534,8 +554,9 @@ EvaluationSummary EvaluateIntoDirectory(const EvaluationRequest& request) {
   const EvaluationSummary e = Evaluate(o, policy_path, &build);
 
   dir.Write("config.yaml", WithProvenance(request.config_text, Provenance(o)));
-  std::string csv = DaysCsvHeader(o.env.safety_projection);
-  for (const Day& d : e.records) csv += DaysCsvRow(d, o.env.safety_projection);
+  const DaysCsvColumns columns{o.RecordsLocalBaselines(), o.env.safety_projection};
+  std::string csv = DaysCsvHeader(columns);
+  for (const Day& d : e.records) csv += DaysCsvRow(d, columns);
   dir.Write("days.csv", csv);
   SummaryFile f;
   f.Add("status", "done");

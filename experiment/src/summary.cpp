@@ -58,6 +58,17 @@ const std::vector<std::pair<const char*, double Day::*>>& SafetyDayColumns() {
   return columns;
 }
 
+const std::vector<std::pair<const char*, double Day::*>>& LocalBaselineDayColumns() {
+  static const std::vector<std::pair<const char*, double Day::*>> columns = {
+      {"volt_var_reward", &Day::volt_var_reward},
+      {"volt_var_loss_mw", &Day::volt_var_loss_mw},
+      {"volt_var_violation_rate", &Day::volt_var_violation_rate},
+      {"droop_reward", &Day::droop_reward},
+      {"droop_loss_mw", &Day::droop_loss_mw},
+      {"droop_violation_rate", &Day::droop_violation_rate}};
+  return columns;
+}
+
 double GapClosedPercent(double reward, double wmbo, double mbo) {
   if (!std::isfinite(reward) || !std::isfinite(wmbo) || !std::isfinite(mbo)) return NAN;
   if (!(mbo - wmbo > 1e-5 * std::max(std::fabs(mbo), std::fabs(wmbo)))) return NAN;
@@ -82,6 +93,19 @@ FinalMetrics MeansFrom(const std::vector<Day>& days, std::size_t first) {
   m.wmbo_test_loss_mw = Mean(days, first, &Day::wmbo_loss_mw);
   m.wmbo_test_violation_rate = Mean(days, first, &Day::wmbo_violation_rate);
   m.gap_closed_percent = GapClosedPercent(m.test_reward, m.wmbo_test_reward, m.mbo_test_reward);
+  m.local_baselines = false;
+  for (std::size_t i = first; i < days.size(); ++i) {
+    m.local_baselines =
+        m.local_baselines || std::isfinite(days[i].volt_var_reward) || std::isfinite(days[i].droop_reward);
+  }
+  if (m.local_baselines) {
+    m.volt_var_test_reward = Mean(days, first, &Day::volt_var_reward);
+    m.volt_var_test_loss_mw = Mean(days, first, &Day::volt_var_loss_mw);
+    m.volt_var_test_violation_rate = Mean(days, first, &Day::volt_var_violation_rate);
+    m.droop_test_reward = Mean(days, first, &Day::droop_reward);
+    m.droop_test_loss_mw = Mean(days, first, &Day::droop_loss_mw);
+    m.droop_test_violation_rate = Mean(days, first, &Day::droop_violation_rate);
+  }
   m.safety = false;
   for (std::size_t i = first; i < days.size(); ++i) m.safety = m.safety || std::isfinite(days[i].cost);
   if (m.safety) {
@@ -126,6 +150,14 @@ std::vector<std::pair<std::string, double>> ResultKeys(const FinalMetrics& m) {
       {"wmbo_test_loss_mw", m.wmbo_test_loss_mw},
       {"wmbo_test_violation_rate", m.wmbo_test_violation_rate},
       {"gap_closed_percent", m.gap_closed_percent}};
+  if (m.local_baselines) {
+    keys.insert(keys.end(), {{"volt_var_test_reward", m.volt_var_test_reward},
+                             {"volt_var_test_loss_mw", m.volt_var_test_loss_mw},
+                             {"volt_var_test_violation_rate", m.volt_var_test_violation_rate},
+                             {"droop_test_reward", m.droop_test_reward},
+                             {"droop_test_loss_mw", m.droop_test_loss_mw},
+                             {"droop_test_violation_rate", m.droop_test_violation_rate}});
+  }
   if (!m.safety) return keys;
   keys.insert(keys.end(), {{"final_cost", m.cost},
                            {"final_test_cost", m.test_cost},
@@ -168,6 +200,11 @@ std::string ResultTable(const std::string& label, const FinalMetrics& m, const s
   row(label, m.test_reward, m.test_loss_mw, m.test_violation_rate);
   row("WMBO (reference model)", m.wmbo_test_reward, m.wmbo_test_loss_mw, m.wmbo_test_violation_rate);
   row("MBO (accurate model)", m.mbo_test_reward, m.mbo_test_loss_mw, m.mbo_test_violation_rate);
+  if (m.local_baselines) {
+    row("volt-var (IEEE 1547 B)", m.volt_var_test_reward, m.volt_var_test_loss_mw,
+        m.volt_var_test_violation_rate);
+    row("droop", m.droop_test_reward, m.droop_test_loss_mw, m.droop_test_violation_rate);
+  }
   if (std::isfinite(m.gap_closed_percent)) {
     const double gap = m.gap_closed_percent;
     std::snprintf(line, sizeof(line), "  gap closed from WMBO to MBO: %.1f%% (%s)\n", gap,

@@ -10,6 +10,7 @@
 // trainer steps).
 #include <pybind11/stl.h>
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -36,16 +37,31 @@ namespace {
 
 using core::InputError;
 
+// The baselines in the order of their tables (experiment::BaselineTables).
+constexpr int kBaselineCount = 4;
+const char* const kBaselineNames[kBaselineCount] = {"mbo", "wmbo", "volt_var", "droop"};
+constexpr std::optional<opf::ReferenceActions> experiment::BaselineTables::*kBaselineTables[kBaselineCount] =
+    {&experiment::BaselineTables::mbo, &experiment::BaselineTables::wmbo,
+     &experiment::BaselineTables::volt_var, &experiment::BaselineTables::droop};
+
+int BaselineIndex(const std::string& kind) {
+  for (int b = 0; b < kBaselineCount; ++b) {
+    if (kind == kBaselineNames[b]) return b;
+  }
+  throw InputError("baseline: expected 'mbo', 'wmbo', 'volt_var' or 'droop', got '" + kind + "'");
+}
+
 // Interned keys of the info dicts (made once, never freed: they outlive the
 // interpreter's teardown of the module).
 struct Keys {
   py::str step{"step"}, state_step{"state_step"}, loss_mw{"loss_mw"}, violation_pu{"violation_pu"},
       violated{"violated"}, v_min_pu{"v_min_pu"}, v_max_pu{"v_max_pu"}, pf_converged{"pf_converged"},
       action_mvar{"action_mvar"}, reference_mvar{"reference_mvar"}, reference_fallback{"reference_fallback"},
-      reward{"reward"}, baselines{"baselines"}, mbo{"mbo"}, wmbo{"wmbo"}, final_obs{"final_obs"},
-      final_info{"final_info"}, final_observation{"final_observation"}, cost{"cost"},
-      safety_status{"safety_status"}, correction_mvar{"correction_mvar"},
-      proposal_violation_pu{"proposal_violation_pu"};
+      reward{"reward"}, baselines{"baselines"}, final_obs{"final_obs"}, final_info{"final_info"},
+      final_observation{"final_observation"}, cost{"cost"}, safety_status{"safety_status"},
+      correction_mvar{"correction_mvar"}, proposal_violation_pu{"proposal_violation_pu"};
+  // The baselines' names, in kBaselineNames order.
+  py::str baseline[4] = {py::str("mbo"), py::str("wmbo"), py::str("volt_var"), py::str("droop")};
 };
 const Keys& K() {
   static const Keys* keys = new Keys();
@@ -94,22 +110,22 @@ struct EnvSetup {
   int reference_failed_steps = 0;
   grid::DayRange days;  // the episodes' days
   std::uint64_t scenario_seed = 0;
-  // The model-based baselines (make_env(baselines=True)): the OPF's actions
-  // on the accurate model (MBO) and on the reference model (WMBO), from the
-  // trainer's caches; their tables as the environment clips them.
+  // The baselines (make_env(baselines=True)): the OPF's actions on the
+  // accurate model (MBO) and on the reference model (WMBO), from the
+  // trainer's caches, and the volt-var curve's and the droop's equilibria;
+  // their tables as the environment clips them, in kBaselineNames order.
   std::shared_ptr<const experiment::BaselineTables> baselines;
-  std::optional<agents::ReferenceTable> mbo, wmbo;
+  std::array<std::optional<agents::ReferenceTable>, kBaselineCount> tables;
 
   const double* ReferenceRow(int t) const { return reference->Row(t); }
   const agents::ReferenceTable& Baseline(const std::string& kind) const {
-    if (kind != "mbo" && kind != "wmbo")
-      throw InputError("baseline: expected 'mbo' or 'wmbo', got '" + kind + "'");
-    const std::optional<agents::ReferenceTable>& table = kind == "mbo" ? mbo : wmbo;
-    if (!table) {
-      throw InputError(baselines ? "baseline 'wmbo': this network has no reference model (give rx_scale)"
-                                 : "baselines: make the environment with baselines=True");
+    const int b = BaselineIndex(kind);
+    if (!tables[b]) {
+      throw InputError(!baselines ? "baselines: make the environment with baselines=True"
+                       : b == 1   ? "baseline 'wmbo': this network has no reference model (give rx_scale)"
+                                  : "baseline '" + kind + "': not evaluated (run.local_baselines is false)");
     }
-    return *table;
+    return *tables[b];
   }
 };
 
@@ -151,8 +167,9 @@ std::shared_ptr<EnvSetup> MakeSetup(const py::object& config, const py::object& 
   std::string kind;
   if (!reference.is_none()) {
     kind = py::cast<std::string>(py::str(reference));
-    if (!py::isinstance<py::str>(reference) || (kind != "reference" && kind != "accurate"))
-      throw InputError("reference must be 'reference', 'accurate' or None, got " +
+    if (!py::isinstance<py::str>(reference) ||
+        (kind != "reference" && kind != "accurate" && kind != "volt_var" && kind != "droop"))
+      throw InputError("reference must be 'reference', 'accurate', 'volt_var', 'droop' or None, got " +
                        std::string(py::repr(reference)));
   }
   apps::YamlReader reader = ReaderOf(config, "make_env");
@@ -198,23 +215,28 @@ std::shared_ptr<EnvSetup> MakeSetup(const py::object& config, const py::object& 
     const std::vector<double>& low = setup->prototype->action_low_mvar();
     const std::vector<double>& high = setup->prototype->action_high_mvar();
     std::optional<opf::ReferenceActions> own;
-    grid::ModelError own_model;
     if (!kind.empty()) {
-      own_model = kind == "accurate" ? grid::ModelError::Exact() : c.experiment.ReferenceModelError();
-      own = experiment::BuildReferenceActions(c.experiment, setup->network, *setup->scenario, own_model,
-                                              &observer);
+      // The configuration's method is this kind's (envs.py): its own reference.
+      own = experiment::BuildOwnReference(c.experiment, setup->network, *setup->scenario, &observer);
       setup->reference =
           std::make_shared<const agents::ReferenceTable>(agents::ReferenceTable::FromOpf(*own, low, high));
       setup->cache_note = own->cache_note;
       setup->reference_failed_steps = own->failed_steps;
-      setup->rx_scale = own_model.rx_scale;
-      setup->reference_model = own_model.Label();
+      if (!c.experiment.UsesLocalBase()) {
+        const grid::ModelError model = c.experiment.OwnReferenceModel();
+        setup->rx_scale = model.rx_scale;
+        setup->reference_model = model.Label();
+      } else {
+        setup->reference_model = experiment::ToString(c.experiment.base);
+      }
     }
     if (c.experiment.baselines) {
       auto tables = std::make_shared<experiment::BaselineTables>(experiment::BuildBaselines(
-          c.experiment, setup->network, *setup->scenario, own ? &*own : nullptr, own_model, &observer));
-      if (tables->mbo) setup->mbo = agents::ReferenceTable::FromOpf(*tables->mbo, low, high);
-      if (tables->wmbo) setup->wmbo = agents::ReferenceTable::FromOpf(*tables->wmbo, low, high);
+          c.experiment, setup->network, *setup->scenario, own ? &*own : nullptr, &observer));
+      for (int b = 0; b < kBaselineCount; ++b) {
+        const std::optional<opf::ReferenceActions>& t = (*tables).*kBaselineTables[b];
+        if (t) setup->tables[b] = agents::ReferenceTable::FromOpf(*t, low, high);
+      }
       setup->baselines = std::move(tables);
     }
   }
@@ -264,16 +286,23 @@ py::dict BaselineInfo(const grid::StepInfo& s) {
   return d;
 }
 
-// The baselines' evaluators of one environment (one thread each).
+// The baselines' evaluators of one environment (one thread each), in
+// kBaselineNames order.
 struct Baselines {
-  std::optional<agents::BaselineEvaluator> mbo, wmbo;
+  std::array<std::optional<agents::BaselineEvaluator>, kBaselineCount> at;
 
   Baselines(const EnvSetup& setup) {
     if (!setup.baselines) return;
-    if (setup.baselines->mbo) mbo.emplace(*setup.prototype, *setup.baselines->mbo);
-    if (setup.baselines->wmbo) wmbo.emplace(*setup.prototype, *setup.baselines->wmbo);
+    for (int b = 0; b < kBaselineCount; ++b) {
+      const std::optional<opf::ReferenceActions>& t = (*setup.baselines).*kBaselineTables[b];
+      if (t) at[b].emplace(*setup.prototype, *t);
+    }
   }
-  bool any() const { return mbo || wmbo; }
+  bool any() const {
+    for (const auto& e : at)
+      if (e) return true;
+    return false;
+  }
 };
 
 }  // namespace
@@ -315,12 +344,13 @@ class Env {
     BusyGuard guard(busy_, "this environment");
     Ready("step");
     ReadAction(action);
-    std::optional<grid::StepInfo> mbo, wmbo;
+    std::array<std::optional<grid::StepInfo>, kBaselineCount> baseline;
     {
       py::gil_scoped_release release;
       const int t = env_->step();
-      if (baselines_.mbo) mbo = baselines_.mbo->At(t);
-      if (baselines_.wmbo) wmbo = baselines_.wmbo->At(t);
+      for (int b = 0; b < kBaselineCount; ++b) {
+        if (baselines_.at[b]) baseline[b] = baselines_.at[b]->At(t);
+      }
       last_ = env_->Step(action_.data());
     }
     ended_ = last_.done;
@@ -330,8 +360,9 @@ class Env {
     info[K().action_mvar] = CopyToArray(env_->applied_action());
     if (baselines_.any()) {
       py::dict b;
-      if (mbo) b[K().mbo] = BaselineInfo(*mbo);
-      if (wmbo) b[K().wmbo] = BaselineInfo(*wmbo);
+      for (int k = 0; k < kBaselineCount; ++k) {
+        if (baseline[k]) b[K().baseline[k]] = BaselineInfo(*baseline[k]);
+      }
       info[K().baselines] = b;
     }
     AddStateInfo(info);
@@ -491,8 +522,9 @@ class VecEnv {
     options_.Validate();
     const int m = setup_->prototype->ActionDim();
     actions_.assign(static_cast<size_t>(num_envs) * m, 0.0);
-    if (baselines_.mbo) mbo_.resize(num_envs);
-    if (baselines_.wmbo) wmbo_.resize(num_envs);
+    for (int b = 0; b < kBaselineCount; ++b) {
+      if (baselines_.at[b]) baseline_steps_[b].resize(num_envs);
+    }
     py::gil_scoped_release release;
     pool_ = std::make_unique<grid::RolloutPool>(*setup_->prototype, nullptr, options_);
   }
@@ -550,8 +582,9 @@ class VecEnv {
       // The baselines on the steps the actions meet, before the round.
       for (int e = 0; e < n && baselines_.any(); ++e) {
         const int t = pool_->state_steps()[e];
-        if (baselines_.mbo) mbo_[e] = baselines_.mbo->At(t);
-        if (baselines_.wmbo) wmbo_[e] = baselines_.wmbo->At(t);
+        for (int b = 0; b < kBaselineCount; ++b) {
+          if (baselines_.at[b]) baseline_steps_[b][e] = baselines_.at[b]->At(t);
+        }
       }
       // The pool checks and keeps `stored` for a replay buffer; there is none.
       r = pool_->RunRound(grid::ActionBatch{actions_.data(), actions_.data(), nullptr},
@@ -733,7 +766,9 @@ class VecEnv {
     info.Put(k.action_mvar, applied);
     if (baselines_.any()) {
       VectorInfo b(n);
-      for (const auto& [key, results] : {std::make_pair(k.mbo, &mbo_), std::make_pair(k.wmbo, &wmbo_)}) {
+      for (int index = 0; index < kBaselineCount; ++index) {
+        const py::str& key = k.baseline[index];
+        const std::vector<grid::StepInfo>* results = &baseline_steps_[index];
         if (results->empty()) continue;
         py::array_t<double> r(n), l(n), v(n);
         py::array_t<bool> x(n), c(n);
@@ -768,7 +803,8 @@ class VecEnv {
   std::vector<double> actions_;
   std::vector<grid::StepRecord> records_;
   Baselines baselines_;
-  std::vector<grid::StepInfo> mbo_, wmbo_;  // the baselines on the last round's steps
+  // The baselines on the last round's steps, in kBaselineNames order.
+  std::array<std::vector<grid::StepInfo>, kBaselineCount> baseline_steps_;
   std::atomic<bool> busy_{false};
 };
 

@@ -84,7 +84,14 @@ py::dict DaysDict(const std::vector<experiment::Day>& days) {
   };
   for (const auto& [name, field] : experiment::DayColumns()) add(name, field);
   out["pf_failures"] = pf;
-  // The safety layer's columns, as days.csv has them: only from a run with it.
+  // The local baselines' and the safety layer's columns, as days.csv has
+  // them: only from a run with them.
+  const bool local = std::any_of(days.begin(), days.end(), [](const experiment::Day& d) {
+    return std::isfinite(d.volt_var_reward) || std::isfinite(d.droop_reward);
+  });
+  if (local) {
+    for (const auto& [name, field] : experiment::LocalBaselineDayColumns()) add(name, field);
+  }
   const bool safety =
       std::any_of(days.begin(), days.end(), [](const experiment::Day& d) { return std::isfinite(d.cost); });
   if (safety) {
@@ -343,6 +350,7 @@ void BindTrain(py::module_& m) {
         for (size_t i = 0; i < records.size(); ++i) records[i].day = static_cast<int>(day.at(i));
         std::vector<std::pair<const char*, double experiment::Day::*>> columns = experiment::DayColumns();
         for (const auto& c : experiment::SafetyDayColumns()) columns.push_back(c);
+        for (const auto& c : experiment::LocalBaselineDayColumns()) columns.push_back(c);
         for (const auto& [name, field] : columns) {
           if (!days.contains(name)) continue;
           const py::array_t<double> a = py::cast<py::array_t<double>>(days[name]);

@@ -563,7 +563,9 @@ _OLD_OPTIONS = {"seasonal_load_amplitude": "seasonal_amplitude"}
 # The experiment method whose reference actions each reference kind is: so
 # that the trainer's rule holds (a network that is not built in needs
 # rx_scale for the reference model).
-_REFERENCE_METHODS = {"reference": "wmbo", "accurate": "mbo", None: "sac"}
+_REFERENCE_METHODS = {"reference": "wmbo", "accurate": "mbo", None: "sac", "volt_var": "wm_sac", "droop": "wm_sac"}
+# The residual base of each reference kind (the trainer's algorithm.base).
+_REFERENCE_BASES = {"volt_var": "volt_var", "droop": "droop"}
 
 
 class _Progress:
@@ -631,10 +633,11 @@ def _make_setup(feeder=None, network=None, seed=0, days=None, reference="referen
     elif not isinstance(network, _vvc.Network):
         raise TypeError(f"network: expected a vvc.Network, got {type(network).__name__}")
     if reference is not None and reference not in _REFERENCE_METHODS:
-        raise _vvc.InputError(f"reference must be 'reference', 'accurate' or None, got {reference!r}")
+        raise _vvc.InputError(f"reference must be 'reference', 'accurate', 'volt_var', 'droop' or None, "
+                              f"got {reference!r}")
     if reference != "reference" and rx_scale is not None:
-        raise _vvc.InputError("rx_scale needs reference='reference'" if reference is None else
-                              "reference='accurate' is the accurate model (rx_scale 1); give no rx_scale")
+        raise _vvc.InputError("rx_scale needs reference='reference'" if reference in (None, "volt_var", "droop")
+                              else "reference='accurate' is the accurate model (rx_scale 1); give no rx_scale")
     if not isinstance(baselines, bool):
         raise _vvc.InputError(f"baselines: expected True or False, got {baselines!r}")
     # The scenario's noise seed: the environment's seed unless given (the
@@ -648,6 +651,8 @@ def _make_setup(feeder=None, network=None, seed=0, days=None, reference="referen
     env = {k: (list(map(float, v)) if k == "initial_action_mvar" else v)
            for k, v in options.items() if k in _ENV_OPTIONS and v is not None}
     algorithm = {"name": _REFERENCE_METHODS[reference], "cache_jobs": _count(cache_jobs, "cache_jobs")}
+    if reference in _REFERENCE_BASES:
+        algorithm["base"] = _REFERENCE_BASES[reference]
     if rx_scale is not None:
         algorithm["rx_scale"] = rx_scale
     if opf_mode:
@@ -667,6 +672,7 @@ def _make_setup(feeder=None, network=None, seed=0, days=None, reference="referen
         overrides.update({f"scenario.{k}": v for k, v in scenario.items()
                           if k not in ("train_days", "test_days") and (k != "seed" or scenario_seed is not None)})
         overrides["algorithm.name"] = _REFERENCE_METHODS[reference]
+        overrides["algorithm.base"] = _REFERENCE_BASES.get(reference, "wmbo")
         overrides["run.baselines"] = baselines
         return _vvc.make_setup(config, overrides, None, None, None, reference, day_range, progress)
     config = {"network": {"feeder": feeder if network is None else ""}, "scenario": scenario, "env": env,
@@ -717,9 +723,11 @@ def make_env(feeder=None, seed=0, days=None, reference="reference", lam=None, *,
         the paper's 1.5 / 1.3: WM-SAC's a_m), "accurate" (MBO's), or None. The reference
         OPF's actions come from the trainer's cache (``cache_dir``, default
         ~/.cache/vvc/refcache; "" keeps them in memory only), solved once per scenario by
-        ``cache_jobs`` worker processes.
-    baselines: True: also the model-based baselines MBO and WMBO, from the same caches
-        (``baseline_action(kind)``, ``info["baselines"]``).
+        ``cache_jobs`` worker processes. "volt_var" or "droop": a local controller's
+        equilibrium actions instead (the trainer's algorithm.base; no network model needed).
+    baselines: True: also the baselines MBO and WMBO, from the same caches, and the
+        volt-var curve and the droop (``baseline_action(kind)``, ``info["baselines"]``:
+        kind "mbo", "wmbo", "volt_var" or "droop").
     progress: the cache builds' progress: None (a bar on stderr when it is a terminal),
         True (also lines when it is not), False, or a callable(label, done, total);
         ``quiet=True`` is progress=False.

@@ -10,6 +10,7 @@
 #include "vvc/core/error.h"
 #include "vvc/experiment/build.h"
 #include "vvc/experiment/experiment.h"
+#include "vvc/grid/builtin.h"
 
 namespace vvc::experiment {
 namespace {
@@ -166,6 +167,35 @@ TEST(Experiment, BadOptionsAreInputErrorsBeforeAnythingIsBuilt) {
   ExperimentOptions o = Small();
   o.scenario.noise = 2.0;
   EXPECT_THROW(Experiment{o}, core::InputError);
+}
+
+// A residual method on the volt-var curve: no network model needed (a
+// caller's network, no rx_scale), and at a tiny lambda the policy applies
+// the curve's action, so its testing rewards are the volt-var baseline's.
+TEST(Experiment, AResidualRunOnTheVoltVarCurveNeedsNoModelAndFollowsItsBase) {
+  ExperimentOptions o = Small(agents::Method::kWmSac);
+  o.network.feeder = "";
+  o.network.network = std::make_shared<const grid::Network>(grid::BuiltinFeeder("ieee33"));
+  o.training.lambda = 1e-6;
+  o.baselines = true;
+  EXPECT_THROW(o.Validate(), core::InputError);  // the OPF base needs rx_scale here
+  o.base = ResidualBase::kVoltVar;
+  o.Validate();
+  EXPECT_FALSE(o.HasReferenceModel());
+  Experiment e(o);
+  const ExperimentSummary s = e.Run();
+  ASSERT_EQ(s.status, ExperimentStatus::kDone) << s.message;
+  ASSERT_FALSE(s.days.empty());
+  for (const Day& d : s.days) {
+    EXPECT_NEAR(d.test_reward, d.volt_var_reward, 1e-4) << "day " << d.day;
+    EXPECT_TRUE(std::isfinite(d.droop_reward));
+    EXPECT_TRUE(std::isfinite(d.mbo_reward));
+    EXPECT_TRUE(std::isnan(d.wmbo_reward));  // no reference model, no WMBO
+  }
+  EXPECT_TRUE(s.final.local_baselines);
+  ExperimentOptions sac = Small(agents::Method::kSac);
+  sac.base = ResidualBase::kDroop;
+  EXPECT_THROW(sac.Validate(), core::InputError);  // SAC has no base
 }
 
 // The cache plan: a trial's caches by their exact keys; the learner, λ and

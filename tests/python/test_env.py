@@ -192,6 +192,27 @@ def test_a_reference_model_error_from_the_trainers_keys():
         vvc.make_env(config=config, quiet=True)
 
 
+def test_local_controllers_as_the_residual_base_and_as_baselines():
+    # reference="volt_var": the curve's equilibria are the reference table; with
+    # baselines, each step's info carries the four baselines, and a baseline's
+    # reward is the environment's own for that baseline's action.
+    env = vvc.make_env(days=1, reference="volt_var", cache_dir="", baselines=True, quiet=True)
+    assert env.setup.reference_model == "volt_var"
+    _, info = env.reset()
+    for _ in range(3):
+        action = env.baseline_action("volt_var")
+        np.testing.assert_array_equal(action, env.reference_table[info["step"]])
+        _, reward, _, _, info = env.step(action)
+        assert set(info["baselines"]) == {"mbo", "wmbo", "volt_var", "droop"}
+        # The same action on the same loads (to the power flow's tolerance: its warm start differs).
+        assert info["baselines"]["volt_var"]["reward"] == pytest.approx(reward, abs=1e-7)
+        info["step"] = info["state_step"]
+    with pytest.raises(vvc.InputError, match="expected 'mbo', 'wmbo', 'volt_var' or 'droop'"):
+        env.baseline_action("curve")
+    with pytest.raises(vvc.InputError, match="rx_scale needs reference='reference'"):
+        vvc.make_env(days=1, reference="droop", rx_scale=1.2)
+
+
 def test_reference_actions_come_from_the_cache(env_args, cache_dir):
     a = vvc.make_env(**env_args)
     b = vvc.make_env(**env_args)

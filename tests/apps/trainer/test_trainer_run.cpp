@@ -140,6 +140,42 @@ TEST(Trainer, ResumeGivesIdenticalMetrics) {
   fs::remove_all(split);
 }
 
+// The local baselines: days.csv's volt_var_* and droop_* columns and
+// summary.yaml's keys; a run whose days.csv has no such columns (as a run
+// made before vvc had them) resumes without them, to the bytes of a run made
+// so throughout; a residual run on the volt-var curve needs no rx_scale.
+TEST(Trainer, TheLocalBaselinesAreRecordedAndAnOlderRunResumesWithoutThem) {
+  const std::string with = TempDir("local_with"), without = TempDir("local_without"),
+                    split = TempDir("local_split"), curve = TempDir("local_curve");
+  const std::string args = SmallArgs(2, "wm_sac") + " --set run.checkpoint_every_days=1";
+  ASSERT_EQ(RunCommand(kTrainer + args + " --out " + with).exit_code, 0);
+  const std::string header = ReadAll(with + "/days.csv").substr(0, ReadAll(with + "/days.csv").find('\n'));
+  EXPECT_NE(header.find(",pf_failures,volt_var_reward,volt_var_loss_mw,volt_var_violation_rate,droop_reward,"
+                        "droop_loss_mw,droop_violation_rate"),
+            std::string::npos)
+      << header;
+  for (const double r : DayColumn(with, "volt_var_reward")) EXPECT_LT(r, 0.0);
+  EXPECT_LT(SummaryValue(with, "droop_test_reward"), 0.0);
+
+  const std::string old_style = args + " --set run.local_baselines=false";
+  ASSERT_EQ(RunCommand(kTrainer + old_style + " --out " + without).exit_code, 0);
+  EXPECT_EQ(ReadAll(without + "/days.csv").find("volt_var"), std::string::npos);
+  ASSERT_EQ(RunCommand(kTrainer + old_style + " --out " + split + " --set run.max_steps=96").exit_code, 0);
+  const CommandRun resumed = RunCommand(kTrainer + " --resume " + split +
+                                        " -q --set run.max_steps=0 --set run.local_baselines=true");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_EQ(ReadAll(without + "/days.csv"), ReadAll(split + "/days.csv"));
+  EXPECT_NE(ReadAll(split + "/log.txt").find("resumed without those baselines"), std::string::npos);
+  // The paper's columns are the same with the local baselines or without.
+  EXPECT_EQ(DayColumn(with, "test_reward"), DayColumn(without, "test_reward"));
+  EXPECT_EQ(DayColumn(with, "wmbo_reward"), DayColumn(without, "wmbo_reward"));
+
+  const CommandRun base = RunCommand(kTrainer + args + " --set algorithm.base=volt_var --out " + curve);
+  ASSERT_EQ(base.exit_code, 0) << base.output;
+  EXPECT_NE(ReadAll(curve + "/log.txt").find("local control volt_var"), std::string::npos);
+  for (const std::string& d : {with, without, split, curve}) fs::remove_all(d);
+}
+
 // safety.mode: projection through the trainer: days.csv carries the
 // layer's columns, no step leaves the band, a stopped run resumes to the
 // same bytes, and a policy trained without the layer is evaluated with it.

@@ -1,5 +1,7 @@
-// The paper's model-based baselines beside any run: MBO (the OPF's action on
-// the accurate model) and WMBO (on the inaccurate reference model), evaluated
+// The baselines beside any run: the paper's model-based MBO (the OPF's action
+// on the accurate model) and WMBO (on the inaccurate reference model), and
+// two local controllers that need no model, the IEEE 1547 volt-var curve and
+// a linear droop (grid/local_control.h; their equilibrium actions), evaluated
 // step by step on the scenario steps a run visits, so that every days.csv row
 // and summary says how a policy compares with the two on the same states.
 //
@@ -23,11 +25,13 @@
 
 namespace vvc::agents {
 
-// The OPF actions behind each baseline, for the prototype's scenario; either
-// may be null (that baseline is not evaluated).
+// The actions behind each baseline, for the prototype's scenario; any may be
+// null (that baseline is not evaluated).
 struct BaselineActions {
-  const opf::ReferenceActions* mbo = nullptr;   // accurate model (rx_scale 1)
-  const opf::ReferenceActions* wmbo = nullptr;  // reference model
+  const opf::ReferenceActions* mbo = nullptr;       // OPF, accurate model
+  const opf::ReferenceActions* wmbo = nullptr;      // OPF, reference model
+  const opf::ReferenceActions* volt_var = nullptr;  // the volt-var curve's equilibria
+  const opf::ReferenceActions* droop = nullptr;     // the droop's equilibria
 };
 
 class BaselineEvaluator {

@@ -62,7 +62,7 @@ struct TrainingStep {
   bool reference_fallback = false;  // a_m of this step is an OPF fallback (methods that use a_m)
   // The baselines at the same scenario step (baselines.h), when the Training
   // was given their actions; default-constructed otherwise.
-  grid::StepInfo mbo, wmbo;
+  grid::StepInfo mbo, wmbo, volt_var, droop;
 };
 
 struct TrainingRound {
@@ -91,6 +91,8 @@ struct TrainingDay {
   // sums, violation rate; NaN when not evaluated.
   double mbo_reward = kNaN, mbo_loss_mw = kNaN, mbo_violation_rate = kNaN;
   double wmbo_reward = kNaN, wmbo_loss_mw = kNaN, wmbo_violation_rate = kNaN;
+  double volt_var_reward = kNaN, volt_var_loss_mw = kNaN, volt_var_violation_rate = kNaN;
+  double droop_reward = kNaN, droop_loss_mw = kNaN, droop_violation_rate = kNaN;
   // With the safety layer (grid::EnvironmentOptions::safety_projection),
   // NaN without it. The cost signal: sums of the applied actions' violation
   // (StepInfo::violation_pu), training and testing steps; the share of steps

@@ -46,6 +46,20 @@ opf::ReferenceActions BuildReferenceActions(const ExperimentOptions& options, co
                                             const grid::Scenario& scenario, const grid::ModelError& model,
                                             BuildObserver* observer = nullptr);
 
+// A local controller's equilibrium action at every step (grid/
+// local_control.h) as reference actions: status kOptimal where it
+// converged, kFailed (its last iterate kept) elsewhere; key 0; solved in
+// memory (a few seconds per 30,000 steps on the built-in feeders).
+opf::ReferenceActions BuildLocalControlActions(const ExperimentOptions& options, const grid::Network& network,
+                                               const grid::Scenario& scenario, grid::LocalControlKind kind,
+                                               BuildObserver* observer = nullptr);
+
+// The run's own reference actions (agents::UsesReference(method)): a
+// residual method's base (algorithm.base: the OPF on the reference model,
+// or a local controller's), MBO's and WMBO's OPF actions.
+opf::ReferenceActions BuildOwnReference(const ExperimentOptions& options, const grid::Network& network,
+                                        const grid::Scenario& scenario, BuildObserver* observer = nullptr);
+
 // What a run of `options` on `network` needs in memory, estimated from the
 // sizes alone (nothing allocated): the replay buffer, the learner's networks
 // with their gradients and Adam moments, the scenario and its reference
@@ -62,15 +76,19 @@ void CheckMemory(const ExperimentOptions& options, const grid::Network& network)
 
 // The baselines' actions (run.baselines): MBO's (the accurate model) and
 // WMBO's (the reference model; none without a reference model, with a
-// warning). `own` (the run's own reference actions, on own_model) stands in
-// for the one it is.
+// warning), and with run.local_baselines the volt-var curve's and the
+// droop's. `own` (the run's own reference actions, BuildOwnReference) stands
+// in for the one it is.
 struct BaselineTables {
-  std::optional<opf::ReferenceActions> mbo, wmbo;
-  agents::BaselineActions Pointers() const { return {mbo ? &*mbo : nullptr, wmbo ? &*wmbo : nullptr}; }
+  std::optional<opf::ReferenceActions> mbo, wmbo, volt_var, droop;
+  agents::BaselineActions Pointers() const {
+    return {mbo ? &*mbo : nullptr, wmbo ? &*wmbo : nullptr, volt_var ? &*volt_var : nullptr,
+            droop ? &*droop : nullptr};
+  }
 };
 BaselineTables BuildBaselines(const ExperimentOptions& options, const grid::Network& network,
                               const grid::Scenario& scenario, const opf::ReferenceActions* own,
-                              const grid::ModelError& own_model, BuildObserver* observer = nullptr);
+                              BuildObserver* observer = nullptr);
 
 // The reference-action caches a run of `options` reads: its own reference
 // actions and, with baselines, the accurate and reference models' (each

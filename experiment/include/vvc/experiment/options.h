@@ -17,6 +17,7 @@
 
 #include "vvc/agents/options.h"
 #include "vvc/grid/environment.h"
+#include "vvc/grid/local_control.h"
 #include "vvc/grid/model_error.h"
 #include "vvc/grid/network.h"
 #include "vvc/grid/profiles.h"
@@ -89,11 +90,23 @@ struct ReferenceModel {
   }
 };
 
+// algorithm.base: what a residual method (wm_sac, wm_sac_w, wm_td3) corrects.
+// kWmbo: the OPF on the reference model (the paper's); kVoltVar, kDroop: a
+// local controller's equilibrium action (grid/local_control.h), which needs
+// no network model.
+enum class ResidualBase { kWmbo, kVoltVar, kDroop };
+const char* ToString(ResidualBase base);  // "wmbo", "volt_var", "droop"
+
 struct ExperimentOptions {
   NetworkSource network;
   ScenarioSource scenario;
   grid::EnvironmentOptions env;
   ReferenceModel reference;
+  ResidualBase base = ResidualBase::kWmbo;
+  // local_control.*: the volt-var curve's points, the droop and the
+  // equilibrium's tolerance, for algorithm.base and the local baselines. Its
+  // kind is set by each use, not here.
+  grid::LocalControlOptions local_control;
   // algorithm.name, algorithm.lambda, agent.*, workers.*. total_steps, the
   // seeds and train_days are set from the fields below (ResolvedTraining).
   agents::TrainingOptions training;
@@ -101,6 +114,10 @@ struct ExperimentOptions {
   std::int64_t max_steps = 0;  // run.max_steps: stop after this many steps (0: every training day)
   // run.baselines: MBO and WMBO evaluated beside every step (agents/baselines.h).
   bool baselines = true;
+  // run.local_baselines: with run.baselines, the volt-var curve and the
+  // droop too (their days.csv columns and summary keys). A run made before
+  // vvc had them resumes without them (experiment/session.cpp).
+  bool local_baselines = true;
   // agent.threads: LibTorch's intra-op threads for the learner. Process-wide,
   // so the library never sets it: a program calls agents::SetComputeThreads
   // with it before training (the trainer and vvc.train do); results are
@@ -117,6 +134,12 @@ struct ExperimentOptions {
   // safety.mode is projection or lagrangian: days.csv and summary.yaml carry
   // the cost and the safety columns (summary.h).
   bool RecordsSafety() const { return env.safety_projection || training.lagrangian.enabled; }
+  // The volt-var and droop baselines are evaluated (days.csv, summary.yaml).
+  bool RecordsLocalBaselines() const { return baselines && local_baselines; }
+  // A residual method on a local controller's actions (algorithm.base).
+  bool UsesLocalBase() const;
+  // The local controller of `base` (kVoltVar or kDroop) with local_control's options.
+  grid::LocalControlOptions LocalControl(grid::LocalControlKind kind) const;
 
   // Every rule, the libraries' own checks included; core::InputError naming
   // the option by its YAML key, before anything is built.

@@ -20,6 +20,7 @@
 #include "vvc/agents/training.h"
 #include "vvc/core/dir_lock.h"
 #include "vvc/core/owned_files.h"
+#include "vvc/experiment/options.h"
 #include "vvc/experiment/summary.h"
 
 namespace vvc::experiment {
@@ -39,8 +40,18 @@ const std::vector<std::string>& EvaluationFileNames();
 std::string FormatCell(double v);
 // days.csv: `day`, DayColumns(), `pf_failures`, and SafetyDayColumns() for
 // a run with the safety layer.
-std::string DaysCsvHeader(bool with_safety = false);
-std::string DaysCsvRow(const Day& day, bool with_safety = false);
+// Which optional columns a days.csv holds.
+struct DaysCsvColumns {
+  bool local_baselines = false;  // LocalBaselineDayColumns()
+  bool safety = false;           // SafetyDayColumns()
+  static DaysCsvColumns Of(const ExperimentOptions& options) {
+    return {options.RecordsLocalBaselines(), options.RecordsSafety()};
+  }
+  // The columns of a days.csv whose header line is `header`.
+  static DaysCsvColumns OfHeader(const std::string& header);
+};
+std::string DaysCsvHeader(const DaysCsvColumns& columns = {});
+std::string DaysCsvRow(const Day& day, const DaysCsvColumns& columns = {});
 // A whole days.csv back into days, columns found by name (any order, extra
 // columns ignored; an empty cell is NaN); InputError naming `path` and the
 // line for a missing column or a malformed row.

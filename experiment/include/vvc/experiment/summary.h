@@ -30,6 +30,10 @@ const std::vector<std::pair<const char*, double Day::*>>& DayColumns();
 // run without it is what it always was. Its time (safety_ms) is not one:
 // days.csv holds no timing, so that a rerun gives the same bytes.
 const std::vector<std::pair<const char*, double Day::*>>& SafetyDayColumns();
+// The local controllers' baseline columns (volt_var_reward ...
+// droop_violation_rate), written after `pf_failures` by runs that evaluate
+// them (ExperimentOptions::RecordsLocalBaselines).
+const std::vector<std::pair<const char*, double Day::*>>& LocalBaselineDayColumns();
 
 // The share of the WMBO -> MBO testing-reward gap that `reward` closes, in %
 // (0: as good as the reference OPF alone, 100: as good as the accurate
@@ -51,6 +55,10 @@ struct FinalMetrics {
   double mbo_test_reward = 0, mbo_test_loss_mw = 0, mbo_test_violation_rate = 0;
   double wmbo_test_reward = 0, wmbo_test_loss_mw = 0, wmbo_test_violation_rate = 0;
   double gap_closed_percent = 0;
+  // With the local baselines (the days carry their columns).
+  bool local_baselines = false;
+  double volt_var_test_reward = 0, volt_var_test_loss_mw = 0, volt_var_test_violation_rate = 0;
+  double droop_test_reward = 0, droop_test_loss_mw = 0, droop_test_violation_rate = 0;
   // With the safety layer (the days carry its columns): means of the cost and
   // the layer's columns; sums of violating and unsafe steps. safety_ms: the
   // mean over the days this process recorded (days read back from days.csv
@@ -65,8 +73,9 @@ struct FinalMetrics {
 FinalMetrics FinalMeans(const std::vector<Day>& days);
 FinalMetrics MeansFrom(const std::vector<Day>& days, std::size_t first);
 // summary.yaml's result keys in order ("final_test_reward", ...) with their
-// values; the one list behind the file and Python's summary. The safety
-// layer's keys ("final_test_cost", ...) only when m.safety.
+// values; the one list behind the file and Python's summary. The local
+// baselines' keys ("volt_var_test_reward", ...) only when m.local_baselines,
+// the safety layer's ("final_test_cost", ...) only when m.safety.
 std::vector<std::pair<std::string, double>> ResultKeys(const FinalMetrics& m);
 
 enum class ExperimentStatus { kDone, kStopped, kFailed };

@@ -1,0 +1,250 @@
+#include "vvc/grid/local_control.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+#include "q_sensitivity.h"
+#include "vvc/core/error.h"
+#include "vvc/grid/sparse_lu.h"
+
+namespace vvc::grid {
+namespace {
+
+using core::InputError;
+
+// The device's rating for q of this sign (MVAr, >= 0).
+double Rating(const Device& d, double q_pu) {
+  return q_pu >= 0.0 ? std::max(d.q_max_mvar, 0.0) : std::max(-d.q_min_mvar, 0.0);
+}
+
+// The law in per unit of the rating, and its slope (pu per pu of voltage).
+double LawPu(const LocalControlOptions& o, double v, double* slope) {
+  double q = 0.0, s = 0.0;
+  if (o.kind == LocalControlKind::kDroop) {
+    q = o.droop_gain * (o.droop_v_ref_pu - v);
+    s = -o.droop_gain;
+    if (q > 1.0 || q < -1.0) {
+      q = std::clamp(q, -1.0, 1.0);
+      s = 0.0;
+    }
+  } else {
+    const auto& vv = o.volt_var_v_pu;
+    const auto& qq = o.volt_var_q_pu;
+    if (v <= vv[0]) {
+      q = qq[0];
+    } else if (v >= vv[3]) {
+      q = qq[3];
+    } else {
+      int i = 0;
+      while (v > vv[i + 1]) ++i;
+      const double width = vv[i + 1] - vv[i];
+      s = width > 0.0 ? (qq[i + 1] - qq[i]) / width : 0.0;
+      q = qq[i] + s * (v - vv[i]);
+    }
+  }
+  if (slope) *slope = s;
+  return q;
+}
+
+}  // namespace
+
+const char* ToString(LocalControlKind kind) {
+  return kind == LocalControlKind::kVoltVar ? "volt_var" : "droop";
+}
+
+const char* ToString(LocalControlStatus status) {
+  switch (status) {
+    case LocalControlStatus::kConverged:
+      return "converged";
+    case LocalControlStatus::kNotConverged:
+      return "not converged";
+    case LocalControlStatus::kPowerFlowFailed:
+      return "power flow failed";
+  }
+  return "?";
+}
+
+void LocalControlOptions::Validate() const {
+  const auto& v = volt_var_v_pu;
+  const auto& q = volt_var_q_pu;
+  for (int i = 0; i < 4; ++i) {
+    if (!(v[i] > 0.5 && v[i] < 1.5))
+      throw InputError("local control: volt_var_v_pu must lie in (0.5, 1.5) pu");
+    if (!(q[i] >= -1.0 && q[i] <= 1.0))
+      throw InputError("local control: volt_var_q_pu must lie in [-1, 1] (per unit of the device's rating)");
+  }
+  if (!(v[0] < v[1] && v[1] <= v[2] && v[2] < v[3]))
+    throw InputError("local control: volt_var_v_pu must be V1 < V2 <= V3 < V4 (IEEE 1547-2018)");
+  if (!(q[0] >= q[1] && q[1] >= q[2] && q[2] >= q[3]))
+    throw InputError(
+        "local control: volt_var_q_pu must not increase with the voltage (Q1 >= Q2 >= Q3 >= Q4)");
+  if (!(droop_v_ref_pu > 0.5 && droop_v_ref_pu < 1.5))
+    throw InputError("local control: droop_v_ref_pu must lie in (0.5, 1.5) pu");
+  if (!(droop_gain > 0.0 && droop_gain <= 1000.0))
+    throw InputError("local control: droop_gain must be in (0, 1000] pu of the rating per pu of voltage");
+  if (!(tolerance_mvar > 0.0 && std::isfinite(tolerance_mvar)))
+    throw InputError("local control: tolerance_mvar must be a positive number");
+  if (max_iterations < 1 || max_iterations > 1000)
+    throw InputError("local control: max_iterations must be in [1, 1000]");
+  power_flow.Validate();
+}
+
+double LocalControlTarget(const LocalControlOptions& o, const Device& d, double v_pu, double* slope) {
+  double s_pu = 0.0;
+  const double q_pu = LawPu(o, v_pu, &s_pu);
+  const double rating = Rating(d, q_pu);
+  const double q = q_pu * rating;
+  if (q <= d.q_min_mvar || q >= d.q_max_mvar) {
+    if (slope) *slope = 0.0;
+    return std::clamp(q, d.q_min_mvar, d.q_max_mvar);
+  }
+  if (slope) *slope = s_pu * rating;
+  return q;
+}
+
+struct LocalController::Impl {
+  LocalControlOptions options;
+  PowerFlow pf;
+  SparseLu lu;
+  detail::UnknownIndex index;
+  Eigen::MatrixXd dx_dq;
+  LocalControlResult result;
+  std::vector<double> start;  // the last converged equilibrium (empty: none)
+
+  Impl(const Network& network, const LocalControlOptions& o)
+      : options(o), pf(network, o.power_flow), index(detail::IndexUnknowns(network)) {}
+
+  const Network& net() const { return pf.network(); }
+
+  // h(q) = q - f(v(q)) after one power flow at q (kept in *solved); false
+  // when it fails.
+  bool Evaluate(const Eigen::VectorXd& p_spec, const Eigen::VectorXd& q_base, const std::vector<double>& q,
+                Eigen::VectorXd& h, Eigen::VectorXd& slope, const PowerFlowResult** solved) {
+    const Network& n = net();
+    const PowerFlowResult& r = pf.Solve(p_spec, QSpec(q_base, q));
+    *solved = &r;
+    ++result.power_flows;
+    if (!r.converged()) return false;
+    for (int d = 0; d < n.DeviceCount(); ++d) {
+      const double v = r.vm_pu[n.devices[d].bus];
+      result.v_pu[d] = v;
+      h[d] = q[d] - LocalControlTarget(options, n.devices[d], v, &slope[d]);
+    }
+    return true;
+  }
+
+  const LocalControlResult& Solve(const Network& step) {
+    const Network& n = net();
+    const int m = n.DeviceCount();
+    if (step.BusCount() != n.BusCount() || step.DeviceCount() != m) {
+      throw InputError("local control: the step's network has " + std::to_string(step.BusCount()) +
+                       " buses and " + std::to_string(step.DeviceCount()) + " devices, the controller's " +
+                       std::to_string(n.BusCount()) + " and " + std::to_string(m));
+    }
+    result = LocalControlResult{};
+    result.v_pu.assign(m, 0.0);
+    // The injections without the devices' reactive power.
+    Network no_q = step;
+    for (Device& d : no_q.devices) d.q_mvar = 0.0;
+    const BusInjections inj = SpecifiedInjections(no_q);
+    std::vector<double> q = start.size() == static_cast<size_t>(m) ? start : std::vector<double>(m, 0.0);
+    for (int d = 0; d < m; ++d) q[d] = std::clamp(q[d], n.devices[d].q_min_mvar, n.devices[d].q_max_mvar);
+    Eigen::VectorXd h(m), slope(m), last_h(m);
+    std::vector<double> last_q = q;
+    Eigen::VectorXd step_mvar = Eigen::VectorXd::Zero(m);
+    double shrink = 1.0;
+    bool have_last = false;
+    const PowerFlowResult* solved = nullptr;
+    for (int evaluations = 0; evaluations < 4 * options.max_iterations; ++evaluations) {
+      if (!Evaluate(inj.p_pu, inj.q_pu, q, h, slope, &solved)) {
+        result.status = LocalControlStatus::kPowerFlowFailed;
+        pf.ResetToFlatStart();
+        result.q_mvar = q;
+        return result;
+      }
+      const double residual = h.cwiseAbs().maxCoeff();
+      if (residual <= options.tolerance_mvar) {
+        result.status = LocalControlStatus::kConverged;
+        result.residual_mvar = residual;
+        result.q_mvar = q;
+        start = q;
+        return result;
+      }
+      // A step that did not reduce |h| is halved (down to 1e-6 of it).
+      if (have_last && h.norm() >= last_h.norm() && shrink > 1e-6) {
+        shrink *= 0.5;
+        for (int d = 0; d < m; ++d)
+          q[d] =
+              std::clamp(last_q[d] + shrink * step_mvar[d], n.devices[d].q_min_mvar, n.devices[d].q_max_mvar);
+        continue;
+      }
+      if (result.iterations >= options.max_iterations) break;
+      // Newton: (I - diag(slope) dv/dq) dq = -h, dv/dq from the Jacobian at
+      // the power flow just solved.
+      if (!detail::SolveQSensitivity(pf, lu, index, solved->vm_pu, solved->va_rad, dx_dq)) {
+        result.status = LocalControlStatus::kPowerFlowFailed;
+        pf.ResetToFlatStart();
+        result.q_mvar = q;
+        return result;
+      }
+      Eigen::MatrixXd jac = Eigen::MatrixXd::Identity(m, m);
+      for (int d = 0; d < m; ++d) {
+        const int row = index.mag_pos[n.devices[d].bus];
+        if (row < 0) continue;
+        for (int e = 0; e < m; ++e) jac(d, e) -= slope[d] * dx_dq(row, e) / n.base_mva;
+      }
+      step_mvar = jac.partialPivLu().solve(-h);
+      last_q = q;
+      last_h = h;
+      have_last = true;
+      shrink = 1.0;
+      ++result.iterations;
+      for (int d = 0; d < m; ++d)
+        q[d] = std::clamp(q[d] + step_mvar[d], n.devices[d].q_min_mvar, n.devices[d].q_max_mvar);
+    }
+    result.status = LocalControlStatus::kNotConverged;
+    result.residual_mvar = h.cwiseAbs().maxCoeff();
+    result.q_mvar = q;
+    return result;
+  }
+
+  Eigen::VectorXd QSpec(const Eigen::VectorXd& q_base, const std::vector<double>& q) const {
+    Eigen::VectorXd q_spec = q_base;
+    for (int d = 0; d < net().DeviceCount(); ++d) q_spec[net().devices[d].bus] += q[d] / net().base_mva;
+    return q_spec;
+  }
+};
+
+LocalController::LocalController(const Network& network, const LocalControlOptions& options) {
+  options.Validate();
+  ValidateNetwork(network, "local control network '" + network.name + "'");
+  impl_ = std::make_unique<Impl>(network, options);
+}
+LocalController::~LocalController() = default;
+LocalController::LocalController(LocalController&&) noexcept = default;
+LocalController& LocalController::operator=(LocalController&&) noexcept = default;
+
+const LocalControlResult& LocalController::Solve(const Network& step) { return impl_->Solve(step); }
+
+LocalControlActions SolveLocalControl(const Network& network, const Scenario& scenario,
+                                      const LocalControlOptions& options) {
+  LocalController controller(network, options);
+  LocalControlActions a;
+  a.num_steps = scenario.num_steps;
+  a.num_devices = network.DeviceCount();
+  a.q_mvar.reserve(static_cast<size_t>(a.num_steps) * a.num_devices);
+  a.status.reserve(a.num_steps);
+  Network step = network;
+  for (int t = 0; t < scenario.num_steps; ++t) {
+    ApplyScenarioStep(network, scenario, t, step);
+    const LocalControlResult& r = controller.Solve(step);
+    a.q_mvar.insert(a.q_mvar.end(), r.q_mvar.begin(), r.q_mvar.end());
+    a.status.push_back(r.status);
+    a.failed_steps += r.converged() ? 0 : 1;
+    a.power_flows += r.power_flows;
+  }
+  return a;
+}
+
+}  // namespace vvc::grid
