@@ -49,7 +49,7 @@ opf::ReferenceActions BuildReferenceActions(const ExperimentOptions& options, co
 // A local controller's equilibrium action at every step (grid/
 // local_control.h) as reference actions: status kOptimal where it
 // converged, kFailed (its last iterate kept) elsewhere; key 0; solved in
-// memory (a few seconds per 30,000 steps on the built-in feeders).
+// memory (2 to 7 s per 30,000 steps on the built-in feeders).
 opf::ReferenceActions BuildLocalControlActions(const ExperimentOptions& options, const grid::Network& network,
                                                const grid::Scenario& scenario, grid::LocalControlKind kind,
                                                BuildObserver* observer = nullptr);
