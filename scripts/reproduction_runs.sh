@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The long runs of docs/REPRODUCTION.md, one sweep after the other on this
 # machine's 2 cores (about 12 hours in all for the paper's, then the safety
-# sweeps of docs/SAFETY.md), each resumable: run the script
+# sweeps of docs/SAFETY.md and the experiment axes of docs/EXPERIMENT_AXES.md), each resumable: run the script
 # again after a stop and finished trials are skipped, interrupted ones resume
 # from their last checkpoint. Finished trials' records are copied into
 # docs/reproduction/runs/<sweep>/ (scripts/collect_records.sh) every 10
@@ -16,6 +16,9 @@
 # order below), --configs DIR (where <sweep>.yaml is, default configs),
 # --records DIR (where the records go, default docs/reproduction/runs).
 set -euo pipefail
+# The whole script is one block, read before it runs: editing this file (a git
+# pull) while it runs hours of sweeps cannot change what the running one does.
+{
 cd "$(dirname "$0")/.."
 BUILD=build
 RUNS=runs
@@ -34,7 +37,8 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 SWEEPS=(sweep_lambda_ieee33 sweep_compare_ieee33 sweep_compare_ieee69 sweep_compare_ieee118
-        sweep_lambda_ieee69 sweep_lambda_ieee118 sweep_safety_ieee33 sweep_safety_ieee69 sweep_safety_ieee118)
+        sweep_lambda_ieee69 sweep_lambda_ieee118 sweep_safety_ieee33 sweep_safety_ieee69 sweep_safety_ieee118
+        sweep_per_line_ieee33 sweep_per_line_ieee69 sweep_tie_ieee33 sweep_volt_var_ieee33 sweep_volt_var_ieee69)
 child=0
 collector=0
 trap 'if [[ $collector -ne 0 ]]; then kill "$collector" 2>/dev/null; fi
@@ -93,3 +97,5 @@ for sweep in "${SWEEPS[@]}"; do
   scripts/collect_records.sh "$RUNS/$sweep" "$records"
 done
 echo "reproduction_runs: all sweeps done ($(date -u +%FT%TZ))"
+exit 0
+}
