@@ -270,6 +270,12 @@ std::vector<ConfigKey> MakeSchema() {
       Number(
           "scenario.cloudiness", [](C& c) -> double& { return c.experiment.scenario.options.cloudiness; },
           "cloudiness"),
+      Number(
+          "scenario.load_scale", [](C& c) -> double& { return c.experiment.scenario.options.load_scale; },
+          "load_scale"),
+      Number(
+          "scenario.pv_scale", [](C& c) -> double& { return c.experiment.scenario.options.pv_scale; },
+          "pv_scale"),
       Integer<int>(
           "scenario.noisy_days", [](C& c) -> int& { return c.experiment.scenario.options.noisy_days; },
           -kAnyInt, kAnyInt, "noisy_days"),

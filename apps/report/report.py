@@ -57,11 +57,13 @@ except ImportError:  # build/bin/report beside build/python
     sys.path.insert(0, os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "python"))
     import vvc  # noqa: E402
 
-METHOD_ORDER = ["mbo", "wmbo", "sac", "wm_sac_w", "wm_sac", "td3", "wm_td3"]
-DISPLAY = {"mbo": "MBO", "wmbo": "WMBO", "sac": "SAC", "wm_sac_w": "WM-SAC-W", "wm_sac": "WM-SAC",
-           "td3": "TD3", "wm_td3": "WM-TD3"}
-COLORS = {"mbo": "black", "wmbo": "tab:gray", "sac": "tab:blue", "wm_sac_w": "tab:orange", "wm_sac": "tab:red",
-          "td3": "tab:green", "wm_td3": "tab:purple"}
+METHOD_ORDER = ["mbo", "wmbo", "volt_var", "droop", "sac", "wm_sac_w", "wm_sac", "td3", "wm_td3"]
+DISPLAY = {"mbo": "MBO", "wmbo": "WMBO", "volt_var": "volt-var (IEEE 1547 B)", "droop": "droop", "sac": "SAC",
+           "wm_sac_w": "WM-SAC-W", "wm_sac": "WM-SAC", "td3": "TD3", "wm_td3": "WM-TD3"}
+COLORS = {"mbo": "black", "wmbo": "tab:gray", "volt_var": "tab:brown", "droop": "tab:olive", "sac": "tab:blue",
+          "wm_sac_w": "tab:orange", "wm_sac": "tab:red", "td3": "tab:green", "wm_td3": "tab:purple"}
+BASELINES = ("mbo", "wmbo", "volt_var", "droop")
+PAPER_MODELS = {"ieee33": "R, X x 1.5", "ieee69": "R, X x 1.5", "ieee118": "R, X x 1.3"}  # opf::DefaultRxScale  # evaluated beside a run (days.csv's <name>_* columns)
 LAMBDA_METHODS = ("wm_sac", "wm_td3")  # methods whose residual space scales with lambda
 SAFETY_ORDER = ["none", "projection", "lagrangian"]  # safety.mode (docs/SAFETY.md)
 SAFETY_STYLES = {"none": "-", "projection": "--", "lagrangian": ":"}
@@ -221,9 +223,13 @@ class Run:
             record = vvc.read_run(path)
         except (vvc.InputError, vvc.IoError) as e:
             raise InputError(str(e))
-        self.algorithm = config.method
+        # A residual method on a local controller (algorithm.base) is a method of its own.
+        self.algorithm = config.method if config.base == "wmbo" else f"{config.method}+{config.base}"
         self.lam = config.lambda_
         self.feeder = config.feeder if config.case_file == "" else os.path.basename(config.case_file)
+        # Runs of another reference-model error or scenario shift are reported apart
+        # (docs/EXPERIMENT_AXES.md): their section is named by it.
+        self.feeder += experiment_label(config)
         self.seed = config.seed
         self.v_band = (config.v_min_pu, config.v_max_pu)
         self.safety = config.safety_mode  # none | projection | lagrangian (docs/SAFETY.md)
@@ -238,7 +244,7 @@ class Run:
     @property
     def method(self):
         """(algorithm, lambda or None): lambda only where it changes the method."""
-        return (self.algorithm, self.lam if self.algorithm in LAMBDA_METHODS else None)
+        return (self.algorithm, self.lam if self.algorithm.split("+")[0] in LAMBDA_METHODS else None)
 
     def final(self, column, final_days):
         """The mean of a days.csv column over the run's final days, as summary.yaml's
@@ -312,8 +318,8 @@ class Run:
 
 
 class BaselineView(Run):
-    """A baseline evaluated beside a run (days.csv's mbo_* or wmbo_* columns,
-    run.baselines), seen as a run of that method: testing (= training) reward,
+    """A baseline evaluated beside a run (days.csv's mbo_*, wmbo_*, volt_var_* or droop_*
+    columns, run.baselines), seen as a run of that method: testing (= training) reward,
     loss and violation rate per day. Stands in for MBO / WMBO runs a report
     was not given, so that one run's figure still shows where it stands."""
 
@@ -370,7 +376,25 @@ def find_runs(inputs):
 
 def method_label(method):
     algorithm, lam = method
-    return DISPLAY.get(algorithm, algorithm) + (f" (λ={lam:g})" if lam is not None else "")
+    name, _, base = algorithm.partition("+")
+    label = DISPLAY.get(name, name) + (f" on {DISPLAY.get(base, base)}" if base else "")
+    return label + (f" (λ={lam:g})" if lam is not None else "")
+
+
+def experiment_label(config):
+    """What sets a run's experiment apart from the paper's on its feeder: a reference-model
+    error other than the built-in feeder's R/X factor (for a case file: other than a uniform
+    factor), a load or PV scale ("" for none)."""
+    parts = []
+    model = config.reference_model
+    uniform = model.startswith("R, X x ") and ";" not in model
+    if model and model != PAPER_MODELS.get(config.feeder) and (config.feeder or not uniform):
+        parts.append(f"reference model: {model}")
+    if config.load_scale != 1.0:
+        parts.append(f"loads x {config.load_scale:g}")
+    if config.pv_scale != 1.0:
+        parts.append(f"PV x {config.pv_scale:g}")
+    return f" [{'; '.join(parts)}]" if parts else ""
 
 
 def method_sort_key(method):
@@ -435,7 +459,7 @@ class FeederReport:
             self.by_safety.setdefault((r.method, r.safety), []).append(r)
         self.has_safety = any(r.safety != "none" for r in runs)
         self.notes = []
-        for baseline in ("mbo", "wmbo"):  # from the runs' own baseline columns when no such run was given
+        for baseline in BASELINES:  # from the runs' own baseline columns when no such run was given
             if (baseline, None) in self.by_method:
                 continue
             having = [r for r in runs if BaselineView.available(r, baseline)]
@@ -635,7 +659,9 @@ class FeederReport:
             row = {"method": m, "seeds": len(runs)}
             for key, col, scale in ERROR_METRICS:
                 row[key] = [base[key] - v for v in self.final(runs, col, scale)]
-            row["closed"] = self.gap_closed(self.final(runs, "test_reward"))
+            # The WMBO -> MBO gap means nothing for a local controller or a method on one.
+            local = m[0] in ("volt_var", "droop") or "+" in m[0]
+            row["closed"] = ([math.nan] * len(runs) if local else self.gap_closed(self.final(runs, "test_reward")))
             rows.append(row)
         return rows
 
@@ -676,7 +702,7 @@ class FeederReport:
                  "|---|---|---|---|---|---|---|---|---|"]
         for m in sorted(self.by_method, key=method_sort_key):
             runs = self.by_method[m]
-            if m in (("mbo", None), ("wmbo", None)) and isinstance(runs[0], BaselineView):
+            if isinstance(runs[0], BaselineView):
                 continue  # a baseline column beside a run, not a run
             days = min(r.num_days for r in runs)
             above = "–"
@@ -704,8 +730,8 @@ class FeederReport:
                   "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in sorted(self.runs, key=lambda r: (method_sort_key(r.method), r.lam, r.seed, r.name)):
             train, test = r.final("train_reward", fd), r.final("test_reward", fd)
-            lam = f"{r.lam:g}" if r.algorithm in LAMBDA_METHODS else "–"
-            shown = DISPLAY.get(r.algorithm, r.algorithm) + ("" if r.safety == "none" else f" ({r.safety})")
+            lam = f"{r.lam:g}" if r.method[1] is not None else "–"
+            shown = method_label((r.algorithm, None)) + ("" if r.safety == "none" else f" ({r.safety})")
             lines.append(f"| {r.name} | {shown} | {lam} | {r.seed} | {r.status} "
                          f"| {r.num_days} | {min(fd, r.num_days)} | {fmt(train)} | {fmt(test)} | {fmt(train - test)} "
                          f"| {fmt(r.final('critic_loss', fd))} | {fmt(r.final('test_loss_mw', fd))} "

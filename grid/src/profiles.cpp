@@ -235,6 +235,12 @@ void ScenarioOptions::Validate() const {
     throw InputError("scenario seasonal_load_amplitude must be in [0, 1), got " +
                      std::to_string(seasonal_load_amplitude));
   }
+  if (!(load_scale > 0.0 && load_scale <= 10.0)) {
+    throw InputError("scenario load_scale must be in (0, 10], got " + std::to_string(load_scale));
+  }
+  if (!(pv_scale > 0.0 && pv_scale <= 10.0)) {
+    throw InputError("scenario pv_scale must be in (0, 10], got " + std::to_string(pv_scale));
+  }
   if (!(cloudiness >= 0.0 && cloudiness <= 1.0)) {
     throw InputError("scenario cloudiness must be in [0, 1], got " + std::to_string(cloudiness));
   }
@@ -272,14 +278,14 @@ Scenario BuildScenario(const Network& network, const Profiles& profiles, const S
         const double base = profiles.load[static_cast<size_t>(src) * profiles.load_columns +
                                           (profiles.load_columns == 1 ? 0 : i)];
         const double u = noisy ? noise.Uniform(options.noise_low, options.noise_high) : 1.0;
-        s.load_multiplier[static_cast<size_t>(t) * n + i] = base * load_level * u;
+        s.load_multiplier[static_cast<size_t>(t) * n + i] = base * load_level * u * options.load_scale;
       }
       for (int j = 0; j < m; ++j) {
         const double base =
             profiles
                 .gen[static_cast<size_t>(src) * profiles.gen_columns + (profiles.gen_columns == 1 ? 0 : j)];
         const double u = noisy ? noise.Uniform(options.noise_low, options.noise_high) : 1.0;
-        s.iber_p_mw[static_cast<size_t>(t) * m + j] = p_max[j] * base * sun_level * u;
+        s.iber_p_mw[static_cast<size_t>(t) * m + j] = p_max[j] * base * sun_level * u * options.pv_scale;
       }
     }
   }

@@ -259,6 +259,25 @@ void BindTrain(py::module_& m) {
       .def_property_readonly("v_max_pu",
                              [](const apps::TrainerConfig& c) { return c.experiment.env.v_max_pu; })
       .def_property_readonly("safety_mode", &apps::SafetyModeName)
+      .def_property_readonly(
+          "base",
+          [](const apps::TrainerConfig& c) {
+            // What the run's residual corrects: "wmbo" for the OPF (and for
+            // methods without a base), "volt_var" or "droop".
+            return std::string(experiment::ToString(
+                c.experiment.UsesLocalBase() ? c.experiment.base : experiment::ResidualBase::kWmbo));
+          })
+      .def_property_readonly("reference_model",
+                             [](const apps::TrainerConfig& c) {
+                               // The reference model's error (grid::ModelError::Label), "" without one.
+                               return c.experiment.HasReferenceModel()
+                                          ? c.experiment.ReferenceModelError().Label()
+                                          : std::string();
+                             })
+      .def_property_readonly(
+          "pv_scale", [](const apps::TrainerConfig& c) { return c.experiment.scenario.options.pv_scale; })
+      .def_property_readonly(
+          "load_scale", [](const apps::TrainerConfig& c) { return c.experiment.scenario.options.load_scale; })
       .def_property_readonly("train_days",
                              [](const apps::TrainerConfig& c) { return c.experiment.scenario.train_days; })
       .def_property_readonly("test_days",

@@ -557,7 +557,8 @@ _ENV_OPTIONS = (
     "pf_tolerance_pu",
     "pf_max_iterations",
 )
-_SCENARIO_OPTIONS = ("noise", "seasonal_amplitude", "seasonal_peak_day", "cloudiness", "noisy_days")
+_SCENARIO_OPTIONS = ("noise", "seasonal_amplitude", "seasonal_peak_day", "cloudiness", "noisy_days", "load_scale",
+                     "pv_scale")
 # The names of before (_names.py).
 _OLD_OPTIONS = {"seasonal_load_amplitude": "seasonal_amplitude"}
 # The experiment method whose reference actions each reference kind is: so

@@ -164,6 +164,32 @@ TEST(Profiles, DayToDayVariation) {
   EXPECT_GT(hi, 0.95);
 }
 
+// load_scale and pv_scale: the same scenario (same noise draws), every load
+// multiplier and IB-ER power times the factor; 1 leaves it unchanged bit for bit.
+TEST(Profiles, LoadAndPvScalesMultiplyTheSameScenario) {
+  const Network net = BuiltinFeeder("ieee33");
+  ScenarioOptions o;
+  o.num_days = 2;
+  o.seed = 4;
+  const Scenario base = BuiltinScenario(net, o);
+  o.load_scale = 0.8;
+  o.pv_scale = 1.5;
+  const Scenario shifted = BuiltinScenario(net, o);
+  for (size_t i = 0; i < base.load_multiplier.size(); ++i)
+    ASSERT_NEAR(shifted.load_multiplier[i], 0.8 * base.load_multiplier[i], 1e-15) << i;
+  for (size_t i = 0; i < base.iber_p_mw.size(); ++i)
+    ASSERT_NEAR(shifted.iber_p_mw[i], 1.5 * base.iber_p_mw[i], 1e-14) << i;
+  o.load_scale = o.pv_scale = 1.0;
+  const Scenario same = BuiltinScenario(net, o);
+  EXPECT_EQ(same.load_multiplier, base.load_multiplier);
+  EXPECT_EQ(same.iber_p_mw, base.iber_p_mw);
+  o.pv_scale = 0.0;
+  EXPECT_THROW(o.Validate(), core::InputError);
+  o.pv_scale = 1.0;
+  o.load_scale = 11.0;
+  EXPECT_THROW(o.Validate(), core::InputError);
+}
+
 TEST(Profiles, AuthorsNpyProfilesBuildA401DayScenario) {
   const Network net = BuiltinFeeder("ieee33");
   const Profiles p =

@@ -86,7 +86,7 @@ def test_the_baselines_in_one_call_are_the_trainers(tmp_path, cache_dir):
     accurate = vvc.make_env(feeder="ieee33", seed=0, days=DAYS + 1, reference="accurate", cache_dir=cache_dir)
     obs, info = env.reset(seed=0)
     for d in range(DAYS):
-        sums = {"mbo": 0.0, "wmbo": 0.0}
+        sums = {"mbo": 0.0, "wmbo": 0.0, "volt_var": 0.0, "droop": 0.0}
         for k in range(96):
             t = env.state_step
             np.testing.assert_array_equal(env.baseline_action("mbo"), accurate.reference_table[t])
@@ -103,7 +103,7 @@ def test_the_baselines_in_one_call_are_the_trainers(tmp_path, cache_dir):
     without.reset()
     with pytest.raises(vvc.InputError, match="baselines=True"):
         without.baseline_action("mbo")
-    with pytest.raises(vvc.InputError, match="'mbo' or 'wmbo'"):
+    with pytest.raises(vvc.InputError, match="'mbo', 'wmbo', 'volt_var' or 'droop'"):
         env.baseline_action("sac")
     venv = vvc.make_vec_env(num_envs=2, num_threads=1, feeder="ieee33", days=DAYS, cache_dir=cache_dir,
                             baselines=True)

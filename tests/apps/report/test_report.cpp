@@ -464,6 +464,50 @@ TEST(ReportBaselines, OneRunIsComparedWithTheBaselinesBesideIt) {
   EXPECT_EQ(md.find("[MBO baseline]"), std::string::npos) << md;
 }
 
+// The local controllers (docs/EXPERIMENT_AXES.md): their baseline columns
+// beside a run are compared like MBO's and WMBO's, a residual run on the
+// volt-var curve is a method of its own, and a run under another reference-
+// model error is reported in a section of its own.
+TEST(ReportLocal, TheLocalBaselinesARunOnTheCurveAndAnotherModelErrorAreApart) {
+  TempDir dir;
+  auto write_run = [&](const std::string& name, const std::string& algorithm_keys) {
+    const std::string run = dir / name;
+    WriteText(run + "/config.yaml", "run:\n  name: " + name + "\n  seed: 0\nnetwork:\n  feeder: ieee33\n" +
+                                        "algorithm:\n  name: wm_sac\n  lambda: 0.1\n" + algorithm_keys);
+    WriteText(run + "/status.txt", "done\n");
+    std::string csv =
+        "day,train_reward,test_reward,loss_mw,test_loss_mw,violation_rate,test_violation_rate,vmin,vmax,"
+        "test_vmin,test_vmax,critic_loss,actor_loss,alpha,mbo_reward,mbo_loss_mw,mbo_violation_rate,"
+        "wmbo_reward,wmbo_loss_mw,wmbo_violation_rate,pf_failures,volt_var_reward,volt_var_loss_mw,"
+        "volt_var_violation_rate,droop_reward,droop_loss_mw,droop_violation_rate\n";
+    for (int d = 0; d < 20; ++d) {
+      const double test = -4.3 + 0.01 * d, mbo = -4.1, wmbo = -4.25, vv = -5.4 + 0.001 * d, droop = -5.5;
+      char row[600];
+      std::snprintf(row, sizeof row,
+                    "%d,%.9g,%.9g,%.9g,%.9g,0,0,0.96,1.04,0.96,1.04,0.01,,,%.9g,%.9g,0,%.9g,%.9g,0,0,"
+                    "%.9g,%.9g,0,%.9g,%.9g,0\n",
+                    d, test - 1, test, -test, -test, mbo, -mbo, wmbo, -wmbo, vv, -vv, droop, -droop);
+      csv += row;
+    }
+    WriteText(run + "/days.csv", csv);
+  };
+  write_run("paper", "");
+  write_run("on_curve", "  base: volt_var\n");
+  write_run("per_line", "  reference_error: per_line\n  rx_scale: 1\n");
+  const std::string cmd = kReport + " " + (dir / "paper") + " " + (dir / "on_curve") + " " +
+                          (dir / "per_line") + " --out " + (dir / "out") + " > " + (dir / "log") + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << ReadText(dir / "log");
+  const std::string md = ReadText(dir / "out/summary.md");
+  // MBO - volt-var over the final days: -4.1 - mean(-5.4 + 0.001 d, d = 0..19) = 1.2905.
+  const auto vv = Row(md, "### Error against MBO", "volt-var (IEEE 1547 B)");
+  ASSERT_EQ(vv.size(), 6u) << md;
+  ExpectNear6(-4.1 - (-5.4 + 0.001 * 9.5), vv[2], "the volt-var baseline's reward error");
+  EXPECT_FALSE(Row(md, "### Error against MBO", "WM-SAC on volt-var (IEEE 1547 B) (λ=0.1)").empty()) << md;
+  EXPECT_NE(md.find("## ieee33 [reference model: per-line R, X (lognormal, sigma 0.2, seed 0)]"),
+            std::string::npos)
+      << md;
+}
+
 // Runs of the three safety modes (docs/SAFETY.md): the paper's tables use the
 // `none` runs only, the hard-limits table compares the modes with numbers
 // that follow from the synthetic days, and its figure is drawn.

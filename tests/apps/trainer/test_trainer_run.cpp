@@ -420,6 +420,17 @@ TEST(Trainer, EvaluateRunsTheExportedPolicyOnTheTestDays) {
   ASSERT_EQ(other.exit_code, 0) << other.output;
   EXPECT_NE(DayColumn(out + "_seed", "test_reward")[0], policy[0]);
 
+  // A distribution shift: more PV than the policy saw. The same days with
+  // every IB-ER's power x 1.5: other results for the policy and the
+  // baselines alike, the shift recorded in the evaluation's config.yaml.
+  const CommandRun shifted =
+      RunCommand(kTrainer + " --evaluate " + run + " --out " + out +
+                 "_pv --set scenario.pv_scale=1.5 -q --set algorithm.cache_dir=" + kCache);
+  ASSERT_EQ(shifted.exit_code, 0) << shifted.output;
+  EXPECT_NE(DayColumn(out + "_pv", "test_reward")[0], policy[0]);
+  EXPECT_NE(DayColumn(out + "_pv", "volt_var_reward")[0], DayColumn(out, "volt_var_reward")[0]);
+  EXPECT_NE(ReadAll(out + "_pv/config.yaml").find("pv_scale: 1.5"), std::string::npos);
+
   ASSERT_EQ(RunCommand(kTrainer + SmallArgs(1, "sac") + " --out " + sac).exit_code, 0);
   struct Case {
     std::string args, expected;
@@ -440,7 +451,7 @@ TEST(Trainer, EvaluateRunsTheExportedPolicyOnTheTestDays) {
   }
   EXPECT_FALSE(fs::exists(out + "_x/days.csv"));
   EXPECT_EQ(RunCommand(kTrainer + " --evaluate " + run + " --out " + out + " --overwrite -q").exit_code, 0);
-  for (const auto& d : {run, out, out + "_seed", out + "_x", wmbo, sac}) fs::remove_all(d);
+  for (const auto& d : {run, out, out + "_seed", out + "_pv", out + "_x", wmbo, sac}) fs::remove_all(d);
 }
 
 // A full disk mid-run: the checkpoint that does not fit is not taken for a

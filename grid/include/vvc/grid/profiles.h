@@ -77,6 +77,12 @@ struct ScenarioOptions {
   double seasonal_load_amplitude = 0.0;  // A, in [0, 1)
   int seasonal_peak_day = 15;            // day of the year of the highest load
   double cloudiness = 0.0;               // c, in [0, 1]
+  // Every load multiplier and every IB-ER active power times these (after
+  // the noise): another load level, or more PV than the network was built
+  // for (IB-ER powers may then exceed p_max_mw; the reactive limits stay).
+  // A distribution shift for evaluation (docs/EXPERIMENT_AXES.md). In (0, 10].
+  double load_scale = 1.0;
+  double pv_scale = 1.0;
 
   // Throws core::InputError naming the bad field.
   void Validate() const;
