@@ -170,10 +170,17 @@ TEST(Trainer, TheLocalBaselinesAreRecordedAndAnOlderRunResumesWithoutThem) {
   EXPECT_EQ(DayColumn(with, "test_reward"), DayColumn(without, "test_reward"));
   EXPECT_EQ(DayColumn(with, "wmbo_reward"), DayColumn(without, "wmbo_reward"));
 
-  const CommandRun base = RunCommand(kTrainer + args + " --set algorithm.base=volt_var --out " + curve);
+  const CommandRun base = RunCommand(kTrainer + args + " --set algorithm.base=volt_var --set run.export_policy=true"
+                                                     " --out " + curve);
   ASSERT_EQ(base.exit_code, 0) << base.output;
   EXPECT_NE(ReadAll(curve + "/log.txt").find("local control volt_var"), std::string::npos);
-  for (const std::string& d : {with, without, split, curve}) fs::remove_all(d);
+  // Its policy evaluated on the test day (the curve's actions its base there
+  // too, built by the evaluation from the run's configuration).
+  const CommandRun eval = RunCommand(kTrainer + " --evaluate " + curve + " -q --out " + curve + "_eval");
+  ASSERT_EQ(eval.exit_code, 0) << eval.output;
+  EXPECT_EQ(DayColumn(curve + "_eval", "volt_var_reward").size(), 1u);
+  EXPECT_TRUE(std::isfinite(DayColumn(curve + "_eval", "test_reward")[0]));
+  for (const std::string& d : {with, without, split, curve, curve + "_eval"}) fs::remove_all(d);
 }
 
 // safety.mode: projection through the trainer: days.csv carries the
