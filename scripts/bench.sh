@@ -10,7 +10,7 @@
 #   --build DIR    build directory with bin/bench and bin/trainer (default: build)
 #   --out FILE     report (default: runs/bench/<date>.md)
 #   --repeat N     repetitions of each micro benchmark (default: 5)
-#   --only LIST    comma-separated sections: pf,opf,env,safety,sac,py,scale,full (default: all but
+#   --only LIST    comma-separated sections: pf,opf,env,safety,local,sac,py,scale,full (default: all but
 #                  scale and full; scale: the feeder-size table, 33 to 3,300 buses, ~15 min)
 #
 # Figures depend on load: run it on an otherwise idle machine. The report
@@ -20,7 +20,7 @@ cd "$(dirname "$0")/.."
 
 BUILD=build
 REPEAT=5
-SECTIONS=pf,opf,env,safety,sac,py
+SECTIONS=pf,opf,env,safety,local,sac,py
 OUT=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -28,7 +28,7 @@ while [[ $# -gt 0 ]]; do
     --out) OUT=$2; shift 2 ;;
     --repeat) REPEAT=$2; shift 2 ;;
     --only) SECTIONS=$2; shift 2 ;;
-    --full) SECTIONS=pf,opf,env,safety,sac,py,full; shift ;;
+    --full) SECTIONS=pf,opf,env,safety,local,sac,py,full; shift ;;
     -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
     *) echo "bench.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
@@ -136,6 +136,13 @@ if has_section safety; then
   REPEAT_SAVED=$REPEAT; REPEAT=1
   micro "safety layer ieee33 x 10 (330 buses)" layer_over_pf "pf_us layer_us" -- safety --copies 10 --points 100 --days 0
   REPEAT=$REPEAT_SAVED
+fi
+if has_section local; then
+  for f in ieee33 ieee69 ieee118; do
+    for k in volt_var droop; do
+      micro "local control $k $f, 10 days" local_over_pf "pf_us local_us mean_power_flows" -- local --builtin $f --kind $k --days 10
+    done
+  done
 fi
 if has_section sac; then
   micro "SAC update (flop floor in other figures)" sac_update_ms "flop_floor_ms ratio gemm_gflops" -- sac --threads 1

@@ -5,6 +5,7 @@
 //   bench env --builtin ieee33 --threads N --steps S -> env_steps_per_s=<value>
 //   bench sac --threads 1                       -> sac_update_ms=, flop_floor_ms=
 //   bench safety --builtin ieee33 --copies N    -> shielded_over_plain_step=<ratio>
+//   bench local --builtin ieee33 --kind volt_var -> local_over_pf=<ratio>
 //
 // The last line of each subcommand is <name>=<value>; see docs/BENCHMARKS.md.
 #include <CLI/CLI.hpp>
@@ -13,6 +14,7 @@
 namespace vvc::bench {
 void AddPowerFlowBench(CLI::App& app);
 void AddSafetyBench(CLI::App& app);
+void AddLocalControlBench(CLI::App& app);
 #ifdef VVC_BENCH_OPF
 void AddOpfBench(CLI::App& app);
 #endif
@@ -29,6 +31,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   vvc::bench::AddPowerFlowBench(app);
   vvc::bench::AddSafetyBench(app);
+  vvc::bench::AddLocalControlBench(app);
 #ifdef VVC_BENCH_OPF
   vvc::bench::AddOpfBench(app);
 #endif
