@@ -170,8 +170,10 @@ TEST(Trainer, TheLocalBaselinesAreRecordedAndAnOlderRunResumesWithoutThem) {
   EXPECT_EQ(DayColumn(with, "test_reward"), DayColumn(without, "test_reward"));
   EXPECT_EQ(DayColumn(with, "wmbo_reward"), DayColumn(without, "wmbo_reward"));
 
-  const CommandRun base = RunCommand(kTrainer + args + " --set algorithm.base=volt_var --set run.export_policy=true"
-                                                     " --out " + curve);
+  const CommandRun base = RunCommand(kTrainer + args +
+                                     " --set algorithm.base=volt_var --set run.export_policy=true"
+                                     " --out " +
+                                     curve);
   ASSERT_EQ(base.exit_code, 0) << base.output;
   EXPECT_NE(ReadAll(curve + "/log.txt").find("local control volt_var"), std::string::npos);
   // Its policy evaluated on the test day (the curve's actions its base there
