@@ -1,6 +1,7 @@
 // vvc.Network and vvc.power_flow.
 #include <pybind11/stl.h>
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -8,6 +9,7 @@
 #include "bindings.h"
 #include "vvc/core/error.h"
 #include "vvc/grid/builtin.h"
+#include "vvc/grid/local_control.h"
 #include "vvc/grid/matpower.h"
 #include "vvc/grid/powerflow.h"
 #include "vvc/grid/safety_layer.h"
@@ -309,6 +311,54 @@ void BindGrid(py::module_& m) {
       "`q_mvar` (MVAr, device order, clipped to their bounds; None: the network's set-points) and every "
       "IB-ER at `pv_mw` MW (a number or one per IB-ER, within [0, its capacity]; None: as the network "
       "holds). A diverging case is converged=False with NaN values, never an exception.");
+
+  py::class_<grid::LocalControlResult>(m, "LocalControlResult",
+                                       "A local controller's equilibrium (vvc.local_control)")
+      .def_property_readonly(
+          "status", [](const grid::LocalControlResult& r) { return std::string(grid::ToString(r.status)); })
+      .def_property_readonly("converged", &grid::LocalControlResult::converged)
+      .def_property_readonly("q_mvar", [](const grid::LocalControlResult& r) { return r.q_mvar; })
+      .def_property_readonly("v_pu", [](const grid::LocalControlResult& r) { return r.v_pu; })
+      .def_readonly("iterations", &grid::LocalControlResult::iterations)
+      .def_readonly("power_flows", &grid::LocalControlResult::power_flows)
+      .def_readonly("residual_mvar", &grid::LocalControlResult::residual_mvar)
+      .def("__repr__", [](const grid::LocalControlResult& r) {
+        return "<vvc.LocalControlResult " + std::string(grid::ToString(r.status)) +
+               ", iterations=" + std::to_string(r.iterations) + ">";
+      });
+
+  m.def(
+      "local_control",
+      [](const grid::Network& network, const std::string& kind, double load_scale, const py::object& pv_mw,
+         std::optional<std::array<double, 4>> volt_var_v_pu,
+         std::optional<std::array<double, 4>> volt_var_q_pu, std::optional<double> droop_v_ref_pu,
+         std::optional<double> droop_gain) {
+        grid::LocalControlOptions o;  // its defaults, the library's
+        if (kind == "droop") {
+          o.kind = grid::LocalControlKind::kDroop;
+        } else if (kind != "volt_var") {
+          throw InputError("local_control: kind must be 'volt_var' or 'droop', got '" + kind + "'");
+        }
+        if (volt_var_v_pu) o.volt_var_v_pu = *volt_var_v_pu;
+        if (volt_var_q_pu) o.volt_var_q_pu = *volt_var_q_pu;
+        if (droop_v_ref_pu) o.droop_v_ref_pu = *droop_v_ref_pu;
+        if (droop_gain) o.droop_gain = *droop_gain;
+        o.Validate();
+        if (network.DeviceCount() == 0)
+          throw InputError("local_control: network '" + network.name + "' has no devices");
+        const grid::Network net = OperatingPoint(network, load_scale, pv_mw, py::none());
+        py::gil_scoped_release release;
+        grid::LocalController controller(net, o);
+        return controller.Solve(net);
+      },
+      py::arg("net"), py::arg("kind") = "volt_var", py::arg("load_scale") = 1.0, py::kw_only(),
+      py::arg("pv_mw") = py::none(), py::arg("volt_var_v_pu") = py::none(),
+      py::arg("volt_var_q_pu") = py::none(), py::arg("droop_v_ref_pu") = py::none(),
+      py::arg("droop_gain") = py::none(),
+      "A local controller's equilibrium on `net` with every load times `load_scale` and the IB-ERs at "
+      "`pv_mw` MW (grid/local_control.h): kind 'volt_var' (IEEE 1547-2018 Category B by default) or "
+      "'droop'; each device's Q from its own bus voltage, q = f(v(q)) on the exact power flow. Not "
+      "converged is a status, never an exception.");
 
   py::class_<grid::SafetyLayer>(
       m, "SafetyLayer",

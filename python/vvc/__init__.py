@@ -20,6 +20,7 @@ from ._vvc import (
     ActionMap,
     InputError,
     IoError,
+    LocalControlResult,
     Network,
     OpfResult,
     PowerFlowResult,
@@ -31,6 +32,7 @@ from ._vvc import (
 )
 from . import sb3
 from .envs import AUTORESET_MODES, REGISTERED_IDS, ResidualAction, ResidualVecAction, VecEnv, VvcEnv, make_env, make_vec_env
+from ._vvc import local_control
 from .grid import opf, power_flow
 from .spaces import HAVE_GYMNASIUM, Box
 from .training import (
@@ -57,6 +59,7 @@ __all__ = [
     "InputError",
     "IoError",
     "Network",
+    "LocalControlResult",
     "OpfResult",
     "PowerFlowResult",
     "REGISTERED_IDS",
@@ -70,6 +73,7 @@ __all__ = [
     "blas_threads",
     "make_env",
     "make_vec_env",
+    "local_control",
     "opf",
     "power_flow",
     "final_means",

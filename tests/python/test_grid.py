@@ -174,3 +174,31 @@ def test_opf_and_power_flow_release_the_gil():
     net = vvc.Network.builtin("ieee118")
     assert python_progress_during(lambda: [vvc.opf(net) for _ in range(8)]) > 20
     assert python_progress_during(lambda: [vvc.power_flow(net) for _ in range(2500)]) > 20
+
+
+@pytest.mark.parametrize("kind", ["volt_var", "droop"])
+def test_local_control_is_the_curves_equilibrium_in_an_independent_power_flow(kind):
+    # The law written here from IEEE 1547-2018's Category B points (and the droop's
+    # line), in per unit of each device's reactive limit; the equilibrium's q set on
+    # the devices in vvc.power_flow gives back voltages at which the law is that q.
+    net = vvc.Network.builtin("ieee33")
+    lo, hi = np.asarray(net.q_min_mvar), np.asarray(net.q_max_mvar)
+
+    def law(v):
+        if kind == "volt_var":
+            q_pu = np.interp(v, [0.92, 0.98, 1.02, 1.08], [0.44, 0.0, 0.0, -0.44])
+        else:
+            q_pu = np.clip(20.0 * (1.0 - v), -1.0, 1.0)
+        return np.clip(np.where(q_pu >= 0, q_pu * np.maximum(hi, 0), q_pu * np.maximum(-lo, 0)), lo, hi)
+
+    for load in (1.6, 1.0, 0.3):
+        r = vvc.local_control(net, kind, load, pv_mw=0.5)
+        assert r.converged and r.status == "converged", r
+        pf = vvc.power_flow(net, load, r.q_mvar, pv_mw=0.5)
+        v = np.asarray(pf.vm_pu)[np.asarray(net.device_buses)]
+        np.testing.assert_allclose(r.v_pu, v, atol=1e-8)
+        np.testing.assert_allclose(r.q_mvar, law(v), atol=1e-5)
+    with pytest.raises(vvc.InputError, match="'volt_var' or 'droop'"):
+        vvc.local_control(net, "curve")
+    with pytest.raises(vvc.InputError, match="V1 < V2"):
+        vvc.local_control(net, volt_var_v_pu=[1.0, 0.9, 1.02, 1.08])
