@@ -113,6 +113,8 @@ ExperimentSummary Experiment::Summary() const {
   s.seconds = seconds_;
   s.days = days_;
   s.final = FinalMeans(days_);
+  // The WMBO -> MBO gap says nothing of a residual on a local controller.
+  if (options_.UsesLocalBase()) s.final.gap_closed_percent = NAN;
   return s;
 }
 

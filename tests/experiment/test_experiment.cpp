@@ -193,6 +193,7 @@ TEST(Experiment, AResidualRunOnTheVoltVarCurveNeedsNoModelAndFollowsItsBase) {
     EXPECT_TRUE(std::isnan(d.wmbo_reward));  // no reference model, no WMBO
   }
   EXPECT_TRUE(s.final.local_baselines);
+  EXPECT_TRUE(std::isnan(s.final.gap_closed_percent));  // WMBO -> MBO is not its gap
   ExperimentOptions sac = Small(agents::Method::kSac);
   sac.base = ResidualBase::kDroop;
   EXPECT_THROW(sac.Validate(), core::InputError);  // SAC has no base
