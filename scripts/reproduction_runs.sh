@@ -9,7 +9,9 @@
 # committed records mark the trials done, so only the rest is run.
 #
 #   nohup scripts/reproduction_runs.sh > runs/reproduction.log 2>&1 &
-#   kill -TERM <pid of the script>     # stops the running sweep cleanly (it checkpoints)
+#   kill -TERM $(pgrep -o -f scripts/reproduction_runs.sh)   # the script (its oldest process: the
+#                                      # collector subshells share its command line) stops the
+#                                      # running sweep cleanly (its trials checkpoint)
 #
 # Options: --build DIR (default build), --runs DIR (default runs), --only
 # LIST (comma-separated sweep names, run in that order; default all, in the
