@@ -34,7 +34,7 @@ while [[ $# -gt 0 ]]; do
     --only) ONLY=$2; shift 2 ;;
     --configs) CONFIGS=$2; shift 2 ;;
     --records) RECORDS=$2; shift 2 ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,19p' "$0"; exit 0 ;;
     *) echo "reproduction_runs.sh: unknown option $1" >&2; exit 2 ;;
   esac
 done
