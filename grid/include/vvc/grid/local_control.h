@@ -21,7 +21,8 @@
 // q* = f(v(q*)), solved by Newton's method on h(q) = q - f(v(q)) with the
 // exact voltage sensitivity dv/dq (the power flow's Jacobian, one KLU
 // factorisation per iteration), halving a step that does not reduce |h|.
-// The equilibrium is unique (f is non-increasing in v, v increasing in q).
+// The equilibrium is unique where dv/dq is positive definite, as on a radial
+// feeder (docs/EXPERIMENT_AXES.md), since f does not increase with v.
 #pragma once
 
 #include <array>
