@@ -141,7 +141,10 @@ wait_job() {
   local state=""
   for _ in $(seq $(($2 * 5))); do
     state=$(scontrol show job "$1" 2> /dev/null | grep -o 'JobState=[A-Z_]*' | cut -d= -f2)
-    case $state in PENDING | RUNNING | CONFIGURING | COMPLETING | "") sleep 0.2 ;; *) break ;; esac
+    # SIGNALING: Slurm delivering a signal (the time limit's warning), on the way to an end.
+    case $state in PENDING | CONFIGURING | RUNNING | SIGNALING | COMPLETING | STAGE_OUT | "") sleep 0.2 ;;
+      *) break ;;
+    esac
   done
   echo "$state $(scontrol show job "$1" | grep -o ' ExitCode=[0-9:]*' | cut -d= -f2)"
 }
