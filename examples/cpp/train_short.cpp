@@ -44,8 +44,10 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "error: %s\n", s.message.c_str());
       return 1;
     }
-    std::string csv = ex::DaysCsvHeader();
-    for (const ex::Day& d : s.days) csv += ex::DaysCsvRow(d);
+    // The columns the options record (the local baselines by default), as the trainer writes them.
+    const ex::DaysCsvColumns columns = ex::DaysCsvColumns::Of(o);
+    std::string csv = ex::DaysCsvHeader(columns);
+    for (const ex::Day& d : s.days) csv += ex::DaysCsvRow(d, columns);
     vvc::core::WriteFileAtomically(days_path, csv);
     std::printf("%s", ex::ResultTable("this run (wm_sac)", s.final,
                                       "the final " + std::to_string(s.final.days) + " days")
