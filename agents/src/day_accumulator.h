@@ -74,26 +74,17 @@ class DayAccumulator {
     d.actor_loss = actor_n_ ? actor_ / actor_n_ : kNaN;
     d.alpha = alpha_n_ ? alpha_ / alpha_n_ : kNaN;
     d.pf_failures = pf_failures_;
-    if (has_.mbo) {
-      d.mbo_reward = mbo_.reward;
-      d.mbo_loss_mw = mbo_.loss;
-      d.mbo_violation_rate = Rate(mbo_.violated);
-    }
-    if (has_.wmbo) {
-      d.wmbo_reward = wmbo_.reward;
-      d.wmbo_loss_mw = wmbo_.loss;
-      d.wmbo_violation_rate = Rate(wmbo_.violated);
-    }
-    if (has_.volt_var) {
-      d.volt_var_reward = volt_var_.reward;
-      d.volt_var_loss_mw = volt_var_.loss;
-      d.volt_var_violation_rate = Rate(volt_var_.violated);
-    }
-    if (has_.droop) {
-      d.droop_reward = droop_.reward;
-      d.droop_loss_mw = droop_.loss;
-      d.droop_violation_rate = Rate(droop_.violated);
-    }
+    // A baseline's day: its reward and loss sums and violation rate (NaN when not evaluated).
+    auto baseline = [&](bool has, const Sums& x, double& reward, double& loss, double& rate) {
+      if (!has) return;
+      reward = x.reward;
+      loss = x.loss;
+      rate = Rate(x.violated);
+    };
+    baseline(has_.mbo, mbo_, d.mbo_reward, d.mbo_loss_mw, d.mbo_violation_rate);
+    baseline(has_.wmbo, wmbo_, d.wmbo_reward, d.wmbo_loss_mw, d.wmbo_violation_rate);
+    baseline(has_.volt_var, volt_var_, d.volt_var_reward, d.volt_var_loss_mw, d.volt_var_violation_rate);
+    baseline(has_.droop, droop_, d.droop_reward, d.droop_loss_mw, d.droop_violation_rate);
     if (has_.cost) {
       d.cost = train_safety_.cost;
       d.test_cost = test_safety_.cost;
