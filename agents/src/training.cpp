@@ -50,8 +50,9 @@ StateTransform StateNormalisation(const grid::Environment& env) {
   if (!o.normalize_state) return t;
   const int n = env.BusCount();
   const int m = env.ActionDim();
-  t.shift.assign(3 * n + m, 0.0);
-  t.scale.assign(3 * n + m, o.state_power_scale_mva);
+  t.shift.assign(env.StateDim(), 0.0);
+  t.scale.assign(env.StateDim(), 1.0);  // branch statuses (0 or 1) as they are
+  std::fill(t.scale.begin(), t.scale.begin() + 2 * n, o.state_power_scale_mva);
   for (int i = 0; i < n; ++i) {
     t.shift[2 * n + i] = 1.0;
     t.scale[2 * n + i] = 0.05;

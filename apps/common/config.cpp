@@ -179,6 +179,9 @@ const std::vector<std::string> kModelErrorNames = {"uniform", "per_line",
                                                    "lines"};  // grid::ModelErrorKind order
 const std::vector<std::string> kResidualBaseNames = {"wmbo", "volt_var",
                                                      "droop"};  // experiment::ResidualBase
+const std::vector<std::string> kTopologyModeNames = {"fixed", "schedule", "random"};  // grid::TopologyMode
+const std::vector<std::string> kTopologyTargetNames = {"both", "field",
+                                                       "model"};  // experiment::TopologyTarget
 const std::vector<std::string> kPerLineDistributionNames = {"lognormal",
                                                             "uniform"};  // grid::PerLineDistribution
 
@@ -196,6 +199,12 @@ std::vector<ConfigKey> MakeSchema() {
   static_assert(static_cast<int>(experiment::ResidualBase::kWmbo) == 0 &&
                 static_cast<int>(experiment::ResidualBase::kVoltVar) == 1 &&
                 static_cast<int>(experiment::ResidualBase::kDroop) == 2);
+  static_assert(static_cast<int>(grid::TopologyMode::kFixed) == 0 &&
+                static_cast<int>(grid::TopologyMode::kSchedule) == 1 &&
+                static_cast<int>(grid::TopologyMode::kRandom) == 2);
+  static_assert(static_cast<int>(experiment::TopologyTarget::kBoth) == 0 &&
+                static_cast<int>(experiment::TopologyTarget::kField) == 1 &&
+                static_cast<int>(experiment::TopologyTarget::kModel) == 2);
   static_assert(static_cast<int>(grid::PerLineDistribution::kLogNormal) == 0 &&
                 static_cast<int>(grid::PerLineDistribution::kUniform) == 1);
   // Integer keys whose meaning the experiment's or a library's Validate()
@@ -280,6 +289,49 @@ std::vector<ConfigKey> MakeSchema() {
           "scenario.noisy_days", [](C& c) -> int& { return c.experiment.scenario.options.noisy_days; },
           -kAnyInt, kAnyInt, "noisy_days"),
 
+      EnumChoice<grid::TopologyMode>(
+          "topology.mode", [](C& c) -> grid::TopologyMode& { return c.experiment.topology.options.mode; },
+          kTopologyModeNames),
+      {"topology.schedule",
+       [](YamlReader& r, C& c) {
+         std::vector<grid::TopologyChange>& schedule = c.experiment.topology.options.schedule;
+         std::vector<std::vector<int>> lists;
+         for (const grid::TopologyChange& change : schedule) {
+           lists.push_back({change.first_day});
+           lists.back().insert(lists.back().end(), change.switched.begin(), change.switched.end());
+         }
+         lists = r.GetIntLists("topology.schedule", lists);
+         schedule.clear();
+         for (const std::vector<int>& list : lists) {
+           if (list.empty()) r.Fail("topology.schedule", "each change is [first_day, branch, ...]; got []");
+           schedule.push_back({list[0], std::vector<int>(list.begin() + 1, list.end())});
+         }
+       },
+       [](const C& c) {
+         std::string out = "[";
+         for (const grid::TopologyChange& change : c.experiment.topology.options.schedule) {
+           std::vector<int> list{change.first_day};
+           list.insert(list.end(), change.switched.begin(), change.switched.end());
+           out += (out.size() > 1 ? ", " : "") + IntList(list);
+         }
+         return out + "]";
+       },
+       ""},
+      Integer<int>(
+          "topology.exchanges", [](C& c) -> int& { return c.experiment.topology.options.exchanges; },
+          -kAnyInt, kAnyInt),
+      Number("topology.change_probability",
+             [](C& c) -> double& { return c.experiment.topology.options.change_probability; }),
+      Ints("topology.switchable_lines",
+           [](C& c) -> std::vector<int>& { return c.experiment.topology.options.switchable_lines; }),
+      Seed("topology.seed", [](C& c) -> std::uint64_t& { return c.experiment.topology.options.seed; }),
+      Flag("topology.allow_meshed", [](C& c) -> bool& { return c.experiment.topology.options.allow_meshed; }),
+      EnumChoice<experiment::TopologyTarget>(
+          "topology.applies_to",
+          [](C& c) -> experiment::TopologyTarget& { return c.experiment.topology.applies_to; },
+          kTopologyTargetNames),
+      Flag("topology.in_state", [](C& c) -> bool& { return c.experiment.env.topology_in_state; }),
+
       Number(
           "env.cv", [](C& c) -> double& { return c.experiment.env.cv; }, "cv"),
       Number(
@@ -344,9 +396,8 @@ std::vector<ConfigKey> MakeSchema() {
       Number("algorithm.rx_scale", [](C& c) -> double& { return c.experiment.reference.error.rx_scale; }),
       EnumChoice<grid::PerLineDistribution>(
           "algorithm.per_line_distribution",
-          [](C& c) -> grid::PerLineDistribution& {
-            return c.experiment.reference.error.per_line_distribution;
-          },
+          [](C& c)
+              -> grid::PerLineDistribution& { return c.experiment.reference.error.per_line_distribution; },
           kPerLineDistributionNames),
       Number("algorithm.per_line_spread",
              [](C& c) -> double& { return c.experiment.reference.error.per_line_spread; }),

@@ -221,6 +221,35 @@ std::vector<int> YamlReader::GetIntList(const std::string& key, const std::vecto
   return out;
 }
 
+std::vector<std::vector<int>> YamlReader::GetIntLists(const std::string& key,
+                                                      const std::vector<std::vector<int>>& fallback) {
+  read_.insert(key);
+  for (size_t dot = key.find('.'); dot != std::string::npos; dot = key.find('.', dot + 1)) {
+    read_.insert(key.substr(0, dot));
+  }
+  const YAML::Node node = Find(key);
+  if (!node.IsDefined() || node.IsNull()) return fallback;
+  const char* expected = "expected a list of lists of integers, such as [[100, 35, 6], [200, 33, 9]]";
+  if (!node.IsSequence()) Fail(key, expected);
+  std::vector<std::vector<int>> out;
+  for (const auto& list : node) {
+    if (!list.IsSequence()) Fail(key, expected);
+    out.emplace_back();
+    for (const auto& item : list) {
+      double v = 0.0;
+      try {
+        v = item.as<double>();
+      } catch (const YAML::Exception&) {
+        Fail(key,
+             std::string(expected) + ", got '" + (item.IsScalar() ? item.Scalar() : "<non-scalar>") + "'");
+      }
+      if (!std::isfinite(v) || v != std::floor(v) || std::fabs(v) > 1e9) Fail(key, expected);
+      out.back().push_back(static_cast<int>(v));
+    }
+  }
+  return out;
+}
+
 int YamlReader::GetIntIn(const std::string& key, int fallback, double lo, double hi) {
   const int value = GetInt(key, fallback);
   RequireRange(key, value, lo, hi);

@@ -41,6 +41,9 @@ class YamlReader {
                         const std::vector<std::string>& allowed);
   std::vector<int> GetIntList(const std::string& key, const std::vector<int>& fallback);
   std::vector<double> GetDoubleList(const std::string& key, const std::vector<double>& fallback);
+  // A list of lists of integers ([[100, 35, 6], [200]]).
+  std::vector<std::vector<int>> GetIntLists(const std::string& key,
+                                            const std::vector<std::vector<int>>& fallback);
   bool Has(const std::string& key) const;
   // Marks a whole subtree as read (for sections read by other code).
   void MarkRead(const std::string& key);

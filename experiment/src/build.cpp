@@ -143,8 +143,22 @@ grid::Scenario BuildScenario(const ExperimentOptions& o, const grid::Network& ne
     }
     scenario = grid::BuildScenario(net, profiles, so);
   }
+  if (o.topology.InField()) grid::AttachTopology(net, o.topology.options, scenario);
   grid::ValidateScenario(scenario, net, "scenario");
   return scenario;
+}
+
+grid::Scenario ModelScenario(const ExperimentOptions& o, const grid::Network& net,
+                             const grid::Scenario& scenario, const grid::ModelError& model) {
+  if (model.IsExact() || !o.topology.options.Changes()) return scenario;
+  grid::Scenario s = scenario;
+  if (o.topology.InModel()) {
+    if (!s.HasTopology()) grid::AttachTopology(net, o.topology.options, s);
+    grid::SwitchInEveryTopology(grid::ApplyModelError(net, model), model.switched_lines, s);
+  } else {
+    grid::AttachTopology(net, grid::TopologyOptions{}, s);  // the model keeps the case file's
+  }
+  return s;
 }
 
 opf::ReferenceActions BuildReferenceActions(const ExperimentOptions& o, const grid::Network& net,
@@ -156,8 +170,9 @@ opf::ReferenceActions BuildReferenceActions(const ExperimentOptions& o, const gr
     co.progress = [observer, &label](int done, int total) { observer->OnCacheProgress(label, done, total); };
   }
   const auto t0 = Clock::now();
-  opf::ReferenceActions ref = o.reference.disk_cache ? opf::LoadOrComputeReferenceActions(net, scenario, co)
-                                                     : opf::ComputeReferenceActions(net, scenario, co);
+  const grid::Scenario seen = ModelScenario(o, net, scenario, model);
+  opf::ReferenceActions ref = o.reference.disk_cache ? opf::LoadOrComputeReferenceActions(net, seen, co)
+                                                     : opf::ComputeReferenceActions(net, seen, co);
   if (!o.reference.disk_cache) ref.cache_note = "computed, not cached";
   if (observer) {
     observer->OnCacheDone(label);
@@ -261,7 +276,8 @@ CachePlan PlanCaches(const ExperimentOptions& options) {
     PlannedCache c;
     c.label = CacheLabel(model);
     c.options = options.CacheOptions(model);
-    c.key = opf::ReferenceCacheKey(plan.network, plan.scenario, c.options);
+    c.key = opf::ReferenceCacheKey(plan.network, ModelScenario(options, plan.network, plan.scenario, model),
+                                   c.options);
     plan.caches.push_back(std::move(c));
   }
   return plan;

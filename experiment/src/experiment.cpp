@@ -21,6 +21,12 @@ using Clock = std::chrono::steady_clock;
 
 double SecondsSince(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
+std::string BranchList(const std::vector<int>& branches) {
+  std::string s;
+  for (size_t i = 0; i < branches.size(); ++i) s += (i ? ", " : "") + std::to_string(branches[i]);
+  return s.empty() ? "none" : s;
+}
+
 }  // namespace
 
 // Records every day before the caller's observer sees it.
@@ -72,6 +78,16 @@ Experiment::Experiment(const ExperimentOptions& options, BuildObserver* observer
                     std::to_string(network_.DeviceCount()) + " devices; scenario " +
                     std::to_string(scenario.NumDays()) + " days (" + std::to_string(split_.train.num_days) +
                     " train, " + std::to_string(split_.test.num_days) + " test)");
+    if (options_.topology.options.Changes()) {
+      const TopologySource& t = options_.topology;
+      grid::Scenario seen = scenario;  // the field's, or the model's switching
+      if (!t.InField()) grid::AttachTopology(network_, t.options, seen);
+      observer->OnLog("topology " + t.options.Label() + " in the " +
+                      (t.applies_to == TopologyTarget::kBoth ? std::string("field and the model")
+                                                             : std::string(ToString(t.applies_to))) +
+                      ": " + std::to_string(seen.NumTopologies()) + " distinct topologies, lines " +
+                      BranchList(grid::SwitchedBranches(network_, seen)) + " switched");
+    }
   }
   if (agents::UsesReference(training.method))
     reference_ = BuildOwnReference(options_, network_, scenario, observer);

@@ -172,6 +172,7 @@ void ExperimentOptions::Validate() const {
   env.Validate();
   CheckReferenceError(reference.error);
   CheckLocalControl(local_control);
+  topology.options.Validate();
   const bool residual = agents::UsesReference(training.method) && training.method != agents::Method::kMbo &&
                         training.method != agents::Method::kWmbo;
   if (base != ResidualBase::kWmbo && !residual) {
@@ -211,6 +212,18 @@ agents::TrainingOptions ExperimentOptions::ResolvedTraining(const grid::DayRange
   o.seed = o.sac.seed = o.td3.seed = seed;
   o.train_days = train_days;
   return o;
+}
+
+const char* ToString(TopologyTarget target) {
+  switch (target) {
+    case TopologyTarget::kBoth:
+      return "both";
+    case TopologyTarget::kField:
+      return "field";
+    case TopologyTarget::kModel:
+      return "model";
+  }
+  return "?";
 }
 
 bool ExperimentOptions::HasReferenceModel() const {

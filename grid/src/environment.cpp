@@ -44,6 +44,26 @@ std::shared_ptr<const QSensitivity> BuildQSensitivity(const Network& net, const 
   return out;
 }
 
+// The sensitivity of each topology the scenario has ([k + 1] for topology k;
+// [0], the network's own, without a topology). Shared by clones.
+struct Sensitivities {
+  std::vector<std::shared_ptr<const QSensitivity>> of;
+};
+
+std::shared_ptr<const Sensitivities> BuildSensitivities(const Network& net, const Scenario& scenario,
+                                                        const std::vector<double>& action,
+                                                        const PowerFlowOptions& options) {
+  auto out = std::make_shared<Sensitivities>();
+  out->of.resize(static_cast<size_t>(scenario.NumTopologies()) + 1);
+  if (!scenario.HasTopology()) {
+    out->of[0] = BuildQSensitivity(net, action, options);
+    return out;
+  }
+  for (int k = 0; k < scenario.NumTopologies(); ++k)
+    out->of[static_cast<size_t>(k) + 1] = BuildQSensitivity(WithTopology(net, scenario, k), action, options);
+  return out;
+}
+
 }  // namespace
 
 // Clips each device's set-point into [lo, hi].
@@ -117,6 +137,11 @@ struct Environment::Impl {
   std::vector<int> device_iber;  // IB-ER column of device d, -1 for an SVC
   std::vector<double> qc_scale;  // normalisation of Qc
   std::vector<double> initial_action;
+  // Topology (grid/topology.h): the one the power flows and the layer are
+  // built on (-1: the network's own; always the current step's), and the
+  // branches the state reports (topology_in_state).
+  int topology = -1;
+  std::vector<int> reported_branches;
 
   // Dynamic state.
   int t = 0;
@@ -133,7 +158,8 @@ struct Environment::Impl {
   std::vector<double> scratch_action;
 
   // Warm-start predictor: the solution of the last state solve, its set-points.
-  std::shared_ptr<const QSensitivity> sensitivity;
+  std::shared_ptr<const Sensitivities> sensitivities;
+  const QSensitivity* sensitivity = nullptr;  // the current topology's (null: none)
   Eigen::VectorXd state_vm, state_va;
   std::vector<double> state_action;
   bool state_solution_valid = false;
@@ -145,7 +171,7 @@ struct Environment::Impl {
   std::vector<double> zero_action, safe_action;
 
   Impl(const Network& network, std::shared_ptr<const Scenario> sc, const EnvironmentOptions& opts,
-       const std::shared_ptr<const QSensitivity>* shared_sensitivity = nullptr)
+       const std::shared_ptr<const Sensitivities>* shared_sensitivities = nullptr)
       : net(network),
         scenario(std::move(sc)),
         options(opts),
@@ -196,7 +222,8 @@ struct Environment::Impl {
     ClipToBounds(action_lo, action_hi, initial_action.data(), initial_action.data());
     action = initial_action;
     scratch_action.assign(m, 0.0);
-    state.assign(3 * n + m, 0.0);
+    if (options.topology_in_state) reported_branches = SwitchedBranches(net, *scenario);
+    state.assign(3 * n + m + reported_branches.size(), 0.0);
     p_spec.resize(n);
     q_spec.resize(n);
     eval_p_spec.resize(n);
@@ -208,8 +235,10 @@ struct Environment::Impl {
     state_action = action;
     predicted.vm_pu.resize(n);
     predicted.va_rad.resize(n);
-    sensitivity = shared_sensitivity != nullptr ? *shared_sensitivity
-                                                : BuildQSensitivity(net, initial_action, options.power_flow);
+    sensitivities = shared_sensitivities != nullptr
+                        ? *shared_sensitivities
+                        : BuildSensitivities(net, *scenario, initial_action, options.power_flow);
+    sensitivity = sensitivities->of[0].get();
     if (options.safety_projection) {
       layer = std::make_unique<SafetyLayer>(net, options.LayerOptions());
       layer_p.resize(n);
@@ -217,6 +246,24 @@ struct Environment::Impl {
       zero_action.assign(m, 0.0);
       safe_action.assign(m, 0.0);
     }
+  }
+
+  // Rebuilds the power flows and the safety layer on step `step`'s topology
+  // when it is another one (at most once a day: the only allocation of a
+  // Step then). The warm starts carry over: the voltages of a neighbouring
+  // topology are a good start.
+  void UseTopologyOf(int step) {
+    const int k = scenario->TopologyOf(step);
+    if (k == topology) return;
+    const Network topo = WithTopology(net, *scenario, k);
+    const PowerFlow::WarmStart start = pf.GetWarmStart(), eval_start = eval_pf.GetWarmStart();
+    pf = PowerFlow(topo, options.power_flow);
+    eval_pf = PowerFlow(topo, options.power_flow);
+    pf.SetWarmStart(start);
+    eval_pf.SetWarmStart(eval_start);
+    if (layer) layer = std::make_unique<SafetyLayer>(topo, options.LayerOptions());
+    sensitivity = sensitivities->of[static_cast<size_t>(k) + 1].get();
+    topology = k;
   }
 
   // Passes the clipped action `a` (m values, MVAr) through the safety layer
@@ -333,6 +380,10 @@ struct Environment::Impl {
       s[n + slack] = good_slack_q_mvar;
     }
     for (int d = 0; d < m; ++d) s[3 * n + d] = a[d];
+    for (size_t j = 0; j < reported_branches.size(); ++j) {
+      s[3 * n + m + j] =
+          topology < 0 || scenario->BranchInService(topology, reported_branches[j]) ? 1.0 : 0.0;
+    }
     if (options.normalize_state) {
       const double inv = 1.0 / options.state_power_scale_mva;
       for (int i = 0; i < 2 * n; ++i) s[i] *= inv;
@@ -377,6 +428,7 @@ struct Environment::Impl {
   }
 
   void SolveState() {
+    UseTopologyOf(t);
     Specify(t, action.data(), p_spec, q_spec);
     const PowerFlowResult& r = pf.Solve(p_spec, q_spec);
     state_status = r.status;
@@ -461,7 +513,8 @@ Environment& Environment::operator=(Environment&&) noexcept = default;
 
 Environment Environment::Clone() const {
   const Impl& a = *impl_;
-  auto copy = std::make_unique<Impl>(a.net, a.scenario, a.options, &a.sensitivity);
+  auto copy = std::make_unique<Impl>(a.net, a.scenario, a.options, &a.sensitivities);
+  copy->UseTopologyOf(a.t);
   copy->t = a.t;
   copy->episode_step = a.episode_step;
   copy->scenario_ended = a.scenario_ended;
@@ -484,7 +537,7 @@ Environment Environment::Clone() const {
 
 int Environment::BusCount() const { return impl_->n; }
 int Environment::ActionDim() const { return impl_->m; }
-int Environment::StateDim() const { return 3 * impl_->n + impl_->m; }
+int Environment::StateDim() const { return static_cast<int>(impl_->state.size()); }
 
 std::vector<std::string> Environment::StateNames() const {
   std::vector<std::string> names;
@@ -493,6 +546,7 @@ std::vector<std::string> Environment::StateNames() const {
     for (int i = 0; i < n; ++i) names.push_back(std::string(prefix) + "[" + std::to_string(i) + "]");
   }
   for (int d = 0; d < m; ++d) names.push_back("qc_mvar[" + std::to_string(d) + "]");
+  for (const int l : impl_->reported_branches) names.push_back("closed[" + std::to_string(l) + "]");
   return names;
 }
 
@@ -552,6 +606,7 @@ void Environment::LoadState(const std::string& bytes) {
   const int t = r.I32();
   if (t < 0 || t >= a.scenario->num_steps) r.Fail("a step outside the scenario");
   a.t = t;
+  a.UseTopologyOf(t);
   a.episode_step = r.I32();
   a.scenario_ended = r.Bool();
   a.state_status = static_cast<PowerFlowStatus>(r.I32());

@@ -142,6 +142,14 @@ struct LocalController::Impl {
                        " buses and " + std::to_string(step.DeviceCount()) + " devices, the controller's " +
                        std::to_string(n.BusCount()) + " and " + std::to_string(m));
     }
+    for (size_t l = 0; l < step.branches.size() && l < n.branches.size(); ++l) {
+      if (step.branches[l].in_service != n.branches[l].in_service) {
+        throw InputError(
+            "local control: branch " + std::to_string(l) + " is " +
+            (step.branches[l].in_service ? "in service" : "open") +
+            " in the step's network and not in the controller's (build a controller per topology)");
+      }
+    }
     result = LocalControlResult{};
     result.v_pu.assign(m, 0.0);
     // The injections without the devices' reactive power.
@@ -229,7 +237,8 @@ const LocalControlResult& LocalController::Solve(const Network& step) { return i
 
 LocalControlActions SolveLocalControl(const Network& network, const Scenario& scenario,
                                       const LocalControlOptions& options) {
-  LocalController controller(network, options);
+  int topology = scenario.TopologyOf(0);
+  LocalController controller(WithTopology(network, scenario, topology), options);
   LocalControlActions a;
   a.num_steps = scenario.num_steps;
   a.num_devices = network.DeviceCount();
@@ -238,6 +247,10 @@ LocalControlActions SolveLocalControl(const Network& network, const Scenario& sc
   Network step = network;
   for (int t = 0; t < scenario.num_steps; ++t) {
     ApplyScenarioStep(network, scenario, t, step);
+    if (scenario.TopologyOf(t) != topology) {  // a controller of the day's topology
+      topology = scenario.TopologyOf(t);
+      controller = LocalController(step, options);
+    }
     const LocalControlResult& r = controller.Solve(step);
     a.q_mvar.insert(a.q_mvar.end(), r.q_mvar.begin(), r.q_mvar.end());
     a.status.push_back(r.status);

@@ -355,6 +355,25 @@ void ValidateScenario(const Scenario& scenario, const Network& network, const st
                        std::to_string(kMaxProfileMultiplier) + " times its capacity)");
     }
   }
+  if (!scenario.HasTopology()) return;
+  const int topologies = scenario.NumTopologies();
+  if (scenario.num_branches != static_cast<int>(network.branches.size()) || topologies < 1 ||
+      scenario.branch_status.size() != static_cast<size_t>(topologies) * scenario.num_branches ||
+      scenario.step_topology.size() != static_cast<size_t>(scenario.num_steps)) {
+    throw InputError(source + ": scenario topology arrays do not match the network's " +
+                     std::to_string(network.branches.size()) + " branches and the " +
+                     std::to_string(scenario.num_steps) + " steps");
+  }
+  for (size_t t = 0; t < scenario.step_topology.size(); ++t) {
+    if (scenario.step_topology[t] < 0 || scenario.step_topology[t] >= topologies) {
+      throw InputError(source + ": step " + std::to_string(t) + " has topology " +
+                       std::to_string(scenario.step_topology[t]) + " of " + std::to_string(topologies));
+    }
+  }
+  // Every topology leaves every bus connected to the slack.
+  for (int k = 0; k < topologies; ++k) {
+    ValidateNetwork(WithTopology(network, scenario, k), source + ", topology " + std::to_string(k));
+  }
 }
 
 }  // namespace vvc::grid

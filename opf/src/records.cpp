@@ -131,6 +131,27 @@ grid::Scenario ReadScenario(core::RecordReader& r) {
   return s;
 }
 
+void WriteScenarioTopology(core::RecordWriter& w, const grid::Scenario& s) {
+  WriteInt(w, s.num_branches);
+  w.Vector(s.branch_status);
+  w.Vector(s.step_topology);
+}
+
+void ReadScenarioTopology(core::RecordReader& r, grid::Scenario& s) {
+  s.num_branches = ReadInt(r, "scenario branches");
+  s.branch_status = r.Vector<std::uint8_t>();
+  s.step_topology = r.Vector<int>();
+  if (s.num_branches < 0 || (s.num_branches == 0 && !s.branch_status.empty()) ||
+      (s.num_branches > 0 && s.branch_status.size() % static_cast<std::size_t>(s.num_branches) != 0) ||
+      (!s.step_topology.empty() && s.step_topology.size() != static_cast<std::size_t>(s.num_steps))) {
+    r.Fail("scenario topology arrays do not match its branches and steps");
+  }
+  const int topologies = s.NumTopologies();
+  for (const int k : s.step_topology) {
+    if (k < 0 || k >= topologies) r.Fail("a step's topology " + std::to_string(k) + " out of range");
+  }
+}
+
 void WriteOpfOptions(core::RecordWriter& w, const OpfOptions& o) {
   WriteInt(w, static_cast<int>(o.mode));
   for (double v : {o.cv, o.vmin_pu, o.vmax_pu, o.tolerance}) w.F64(v);

@@ -88,6 +88,10 @@ std::uint64_t ReferenceCacheKey(const grid::Network& net, const grid::Scenario& 
   WriteOpfOptions(w, options.opf);
   w.I64(options.block_steps);
   WriteScenario(w, s);
+  if (s.HasTopology()) {
+    w.Bytes("topology");
+    WriteScenarioTopology(w, s);
+  }
   if (!options.model.IsUniformOnly()) {
     w.Bytes("model error");
     WriteNetwork(w, grid::ApplyModelError(net, options.model));

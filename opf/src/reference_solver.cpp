@@ -319,6 +319,11 @@ grid::Scenario SliceScenario(const grid::Scenario& s, int first, int count) {
   };
   out.load_multiplier = rows(s.load_multiplier, s.num_buses);
   out.iber_p_mw = rows(s.iber_p_mw, s.num_ibers);
+  if (s.HasTopology()) {
+    out.num_branches = s.num_branches;
+    out.branch_status = s.branch_status;
+    out.step_topology.assign(s.step_topology.begin() + first, s.step_topology.begin() + first + count);
+  }
   return out;
 }
 

@@ -17,7 +17,7 @@
 namespace vvc::opf {
 namespace {
 
-constexpr char kJobMagic[] = "VVCREFJ1";
+constexpr char kJobMagic[] = "VVCREFJ2";
 constexpr char kPartMagic[] = "VVCREFP1";
 
 void WriteHeader(core::RecordWriter& w, const char* magic) {
@@ -67,6 +67,7 @@ std::string SerializeReferenceJob(const ReferenceJob& job) {
   w.I64(job.block_steps);
   w.I64(job.first_step);
   WriteScenario(w, job.steps);
+  WriteScenarioTopology(w, job.steps);
   w.Bytes(job.part_path);
   return w.Take();
 }
@@ -89,6 +90,7 @@ ReferenceJob ParseReferenceJob(std::string_view bytes, const std::string& what) 
   job.block_steps = ReadInt(r, "block_steps");
   job.first_step = ReadInt(r, "first step");
   job.steps = ReadScenario(r);
+  ReadScenarioTopology(r, job.steps);
   job.part_path = r.Bytes();
   r.ExpectEnd();
   if (job.block_steps < 1 || job.first_step % job.block_steps != 0) {

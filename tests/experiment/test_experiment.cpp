@@ -262,5 +262,69 @@ TEST(Experiment, AResidualRunLearnsAroundTheConfiguredModelError) {
   EXPECT_NE(wrong.days()[0].train_reward, right.days()[0].train_reward);
 }
 
+// Topology switched day by day (topology.*): in the field, the model or
+// both; the model's switched_lines on top of the field's switching; and a
+// residual run on it trains to its end with the lines in its state.
+TEST(Experiment, TopologyChangesReachTheFieldTheModelOrBoth) {
+  ExperimentOptions o = Small(agents::Method::kWmbo);
+  o.topology.options.mode = grid::TopologyMode::kRandom;
+  o.topology.options.seed = 3;
+  // Ties 32 and 33 and lines of their loops, so that the model's wrong tie
+  // 35 below never islands a bus (it would be an error naming it).
+  o.topology.options.switchable_lines = {32, 33, 8, 9, 19};
+  const grid::Network net = BuildNetwork(o);
+  const grid::ModelError model = o.ReferenceModelError();
+  const auto lines = [&](const grid::Scenario& s, int day) {
+    return grid::WithTopology(net, s, s.TopologyOf(day * grid::kStepsPerDay));
+  };
+  // Both (default): the model sees the field's topology every day.
+  const grid::Scenario both = BuildScenario(o, net);
+  ASSERT_TRUE(both.HasTopology());
+  const grid::Scenario both_model = ModelScenario(o, net, both, model);
+  for (int d = 0; d < both.NumDays(); ++d) {
+    for (size_t l = 0; l < net.branches.size(); ++l)
+      EXPECT_EQ(lines(both, d).branches[l].in_service, lines(both_model, d).branches[l].in_service);
+  }
+  // ... with the model's own wrong line 35 on top of it.
+  ExperimentOptions wrong = o;
+  wrong.reference.error.switched_lines = {35};
+  const grid::Scenario wrong_model = ModelScenario(wrong, net, both, wrong.ReferenceModelError());
+  for (int d = 0; d < both.NumDays(); ++d) {
+    for (size_t l = 0; l < net.branches.size(); ++l) {
+      EXPECT_EQ(lines(both, d).branches[l].in_service != lines(wrong_model, d).branches[l].in_service,
+                l == 35);
+    }
+  }
+  // Field only: the model keeps the case file's; MBO (exact) sees the field.
+  o.topology.applies_to = TopologyTarget::kField;
+  const grid::Scenario field = BuildScenario(o, net);
+  EXPECT_EQ(field.step_topology, both.step_topology);
+  EXPECT_FALSE(ModelScenario(o, net, field, model).HasTopology());
+  EXPECT_TRUE(ModelScenario(o, net, field, grid::ModelError::Exact()).HasTopology());
+  const opf::ReferenceActions stale = BuildReferenceActions(o, net, field, model);
+  // Model only: the field keeps the case file's, the model switches.
+  o.topology.applies_to = TopologyTarget::kModel;
+  const grid::Scenario model_only = BuildScenario(o, net);
+  EXPECT_FALSE(model_only.HasTopology());
+  EXPECT_EQ(ModelScenario(o, net, model_only, model).step_topology, both.step_topology);
+  // The model's OPF follows what it sees: switched days change its actions.
+  o.topology.applies_to = TopologyTarget::kBoth;
+  const opf::ReferenceActions follows = BuildReferenceActions(o, net, both, model);
+  EXPECT_NE(stale.q_mvar, follows.q_mvar);
+  EXPECT_NE(PlanCaches(o).caches[0].key, PlanCaches(Small(agents::Method::kWmbo)).caches[0].key);
+
+  ExperimentOptions wm = Small(agents::Method::kWmSac);
+  wm.topology = o.topology;
+  wm.baselines = true;
+  Experiment e(wm);
+  const ExperimentSummary run = e.Run();
+  ASSERT_EQ(run.status, ExperimentStatus::kDone) << run.message;
+  ASSERT_FALSE(run.days.empty());
+  for (const Day& d : run.days) {
+    EXPECT_TRUE(std::isfinite(d.test_reward)) << d.day;
+    EXPECT_TRUE(std::isfinite(d.volt_var_reward)) << d.day;
+  }
+}
+
 }  // namespace
 }  // namespace vvc::experiment

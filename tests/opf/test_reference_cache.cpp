@@ -166,6 +166,45 @@ TEST_F(ReferenceCache, ActionsOfAPerLineErrorAreTheOpfOnThatModel) {
   EXPECT_GT(diff, 1e-3);
 }
 
+// A scenario with a topology (tie 34 closed and line 9 opened from step 15):
+// each step's action is the OPF's on that step's network, built by hand,
+// and worker processes (the job file carries the topology) give the same bits.
+TEST_F(ReferenceCache, ActionsFollowTheScenariosTopology) {
+  vvc::grid::Scenario switched = scenario_;
+  const int branches = static_cast<int>(net_.branches.size());
+  switched.num_branches = branches;
+  for (int k = 0; k < 2; ++k) {
+    for (int l = 0; l < branches; ++l) {
+      bool in = net_.branches[l].in_service;
+      if (k == 1 && (l == 34 || l == 9)) in = !in;
+      switched.branch_status.push_back(in ? 1 : 0);
+    }
+  }
+  for (int t = 0; t < switched.num_steps; ++t) switched.step_topology.push_back(t < 15 ? 0 : 1);
+  ReferenceCacheOptions options = Blocks(/*jobs=*/1);
+  const ReferenceActions a = vvc::opf::ComputeReferenceActions(net_, switched, options);
+  const vvc::grid::Network model = vvc::grid::WithScaledImpedance(net_, 1.5);
+  for (const int t : {3, 20}) {
+    vvc::grid::Network step = model;
+    vvc::grid::ApplyScenarioStep(model, scenario_, t, step);
+    if (t >= 15) {
+      step.branches[34].in_service = true;
+      step.branches[9].in_service = false;
+    }
+    const vvc::opf::OpfSummary s = vvc::opf::SolveOpf(step, vvc::opf::OpfOptions{});
+    ASSERT_TRUE(s.optimal());
+    for (int d = 0; d < a.num_devices; ++d) EXPECT_NEAR(a.Q(t, d), s.q_mvar[d], 1e-4) << "step " << t;
+  }
+  const ReferenceActions plain = vvc::opf::ComputeReferenceActions(net_, scenario_, options);
+  double diff = 0;
+  for (int d = 0; d < a.num_devices; ++d) diff = std::max(diff, std::abs(a.Q(20, d) - plain.Q(20, d)));
+  EXPECT_GT(diff, 1e-3);  // the switched step is another problem
+  EXPECT_EQ(a.Q(3, 0), plain.Q(3, 0));
+  EXPECT_NE(a.key, plain.key);
+  options.jobs = 3;
+  ExpectIdenticalActions(a, vvc::opf::ComputeReferenceActions(net_, switched, options));
+}
+
 TEST_F(ReferenceCache, BlocksStartColdAndWarmStartWithin) {
   // Oracle: a fresh OpfSolver per block of 10 steps, run by hand.
   const ReferenceCacheOptions options = Blocks(/*jobs=*/1);
@@ -493,6 +532,11 @@ TEST_F(ReferenceCache, KeyChangesWithEveryInput) {
     s.num_steps -= 1;
     s.load_multiplier.resize(s.load_multiplier.size() - s.num_buses);
     s.iber_p_mw.resize(s.iber_p_mw.size() - s.num_ibers);
+  });
+  with_scenario([&](vvc::grid::Scenario& s) {  // one topology: the network's own, stated
+    s.num_branches = static_cast<int>(net_.branches.size());
+    for (const vvc::grid::Branch& br : net_.branches) s.branch_status.push_back(br.in_service ? 1 : 0);
+    s.step_topology.assign(s.num_steps, 0);
   });
   for (size_t i = 0; i < keys.size(); ++i) {
     EXPECT_NE(keys[i], k0) << "change " << i << " did not change the key";

@@ -214,6 +214,10 @@ vvc::opf::ReferenceJob SampleJob() {
   job.block_steps = 3;
   job.first_step = 6;
   job.steps = SmallScenario();
+  // Two topologies of three branches, steps 0 and 2 on the second.
+  job.steps.num_branches = 3;
+  job.steps.branch_status = {1, 1, 0, 1, 0, 1};
+  job.steps.step_topology = {1, 0, 1};
   job.part_path = "/some dir/part.bin";
   return job;
 }
@@ -221,7 +225,7 @@ vvc::opf::ReferenceJob SampleJob() {
 TEST(ReferenceWorkerFormats, JobRoundTrip) {
   const vvc::opf::ReferenceJob job = SampleJob();
   const std::string bytes = vvc::opf::SerializeReferenceJob(job);
-  EXPECT_EQ(bytes.substr(0, 8), "VVCREFJ1");
+  EXPECT_EQ(bytes.substr(0, 8), "VVCREFJ2");
   const vvc::opf::ReferenceJob back = vvc::opf::ParseReferenceJob(bytes, "job.bin");
   EXPECT_EQ(back.tag, job.tag);
   EXPECT_EQ(back.model.name, "odd feeder");
@@ -232,6 +236,9 @@ TEST(ReferenceWorkerFormats, JobRoundTrip) {
   EXPECT_EQ(back.first_step, 6);
   EXPECT_EQ(back.steps.num_steps, 3);
   EXPECT_EQ(back.steps.iber_p_mw, job.steps.iber_p_mw);
+  EXPECT_EQ(back.steps.num_branches, 3);
+  EXPECT_EQ(back.steps.branch_status, job.steps.branch_status);
+  EXPECT_EQ(back.steps.step_topology, job.steps.step_topology);
   EXPECT_EQ(back.part_path, job.part_path);
   EXPECT_EQ(vvc::opf::SerializeReferenceJob(back), bytes);
 

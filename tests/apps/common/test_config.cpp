@@ -317,6 +317,36 @@ TEST(TrainerConfig, OutOfRangeValues) {
   EXPECT_NE(ErrorOf("env:\n  v_min_pu: 1.0\n  v_max_pu: 1.0\n").find("env.v_min_pu"), std::string::npos);
 }
 
+// topology.*: the schedule's lists of lists read and written back, and the
+// mistakes a user makes named by key.
+TEST(TrainerConfig, TopologyKeysReadRoundTripAndNameTheirMistakes) {
+  YamlReader r = YamlReader::FromString(
+      "topology:\n  mode: schedule\n  schedule: [[100, 34, 9], [200]]\n  applies_to: field\n  in_state: "
+      "false\n",
+      "t.yaml");
+  const TrainerConfig a = LoadTrainerConfig(r);
+  const experiment::TopologySource& t = a.experiment.topology;
+  EXPECT_EQ(t.options.mode, grid::TopologyMode::kSchedule);
+  ASSERT_EQ(t.options.schedule.size(), 2u);
+  EXPECT_EQ(t.options.schedule[0], (grid::TopologyChange{100, {34, 9}}));
+  EXPECT_EQ(t.options.schedule[1], (grid::TopologyChange{200, {}}));
+  EXPECT_EQ(t.applies_to, experiment::TopologyTarget::kField);
+  EXPECT_FALSE(a.experiment.env.topology_in_state);
+  YamlReader again = YamlReader::FromString(ToYaml(a), "resolved.yaml");
+  const TrainerConfig b = LoadTrainerConfig(again);
+  EXPECT_EQ(b.experiment.topology.options, t.options);
+  EXPECT_NE(ToYaml(a).find("schedule: [[100, 34, 9], [200]]"), std::string::npos) << ToYaml(a);
+  EXPECT_NE(ErrorOf("topology:\n  mode: daily\n").find("topology.mode"), std::string::npos);
+  EXPECT_NE(ErrorOf("topology:\n  mode: schedule\n  schedule: [100, 34]\n").find("lists of integers"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("topology:\n  mode: schedule\n  schedule: [[]]\n").find("first_day"), std::string::npos);
+  EXPECT_NE(ErrorOf("topology:\n  mode: schedule\n").find("topology.schedule"), std::string::npos);
+  EXPECT_NE(
+      ErrorOf("topology:\n  mode: random\n  change_probability: 2\n").find("topology.change_probability"),
+      std::string::npos);
+  EXPECT_NE(ErrorOf("topology:\n  schedule: [[3, 34]]\n").find("topology.mode is fixed"), std::string::npos);
+}
+
 TEST(TrainerConfig, MalformedYamlNamesFileAndLine) {
   const std::string e = ErrorOf("agent:\n  batch_size: [1, 2\nenv: {\n");
   EXPECT_NE(e.find("test.yaml:"), std::string::npos) << e;

@@ -37,8 +37,15 @@ class BuildObserver {
 // The network: a built-in feeder (the paper's devices unless buses are
 // given), a case file with its devices, or the caller's network.
 grid::Network BuildNetwork(const ExperimentOptions& options);
-// The scenario (train_days + test_days days) of the network, checked against it.
+// The scenario (train_days + test_days days) of the network, checked against
+// it: the field's, with topology.* switching when it applies to the field.
 grid::Scenario BuildScenario(const ExperimentOptions& options, const grid::Network& network);
+// The scenario the OPF on `model` solves: `scenario` (the field's) for the
+// exact model; for a reference model, the topology.* switching it follows
+// (topology.applies_to: none with `field`, the field's with `both`, its own
+// with `model`), its switched_lines toggled in every topology it has.
+grid::Scenario ModelScenario(const ExperimentOptions& options, const grid::Network& network,
+                             const grid::Scenario& scenario, const grid::ModelError& model);
 // The reference OPF's actions for every step on `model` (exact: the accurate
 // model), from the cache (built when missing), or solved in memory without
 // reference.disk_cache.

@@ -21,6 +21,7 @@
 #include "vvc/grid/model_error.h"
 #include "vvc/grid/network.h"
 #include "vvc/grid/profiles.h"
+#include "vvc/grid/topology.h"
 #include "vvc/opf/options.h"
 #include "vvc/opf/reference_cache.h"
 
@@ -90,6 +91,19 @@ struct ReferenceModel {
   }
 };
 
+// topology.*: branches switched day by day (grid/topology.h), in the field
+// (the environment, MBO and the local controllers), in the reference model
+// (WMBO's OPF and the residual methods' a_m), or both (default). The field's
+// switching is in the scenario; the model's comes from ModelScenario (build.h).
+enum class TopologyTarget { kBoth, kField, kModel };
+const char* ToString(TopologyTarget target);  // "both", "field", "model"
+struct TopologySource {
+  grid::TopologyOptions options;
+  TopologyTarget applies_to = TopologyTarget::kBoth;
+  bool InField() const { return options.Changes() && applies_to != TopologyTarget::kModel; }
+  bool InModel() const { return options.Changes() && applies_to != TopologyTarget::kField; }
+};
+
 // algorithm.base: what a residual method (wm_sac, wm_sac_w, wm_td3) corrects.
 // kWmbo: the OPF on the reference model (the paper's); kVoltVar, kDroop: a
 // local controller's equilibrium action (grid/local_control.h), which needs
@@ -100,7 +114,8 @@ const char* ToString(ResidualBase base);  // "wmbo", "volt_var", "droop"
 struct ExperimentOptions {
   NetworkSource network;
   ScenarioSource scenario;
-  grid::EnvironmentOptions env;
+  TopologySource topology;
+  grid::EnvironmentOptions env;  // env.topology_in_state is topology.in_state
   ReferenceModel reference;
   ResidualBase base = ResidualBase::kWmbo;
   // local_control.*: the volt-var curve's points, the droop and the

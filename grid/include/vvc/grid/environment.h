@@ -8,6 +8,10 @@
 //   [n, 2n)       Q_i   net reactive injection of bus i, MVAr
 //   [2n, 3n)      V_i   voltage magnitude of bus i, pu
 //   [3n, 3n + m)  Qc_d  reactive set-point applied to device d, MVAr (IB-ERs, then SVCs)
+//   [3n + m, ...) S_l   1 when branch l is in service at step t, else 0, for
+//                       each branch the scenario's topology switches
+//                       (grid::SwitchedBranches; none without a topology or
+//                       with topology_in_state false)
 // With normalize_state (the default): P_i and Q_i are divided by state_power_scale_mva,
 // V_i becomes (V_i - 1) / 0.05 and Qc_d is divided by max(|q_min|, |q_max|) of
 // device d (1 when both are 0).
@@ -77,8 +81,13 @@
 // info.violation_pu is the cost signal either way: the applied action's
 // out-of-band voltage.
 //
+// Topology (Scenario::step_topology, grid/topology.h): every solve of step t
+// is on step t's branch statuses; the power flows (and the layer) are
+// rebuilt when the topology changes, each topology's warm-start sensitivity
+// is computed once at construction (shared by clones).
+//
 // Cost: Step and Evaluate allocate no memory (with the safety layer: only
-// when it corrects a proposal).
+// when it corrects a proposal; with a topology: when it changes).
 // Thread-safety: one thread per Environment; Clone() one per worker (the
 // scenario and the warm-start sensitivity are shared, immutable).
 #pragma once
@@ -110,6 +119,8 @@ struct EnvironmentOptions {
   double failure_violation_pu_per_bus = 0.1;
   // Device set-points after Reset (MVAr, clipped); empty: 0 for every device.
   std::vector<double> initial_action_mvar;
+  // The state reports the switched branches' statuses (see above).
+  bool topology_in_state = true;
   // Power flow settings; compute_branch_flows is always off in the environment.
   PowerFlowOptions power_flow = DefaultPowerFlowOptions();
   // The safety layer (see above); its band and tolerance are the ones above.

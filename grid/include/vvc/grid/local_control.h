@@ -89,7 +89,8 @@ class LocalController {
 
   // The equilibrium at `step`'s loads and device active powers (a copy of
   // the network with grid::ApplyScenarioStep's changes; its devices' q are
-  // ignored). Never throws for numerical trouble: see the status.
+  // ignored; its branch statuses must be the controller's: InputError
+  // otherwise). Never throws for numerical trouble: see the status.
   const LocalControlResult& Solve(const Network& step);
 
  private:

@@ -32,6 +32,12 @@ grid::Network ReadNetwork(core::RecordReader& r);  // name left empty
 void WriteScenario(core::RecordWriter& w, const grid::Scenario& scenario);
 grid::Scenario ReadScenario(core::RecordReader& r);
 
+// The scenario's topology (num_branches, branch_status, step_topology; three
+// empty fields without one). Apart from WriteScenario so that a cache key of a
+// scenario without a topology stays the one vvc always used.
+void WriteScenarioTopology(core::RecordWriter& w, const grid::Scenario& scenario);
+void ReadScenarioTopology(core::RecordReader& r, grid::Scenario& scenario);
+
 // mode, cv, vmin_pu, vmax_pu, tolerance, max_iterations, warm_start (not
 // print_level).
 void WriteOpfOptions(core::RecordWriter& w, const OpfOptions& options);

@@ -14,10 +14,11 @@
 //   "done\n"          the part file is written
 //
 // Job file (core::RecordWriter fields in this order):
-//   "VVCREFJ1", u32 format version, u32 0, Bytes algorithm tag (the worker
+//   "VVCREFJ2", u32 format version, u32 0, Bytes algorithm tag (the worker
 //   refuses another build's), u64 tag, Bytes network name, network record
 //   (records.h), OPF options record, i64 print_level, i64 block_steps,
-//   i64 first step, scenario record of the job's steps, Bytes part path.
+//   i64 first step, scenario record of the job's steps, its topology record
+//   (records.h), Bytes part path.
 // Part file:
 //   "VVCREFP1", u32 format version, u32 0, u64 tag, i64 first step,
 //   i64 steps, i64 devices, vector<f64> q_mvar, vector<u8> status,
