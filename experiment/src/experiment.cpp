@@ -167,13 +167,33 @@ EvaluationSummary Evaluate(const ExperimentOptions& options, const std::string& 
   // the environment's physical state.
   grid::EnvironmentOptions env_options = options.env;
   env_options.normalize_state = false;
-  const grid::Environment env(network, std::make_shared<const grid::Scenario>(scenario), env_options);
+  auto shared_scenario = std::make_shared<const grid::Scenario>(scenario);
+  const int lines = static_cast<int>(grid::SwitchedBranches(network, scenario).size());
+  const int plain_dim = 3 * network.BusCount() + network.DeviceCount();
+  // A policy trained on the case file's topology, evaluated under switching
+  // (a distribution shift): it cannot see the lines, so its state has none.
+  if (env_options.topology_in_state && lines > 0 && policy.state_dim() == plain_dim) {
+    env_options.topology_in_state = false;
+    if (observer) {
+      observer->OnLog(
+          "the policy takes no line statuses: evaluated under the topology switching without them");
+    }
+  }
+  const grid::Environment env(network, shared_scenario, env_options);
   if (env.StateDim() != policy.state_dim() || env.ActionDim() != policy.action_dim()) {
-    throw InputError(policy_path + " takes " + std::to_string(policy.state_dim()) +
-                     " state values and sets " + std::to_string(policy.action_dim()) + " devices; feeder " +
-                     options.FeederLabel() + " has " + std::to_string(env.StateDim()) +
-                     " state values (3 x " + std::to_string(env.BusCount()) + " buses + devices) and " +
-                     std::to_string(env.ActionDim()) + " devices");
+    throw InputError(
+        policy_path + " takes " + std::to_string(policy.state_dim()) + " state values and sets " +
+        std::to_string(policy.action_dim()) + " devices; feeder " + options.FeederLabel() + " has " +
+        std::to_string(env.StateDim()) + " state values (3 x " + std::to_string(env.BusCount()) +
+        " buses + devices" +
+        (env.StateDim() > plain_dim
+             ? " + " + std::to_string(env.StateDim() - plain_dim) + " switched lines (topology.in_state)"
+             : std::string()) +
+        ") and " + std::to_string(env.ActionDim()) + " devices" +
+        (policy.state_dim() > plain_dim && env.StateDim() == plain_dim
+             ? "; the policy was trained with line statuses in its state (topology.*): evaluate it "
+               "with the topology switching it was trained with"
+             : ""));
   }
   if (observer) {
     observer->OnLog("evaluating " + policy_path + " on " + std::to_string(split.test.num_days) +

@@ -258,6 +258,27 @@ TEST(Topology, TheEnvironmentSolvesEachStepOnItsDaysNetwork) {
     EXPECT_EQ(env.state(), clone.state());
     EXPECT_EQ(env.state(), loaded.state());
   }
+  // The safety layer works on the day's network too: a proposal that takes
+  // the switched day out of band is moved into it, as an outside power flow
+  // of the applied action on that day's network confirms.
+  EnvironmentOptions safe;
+  safe.safety_projection = true;
+  safe.v_max_pu = 1.0;  // tight: every proposal injecting much Q is moved
+  Environment guarded(net, s, safe);
+  guarded.Reset(kStepsPerDay + 40);
+  const std::vector<double> high = {2.0, 2.0, 2.0, 2.0};
+  const StepInfo moved = guarded.Evaluate(high.data());
+  ASSERT_NE(moved.safety_status, SafetyStatus::kSafe);
+  EXPECT_FALSE(moved.violated);
+  guarded.Step(high.data());
+  Network day = net;
+  ApplyScenarioStep(net, *s, kStepsPerDay + 40, day);
+  for (int d = 0; d < day.DeviceCount(); ++d) day.devices[d].q_mvar = guarded.applied_action()[d];
+  PowerFlow outside(day, po);
+  const PowerFlowResult& checked = outside.Solve();
+  ASSERT_TRUE(checked.converged());
+  EXPECT_LE(checked.vmax_pu, safe.v_max_pu + 1e-6);
+
   EnvironmentOptions hidden;
   hidden.topology_in_state = false;
   EXPECT_EQ(Environment(net, s, hidden).StateDim(), 3 * net.BusCount() + net.DeviceCount());

@@ -440,6 +440,18 @@ TEST(Trainer, EvaluateRunsTheExportedPolicyOnTheTestDays) {
   EXPECT_NE(DayColumn(out + "_pv", "volt_var_reward")[0], DayColumn(out, "volt_var_reward")[0]);
   EXPECT_NE(ReadAll(out + "_pv/config.yaml").find("pv_scale: 1.5"), std::string::npos);
 
+  // Another topology: a tie line closed and a line of its loop opened every
+  // test day. The policy, trained on the case file's, sees no line statuses.
+  const CommandRun switched =
+      RunCommand(kTrainer + " --evaluate " + run + " --out " + out +
+                 "_tie --set topology.mode=schedule --set 'topology.schedule=[[0, 34, 9]]' -q "
+                 "--set algorithm.cache_dir=" +
+                 kCache);
+  ASSERT_EQ(switched.exit_code, 0) << switched.output;
+  EXPECT_NE(DayColumn(out + "_tie", "test_reward")[0], policy[0]);
+  EXPECT_NE(DayColumn(out + "_tie", "mbo_reward")[0], DayColumn(out, "mbo_reward")[0]);
+  EXPECT_NE(ReadAll(out + "_tie/config.yaml").find("schedule: [[0, 34, 9]]"), std::string::npos);
+
   ASSERT_EQ(RunCommand(kTrainer + SmallArgs(1, "sac") + " --out " + sac).exit_code, 0);
   struct Case {
     std::string args, expected;
