@@ -192,6 +192,30 @@ def test_a_reference_model_error_from_the_trainers_keys():
         vvc.make_env(config=config, quiet=True)
 
 
+def test_topology_switching_from_the_trainers_keys():
+    # topology.* through a configuration: the observation ends with the
+    # switched lines' statuses (tie 34 closed, line 9 open from day 1 on), and
+    # a baseline's reward on a switched day is the environment's for its action.
+    config = {"scenario": {"train_days": 2, "test_days": 0},
+              "algorithm": {"disk_cache": False},
+              "topology": {"mode": "schedule", "schedule": [[1, 34, 9]]}}
+    env = vvc.make_env(config=config, baselines=True, quiet=True)
+    plain = 3 * 33 + 4
+    assert env.observation_space.shape == (plain + 2,)
+    obs, info = env.reset()
+    np.testing.assert_array_equal(obs[plain:], [1.0, 0.0])  # day 0: the case file's
+    for _ in range(96):
+        env.step(env.baseline_action("mbo"))
+    obs, info = env.reset()  # the next day
+    assert info["step"] == 96
+    np.testing.assert_array_equal(obs[plain:], [0.0, 1.0])  # day 1: switched
+    _, reward, _, _, info = env.step(env.baseline_action("mbo"))
+    assert info["baselines"]["mbo"]["reward"] == pytest.approx(reward, abs=1e-7)
+    config["topology"]["schedule"] = [[1, 0]]  # opening the substation's line
+    with pytest.raises(vvc.InputError, match="not connected to the slack bus"):
+        vvc.make_env(config=config, quiet=True)
+
+
 def test_local_controllers_as_the_residual_base_and_as_baselines():
     # reference="volt_var": the curve's equilibria are the reference table; with
     # baselines, each step's info carries the four baselines, and a baseline's
