@@ -1,0 +1,208 @@
+// An unbalanced (multiphase) distribution feeder in phase coordinates, and
+// its power flow: Newton's method on the nodes' current balance with a sparse
+// Jacobian solved by SuiteSparse KLU (the balanced solver's engine).
+//
+// Model (OpenDSS's, so that an OpenDSS script reads as its author meant it,
+// grid/opendss.h):
+//  - A bus has conductors 1, 2, 3 (phases a, b, c) and possibly others; its
+//    conductor 0 is ground (0 V). A node is one (bus, conductor) that some
+//    element connects to, other than ground.
+//  - Lines: series impedance matrix Z (ohm) and shunt admittance matrix
+//    Y_sh (siemens, total: half at each end), over the same number of
+//    conductors at both ends.
+//  - Transformers of two windings, one single-phase unit per phase: the
+//    winding of phase p is wye (from conductor p to the neutral, ground
+//    unless given) or delta (from conductor p to conductor p + 1), rated kV
+//    line-to-line for a three-phase winding (line-to-neutral then for wye),
+//    the winding's voltage for a single-phase one; series impedance
+//    (%R1 + %R2) + j XHL percent on winding 1's rating per phase, on the
+//    tapped voltages (OpenDSS's convention). No magnetising branch.
+//  - Loads: a power s(u) = P0 (|u|/u0)^a + j Q0 (|u|/u0)^b drawn across each
+//    connection (conductor to ground or neutral for wye, conductor pair for
+//    delta), u0 the rated voltage of the connection: model 1 constant power
+//    (a = b = 0), 2 constant impedance (2, 2), 5 constant current (1, 1),
+//    4 CVR (cvr_watts, cvr_vars). Outside [vmin_pu, vmax_pu] x u0 the
+//    connection draws a constant impedance matched at the limit (OpenDSS's
+//    rule). Devices (IB-ERs, SVCs) are constant-power connections with
+//    negative P and Q, never switched to impedance.
+//  - Capacitors: constant susceptances (kvar at rated kV).
+//  - The source: an ideal three-phase voltage (pu x kV_LL / sqrt 3 at
+//    `angle_deg`, positive sequence) behind its impedance matrix, from the
+//    sequence impedances (OpenDSS's Vsource).
+// Units: volts, amperes, ohms, siemens, kW and kvar on the elements as in the
+// script; results in per unit of each bus's base (kv_base_ll / sqrt 3) and
+// degrees.
+#pragma once
+
+#include <Eigen/Dense>
+#include <complex>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "vvc/grid/powerflow.h"
+
+namespace vvc::grid {
+
+using Complex = std::complex<double>;
+
+// One end of an element: a bus and its conductors in the element's order
+// (OpenDSS's bus1=671.1.3 is {671, {1, 3}}); conductor 0 is ground.
+struct Terminal {
+  int bus = 0;
+  std::vector<int> conductors;
+};
+
+struct MpLine {
+  std::string name;
+  Terminal from, to;         // the same number of conductors
+  Eigen::MatrixXcd z_ohm;    // series impedance
+  Eigen::MatrixXcd y_shunt;  // total shunt admittance (siemens), half at each end
+  bool in_service = true;
+};
+
+struct MpWinding {
+  Terminal terminal;  // phases conductors (+ the neutral's, for wye, when given)
+  bool delta = false;
+  double kv = 12.47;  // rated: line-to-line for three phases, the winding's for one
+  double kva = 1000.0;
+  double r_percent = 0.2;
+  double tap = 1.0;
+};
+
+struct MpTransformer {
+  std::string name;
+  int phases = 3;
+  double xhl_percent = 7.0;
+  MpWinding windings[2];
+};
+
+enum class MpLoadModel { kConstantPower = 1, kConstantImpedance = 2, kCvr = 4, kConstantCurrent = 5 };
+
+struct MpLoad {
+  std::string name;
+  Terminal terminal;  // phases conductors (+ neutral for wye, when given)
+  int phases = 1;
+  bool delta = false;
+  double kw = 0.0, kvar = 0.0;  // the whole load (split equally over its phases)
+  double kv = 12.47;  // rated: line-to-line for three phases (or delta), line-to-neutral for one wye
+  MpLoadModel model = MpLoadModel::kConstantPower;
+  double vmin_pu = 0.95, vmax_pu = 1.05;
+  double cvr_watts = 1.0, cvr_vars = 2.0;
+  bool is_device = false;  // a controllable device: constant power always
+};
+
+struct MpCapacitor {
+  std::string name;
+  Terminal terminal;
+  int phases = 3;
+  bool delta = false;
+  double kvar = 600.0;  // total
+  double kv = 12.47;    // rated, as a load's
+  bool in_service = true;
+};
+
+struct MpSource {
+  Terminal terminal;  // three conductors
+  double kv_ll = 115.0;
+  double pu = 1.0;
+  double angle_deg = 0.0;
+  Eigen::Matrix3cd z_ohm = Eigen::Matrix3cd::Zero();
+};
+
+// A voltage regulator's control of one transformer winding's tap (OpenDSS's
+// RegControl), used when the power flow is asked to regulate.
+struct MpRegulator {
+  std::string name;
+  int transformer = 0;
+  int winding = 1;      // 0-based: the controlled winding (OpenDSS winding=2)
+  double vreg = 120.0;  // volts on the PT secondary
+  double band = 3.0;    // volts
+  double ptratio = 60.0;
+  double ctprim = 300.0;    // amperes
+  double r = 0.0, x = 0.0;  // line-drop compensation, volts
+  double tap_step = 0.00625;
+  int max_tap_change = 16;  // steps per control iteration
+  double min_tap = 0.9, max_tap = 1.1;
+};
+
+struct MultiphaseNetwork {
+  std::string name;
+  double frequency_hz = 60.0;
+  std::vector<std::string> bus_names;  // lower case
+  std::vector<double> bus_kv_base;     // line-to-line kV base of each bus (0: none)
+  MpSource source;
+  std::vector<MpLine> lines;
+  std::vector<MpTransformer> transformers;
+  std::vector<MpLoad> loads;
+  std::vector<MpCapacitor> capacitors;
+  std::vector<MpRegulator> regulators;
+
+  int BusCount() const { return static_cast<int>(bus_names.size()); }
+  // Index of a bus by name (lower case); -1 if none.
+  int FindBus(const std::string& name) const;
+};
+
+// Every bus reached from the source through lines and transformers gets a
+// base: the source's kV, carried along lines and through each transformer's
+// rated ratio, then the nearest of `voltage_bases` (kV line-to-line) when
+// given (OpenDSS's CalcVoltageBases). Throws core::InputError for a bus the
+// source does not reach.
+void AssignVoltageBases(MultiphaseNetwork& network, const std::vector<double>& voltage_bases);
+
+struct MultiphasePowerFlowOptions {
+  double tolerance_amps = 1e-6;  // on the largest node current mismatch, per unit of the node's base current
+  int max_iterations = 30;
+  double base_mva = 1.0;  // the per-unit scaling of the Newton system
+  bool warm_start = true;
+  // Regulators: taps moved after each converged solve, OpenDSS's static
+  // control (each out-of-band regulator moves the taps that bring its
+  // compensated voltage back to vreg), up to max_control_iterations solves.
+  bool regulate = false;
+  int max_control_iterations = 10;
+  void Validate() const;
+};
+
+struct MultiphaseResult {
+  PowerFlowStatus status = PowerFlowStatus::kNonFinite;
+  int iterations = 0;                   // Newton updates of the last solve
+  int control_iterations = 0;           // solves the regulators needed
+  double max_mismatch = 0.0;            // per unit of base current
+  std::vector<std::string> node_names;  // "671.1": bus.conductor, lower case
+  std::vector<double> node_vm_pu, node_va_deg;
+  double loss_kw = 0.0;  // source power minus the loads' and devices'
+  double source_kw = 0.0, source_kvar = 0.0;
+  double vmin_pu = 0.0, vmax_pu = 0.0;  // over the nodes of buses with a base
+  std::vector<double> taps;             // each regulator's tap after the solve
+  bool converged() const { return status == PowerFlowStatus::kConverged; }
+};
+
+class MultiphasePowerFlow {
+ public:
+  // Throws core::InputError for an inconsistent network (terminal sizes,
+  // unknown buses, non-finite impedances, a node that nothing connects to
+  // the source).
+  explicit MultiphasePowerFlow(const MultiphaseNetwork& network,
+                               const MultiphasePowerFlowOptions& options = {});
+  ~MultiphasePowerFlow();
+  MultiphasePowerFlow(MultiphasePowerFlow&&) noexcept;
+  MultiphasePowerFlow& operator=(MultiphasePowerFlow&&) noexcept;
+
+  const MultiphaseResult& Solve();
+
+  // For tests: the Newton system at node voltages `v` (volts, one per node):
+  // the mismatch F (2 per node: real, imaginary current balance, per unit)
+  // and its Jacobian dF/dx, x = (real, imaginary part of each node's voltage
+  // in per unit), dense.
+  int NodeCount() const;
+  Eigen::VectorXd Mismatch(const Eigen::VectorXcd& v_volts);
+  Eigen::MatrixXd DenseJacobian(const Eigen::VectorXcd& v_volts);
+  Eigen::VectorXcd NodeBaseVolts() const;  // each node's base (line-to-neutral)
+  const MultiphaseNetwork& network() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace vvc::grid
