@@ -320,7 +320,14 @@ struct MultiphasePowerFlow::Impl {
       // Node voltages -> winding voltages: v_w = V_plus - V_minus.
       Eigen::Matrix<Complex, 2, 4> incidence;
       incidence << 1, -1, 0, 0, 0, 0, 1, -1;
-      const Eigen::Matrix4cd prim = incidence.transpose() * unit * incidence;
+      Eigen::Matrix4cd prim = incidence.transpose() * unit * incidence;
+      // The anti-float reactance at each winding terminal (OpenDSS's Y_PPM).
+      for (int w = 0; w < 2; ++w) {
+        const double vw = w == 0 ? v1 / w1.tap : v2 / w2.tap;  // the winding's base, untapped
+        const Complex adder(0.0, -t.ppm_antifloat * 1e-6 * s_unit / (vw * vw) / 2.0);
+        prim(2 * w, 2 * w) += adder;
+        prim(2 * w + 1, 2 * w + 1) += adder;
+      }
       AddPrimitive({a1, b1, a2, b2}, prim);
     }
   }

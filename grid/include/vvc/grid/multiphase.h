@@ -74,6 +74,10 @@ struct MpTransformer {
   std::string name;
   int phases = 3;
   double xhl_percent = 7.0;
+  // OpenDSS's anti-float: ppm x 1e-6 of a unit's VA as a reactance from
+  // each winding terminal to ground (-j ppm 1e-6 S / V^2 / 2), so that a
+  // delta winding with no other ground reference still has one.
+  double ppm_antifloat = 1.0;
   MpWinding windings[2];
 };
 

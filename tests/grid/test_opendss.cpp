@@ -1,0 +1,169 @@
+// OpenDSS scripts as multiphase networks (grid/opendss.h): the IEEE 13-node
+// feeder read from its published script and solved, against OpenDSS's own
+// solution of the same script (tests/data/opendss/ieee13, whose README names
+// the source), with the regulators' taps fixed at OpenDSS's final taps and
+// under our regulator control from tap 0; and scripts with mistakes, named
+// by file, line and element.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "vvc/core/error.h"
+#include "vvc/grid/multiphase.h"
+#include "vvc/grid/opendss.h"
+
+namespace vvc::grid {
+namespace {
+
+const std::string kData = std::string(VVC_SOURCE_DIR) + "/tests/data/opendss/";
+
+struct Reference {
+  double vm_pu, va_deg;
+};
+
+// bus.node -> (vm, va) from a ref_*.csv (bus,node,vm_pu,va_deg,...).
+std::map<std::string, Reference> ReadReference(const std::string& path) {
+  std::ifstream in(path);
+  EXPECT_TRUE(in) << path;
+  std::string line;
+  std::getline(in, line);  // header
+  std::map<std::string, Reference> out;
+  while (std::getline(in, line)) {
+    std::stringstream row(line);
+    std::string bus, node, vm, va;
+    std::getline(row, bus, ',');
+    std::getline(row, node, ',');
+    std::getline(row, vm, ',');
+    std::getline(row, va, ',');
+    out[bus + "." + node] = {std::stod(vm), std::stod(va)};
+  }
+  return out;
+}
+
+struct Comparison {
+  double worst_vm = 0.0, worst_va = 0.0;
+  std::string worst_vm_node, worst_va_node;
+  int compared = 0, missing = 0;
+};
+
+Comparison Compare(const MultiphaseResult& r, const std::map<std::string, Reference>& ref) {
+  Comparison c;
+  for (const auto& [node, expected] : ref) {
+    const auto it = std::find(r.node_names.begin(), r.node_names.end(), node);
+    if (it == r.node_names.end()) {
+      ++c.missing;
+      continue;
+    }
+    const size_t k = static_cast<size_t>(it - r.node_names.begin());
+    ++c.compared;
+    const double dvm = std::fabs(r.node_vm_pu[k] - expected.vm_pu);
+    const double dva = std::fabs(std::remainder(r.node_va_deg[k] - expected.va_deg, 360.0));
+    if (dvm > c.worst_vm) c.worst_vm = dvm, c.worst_vm_node = node;
+    if (dva > c.worst_va) c.worst_va = dva, c.worst_va_node = node;
+  }
+  return c;
+}
+
+void FixTaps(MultiphaseNetwork& net, const std::vector<double>& taps) {
+  ASSERT_EQ(net.regulators.size(), taps.size());
+  for (size_t i = 0; i < taps.size(); ++i) {
+    const MpRegulator& r = net.regulators[i];
+    net.transformers[r.transformer].windings[r.winding].tap = taps[i];
+  }
+}
+
+TEST(OpenDss, TheIeee13ScriptReadsAsOpenDssReadsIt) {
+  const OpenDssCircuit c = ReadOpenDss(kData + "ieee13/IEEE13Nodeckt.dss");
+  const MultiphaseNetwork& net = c.network;
+  EXPECT_EQ(net.name, "ieee13nodeckt");
+  // grep -ic "^new line\." IEEE13Nodeckt.dss: 12; transformers 5, loads 15, capacitors 2, regcontrols 3.
+  EXPECT_EQ(net.lines.size(), 12u);
+  EXPECT_EQ(net.transformers.size(), 5u);
+  EXPECT_EQ(net.loads.size(), 15u);
+  EXPECT_EQ(net.capacitors.size(), 2u);
+  EXPECT_EQ(net.regulators.size(), 3u);
+  EXPECT_EQ(c.voltage_bases, (std::vector<double>{115, 4.16, 0.48}));
+  EXPECT_TRUE(c.regulate);
+  ASSERT_FALSE(c.skipped.empty());
+  EXPECT_NE(c.skipped.back().find("buscoords"), std::string::npos);
+  // Line 650632: mtx601 (ohm per mile) over 2000 ft.
+  const MpLine& first = net.lines[0];
+  EXPECT_EQ(first.name, "650632");
+  EXPECT_NEAR(first.z_ohm(0, 0).real(), 0.3465 * 2000 * 0.3048 / 1609.344, 1e-12);
+  EXPECT_NEAR(first.z_ohm(2, 1).imag(), 0.3849 * 2000 * 0.3048 / 1609.344, 1e-12);
+  EXPECT_EQ(net.bus_names[first.from.bus], "rg60");
+  // The 4.16 kV buses and the 0.48 kV one.
+  EXPECT_DOUBLE_EQ(net.bus_kv_base[net.FindBus("671")], 4.16);
+  EXPECT_DOUBLE_EQ(net.bus_kv_base[net.FindBus("634")], 0.48);
+  EXPECT_DOUBLE_EQ(net.bus_kv_base[net.FindBus("sourcebus")], 115);
+}
+
+// OpenDSS's solution of the script (regulators controlling: taps 9, 6, 9).
+TEST(OpenDss, TheIeee13SolutionIsOpenDssAtItsTaps) {
+  OpenDssCircuit c = ReadOpenDss(kData + "ieee13/IEEE13Nodeckt.dss");
+  const auto ref = ReadReference(kData + "ieee13/ref_opendss_dsscapi.csv");
+  ASSERT_EQ(ref.size(), 41u);
+  FixTaps(c.network, {1.05625, 1.0375, 1.05625});
+  MultiphasePowerFlowOptions o = c.PowerFlowOptions();
+  o.regulate = false;
+  MultiphasePowerFlow pf(c.network, o);
+  const MultiphaseResult& r = pf.Solve();
+  ASSERT_TRUE(r.converged()) << ToString(r.status);
+  const Comparison cmp = Compare(r, ref);
+  EXPECT_EQ(cmp.missing, 0);
+  EXPECT_EQ(cmp.compared, 41);
+  RecordProperty("worst_vm_pu", std::to_string(cmp.worst_vm));
+  RecordProperty("worst_va_deg", std::to_string(cmp.worst_va));
+  EXPECT_LT(cmp.worst_vm, 1e-4) << cmp.worst_vm_node;
+  EXPECT_LT(cmp.worst_va, 0.01) << cmp.worst_va_node;  // measured: 2.0e-5 pu, 0.0005 degrees
+
+  // Under our control from tap 0, the regulators reach OpenDSS's taps.
+  OpenDssCircuit again = ReadOpenDss(kData + "ieee13/IEEE13Nodeckt.dss");
+  MultiphasePowerFlow regulated(again.network, again.PowerFlowOptions());
+  const MultiphaseResult& g = regulated.Solve();
+  ASSERT_TRUE(g.converged());
+  ASSERT_EQ(g.taps.size(), 3u);
+  EXPECT_NEAR(g.taps[0], 1.05625, 1e-12);
+  EXPECT_NEAR(g.taps[1], 1.0375, 1e-12);
+  EXPECT_NEAR(g.taps[2], 1.05625, 1e-12);
+  EXPECT_GT(g.control_iterations, 0);
+  EXPECT_LT(Compare(g, ref).worst_vm, 1e-4);
+}
+
+std::string ErrorOf(const std::string& script) {
+  try {
+    ReadOpenDssText(script, "bad.dss", "");
+  } catch (const core::InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(OpenDss, MistakesAreNamedByFileLineAndElement) {
+  const std::string head = "new circuit.x basekv=4.16 bus1=s\n";
+  const std::string unknown_class = ErrorOf(head + "new storage.b1 bus1=s\n");
+  EXPECT_NE(unknown_class.find("bad.dss:2"), std::string::npos) << unknown_class;
+  EXPECT_NE(unknown_class.find("storage"), std::string::npos) << unknown_class;
+  const std::string unknown_property = ErrorOf(head + "new load.l1 bus1=s kw=1\n~ kwh=3\n");
+  EXPECT_NE(unknown_property.find("bad.dss:2"), std::string::npos) << unknown_property;
+  EXPECT_NE(unknown_property.find("kwh"), std::string::npos) << unknown_property;
+  EXPECT_NE(ErrorOf(head + "new line.a bus1=s bus2=t linecode=none\n").find("linecode none"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(head + "set mode=daily\n").find("Set mode"), std::string::npos);
+  EXPECT_NE(ErrorOf(head + "new transformer.t windings=3\n").find("two-winding"), std::string::npos);
+  EXPECT_NE(ErrorOf(head + "new load.l bus1=s model=3\n").find("model 3"), std::string::npos);
+  EXPECT_NE(ErrorOf(head + "new line.a bus1=s bus2=t length=1 units=furlong\n").find("furlong"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("new line.a bus1=s bus2=t\n").find("no circuit"), std::string::npos);
+  EXPECT_NE(ErrorOf(head + "edit load.none kw=3\n").find("not defined"), std::string::npos);
+  EXPECT_NE(ErrorOf(head + "dance\n").find("'dance' is not supported"), std::string::npos);
+  // A bus the source does not reach.
+  EXPECT_NE(ErrorOf(head + "new load.l bus1=far kw=1\n").find("far"), std::string::npos);
+  EXPECT_EQ(ErrorOf(head + "new load.l bus1=s kw=1 kv=4.16\n"), "");
+}
+
+}  // namespace
+}  // namespace vvc::grid
