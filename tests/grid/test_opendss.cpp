@@ -133,6 +133,69 @@ TEST(OpenDss, TheIeee13SolutionIsOpenDssAtItsTaps) {
   EXPECT_LT(Compare(g, ref).worst_vm, 1e-4);
 }
 
+// Taps by the regulated transformer's name.
+void FixTapsOf(MultiphaseNetwork& net, const std::map<std::string, double>& taps) {
+  for (const auto& [name, tap] : taps) {
+    bool found = false;
+    for (const MpRegulator& r : net.regulators) {
+      if (net.transformers[r.transformer].name != name) continue;
+      net.transformers[r.transformer].windings[r.winding].tap = tap;
+      found = true;
+    }
+    EXPECT_TRUE(found) << name;
+  }
+}
+
+// IEEE 123 with Kersting's taps fixed, against OpenDSS's export of the same
+// script at those taps (angles to 0.1 degree, magnitudes to 5 digits there).
+TEST(OpenDss, TheIeee123SolutionIsOpenDssAtTheIeeeTaps) {
+  OpenDssCircuit c = ReadOpenDss(kData + "ieee123/IEEE123Master.dss");
+  EXPECT_EQ(c.network.regulators.size(), 7u);
+  FixTapsOf(c.network, {{"reg1a", 1.04375},
+                        {"reg2a", 0.99375},
+                        {"reg3a", 1.0},
+                        {"reg3c", 0.99375},
+                        {"reg4a", 1.05},
+                        {"reg4b", 1.00625},
+                        {"reg4c", 1.03125}});
+  MultiphasePowerFlowOptions o = c.PowerFlowOptions();
+  o.regulate = false;
+  MultiphasePowerFlow pf(c.network, o);
+  const MultiphaseResult& r = pf.Solve();
+  ASSERT_TRUE(r.converged()) << ToString(r.status);
+  auto ref = ReadReference(kData + "ieee123/opendss_export_bazrafshan/ref_opendss_kersting_taps.csv");
+  // Bus 610 is the ungrounded delta secondary of XFM1: its line-to-ground
+  // voltages float (only the anti-float reactances tie them to ground), so
+  // its line-to-line voltages are compared instead.
+  std::map<std::string, Reference> at_610;
+  for (const char* node : {"610.1", "610.2", "610.3"}) {
+    at_610[node] = ref.at(node);
+    ref.erase(node);
+  }
+  const Comparison cmp = Compare(r, ref);
+  const auto phasor = [](double vm, double va) { return std::polar(vm, va * M_PI / 180.0); };
+  const auto ours = [&](const std::string& node) {
+    const size_t k = std::find(r.node_names.begin(), r.node_names.end(), node) - r.node_names.begin();
+    return phasor(r.node_vm_pu[k], r.node_va_deg[k]);
+  };
+  double worst_ll = 0.0;
+  for (const auto& [a, b] : {std::pair{"610.1", "610.2"}, {"610.2", "610.3"}, {"610.3", "610.1"}}) {
+    const Complex expected = phasor(at_610[a].vm_pu, at_610[a].va_deg) - phasor(at_610[b].vm_pu, at_610[b].va_deg);
+    worst_ll = std::max(worst_ll, std::abs(std::abs(ours(a) - ours(b)) - std::abs(expected)) / std::sqrt(3.0));
+  }
+  RecordProperty("worst_610_ll_pu", std::to_string(worst_ll));
+  // The export's angles are rounded to 0.1 degree: the line-to-line
+  // differences of its rounded phasors are good to 2 x 0.05 degrees, 1.7e-3.
+  EXPECT_LT(worst_ll, 2e-3);  // measured: 8.2e-4
+  RecordProperty("worst_vm_pu", std::to_string(cmp.worst_vm));
+  RecordProperty("worst_va_deg", std::to_string(cmp.worst_va));
+  RecordProperty("compared", std::to_string(cmp.compared));
+  EXPECT_EQ(cmp.missing, 0);
+  EXPECT_GT(cmp.compared, 260);
+  EXPECT_LT(cmp.worst_vm, 2e-4) << cmp.worst_vm_node;  // measured: 1.2e-4 (bus 83)
+  EXPECT_LT(cmp.worst_va, 0.06) << cmp.worst_va_node;  // the export's rounding (0.05) and 0.0008
+}
+
 std::string ErrorOf(const std::string& script) {
   try {
     ReadOpenDssText(script, "bad.dss", "");
