@@ -57,8 +57,9 @@ BusSpec ParseBus(const Command& cmd, const std::string& text) {
 }
 
 // The conductors of a terminal with `count` of them: those given, the rest
-// OpenDSS's defaults (conductor k is node k, a wye's neutral, past the
-// phases, is ground).
+// OpenDSS's defaults (Circuit.pas: conductor k <= phases is node k, every
+// conductor past the phases is ground: a wye's neutral, and the second end
+// of a single-phase delta load given one node).
 std::vector<int> Conductors(const BusSpec& b, int count, int phases) {
   std::vector<int> out(count);
   for (int k = 0; k < count; ++k) out[k] = k < phases ? k + 1 : 0;
@@ -691,8 +692,8 @@ class Builder {
         const int count = ws.delta ? (s.phases == 1 ? 2 : s.phases) : s.phases + 1;
         BusSpec bus = ws.bus;
         std::vector<int> conductors = Conductors(bus, count, s.phases);
-        if (ws.delta && s.phases == 1 && bus.conductors.size() < 2)
-          Fail(s.where, "a single-phase delta winding names both its nodes (bus.1.2)");
+        if (ws.delta && s.phases == 1 && conductors[0] == conductors[1])
+          Fail(s.where, "a single-phase delta winding across one node (" + bus.name + ")");
         t.windings[w] = {{Bus(net, bus.name), conductors}, ws.delta, ws.kv, ws.kva, ws.r, ws.tap};
       }
       net.transformers.push_back(t);
@@ -722,9 +723,12 @@ class Builder {
       l.phases = s.phases;
       l.delta = s.delta;
       const int count = s.delta ? (s.phases == 1 ? 2 : s.phases) : s.phases + 1;
-      if (s.delta && s.phases == 1 && s.bus1.conductors.size() < 2)
-        Fail(s.where, "a single-phase delta load names both its nodes (bus.2.3)");
+      // Conductors past the phases default to ground (OpenDSS's rule): a
+      // single-phase delta load on "832.1" is across node 1 and ground, at
+      // its line-to-line rating.
       l.terminal = {Bus(net, s.bus1.name), Conductors(s.bus1, count, s.phases)};
+      if (s.delta && s.phases == 1 && l.terminal.conductors[0] == l.terminal.conductors[1])
+        Fail(s.where, "a single-phase delta load across one node (" + s.bus1.name + ")");
       l.kw = s.kw;
       l.kvar = s.pf_last ? s.kw * std::tan(std::acos(std::clamp(std::fabs(s.pf), 0.0, 1.0))) *
                                (s.pf < 0 ? -1.0 : 1.0)

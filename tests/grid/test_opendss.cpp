@@ -180,8 +180,10 @@ TEST(OpenDss, TheIeee123SolutionIsOpenDssAtTheIeeeTaps) {
   };
   double worst_ll = 0.0;
   for (const auto& [a, b] : {std::pair{"610.1", "610.2"}, {"610.2", "610.3"}, {"610.3", "610.1"}}) {
-    const Complex expected = phasor(at_610[a].vm_pu, at_610[a].va_deg) - phasor(at_610[b].vm_pu, at_610[b].va_deg);
-    worst_ll = std::max(worst_ll, std::abs(std::abs(ours(a) - ours(b)) - std::abs(expected)) / std::sqrt(3.0));
+    const Complex expected =
+        phasor(at_610[a].vm_pu, at_610[a].va_deg) - phasor(at_610[b].vm_pu, at_610[b].va_deg);
+    worst_ll =
+        std::max(worst_ll, std::abs(std::abs(ours(a) - ours(b)) - std::abs(expected)) / std::sqrt(3.0));
   }
   RecordProperty("worst_610_ll_pu", std::to_string(worst_ll));
   // The export's angles are rounded to 0.1 degree: the line-to-line
@@ -194,6 +196,41 @@ TEST(OpenDss, TheIeee123SolutionIsOpenDssAtTheIeeeTaps) {
   EXPECT_GT(cmp.compared, 260);
   EXPECT_LT(cmp.worst_vm, 2e-4) << cmp.worst_vm_node;  // measured: 1.2e-4 (bus 83)
   EXPECT_LT(cmp.worst_va, 0.06) << cmp.worst_va_node;  // the export's rounding (0.05) and 0.0008
+}
+
+// IEEE 34 through its own run script (the master compiled twice, the IEEE
+// taps fixed by edits, ControlMode=OFF), against a third party's OpenDSS
+// solution of that run (magnitudes only: tests/data/opendss/README.md).
+TEST(OpenDss, TheIeee34RunScriptSolvesAsOpenDssAtTheIeeeTaps) {
+  const OpenDssCircuit c = ReadOpenDss(kData + "ieee34/Run_IEEE34Mod1.dss");
+  EXPECT_FALSE(c.regulate);  // Set Controlmode=OFF
+  ASSERT_EQ(c.network.regulators.size(), 6u);
+  MultiphasePowerFlow pf(c.network, c.PowerFlowOptions());
+  const MultiphaseResult& r = pf.Solve();
+  ASSERT_TRUE(r.converged()) << ToString(r.status);
+  EXPECT_EQ(r.control_iterations, 0);
+  EXPECT_NEAR(r.taps[0], 1.075, 1e-12);  // reg1a: tap 12
+  std::ifstream in(kData + "ieee34/ref_opendss_thirdparty_ieee_taps_vm_only.csv");
+  std::string line;
+  std::getline(in, line);
+  double worst = 0.0;
+  std::string worst_node;
+  int compared = 0;
+  while (std::getline(in, line)) {
+    std::stringstream row(line);
+    std::string bus, node, vm;
+    std::getline(row, bus, ',');
+    std::getline(row, node, ',');
+    std::getline(row, vm, ',');
+    const auto it = std::find(r.node_names.begin(), r.node_names.end(), bus + "." + node);
+    ASSERT_NE(it, r.node_names.end()) << bus << "." << node;
+    const double d = std::fabs(r.node_vm_pu[it - r.node_names.begin()] - std::stod(vm));
+    if (d > worst) worst = d, worst_node = bus + "." + node;
+    ++compared;
+  }
+  RecordProperty("worst_vm_pu", std::to_string(worst));
+  EXPECT_GT(compared, 80);
+  EXPECT_LT(worst, 1e-4) << worst_node;  // measured: 8e-6
 }
 
 std::string ErrorOf(const std::string& script) {
