@@ -136,7 +136,16 @@ void AssignVoltageBases(MultiphaseNetwork& net, const std::vector<double>& volta
       stack.push_back(v);
     }
   }
+  // Buses some element connects to (a name no element uses needs no base).
+  std::vector<char> used(n, 0);
+  used[net.source.terminal.bus] = 1;
+  for (const MpLine& l : net.lines) used[l.from.bus] = used[l.to.bus] = 1;
+  for (const MpTransformer& t : net.transformers)
+    used[t.windings[0].terminal.bus] = used[t.windings[1].terminal.bus] = 1;
+  for (const MpLoad& l : net.loads) used[l.terminal.bus] = 1;
+  for (const MpCapacitor& c : net.capacitors) used[c.terminal.bus] = 1;
   for (int i = 0; i < n; ++i) {
+    if (!used[i]) continue;
     if (kv[i] <= 0.0) {
       throw InputError("network '" + net.name + "': bus " + net.bus_names[i] +
                        " is not connected to the source through lines and transformers");

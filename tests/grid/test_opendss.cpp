@@ -233,6 +233,73 @@ TEST(OpenDss, TheIeee34RunScriptSolvesAsOpenDssAtTheIeeeTaps) {
   EXPECT_LT(worst, 1e-4) << worst_node;  // measured: 8e-6
 }
 
+// IEEE 37 (all loads delta, an open-delta regulator, a delta-delta
+// substation: no ground reference but the anti-float reactances) at the
+// IEEE taps, against the IEEE document's line-to-line voltages (Kersting's
+// own program, not OpenDSS: its line and load models differ, README).
+TEST(OpenDss, TheIeee37LineToLineVoltagesAreTheIeeeTables) {
+  OpenDssCircuit c = ReadOpenDss(kData + "ieee37/ieee37.dss");
+  FixTapsOf(c.network, {{"reg1a", 1.04375}, {"reg1c", 1.025}});
+  // The IEEE tables hold bus 799 at 1 pu (the script's source sits behind a
+  // 230/4.8 kV substation transformer with 8 % reactance, which drops 5 %):
+  // the source moves to 799, as the document's.
+  MultiphaseNetwork& net = c.network;
+  ASSERT_EQ(net.transformers[0].name, "subxf");
+  const int sub_lv = net.transformers[0].windings[1].terminal.bus;
+  net.transformers.erase(net.transformers.begin());
+  for (MpRegulator& g : net.regulators) --g.transformer;
+  net.source.terminal = {sub_lv, {1, 2, 3}};
+  net.source.kv_ll = 4.8;
+  net.source.pu = 1.0;
+  net.source.z_ohm = Complex(1e-6, 0.0) * Eigen::Matrix3cd::Identity();
+  AssignVoltageBases(net, c.voltage_bases);
+  // Kersting's regulators are ideal; the script's have 1 % reactance
+  // (0.6 to 1.3 % drop at this load), which would shift every voltage
+  // downstream by that much.
+  for (MpRegulator& g : net.regulators) {
+    MpTransformer& t = net.transformers[g.transformer];
+    t.xhl_percent = 1e-4;
+    t.windings[0].r_percent = t.windings[1].r_percent = 1e-5;
+  }
+  MultiphasePowerFlowOptions o = c.PowerFlowOptions();
+  o.regulate = false;
+  MultiphasePowerFlow pf(c.network, o);
+  const MultiphaseResult& r = pf.Solve();
+  ASSERT_TRUE(r.converged()) << ToString(r.status);
+  std::ifstream in(kData + "ieee37/ref_ieee_published_ll.csv");
+  std::string line;
+  std::getline(in, line);
+  double worst = 0.0;
+  std::string worst_pair;
+  int compared = 0;
+  const auto phasor = [&](const std::string& node) {
+    const auto it = std::find(r.node_names.begin(), r.node_names.end(), node);
+    EXPECT_NE(it, r.node_names.end()) << node;
+    if (it == r.node_names.end()) return Complex(0.0);
+    const size_t k = static_cast<size_t>(it - r.node_names.begin());
+    return std::polar(r.node_vm_pu[k], r.node_va_deg[k] * M_PI / 180.0);
+  };
+  while (std::getline(in, line)) {
+    std::stringstream row(line);
+    std::string bus, pair, vll, vdeg, opendss_bus;
+    std::getline(row, bus, ',');
+    std::getline(row, pair, ',');
+    std::getline(row, vll, ',');
+    std::getline(row, vdeg, ',');
+    std::getline(row, opendss_bus, ',');
+    if (opendss_bus.empty()) continue;  // Kersting's internal transformer node
+    const std::string a = opendss_bus + "." + pair.substr(0, 1), b = opendss_bus + "." + pair.substr(2, 1);
+    // Line-to-line in per unit of the line-to-line base: |Va - Vb| / sqrt 3.
+    const double ours = std::abs(phasor(a) - phasor(b)) / std::sqrt(3.0);
+    const double d = std::fabs(ours - std::stod(vll));
+    if (d > worst) worst = d, worst_pair = opendss_bus + " " + pair;
+    ++compared;
+  }
+  RecordProperty("worst_vll_pu", std::to_string(worst));
+  EXPECT_GT(compared, 100);
+  EXPECT_LT(worst, 5e-4) << worst_pair;  // measured: 7.1e-5
+}
+
 std::string ErrorOf(const std::string& script) {
   try {
     ReadOpenDssText(script, "bad.dss", "");
