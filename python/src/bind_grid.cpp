@@ -11,6 +11,8 @@
 #include "vvc/grid/builtin.h"
 #include "vvc/grid/local_control.h"
 #include "vvc/grid/matpower.h"
+#include "vvc/grid/multiphase.h"
+#include "vvc/grid/opendss.h"
 #include "vvc/grid/powerflow.h"
 #include "vvc/grid/safety_layer.h"
 
@@ -116,7 +118,120 @@ grid::Network OperatingPoint(const grid::Network& network, double load_scale, co
   return net;
 }
 
+namespace {
+
+// A three-phase network read from an OpenDSS script, with the script's
+// solution settings (its regulators' control).
+struct ThreePhaseNetwork {
+  grid::MultiphaseNetwork net;
+  bool regulate = false;
+  int max_control_iterations = 10;
+  std::vector<std::string> skipped;
+};
+
+ThreePhaseNetwork FromOpenDss(const std::string& path) {
+  grid::OpenDssCircuit c = grid::ReadOpenDss(path);
+  ThreePhaseNetwork out;
+  out.regulate = c.PowerFlowOptions().regulate;
+  out.max_control_iterations = c.max_control_iterations;
+  out.skipped = std::move(c.skipped);
+  out.net = std::move(c.network);
+  return out;
+}
+
+void BindThreePhase(py::module_& m) {
+  py::class_<ThreePhaseNetwork>(
+      m, "MultiphaseNetwork",
+      "An unbalanced feeder in phase coordinates read from an OpenDSS script "
+      "(vvc.Network.from_opendss; grid/opendss.h says what is modelled). Units: kW, kvar, kV.")
+      .def_property_readonly("name", [](const ThreePhaseNetwork& n) { return n.net.name; })
+      .def_property_readonly("bus_names", [](const ThreePhaseNetwork& n) { return n.net.bus_names; })
+      .def_property_readonly("bus_count", [](const ThreePhaseNetwork& n) { return n.net.BusCount(); })
+      .def_property_readonly("bus_kv_base",
+                             [](const ThreePhaseNetwork& n) { return CopyToArray(n.net.bus_kv_base); })
+      .def_property_readonly("line_count", [](const ThreePhaseNetwork& n) { return n.net.lines.size(); })
+      .def_property_readonly("transformer_count",
+                             [](const ThreePhaseNetwork& n) { return n.net.transformers.size(); })
+      .def_property_readonly("load_count", [](const ThreePhaseNetwork& n) { return n.net.loads.size(); })
+      .def_property_readonly("regulator_count",
+                             [](const ThreePhaseNetwork& n) { return n.net.regulators.size(); })
+      .def_property_readonly("total_load_kw",
+                             [](const ThreePhaseNetwork& n) {
+                               double kw = 0.0;
+                               for (const grid::MpLoad& l : n.net.loads) kw += l.kw;
+                               return kw;
+                             })
+      .def_readonly("regulate", &ThreePhaseNetwork::regulate,
+                    "The script's regulators are under control (its ControlMode is not OFF).")
+      .def_readonly("skipped", &ThreePhaseNetwork::skipped,
+                    "Commands read and skipped (plots, shows, meters): '<file>:<line> <what>'.")
+      .def("__repr__", [](const ThreePhaseNetwork& n) {
+        return "<vvc.MultiphaseNetwork '" + n.net.name + "': " + std::to_string(n.net.BusCount()) +
+               " buses, " + std::to_string(n.net.lines.size()) + " lines, " +
+               std::to_string(n.net.transformers.size()) + " transformers, " +
+               std::to_string(n.net.loads.size()) + " loads>";
+      });
+
+  py::class_<grid::MultiphaseResult>(m, "MultiphaseResult",
+                                     "The outcome of vvc.power_flow on a three-phase network: per node "
+                                     "(OpenDSS's bus.node names, lower case; node 1 is phase a).")
+      .def_property_readonly("converged", &grid::MultiphaseResult::converged)
+      .def_property_readonly("status",
+                             [](const grid::MultiphaseResult& r) { return grid::ToString(r.status); })
+      .def_readonly("iterations", &grid::MultiphaseResult::iterations)
+      .def_readonly("control_iterations", &grid::MultiphaseResult::control_iterations)
+      .def_readonly("node_names", &grid::MultiphaseResult::node_names)
+      .def_property_readonly("node_vm_pu",
+                             [](const grid::MultiphaseResult& r) { return CopyToArray(r.node_vm_pu); })
+      .def_property_readonly("node_va_deg",
+                             [](const grid::MultiphaseResult& r) { return CopyToArray(r.node_va_deg); })
+      .def_property_readonly(
+          "loss_mw", [](const grid::MultiphaseResult& r) { return r.converged() ? r.loss_kw / 1e3 : NAN; })
+      .def_property_readonly(
+          "source_mw",
+          [](const grid::MultiphaseResult& r) { return r.converged() ? r.source_kw / 1e3 : NAN; })
+      .def_property_readonly(
+          "source_mvar",
+          [](const grid::MultiphaseResult& r) { return r.converged() ? r.source_kvar / 1e3 : NAN; })
+      .def_property_readonly("v_min_pu",
+                             [](const grid::MultiphaseResult& r) { return r.converged() ? r.vmin_pu : NAN; })
+      .def_property_readonly("v_max_pu",
+                             [](const grid::MultiphaseResult& r) { return r.converged() ? r.vmax_pu : NAN; })
+      .def_property_readonly("taps", [](const grid::MultiphaseResult& r) { return CopyToArray(r.taps); })
+      .def("__repr__", [](const grid::MultiphaseResult& r) {
+        return "<vvc.MultiphaseResult " + std::string(grid::ToString(r.status)) + ", " +
+               std::to_string(r.node_names.size()) + " nodes, loss " + std::to_string(r.loss_kw) + " kW>";
+      });
+
+  m.def(
+      "multiphase_power_flow",
+      [](const ThreePhaseNetwork& network, double load_scale, std::optional<bool> regulate,
+         std::optional<double> tolerance) {
+        if (!(load_scale >= 0.0) || !std::isfinite(load_scale))
+          throw InputError("load_scale must be a finite number >= 0, got " + std::to_string(load_scale));
+        grid::MultiphaseNetwork net = network.net;
+        for (grid::MpLoad& l : net.loads) {
+          l.kw *= load_scale;
+          l.kvar *= load_scale;
+        }
+        grid::MultiphasePowerFlowOptions o;
+        o.regulate = regulate.value_or(network.regulate);
+        o.max_control_iterations = network.max_control_iterations;
+        if (tolerance) o.tolerance_amps = *tolerance;
+        o.Validate();
+        py::gil_scoped_release release;
+        grid::MultiphasePowerFlow pf(net, o);
+        return pf.Solve();
+      },
+      py::arg("net"), py::arg("load_scale") = 1.0, py::kw_only(), py::arg("regulate") = py::none(),
+      py::arg("tolerance") = py::none(),
+      "The multiphase power flow (vvc.power_flow calls it for a MultiphaseNetwork).");
+}
+
+}  // namespace
+
 void BindGrid(py::module_& m) {
+  BindThreePhase(m);
   py::class_<grid::Network>(
       m, "Network",
       "A balanced distribution feeder: buses, branches, the substation and the controllable "
@@ -152,6 +267,16 @@ void BindGrid(py::module_& m) {
           py::kw_only(), py::arg("iber_p_max_mw") = py::none(), py::arg("iber_q_max_mvar") = py::none(),
           py::arg("svc_q_min_mvar") = py::none(), py::arg("svc_q_max_mvar") = py::none(),
           "A MATPOWER case file (version 2) with IB-ERs and SVCs at the given 0-based buses.")
+      .def_static(
+          "from_opendss",
+          [](const py::object& path) {
+            const std::string file = PathString(path);
+            py::gil_scoped_release release;
+            return FromOpenDss(file);
+          },
+          py::arg("path"),
+          "An OpenDSS script (and the files it redirects) as a three-phase vvc.MultiphaseNetwork; "
+          "an unsupported or malformed script is a vvc.InputError naming the file, line and element.")
       .def_static("builtin_names", &grid::BuiltinFeederNames)
       .def_readonly("name", &grid::Network::name)
       .def_readonly("base_mva", &grid::Network::base_mva)

@@ -202,3 +202,40 @@ def test_local_control_is_the_curves_equilibrium_in_an_independent_power_flow(ki
         vvc.local_control(net, "curve")
     with pytest.raises(vvc.InputError, match="V1 < V2"):
         vvc.local_control(net, volt_var_v_pu=[1.0, 0.9, 1.02, 1.08])
+
+
+def test_an_opendss_script_reads_and_solves_as_opendss(source_dir, tmp_path):
+    # IEEE 13 from its published script: node names in OpenDSS's bus.node
+    # notation; under the script's own regulator control (taps 9/6/9, as
+    # OpenDSS's), every node's voltage is OpenDSS's solution to 1e-4 pu and
+    # 0.01 degrees (tests/data/opendss/ieee13/ref_opendss_dsscapi.csv).
+    data = source_dir / "tests" / "data" / "opendss" / "ieee13"
+    net = vvc.Network.from_opendss(data / "IEEE13Nodeckt.dss")
+    assert isinstance(net, vvc.MultiphaseNetwork)
+    assert net.name == "ieee13nodeckt" and net.regulate and net.regulator_count == 3
+    assert "671" in net.bus_names and net.load_count == 15
+    result = vvc.power_flow(net)
+    assert result.converged and result.control_iterations > 0
+    np.testing.assert_allclose(result.taps, [1.05625, 1.0375, 1.05625], atol=1e-12)
+    with open(data / "ref_opendss_dsscapi.csv", newline="") as f:
+        reference = {f"{row['bus']}.{row['node']}": row for row in csv.DictReader(f)}
+    assert sorted(result.node_names) == sorted(reference)
+    for name, vm, va in zip(result.node_names, result.node_vm_pu, result.node_va_deg):
+        assert vm == pytest.approx(float(reference[name]["vm_pu"]), abs=1e-4), name
+        assert (va - float(reference[name]["va_deg"]) + 180) % 360 - 180 == pytest.approx(0, abs=0.01), name
+    assert "671.1" in result.node_names and all(n == n.lower() for n in result.node_names)
+    assert 0 < result.loss_mw < 0.2 * result.source_mw
+    assert result.v_min_pu <= result.node_vm_pu.min() + 1e-12
+    # Without control, the taps stay at 1 and the far end is lower.
+    fixed = vvc.power_flow(net, regulate=False)
+    np.testing.assert_array_equal(fixed.taps, [1.0, 1.0, 1.0])
+    assert fixed.node_vm_pu[result.node_names.index("675.1")] < result.node_vm_pu[result.node_names.index("675.1")]
+    # Heavier loads, more loss.
+    assert vvc.power_flow(net, 1.2).loss_mw > result.loss_mw
+    with pytest.raises(vvc.InputError, match="q_mvar and pv_mw must be None"):
+        vvc.power_flow(net, q_mvar=[0.0])
+    # A mistake in a script names its file, line and element.
+    bad = tmp_path / "bad.dss"
+    bad.write_text("new circuit.x basekv=4.16 bus1=s\nnew load.l1 bus1=s kw=1\n~ kwh=3\n")
+    with pytest.raises(vvc.InputError, match=r"bad\.dss:2 \(load\.l1\).*kwh"):
+        vvc.Network.from_opendss(bad)
