@@ -10,9 +10,9 @@ SECONDS_PER=${1:-20}
 BUILD=build-fuzz
 CC=clang CXX=clang++ cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVVC_FUZZ=ON \
   -DVVC_WITH_TORCH=OFF -DVVC_BUILD_PYTHON=OFF -DVVC_BUILD_TESTS=OFF -DVVC_BUILD_BENCH=OFF >/dev/null
-ninja -C "$BUILD" -j "${VVC_JOBS:-2}" fuzz_matpower fuzz_npy fuzz_config fuzz_sweep_spec
+ninja -C "$BUILD" -j "${VVC_JOBS:-2}" fuzz_matpower fuzz_npy fuzz_config fuzz_sweep_spec fuzz_opendss
 mkdir -p "$BUILD/artifacts"
-for name in matpower npy config sweep_spec; do
+for name in matpower npy config sweep_spec opendss; do
   work="$BUILD/corpus-$name"
   rm -rf "$work" && mkdir -p "$work" && cp tests/fuzz/corpus/$name/* "$work/"
   echo "fuzz: $name for ${SECONDS_PER}s"

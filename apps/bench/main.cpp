@@ -2,6 +2,7 @@
 //
 //   bench pf  --builtin ieee33|ieee69|ieee118   -> pf_us=<median>
 //   bench opf --builtin ieee33|ieee69|ieee118   -> opf_ms=<median>
+//   bench pf3 --opendss <script> [--balanced ieee118] -> per_node_over_per_bus=<ratio>
 //   bench env --builtin ieee33 --threads N --steps S -> env_steps_per_s=<value>
 //   bench sac --threads 1                       -> sac_update_ms=, flop_floor_ms=
 //   bench safety --builtin ieee33 --copies N    -> shielded_over_plain_step=<ratio>
@@ -17,6 +18,7 @@ void AddSafetyBench(CLI::App& app);
 void AddLocalControlBench(CLI::App& app);
 #ifdef VVC_BENCH_OPF
 void AddOpfBench(CLI::App& app);
+void AddMultiphasePowerFlowBench(CLI::App& app);
 #endif
 #ifdef VVC_BENCH_ENV
 void AddEnvBench(CLI::App& app);
@@ -34,6 +36,7 @@ int main(int argc, char** argv) {
   vvc::bench::AddLocalControlBench(app);
 #ifdef VVC_BENCH_OPF
   vvc::bench::AddOpfBench(app);
+  vvc::bench::AddMultiphasePowerFlowBench(app);
 #endif
 #ifdef VVC_BENCH_ENV
   vvc::bench::AddEnvBench(app);

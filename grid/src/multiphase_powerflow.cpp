@@ -10,6 +10,7 @@
 // the linear part (which carries every transformer's phase shift), so no
 // guess of the angles is needed.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <numeric>
@@ -29,8 +30,9 @@ constexpr double kPi = 3.14159265358979323846;
 // b (-1: ground).
 struct Connection {
   int a = -1, b = -1;
-  double p0 = 0.0, q0 = 0.0;  // W, var at u0
-  double u0 = 1.0;            // volts
+  double p0 = 0.0, q0 = 0.0;  // W, var at u0 (the load's multiplier applied)
+  double p_nominal = 0.0, q_nominal = 0.0;
+  double u0 = 1.0;  // volts
   double alpha = 0.0, beta = 0.0;
   double u_low = 0.0, u_high = HUGE_VAL;  // constant impedance outside (volts)
   int load = -1;                          // index into the network's loads
@@ -182,6 +184,14 @@ struct MultiphasePowerFlow::Impl {
   std::map<std::pair<int, int>, int> block_pos;  // (row node, col node) -> first of 4 value slots
   std::vector<int> slot;                         // value index of each (block, k) k = 0..3
   std::vector<double> values;
+  // The linear part in compressed rows (per unit), its Jacobian values, and
+  // each connection's Jacobian positions (-1: a ground end), so that an
+  // iteration is one pass over each with no lookup.
+  std::vector<int> y_row_ptr, y_col;
+  std::vector<Complex> y_val;
+  std::vector<double> linear_values;
+  std::vector<std::array<int, 4>> connection_blocks;  // (a,a), (a,b), (b,a), (b,b): first slot, or -1
+  Eigen::VectorXd row_scale;                          // 1 + sum_j |Y_ij| |x_j| of the last evaluation
   std::unique_ptr<SparseLu> jacobian_lu;
   Eigen::VectorXcd x;  // the last solution (per unit)
   bool have_solution = false;
@@ -428,6 +438,8 @@ struct MultiphasePowerFlow::Impl {
         cn.p0 = l.kw * 1e3 / static_cast<double>(links.size());
         cn.q0 = l.kvar * 1e3 / static_cast<double>(links.size());
         cn.load = k;
+        cn.p_nominal = cn.p0;
+        cn.q_nominal = cn.q0;
         switch (l.model) {
           case MpLoadModel::kConstantPower:
             break;
@@ -490,41 +502,77 @@ struct MultiphasePowerFlow::Impl {
       }
     }
     values.assign(row_idx.size(), 0.0);
+    connection_blocks.clear();
+    for (const Connection& cn : connections) {
+      const auto at = [&](int i, int j) { return i >= 0 && j >= 0 ? block_pos.at({i, j}) : -1; };
+      connection_blocks.push_back({at(cn.a, cn.a), at(cn.a, cn.b), at(cn.b, cn.a), at(cn.b, cn.b)});
+    }
+    LinearTables();
     jacobian_lu = std::make_unique<SparseLu>();
     if (jacobian_lu->Analyze(2 * n, col_ptr, row_idx) != LuStatus::kOk)
       throw InputError("multiphase power flow: the Jacobian's analysis failed");
   }
 
-  // d(Re F_i, Im F_i)/d(Re x_j, Im x_j) += the 2x2 real form of complex a, or the given real block.
-  void AddBlock(int i, int j, double rr, double ri, double ir, double ii) {
-    const int p = block_pos.at({i, j});
+  // The linear part's rows and Jacobian values (after BuildLinear).
+  void LinearTables() {
+    y_row_ptr.assign(n + 1, 0);
+    y_col.clear();
+    y_val.clear();
+    for (const auto& [ij, a] : y) ++y_row_ptr[ij.first + 1];
+    for (int i = 0; i < n; ++i) y_row_ptr[i + 1] += y_row_ptr[i];
+    for (const auto& [ij, a] : y) {  // the map is ordered by row, then column
+      y_col.push_back(ij.second);
+      y_val.push_back(a);
+    }
+    std::fill(values.begin(), values.end(), 0.0);
+    for (const auto& [ij, a] : y) AddBlock(block_pos.at(ij), a.real(), -a.imag(), a.imag(), a.real());
+    linear_values = values;
+  }
+
+  // d(Re F_i, Im F_i)/d(Re x_j, Im x_j) += the block (rr, ri; ir, ii) at block position p.
+  void AddBlock(int p, double rr, double ri, double ir, double ii) {
     values[slot[p]] += rr;
     values[slot[p + 1]] += ri;
     values[slot[p + 2]] += ir;
     values[slot[p + 3]] += ii;
   }
 
-  // Mismatch F (complex, per unit) at x, and with `jacobian`, the values.
+  // Mismatch F (complex, per unit) at x, and with `jacobian`, the values;
+  // row_scale gets each row's 1 + sum_j |Y_ij x_j| (the convergence test's).
   Eigen::VectorXcd Evaluate(const Eigen::VectorXcd& xv, bool jacobian) {
     Eigen::VectorXcd f = fixed;
-    if (jacobian) std::fill(values.begin(), values.end(), 0.0);
-    for (const auto& [ij, a] : y) {
-      f[ij.first] += a * xv[ij.second];
-      if (jacobian) AddBlock(ij.first, ij.second, a.real(), -a.imag(), a.imag(), a.real());
+    row_scale.resize(n);
+    for (int i = 0; i < n; ++i) {
+      Complex sum = f[i];
+      double scale = 1.0;
+      for (int k = y_row_ptr[i]; k < y_row_ptr[i + 1]; ++k) {
+        const Complex term = y_val[k] * xv[y_col[k]];
+        sum += term;
+        scale += std::fabs(term.real()) + std::fabs(term.imag());  // |term| within sqrt 2, no hypot
+      }
+      f[i] = sum;
+      row_scale[i] = scale;
     }
-    for (const Connection& cn : connections) {
+    if (jacobian) std::copy(linear_values.begin(), linear_values.end(), values.begin());
+    for (size_t c = 0; c < connections.size(); ++c) {
+      const Connection& cn = connections[c];
       const Complex va = cn.a >= 0 ? xv[cn.a] * vb[cn.a] : Complex(0.0);
       const Complex vbv = cn.b >= 0 ? xv[cn.b] * vb[cn.b] : Complex(0.0);
       const LoadCurrent lc = CurrentOf(cn, va - vbv);
-      for (const auto& [row, sign_row] : {std::make_pair(cn.a, 1.0), std::make_pair(cn.b, -1.0)}) {
+      const int ends[2] = {cn.a, cn.b};
+      for (int r = 0; r < 2; ++r) {
+        const int row = ends[r];
         if (row < 0) continue;
+        const double sign_row = r == 0 ? 1.0 : -1.0;
         const double ib = sb / vb[row];
         f[row] += sign_row * lc.i / ib;
         if (!jacobian) continue;
-        for (const auto& [col, sign_col] : {std::make_pair(cn.a, 1.0), std::make_pair(cn.b, -1.0)}) {
+        for (int q = 0; q < 2; ++q) {
+          const int col = ends[q];
           if (col < 0) continue;
-          const double k = sign_row * sign_col * vb[col] / ib;
-          AddBlock(row, col, k * lc.dre_dx, k * lc.dre_dy, k * lc.dim_dx, k * lc.dim_dy);
+          const double k = sign_row * (q == 0 ? 1.0 : -1.0) * vb[col] / ib;
+          AddBlock(connection_blocks[c][2 * r + q], k * lc.dre_dx, k * lc.dre_dy, k * lc.dim_dx,
+                   k * lc.dim_dy);
         }
       }
     }
@@ -533,8 +581,7 @@ struct MultiphasePowerFlow::Impl {
 
   // The no-load solution of the linear part: the first iterate.
   bool NoLoadStart(Eigen::VectorXcd& out) {
-    std::fill(values.begin(), values.end(), 0.0);
-    for (const auto& [ij, a] : y) AddBlock(ij.first, ij.second, a.real(), -a.imag(), a.imag(), a.real());
+    std::copy(linear_values.begin(), linear_values.end(), values.begin());
     if (jacobian_lu->Factor(values.data()) != LuStatus::kOk) return false;
     std::vector<double> rhs(2 * n);
     for (int i = 0; i < n; ++i) {
@@ -558,7 +605,10 @@ struct MultiphasePowerFlow::Impl {
     for (int it = 0;; ++it) {
       const Eigen::VectorXcd f = Evaluate(xv, true);
       if (!f.allFinite()) return PowerFlowStatus::kNonFinite;
-      *mismatch = f.cwiseAbs().maxCoeff();
+      // Each node's mismatch relative to the currents meeting there: a
+      // switch of 1e-7 ohm makes currents of 1e7 per unit cancel at its ends,
+      // where the arithmetic's own error is 1e-9 per unit (a backward-error test).
+      *mismatch = f.cwiseAbs().cwiseQuotient(row_scale).maxCoeff();
       *iterations = it;
       if (*mismatch <= options.tolerance_amps) {
         x = xv;
@@ -620,7 +670,10 @@ struct MultiphasePowerFlow::Impl {
       w.tap = tap;
       moved = true;
     }
-    if (moved) BuildLinear();
+    if (moved) {
+      BuildLinear();
+      LinearTables();
+    }
     return moved;
   }
 
@@ -696,6 +749,22 @@ MultiphasePowerFlow::MultiphasePowerFlow(MultiphasePowerFlow&&) noexcept = defau
 MultiphasePowerFlow& MultiphasePowerFlow::operator=(MultiphasePowerFlow&&) noexcept = default;
 
 const MultiphaseResult& MultiphasePowerFlow::Solve() { return impl_->Solve(); }
+
+void MultiphasePowerFlow::SetLoadMultipliers(const std::vector<double>& multipliers) {
+  Impl& a = *impl_;
+  if (multipliers.size() != a.net.loads.size()) {
+    throw InputError("multiphase power flow: " + std::to_string(multipliers.size()) +
+                     " load multipliers for " + std::to_string(a.net.loads.size()) + " loads");
+  }
+  for (const double m : multipliers) {
+    if (!(m >= 0.0) || !std::isfinite(m))
+      throw InputError("multiphase power flow: a load multiplier is " + std::to_string(m));
+  }
+  for (Connection& c : a.connections) {
+    c.p0 = c.p_nominal * multipliers[c.load];
+    c.q0 = c.q_nominal * multipliers[c.load];
+  }
+}
 int MultiphasePowerFlow::NodeCount() const { return impl_->n; }
 const MultiphaseNetwork& MultiphasePowerFlow::network() const { return impl_->net; }
 Eigen::VectorXcd MultiphasePowerFlow::NodeBaseVolts() const { return impl_->vb.cast<Complex>(); }

@@ -14,6 +14,7 @@ struct SparseLu::Impl {
   klu_symbolic* symbolic = nullptr;
   klu_numeric* numeric = nullptr;
   klu_common common;
+  double fresh_rcond = 0.0;  // of the last factorisation with fresh pivoting
 
   Impl() {
     klu_defaults(&common);
@@ -57,9 +58,12 @@ LuStatus SparseLu::Factor(const double* values) {
     const int ok = klu_refactor(m.col_ptr.data(), m.row_idx.data(), ax, m.symbolic, m.numeric, &m.common);
     if (ok && m.common.status == KLU_OK) {
       // Refactor reuses the old pivot order; accept it while it stays well
-      // conditioned, otherwise pivot afresh.
+      // conditioned, or no worse than 1e-3 of what fresh pivoting gave (a
+      // matrix whose own condition is poor: a floating delta winding tied to
+      // ground only by its anti-float reactance), otherwise pivot afresh.
       klu_rcond(m.symbolic, m.numeric, &m.common);
-      if (std::isfinite(m.common.rcond) && m.common.rcond > 1e-12) return LuStatus::kOk;
+      const double rcond = m.common.rcond;
+      if (std::isfinite(rcond) && (rcond > 1e-12 || rcond > 1e-3 * m.fresh_rcond)) return LuStatus::kOk;
     }
     m.FreeNumeric();
   }
@@ -67,6 +71,8 @@ LuStatus SparseLu::Factor(const double* values) {
   if (m.numeric == nullptr) {
     return m.common.status == KLU_SINGULAR ? LuStatus::kSingular : LuStatus::kFailed;
   }
+  klu_rcond(m.symbolic, m.numeric, &m.common);
+  m.fresh_rcond = std::isfinite(m.common.rcond) ? m.common.rcond : 0.0;
   return LuStatus::kOk;
 }
 

@@ -5,7 +5,7 @@
 # The sweep spec reader is the trainer's (apps/trainer/sweep_spec.cpp),
 # compiled into its harness.
 set(VVC_FUZZ_SWEEP_SPEC_EXTRA ${PROJECT_SOURCE_DIR}/apps/trainer/sweep_spec.cpp)
-foreach(name matpower npy config sweep_spec)
+foreach(name matpower npy config sweep_spec opendss)
   if(name STREQUAL "sweep_spec")
     add_executable(fuzz_${name} fuzz_${name}.cpp ${VVC_FUZZ_SWEEP_SPEC_EXTRA})
   else()
@@ -16,6 +16,7 @@ foreach(name matpower npy config sweep_spec)
 endforeach()
 target_link_libraries(fuzz_matpower PRIVATE vvc::grid)
 target_link_libraries(fuzz_npy PRIVATE vvc::grid)
+target_link_libraries(fuzz_opendss PRIVATE vvc::grid)
 target_link_libraries(fuzz_config PRIVATE vvc_app_common)
 target_link_libraries(fuzz_sweep_spec PRIVATE vvc_app_common)
 target_include_directories(fuzz_sweep_spec PRIVATE ${PROJECT_SOURCE_DIR}/apps/trainer)

@@ -215,6 +215,31 @@ TEST(MultiphasePowerFlow, TheJacobianIsTheMismatchsFiniteDifferences) {
   EXPECT_LT(r.loss_kw, 0.1 * r.source_kw);
 }
 
+// Load multipliers are the loads' kW and kvar scaled in the network itself.
+TEST(MultiphasePowerFlow, LoadMultipliersAreScaledLoads) {
+  const MultiphaseNetwork net = SmallFeeder();
+  std::vector<double> m(net.loads.size());
+  MultiphaseNetwork scaled = net;
+  for (size_t k = 0; k < m.size(); ++k) {
+    m[k] = 0.5 + 0.1 * static_cast<double>(k);
+    scaled.loads[k].kw *= m[k];
+    scaled.loads[k].kvar *= m[k];
+  }
+  MultiphasePowerFlow a(net), b(scaled);
+  a.SetLoadMultipliers(m);
+  const MultiphaseResult ra = a.Solve(), rb = b.Solve();
+  ASSERT_TRUE(ra.converged());
+  ASSERT_TRUE(rb.converged());
+  for (size_t k = 0; k < ra.node_vm_pu.size(); ++k) {
+    EXPECT_NEAR(ra.node_vm_pu[k], rb.node_vm_pu[k], 1e-12);
+    EXPECT_NEAR(ra.node_va_deg[k], rb.node_va_deg[k], 1e-10);
+  }
+  EXPECT_NEAR(ra.loss_kw, rb.loss_kw, 1e-9);
+  EXPECT_THROW(a.SetLoadMultipliers({1.0}), core::InputError);
+  m[0] = -1.0;
+  EXPECT_THROW(a.SetLoadMultipliers(m), core::InputError);
+}
+
 TEST(MultiphasePowerFlow, BadNetworksAreInputErrorsAndDivergenceAStatus) {
   MultiphaseNetwork net = SmallFeeder();
   net.lines[1].to.conductors = {3};  // two conductors at one end, one at the other

@@ -155,7 +155,11 @@ struct MultiphaseNetwork {
 void AssignVoltageBases(MultiphaseNetwork& network, const std::vector<double>& voltage_bases);
 
 struct MultiphasePowerFlowOptions {
-  double tolerance_amps = 1e-6;  // on the largest node current mismatch, per unit of the node's base current
+  // On the largest node current mismatch, per unit of the node's base
+  // current and relative to 1 + the magnitudes of the currents that meet at
+  // the node (sum_j |Y_ij V_j|: a backward-error test, so that a switch of
+  // negligible impedance, whose huge currents cancel, converges).
+  double tolerance_amps = 1e-8;
   int max_iterations = 30;
   double base_mva = 1.0;  // the per-unit scaling of the Newton system
   bool warm_start = true;
@@ -193,6 +197,11 @@ class MultiphasePowerFlow {
   MultiphasePowerFlow& operator=(MultiphasePowerFlow&&) noexcept;
 
   const MultiphaseResult& Solve();
+  // Every load's kW and kvar times its multiplier (one per network load, in
+  // order; devices included) for the next solves: a scenario's step. No
+  // allocation. Throws core::InputError for a wrong count or a non-finite
+  // or negative multiplier.
+  void SetLoadMultipliers(const std::vector<double>& multipliers);
 
   // For tests: the Newton system at node voltages `v` (volts, one per node):
   // the mismatch F (2 per node: real, imaginary current balance, per unit)
