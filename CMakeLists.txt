@@ -32,6 +32,14 @@ set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 include(VvcHelpers)
 include(VvcDependencies)
 
+# A fuzzing build instruments the libraries too (libFuzzer's coverage and the
+# sanitizers), not only the harnesses: otherwise the fuzzer is blind to the
+# readers it feeds.
+if(VVC_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 add_subdirectory(core)
 add_subdirectory(grid)
 add_subdirectory(opf)

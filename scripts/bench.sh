@@ -10,7 +10,7 @@
 #   --build DIR    build directory with bin/bench and bin/trainer (default: build)
 #   --out FILE     report (default: runs/bench/<date>.md)
 #   --repeat N     repetitions of each micro benchmark (default: 5)
-#   --only LIST    comma-separated sections: pf,opf,env,safety,local,sac,py,scale,full (default: all but
+#   --only LIST    comma-separated sections: pf,pf3,opf,env,safety,local,sac,py,scale,full (default: all but
 #                  scale and full; scale: the feeder-size table, 33 to 3,300 buses, ~15 min)
 #
 # Figures depend on load: run it on an otherwise idle machine. The report
@@ -20,7 +20,7 @@ cd "$(dirname "$0")/.."
 
 BUILD=build
 REPEAT=5
-SECTIONS=pf,opf,env,safety,local,sac,py
+SECTIONS=pf,pf3,opf,env,safety,local,sac,py
 OUT=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -28,7 +28,7 @@ while [[ $# -gt 0 ]]; do
     --out) OUT=$2; shift 2 ;;
     --repeat) REPEAT=$2; shift 2 ;;
     --only) SECTIONS=$2; shift 2 ;;
-    --full) SECTIONS=pf,opf,env,safety,local,sac,py,full; shift ;;
+    --full) SECTIONS=pf,pf3,opf,env,safety,local,sac,py,full; shift ;;
     -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
     *) echo "bench.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
@@ -91,6 +91,12 @@ micro() {
 if has_section pf; then
   for f in ieee33 ieee69 ieee118; do
     micro "power flow $f" pf_us mean_iterations -- pf --builtin $f
+  done
+fi
+if has_section pf3; then
+  for script in tests/data/opendss/ieee13/IEEE13Nodeckt.dss tests/data/opendss/ieee123/IEEE123Master.dss; do
+    micro "multiphase power flow $(basename "$(dirname "$script")") against ieee118" per_node_over_per_bus \
+      "per_node_us per_bus_us mean_iterations" -- pf3 --opendss "$script" --balanced ieee118
   done
 fi
 if has_section opf; then
