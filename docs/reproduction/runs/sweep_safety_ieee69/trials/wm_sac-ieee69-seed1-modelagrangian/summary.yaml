@@ -1,0 +1,52 @@
+status: done
+algorithm: wm_sac
+feeder: ieee69
+lambda: 0.5
+seed: 1
+steps: 28800
+days: 300
+updates: 111364
+pf_failures: 0
+ref_fallbacks: 0
+wall_seconds: 1834.639345
+final_days: 50
+final_train_reward: -3.23683568
+final_test_reward: -3.18318126
+final_critic_loss: 2.51030568e-05
+final_loss_mw: 3.2327049
+final_test_loss_mw: 3.18235091
+final_violation_rate: 0.00145833333
+final_test_violation_rate: 0.000833333333
+mbo_test_reward: -3.14279544
+mbo_test_loss_mw: 3.14279528
+mbo_test_violation_rate: 0
+wmbo_test_reward: -3.81345266
+wmbo_test_loss_mw: 3.81345266
+wmbo_test_violation_rate: 0
+gap_closed_percent: 93.9781729
+final_cost: 8.26156056e-05
+final_test_cost: 1.66069652e-05
+final_corrected_rate: .nan
+final_test_corrected_rate: .nan
+final_correction_mvar: .nan
+final_safety_ms: .nan
+final_violating_steps: 7
+final_test_violating_steps: 4
+final_unsafe_steps: 0
+final_test_unsafe_steps: 0
+final_multiplier: 54.9113352
+vvc_version: 0.1.0
+vvc_commit: b9ae25a9214e
+build_type: Release
+compiler: GNU 12.2.0
+cpu: AMD EPYC (family 26 model 2)
+isa: avx512
+gemm: onednn
+gemm_isa: avx512_core_bf16
+aten_isa: avx512
+blas: openblas OpenBLAS 0.3.21 NO_LAPACKE DYNAMIC_ARCH NO_AFFINITY Haswell MAX_THREADS=64 core=Haswell
+torch: 1.13.0
+onednn: 2.6.3
+portable: false
+opf: ipopt 3.11.9 (MUMPS)
+linear_algebra: klu 1.3.9, eigen 3.4.0
