@@ -9,6 +9,7 @@
 #include <map>
 #include <optional>
 
+#include "builtin_opendss_data.h"
 #include "opendss_script.h"
 #include "vvc/core/error.h"
 
@@ -771,6 +772,21 @@ MultiphasePowerFlowOptions OpenDssCircuit::PowerFlowOptions() const {
 }
 
 OpenDssCircuit ReadOpenDss(const std::string& path) { return Builder().Run(dss::ReadScript(path)); }
+
+std::vector<std::string> BuiltinThreePhaseNames() {
+  std::vector<std::string> names;
+  for (const detail::BuiltinScript& s : detail::BuiltinScripts()) names.push_back(s.name);
+  return names;
+}
+
+OpenDssCircuit BuiltinOpenDss(const std::string& name) {
+  for (const detail::BuiltinScript& s : detail::BuiltinScripts()) {
+    if (s.name == name) return Builder().Run(dss::ReadScriptFiles(s.files, s.master));
+  }
+  std::string known;
+  for (const std::string& n : BuiltinThreePhaseNames()) known += (known.empty() ? "" : ", ") + n;
+  throw InputError("no built-in three-phase feeder '" + name + "' (" + known + ")");
+}
 
 OpenDssCircuit ReadOpenDssText(const std::string& text, const std::string& source_name,
                                const std::string& directory) {

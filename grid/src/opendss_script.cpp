@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <optional>
 #include <sstream>
 #include <system_error>
@@ -201,6 +202,9 @@ std::optional<fs::path> FindPath(const fs::path& path, const std::string& source
 class Reader {
  public:
   explicit Reader(std::string directory) : directory_(std::move(directory)) {}
+  // Files in memory instead of the file system (built-in feeders): names
+  // matched case-insensitively, directories ignored.
+  explicit Reader(const std::map<std::string, std::string>* files) : files_(files) {}
 
   // Reads the file `name` in place, for a Compile or a Redirect named at source:line (source ""
   // for the script ReadScript was given).
@@ -211,15 +215,45 @@ class Reader {
  private:
   void ReadLine(const std::string& line, const std::string& source, int line_number);
 
+  // Include from files_: the text of `name` (its file-name part, any case, ".dss" optional).
+  void IncludeFromMemory(const std::string& name, const std::string& source, int line);
+
   std::vector<Command> commands_;
   // OpenDSS's current directory, against which file names resolve; "" is the process's.
   std::string directory_;
+  const std::map<std::string, std::string>* files_ = nullptr;
   // The files being read, outermost first, as (canonical path, path as opened): a Redirect of one
   // of them is a cycle.
   std::vector<std::pair<std::string, std::string>> open_files_;
 };
 
+void Reader::IncludeFromMemory(const std::string& name, const std::string& source, int line) {
+  const auto fail = [&](const std::string& what) {
+    throw InputError(source.empty() ? Located(name, 0, what) : Located(source, line, what));
+  };
+  std::string portable = name;
+  std::replace(portable.begin(), portable.end(), '\\', '/');
+  const std::string base = Lower(fs::path(portable).filename().string());
+  const std::string* text = nullptr;
+  std::string as_opened;
+  for (const auto& [file, content] : *files_) {
+    const std::string lower = Lower(file);
+    if (lower == base || (base.find('.') == std::string::npos && lower == base + ".dss")) {
+      text = &content;
+      as_opened = file;
+    }
+  }
+  if (text == nullptr) fail("file '" + name + "' is not among the built-in feeder's files");
+  for (const auto& open : open_files_) {
+    if (open.first == as_opened) fail("Redirect cycle through " + as_opened);
+  }
+  open_files_.emplace_back(as_opened, as_opened);
+  ReadText(*text, as_opened);
+  open_files_.pop_back();
+}
+
 void Reader::Include(const std::string& name, bool is_compile, const std::string& source, int line) {
+  if (files_ != nullptr) return IncludeFromMemory(name, source, line);
   const auto fail = [&](const std::string& what) {
     throw InputError(source.empty() ? Located(name, 0, what) : Located(source, line, what));
   };
@@ -542,6 +576,13 @@ std::vector<Command> ReadScriptText(const std::string& text, const std::string& 
                                     const std::string& directory) {
   Reader reader(directory);
   reader.ReadText(text, source_name);
+  return reader.Take();
+}
+
+std::vector<Command> ReadScriptFiles(const std::map<std::string, std::string>& files,
+                                     const std::string& master) {
+  Reader reader(&files);
+  reader.Include(master, /*is_compile=*/false, "", 0);
   return reader.Take();
 }
 

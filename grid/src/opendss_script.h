@@ -45,6 +45,7 @@
 // The reader is stateless between calls and safe to call from several threads.
 #pragma once
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -79,6 +80,11 @@ std::vector<Command> ReadScript(const std::string& path);
 // Compile are resolved relative to `directory` ("" means the current directory).
 std::vector<Command> ReadScriptText(const std::string& text, const std::string& source_name,
                                     const std::string& directory);
+
+// The same from files in memory (name -> text; the built-in feeders): `master` first, its Redirects
+// and Compiles found among `files` by file name, case-insensitively, ".dss" optional.
+std::vector<Command> ReadScriptFiles(const std::map<std::string, std::string>& files,
+                                     const std::string& master);
 
 // Value helpers. Each throws core::InputError naming cmd.Where() and the property when the value is
 // malformed.

@@ -1,6 +1,7 @@
 // vvc.Network and vvc.power_flow.
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -129,14 +130,20 @@ struct ThreePhaseNetwork {
   std::vector<std::string> skipped;
 };
 
-ThreePhaseNetwork FromOpenDss(const std::string& path) {
-  grid::OpenDssCircuit c = grid::ReadOpenDss(path);
+ThreePhaseNetwork FromCircuit(grid::OpenDssCircuit c) {
   ThreePhaseNetwork out;
   out.regulate = c.PowerFlowOptions().regulate;
   out.max_control_iterations = c.max_control_iterations;
   out.skipped = std::move(c.skipped);
   out.net = std::move(c.network);
   return out;
+}
+
+ThreePhaseNetwork FromOpenDss(const std::string& path) { return FromCircuit(grid::ReadOpenDss(path)); }
+
+bool IsThreePhaseBuiltin(const std::string& name) {
+  const std::vector<std::string> names = grid::BuiltinThreePhaseNames();
+  return std::find(names.begin(), names.end(), name) != names.end();
 }
 
 void BindThreePhase(py::module_& m) {
@@ -240,14 +247,25 @@ void BindGrid(py::module_& m) {
           "builtin",
           [](const std::string& name, std::optional<double> iber_p_max_mw,
              std::optional<double> iber_q_max_mvar, std::optional<double> svc_q_min_mvar,
-             std::optional<double> svc_q_max_mvar) {
-            return grid::BuiltinFeeder(
-                name, Devices(iber_p_max_mw, iber_q_max_mvar, svc_q_min_mvar, svc_q_max_mvar));
+             std::optional<double> svc_q_max_mvar) -> py::object {
+            if (IsThreePhaseBuiltin(name)) {
+              if (iber_p_max_mw || iber_q_max_mvar || svc_q_min_mvar || svc_q_max_mvar) {
+                throw InputError("Network.builtin('" + name +
+                                 "'): a three-phase feeder has no devices yet (no iber_/svc_ options)");
+              }
+              return py::cast(FromCircuit(grid::BuiltinOpenDss(name)));
+            }
+            return py::cast(grid::BuiltinFeeder(
+                name, Devices(iber_p_max_mw, iber_q_max_mvar, svc_q_min_mvar, svc_q_max_mvar)));
           },
           py::arg("name"), py::kw_only(), py::arg("iber_p_max_mw") = py::none(),
           py::arg("iber_q_max_mvar") = py::none(), py::arg("svc_q_min_mvar") = py::none(),
           py::arg("svc_q_max_mvar") = py::none(),
-          "A built-in feeder ('ieee33', 'ieee69', 'ieee118') with the paper's devices placed.")
+          "A built-in feeder: 'ieee33', 'ieee69', 'ieee118' with the paper's devices placed (a Network), or "
+          "'ieee13', 'ieee34', 'ieee37', 'ieee123', the IEEE test feeders' published OpenDSS scripts (a "
+          "MultiphaseNetwork).")
+      .def_static("builtin_three_phase_names", &grid::BuiltinThreePhaseNames,
+                  "The built-in three-phase feeders (Network.builtin gives a MultiphaseNetwork for them).")
       .def_static(
           "from_matpower",
           [](const py::object& path, const py::object& iber_buses, const py::object& svc_buses,

@@ -300,6 +300,36 @@ TEST(OpenDss, TheIeee37LineToLineVoltagesAreTheIeeeTables) {
   EXPECT_LT(worst, 5e-4) << worst_pair;  // measured: 7.1e-5
 }
 
+// The built-in feeders are the published scripts, read the same way: the
+// same network, the same solution, bit for bit, as reading tests/data.
+TEST(OpenDss, BuiltinFeedersAreThePublishedScripts) {
+  const std::vector<std::pair<std::string, std::string>> feeders = {{"ieee13", "ieee13/IEEE13Nodeckt.dss"},
+                                                                    {"ieee34", "ieee34/ieee34Mod1.dss"},
+                                                                    {"ieee37", "ieee37/ieee37.dss"},
+                                                                    {"ieee123", "ieee123/IEEE123Master.dss"}};
+  ASSERT_EQ(BuiltinThreePhaseNames(), (std::vector<std::string>{"ieee13", "ieee34", "ieee37", "ieee123"}));
+  for (const auto& [name, file] : feeders) {
+    SCOPED_TRACE(name);
+    const OpenDssCircuit built_in = BuiltinOpenDss(name), from_file = ReadOpenDss(kData + file);
+    EXPECT_EQ(built_in.network.bus_names, from_file.network.bus_names);
+    EXPECT_EQ(built_in.network.loads.size(), from_file.network.loads.size());
+    EXPECT_EQ(built_in.regulate, from_file.regulate);
+    MultiphasePowerFlow a(built_in.network, built_in.PowerFlowOptions());
+    MultiphasePowerFlow b(from_file.network, from_file.PowerFlowOptions());
+    const MultiphaseResult ra = a.Solve(), rb = b.Solve();
+    ASSERT_TRUE(ra.converged()) << ToString(ra.status);
+    EXPECT_EQ(ra.node_names, rb.node_names);
+    EXPECT_EQ(ra.node_vm_pu, rb.node_vm_pu);
+    EXPECT_EQ(ra.taps, rb.taps);
+  }
+  try {
+    BuiltinOpenDss("ieee8500");
+    ADD_FAILURE() << "an unknown feeder was accepted";
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("ieee123"), std::string::npos) << e.what();
+  }
+}
+
 std::string ErrorOf(const std::string& script) {
   try {
     ReadOpenDssText(script, "bad.dss", "");

@@ -234,6 +234,12 @@ def test_an_opendss_script_reads_and_solves_as_opendss(source_dir, tmp_path):
     assert vvc.power_flow(net, 1.2).loss_mw > result.loss_mw
     with pytest.raises(vvc.InputError, match="q_mvar and pv_mw must be None"):
         vvc.power_flow(net, q_mvar=[0.0])
+    # The built-in ieee13 is the published script: the same solution.
+    assert vvc.Network.builtin_three_phase_names() == ["ieee13", "ieee34", "ieee37", "ieee123"]
+    built_in = vvc.Network.builtin("ieee13")
+    assert isinstance(built_in, vvc.MultiphaseNetwork)
+    np.testing.assert_array_equal(vvc.power_flow(built_in).node_vm_pu, result.node_vm_pu)
+    assert vvc.power_flow(vvc.Network.builtin("ieee123")).converged
     # A mistake in a script names its file, line and element.
     bad = tmp_path / "bad.dss"
     bad.write_text("new circuit.x basekv=4.16 bus1=s\nnew load.l1 bus1=s kw=1\n~ kwh=3\n")

@@ -48,6 +48,15 @@ struct OpenDssCircuit {
   MultiphasePowerFlowOptions PowerFlowOptions() const;
 };
 
+// The built-in three-phase feeders: the IEEE 13, 34, 37 and 123-node test
+// feeders' published scripts (tests/data/opendss, EPRI's, compiled into the
+// library), read as ReadOpenDss reads them: "ieee13" (IEEE13Nodeckt.dss),
+// "ieee34" (ieee34Mod1.dss), "ieee37" (ieee37.dss), "ieee123"
+// (IEEE123Master.dss), each with its regulators under the script's control.
+std::vector<std::string> BuiltinThreePhaseNames();
+// Throws core::InputError naming the known feeders.
+OpenDssCircuit BuiltinOpenDss(const std::string& name);
+
 // Reads an OpenDSS script (and what it redirects). Throws core::InputError
 // naming file, line and element; core::IoError when a file cannot be read.
 OpenDssCircuit ReadOpenDss(const std::string& path);
