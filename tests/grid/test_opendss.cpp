@@ -24,8 +24,11 @@ struct Reference {
   double vm_pu, va_deg;
 };
 
-// bus.node -> (vm, va) from a ref_*.csv (bus,node,vm_pu,va_deg,...).
-std::map<std::string, Reference> ReadReference(const std::string& path) {
+// bus.node -> (vm, va) from a ref_*.csv (bus,node,vm_pu,va_deg,...). With
+// `from_volts`, the magnitude is the file's vm_volts over its basekv_ll's
+// line-to-neutral volts (columns 5 and 6): IEEE 123's export rounds vm_pu
+// to 4 decimals but its volts to 0.01 V, 4e-6 pu.
+std::map<std::string, Reference> ReadReference(const std::string& path, bool from_volts = false) {
   std::ifstream in(path);
   EXPECT_TRUE(in) << path;
   std::string line;
@@ -33,12 +36,16 @@ std::map<std::string, Reference> ReadReference(const std::string& path) {
   std::map<std::string, Reference> out;
   while (std::getline(in, line)) {
     std::stringstream row(line);
-    std::string bus, node, vm, va;
+    std::string bus, node, vm, va, volts, kv;
     std::getline(row, bus, ',');
     std::getline(row, node, ',');
     std::getline(row, vm, ',');
     std::getline(row, va, ',');
-    out[bus + "." + node] = {std::stod(vm), std::stod(va)};
+    std::getline(row, volts, ',');
+    std::getline(row, kv, ',');
+    const double magnitude =
+        from_volts ? std::stod(volts) / (std::stod(kv) * 1e3 / std::sqrt(3.0)) : std::stod(vm);
+    out[bus + "." + node] = {magnitude, std::stod(va)};
   }
   return out;
 }
@@ -163,7 +170,8 @@ TEST(OpenDss, TheIeee123SolutionIsOpenDssAtTheIeeeTaps) {
   MultiphasePowerFlow pf(c.network, o);
   const MultiphaseResult& r = pf.Solve();
   ASSERT_TRUE(r.converged()) << ToString(r.status);
-  auto ref = ReadReference(kData + "ieee123/opendss_export_bazrafshan/ref_opendss_kersting_taps.csv");
+  auto ref = ReadReference(kData + "ieee123/opendss_export_bazrafshan/ref_opendss_kersting_taps.csv",
+                           /*from_volts=*/true);
   // Bus 610 is the ungrounded delta secondary of XFM1: its line-to-ground
   // voltages float (only the anti-float reactances tie them to ground), so
   // its line-to-line voltages are compared instead.
@@ -194,7 +202,9 @@ TEST(OpenDss, TheIeee123SolutionIsOpenDssAtTheIeeeTaps) {
   RecordProperty("compared", std::to_string(cmp.compared));
   EXPECT_EQ(cmp.missing, 0);
   EXPECT_GT(cmp.compared, 260);
-  EXPECT_LT(cmp.worst_vm, 2e-4) << cmp.worst_vm_node;  // measured: 1.2e-4 (bus 83)
+  // Measured: 8.0e-5, our magnitudes higher by 4.6e-5 on average, growing
+  // along the feeder (docs/THREE_PHASE.md).
+  EXPECT_LT(cmp.worst_vm, 1e-4) << cmp.worst_vm_node;
   EXPECT_LT(cmp.worst_va, 0.06) << cmp.worst_va_node;  // the export's rounding (0.05) and 0.0008
 }
 
