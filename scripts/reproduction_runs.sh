@@ -40,7 +40,8 @@ while [[ $# -gt 0 ]]; do
 done
 SWEEPS=(sweep_lambda_ieee33 sweep_compare_ieee33 sweep_compare_ieee69 sweep_compare_ieee118
         sweep_lambda_ieee69 sweep_lambda_ieee118 sweep_safety_ieee33 sweep_safety_ieee69 sweep_safety_ieee118
-        sweep_per_line_ieee33 sweep_per_line_ieee69 sweep_tie_ieee33 sweep_volt_var_ieee33 sweep_volt_var_ieee69)
+        sweep_per_line_ieee33 sweep_per_line_ieee69 sweep_tie_ieee33 sweep_volt_var_ieee33 sweep_volt_var_ieee69
+        sweep_topology_ieee33)
 child=0
 collector=0
 trap 'if [[ $collector -ne 0 ]]; then kill "$collector" 2>/dev/null; fi

@@ -384,7 +384,7 @@ def method_label(method):
 def experiment_label(config):
     """What sets a run's experiment apart from the paper's on its feeder: a reference-model
     error other than the built-in feeder's R/X factor (for a case file: other than a uniform
-    factor), a load or PV scale ("" for none)."""
+    factor), a load or PV scale, a topology that changes ("" for none)."""
     parts = []
     model = config.reference_model
     uniform = model.startswith("R, X x ") and ";" not in model
@@ -394,6 +394,8 @@ def experiment_label(config):
         parts.append(f"loads x {config.load_scale:g}")
     if config.pv_scale != 1.0:
         parts.append(f"PV x {config.pv_scale:g}")
+    if config.topology:
+        parts.append(f"topology {config.topology}")
     return f" [{'; '.join(parts)}]" if parts else ""
 
 

@@ -278,6 +278,14 @@ void BindTrain(py::module_& m) {
           "pv_scale", [](const apps::TrainerConfig& c) { return c.experiment.scenario.options.pv_scale; })
       .def_property_readonly(
           "load_scale", [](const apps::TrainerConfig& c) { return c.experiment.scenario.options.load_scale; })
+      .def_property_readonly("topology",
+                             [](const apps::TrainerConfig& c) {
+                               // "" for the case file's topology every day; else the switching and where
+                               // (grid::TopologyOptions::Label, topology.applies_to).
+                               const experiment::TopologySource& t = c.experiment.topology;
+                               if (!t.options.Changes()) return std::string();
+                               return t.options.Label() + " in " + experiment::ToString(t.applies_to);
+                             })
       .def_property_readonly("train_days",
                              [](const apps::TrainerConfig& c) { return c.experiment.scenario.train_days; })
       .def_property_readonly("test_days",

@@ -494,8 +494,10 @@ TEST(ReportLocal, TheLocalBaselinesARunOnTheCurveAndAnotherModelErrorAreApart) {
   write_run("paper", "");
   write_run("on_curve", "  base: volt_var\n");
   write_run("per_line", "  reference_error: per_line\n  rx_scale: 1\n");
+  write_run("switched", "topology:\n  mode: random\n  applies_to: field\n");
   const std::string cmd = kReport + " " + (dir / "paper") + " " + (dir / "on_curve") + " " +
-                          (dir / "per_line") + " --out " + (dir / "out") + " > " + (dir / "log") + " 2>&1";
+                          (dir / "per_line") + " " + (dir / "switched") + " --out " + (dir / "out") + " > " +
+                          (dir / "log") + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << ReadText(dir / "log");
   const std::string md = ReadText(dir / "out/summary.md");
   // MBO - volt-var over the final days: -4.1 - mean(-5.4 + 0.001 d, d = 0..19) = 1.2905.
@@ -504,6 +506,10 @@ TEST(ReportLocal, TheLocalBaselinesARunOnTheCurveAndAnotherModelErrorAreApart) {
   ExpectNear6(-4.1 - (-5.4 + 0.001 * 9.5), vv[2], "the volt-var baseline's reward error");
   EXPECT_FALSE(Row(md, "### Error against MBO", "WM-SAC on volt-var (IEEE 1547 B) (λ=0.1)").empty()) << md;
   EXPECT_NE(md.find("## ieee33 [reference model: per-line R, X (lognormal, sigma 0.2, seed 0)]"),
+            std::string::npos)
+      << md;
+  // A topology that changes is an experiment of its own, named by its switching.
+  EXPECT_NE(md.find("## ieee33 [topology random (1 exchange a day, p 1, seed 0) in field]"),
             std::string::npos)
       << md;
 }
