@@ -255,6 +255,14 @@ void BindGrid(py::module_& m) {
               }
               return py::cast(FromCircuit(grid::BuiltinOpenDss(name)));
             }
+            const std::vector<std::string> balanced = grid::BuiltinFeederNames();
+            if (std::find(balanced.begin(), balanced.end(), name) == balanced.end()) {
+              std::string known;
+              for (const std::string& n : balanced) known += (known.empty() ? "" : ", ") + n;
+              for (const std::string& n : grid::BuiltinThreePhaseNames())
+                known += ", " + n + " (three-phase)";
+              throw InputError("unknown built-in feeder '" + name + "' (known: " + known + ")");
+            }
             return py::cast(grid::BuiltinFeeder(
                 name, Devices(iber_p_max_mw, iber_q_max_mvar, svc_q_min_mvar, svc_q_max_mvar)));
           },

@@ -121,8 +121,8 @@ def test_network_properties_and_copies(shared_data):
 
 
 def test_bad_input_is_a_clear_exception(tmp_path, shared_data):
-    with pytest.raises(vvc.InputError, match="unknown built-in feeder 'ieee34'"):
-        vvc.Network.builtin("ieee34")
+    with pytest.raises(vvc.InputError, match="unknown built-in feeder 'ieee8500'.*ieee123"):
+        vvc.Network.builtin("ieee8500")
     assert issubclass(vvc.InputError, ValueError) and issubclass(vvc.IoError, OSError)
     with pytest.raises(vvc.IoError):
         vvc.Network.from_matpower(tmp_path / "missing.m")
