@@ -14,6 +14,23 @@
 
 namespace vvc::bench {
 
+// kVariants copies of the network's specified injections, each bus's P and
+// Q times U(0.8, 1.2) (drawn before timing).
+constexpr int kVariants = 64;
+void PerturbedInjections(const grid::Network& net, std::mt19937_64& rng, std::vector<Eigen::VectorXd>& p,
+                         std::vector<Eigen::VectorXd>& q) {
+  const grid::BusInjections base = grid::SpecifiedInjections(net);
+  std::uniform_real_distribution<double> noise(0.8, 1.2);
+  p.assign(kVariants, base.p_pu);
+  q.assign(kVariants, base.q_pu);
+  for (int k = 0; k < kVariants; ++k) {
+    for (int i = 0; i < net.BusCount(); ++i) {
+      p[k][i] *= noise(rng);
+      q[k][i] *= noise(rng);
+    }
+  }
+}
+
 void AddPowerFlowBench(CLI::App& app) {
   auto* cmd = app.add_subcommand("pf", "time one warm-started Newton power flow");
   auto feeder = std::make_shared<BenchFeeder>();
@@ -27,20 +44,10 @@ void AddPowerFlowBench(CLI::App& app) {
     options.compute_branch_flows = false;
     options.tolerance_pu = 1e-8;
     grid::PowerFlow pf(net, options);
-    const grid::BusInjections base = grid::SpecifiedInjections(net);
     // Pre-draw perturbed injections (+-20 % per bus) so drawing is not timed.
     std::mt19937_64 rng(7);
-    std::uniform_real_distribution<double> noise(0.8, 1.2);
-    constexpr int kVariants = 64;
-    std::vector<Eigen::VectorXd> p(kVariants), q(kVariants);
-    for (int k = 0; k < kVariants; ++k) {
-      p[k] = base.p_pu;
-      q[k] = base.q_pu;
-      for (int i = 0; i < net.BusCount(); ++i) {
-        p[k][i] *= noise(rng);
-        q[k][i] *= noise(rng);
-      }
-    }
+    std::vector<Eigen::VectorXd> p, q;
+    PerturbedInjections(net, rng, p, q);
     int k = 0;
     int iterations = 0, calls = 0, failures = 0;
     const double us = MedianMicros(
@@ -78,7 +85,6 @@ void AddMultiphasePowerFlowBench(CLI::App& app) {
     PrintMachine();
     std::mt19937_64 rng(7);
     std::uniform_real_distribution<double> noise(0.8, 1.2);
-    constexpr int kVariants = 64;
 
     const grid::OpenDssCircuit circuit = grid::ReadOpenDss(*script);
     grid::MultiphasePowerFlowOptions mo;
@@ -107,16 +113,8 @@ void AddMultiphasePowerFlowBench(CLI::App& app) {
     options.compute_branch_flows = false;
     options.tolerance_pu = 1e-8;
     grid::PowerFlow pf(net, options);
-    const grid::BusInjections base = grid::SpecifiedInjections(net);
-    std::vector<Eigen::VectorXd> p(kVariants), q(kVariants);
-    for (int v = 0; v < kVariants; ++v) {
-      p[v] = base.p_pu;
-      q[v] = base.q_pu;
-      for (int i = 0; i < net.BusCount(); ++i) {
-        p[v][i] *= noise(rng);
-        q[v][i] *= noise(rng);
-      }
-    }
+    std::vector<Eigen::VectorXd> p, q;
+    PerturbedInjections(net, rng, p, q);
     k = 0;
     const double bal_us = MedianMicros(
         [&]() {

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <optional>
 
 #include "vvc/core/error.h"
 #include "vvc/grid/builtin.h"
@@ -170,7 +171,10 @@ opf::ReferenceActions BuildReferenceActions(const ExperimentOptions& o, const gr
     co.progress = [observer, &label](int done, int total) { observer->OnCacheProgress(label, done, total); };
   }
   const auto t0 = Clock::now();
-  const grid::Scenario seen = ModelScenario(o, net, scenario, model);
+  // The model's own scenario only when its topology differs from the field's (a copy of every step).
+  std::optional<grid::Scenario> own;
+  if (o.topology.options.Changes() && !model.IsExact()) own = ModelScenario(o, net, scenario, model);
+  const grid::Scenario& seen = own ? *own : scenario;
   opf::ReferenceActions ref = o.reference.disk_cache ? opf::LoadOrComputeReferenceActions(net, seen, co)
                                                      : opf::ComputeReferenceActions(net, seen, co);
   if (!o.reference.disk_cache) ref.cache_note = "computed, not cached";
@@ -276,8 +280,10 @@ CachePlan PlanCaches(const ExperimentOptions& options) {
     PlannedCache c;
     c.label = CacheLabel(model);
     c.options = options.CacheOptions(model);
-    c.key = opf::ReferenceCacheKey(plan.network, ModelScenario(options, plan.network, plan.scenario, model),
-                                   c.options);
+    c.key = options.topology.options.Changes()
+                ? opf::ReferenceCacheKey(
+                      plan.network, ModelScenario(options, plan.network, plan.scenario, model), c.options)
+                : opf::ReferenceCacheKey(plan.network, plan.scenario, c.options);
     plan.caches.push_back(std::move(c));
   }
   return plan;

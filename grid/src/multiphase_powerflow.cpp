@@ -317,20 +317,40 @@ struct MultiphasePowerFlow::Impl {
     return {NodeOf(w.terminal.bus, cs[p], element), NodeOf(w.terminal.bus, neutral, element)};
   }
 
-  void AddTransformer(const MpTransformer& t) {
+  // A winding's rated volts: line-to-neutral for a three-phase wye, the
+  // winding's own otherwise; untapped.
+  static double WindingVolts(const MpTransformer& t, const MpWinding& w) {
+    return (t.phases > 1 && !w.delta ? w.kv / kSqrt3 : w.kv) * 1e3;
+  }
+
+  // One single-phase unit of a transformer: its series admittance referred
+  // to winding 1 and its turns ratio, both on the tapped voltages:
+  // [i1; i2] = y1 [1, -n; -n, n^2] [v1; v2], winding currents into each "+"
+  // terminal.
+  struct Unit {
+    Complex y1;
+    double ratio = 1.0;
+    double va_base = 1.0;  // the unit's VA (winding 1's rating per phase)
+  };
+  static Unit UnitOf(const MpTransformer& t) {
     const MpWinding &w1 = t.windings[0], &w2 = t.windings[1];
-    const auto winding_volts = [&](const MpWinding& w) {
-      return (t.phases > 1 && !w.delta ? w.kv / kSqrt3 : w.kv) * 1e3 * w.tap;
-    };
-    const double v1 = winding_volts(w1), v2 = winding_volts(w2);
-    const double s_unit = w1.kva * 1e3 / t.phases;
-    if (!(v1 > 0.0 && v2 > 0.0 && s_unit > 0.0) || !std::isfinite(v1 * v2 * s_unit))
+    const double v1 = WindingVolts(t, w1) * w1.tap, v2 = WindingVolts(t, w2) * w2.tap;
+    Unit u;
+    u.va_base = w1.kva * 1e3 / t.phases;
+    if (!(v1 > 0.0 && v2 > 0.0 && u.va_base > 0.0) || !std::isfinite(v1 * v2 * u.va_base))
       throw InputError("transformer " + t.name + ": kV and kVA must be > 0");
     const Complex z_pu((w1.r_percent + w2.r_percent) / 100.0, t.xhl_percent / 100.0);
     if (std::abs(z_pu) == 0.0) throw InputError("transformer " + t.name + ": zero impedance");
-    const Complex y1 = 1.0 / (z_pu * v1 * v1 / s_unit);  // referred to winding 1
-    const double ratio = v1 / v2;
-    // [i1; i2] = y1 [1, -n; -n, n^2] [v1; v2], winding currents into each "+" terminal.
+    u.y1 = 1.0 / (z_pu * v1 * v1 / u.va_base);
+    u.ratio = v1 / v2;
+    return u;
+  }
+
+  void AddTransformer(const MpTransformer& t) {
+    const MpWinding &w1 = t.windings[0], &w2 = t.windings[1];
+    const Unit u = UnitOf(t);
+    const Complex y1 = u.y1;
+    const double ratio = u.ratio, s_unit = u.va_base;
     Eigen::Matrix2cd unit;
     unit << y1, -ratio * y1, -ratio * y1, ratio * ratio * y1;
     for (int p = 0; p < t.phases; ++p) {
@@ -342,7 +362,7 @@ struct MultiphasePowerFlow::Impl {
       Eigen::Matrix4cd prim = incidence.transpose() * unit * incidence;
       // The anti-float reactance at each winding terminal (OpenDSS's Y_PPM).
       for (int w = 0; w < 2; ++w) {
-        const double vw = w == 0 ? v1 / w1.tap : v2 / w2.tap;  // the winding's base, untapped
+        const double vw = WindingVolts(t, w == 0 ? w1 : w2);  // the winding's base, untapped
         const Complex adder(0.0, -t.ppm_antifloat * 1e-6 * s_unit / (vw * vw) / 2.0);
         prim(2 * w, 2 * w) += adder;
         prim(2 * w + 1, 2 * w + 1) += adder;
@@ -641,16 +661,9 @@ struct MultiphasePowerFlow::Impl {
       const auto [oplus, ominus] = WindingNodes(t, other, 0);
       const Complex vo = volts(oplus) - volts(ominus);
       // The unit's current out of the controlled winding into its bus.
-      const double v1 =
-          (t.phases > 1 && !t.windings[0].delta ? t.windings[0].kv / kSqrt3 : t.windings[0].kv) * 1e3 *
-          t.windings[0].tap;
-      const double v2 =
-          (t.phases > 1 && !t.windings[1].delta ? t.windings[1].kv / kSqrt3 : t.windings[1].kv) * 1e3 *
-          t.windings[1].tap;
-      const double s_unit = t.windings[0].kva * 1e3 / t.phases;
-      const Complex z_pu((t.windings[0].r_percent + t.windings[1].r_percent) / 100.0, t.xhl_percent / 100.0);
-      const Complex y1 = 1.0 / (z_pu * v1 * v1 / s_unit);
-      const double ratio = v1 / v2;
+      const Unit u = UnitOf(t);
+      const Complex y1 = u.y1;
+      const double ratio = u.ratio;
       const Complex v_1 = r.winding == 0 ? vw : vo, v_2 = r.winding == 0 ? vo : vw;
       const Complex i1 = y1 * (v_1 - ratio * v_2);
       const Complex i_out =
@@ -661,7 +674,7 @@ struct MultiphasePowerFlow::Impl {
       // OpenDSS's static control: the boost needed in per unit of the
       // winding's rating, rounded to whole steps; 70 % of them (at least one,
       // at most max_tap_change) are made before the next solve.
-      const double winding_base = (t.phases > 1 && !w.delta ? w.kv / kSqrt3 : w.kv) * 1e3;
+      const double winding_base = WindingVolts(t, w);
       const double pending = std::round((r.vreg - v) * r.ptratio / winding_base / r.tap_step);
       if (pending == 0.0) continue;
       const int taps = std::clamp(static_cast<int>(0.7 * std::fabs(pending)), 1, r.max_tap_change);
@@ -682,11 +695,13 @@ struct MultiphasePowerFlow::Impl {
     r.status = status;
     r.iterations = iterations;
     r.max_mismatch = mismatch;
-    r.node_names.resize(n);
+    if (r.node_names.size() != static_cast<size_t>(n)) {  // once: they do not change between solves
+      r.node_names.resize(n);
+      for (int k = 0; k < n; ++k)
+        r.node_names[k] = net.bus_names[node_of[k].first] + "." + std::to_string(node_of[k].second);
+    }
     r.node_vm_pu.assign(n, 0.0);
     r.node_va_deg.assign(n, 0.0);
-    for (int k = 0; k < n; ++k)
-      r.node_names[k] = net.bus_names[node_of[k].first] + "." + std::to_string(node_of[k].second);
     r.taps.clear();
     for (const MpRegulator& g : net.regulators)
       r.taps.push_back(net.transformers[g.transformer].windings[g.winding].tap);

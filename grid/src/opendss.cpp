@@ -68,6 +68,11 @@ std::vector<int> Conductors(const BusSpec& b, int count, int phases) {
   return out;
 }
 
+// The conductors of a load, capacitor or winding terminal (OpenDSS's
+// NConds): a wye's phases and its neutral; a delta's phases, or two for a
+// single-phase delta (line to line).
+int ConductorCount(bool delta, int phases) { return delta ? (phases == 1 ? 2 : phases) : phases + 1; }
+
 double MetresPer(const Command& cmd, const std::string& unit) {
   const std::string u = Lower(unit);
   if (u == "none") return 0.0;
@@ -690,7 +695,7 @@ class Builder {
       for (int w = 0; w < 2; ++w) {
         const WindingState& ws = s.w[w];
         if (!ws.bus.given) Fail(s.where, "winding " + std::to_string(w + 1) + " has no bus");
-        const int count = ws.delta ? (s.phases == 1 ? 2 : s.phases) : s.phases + 1;
+        const int count = ConductorCount(ws.delta, s.phases);
         BusSpec bus = ws.bus;
         std::vector<int> conductors = Conductors(bus, count, s.phases);
         if (ws.delta && s.phases == 1 && conductors[0] == conductors[1])
@@ -723,7 +728,7 @@ class Builder {
       l.name = name;
       l.phases = s.phases;
       l.delta = s.delta;
-      const int count = s.delta ? (s.phases == 1 ? 2 : s.phases) : s.phases + 1;
+      const int count = ConductorCount(s.delta, s.phases);
       // Conductors past the phases default to ground (OpenDSS's rule): a
       // single-phase delta load on "832.1" is across node 1 and ground, at
       // its line-to-line rating.
@@ -749,7 +754,7 @@ class Builder {
       c.name = name;
       c.phases = s.phases;
       c.delta = s.delta;
-      const int count = s.delta ? (s.phases == 1 ? 2 : s.phases) : s.phases + 1;
+      const int count = ConductorCount(s.delta, s.phases);
       c.terminal = {Bus(net, s.bus1.name), Conductors(s.bus1, count, s.phases)};
       c.kvar = s.kvar;
       c.kv = s.kv;
