@@ -52,6 +52,7 @@ std::map<std::string, Reference> ReadReference(const std::string& path, bool fro
 
 struct Comparison {
   double worst_vm = 0.0, worst_va = 0.0;
+  double mean_vm = 0.0;  // signed: ours minus the reference
   std::string worst_vm_node, worst_va_node;
   int compared = 0, missing = 0;
 };
@@ -67,10 +68,12 @@ Comparison Compare(const MultiphaseResult& r, const std::map<std::string, Refere
     const size_t k = static_cast<size_t>(it - r.node_names.begin());
     ++c.compared;
     const double dvm = std::fabs(r.node_vm_pu[k] - expected.vm_pu);
+    c.mean_vm += r.node_vm_pu[k] - expected.vm_pu;
     const double dva = std::fabs(std::remainder(r.node_va_deg[k] - expected.va_deg, 360.0));
     if (dvm > c.worst_vm) c.worst_vm = dvm, c.worst_vm_node = node;
     if (dva > c.worst_va) c.worst_va = dva, c.worst_va_node = node;
   }
+  if (c.compared > 0) c.mean_vm /= c.compared;
   return c;
 }
 
@@ -197,6 +200,7 @@ TEST(OpenDss, TheIeee123SolutionIsOpenDssAtTheIeeeTaps) {
   // The export's angles are rounded to 0.1 degree: the line-to-line
   // differences of its rounded phasors are good to 2 x 0.05 degrees, 1.7e-3.
   EXPECT_LT(worst_ll, 2e-3);  // measured: 8.2e-4
+  RecordProperty("mean_vm_pu", std::to_string(cmp.mean_vm));
   RecordProperty("worst_vm_pu", std::to_string(cmp.worst_vm));
   RecordProperty("worst_va_deg", std::to_string(cmp.worst_va));
   RecordProperty("compared", std::to_string(cmp.compared));
