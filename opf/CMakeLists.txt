@@ -7,7 +7,7 @@
 # beside the running executable, or in ../bin from its own file
 # (<build>/lib, or an installed <prefix>/lib).
 set(VVC_OPF_SOURCES
-  src/options.cpp src/loss_min_opf.cpp src/ipopt_solver.cpp src/records.cpp src/reference_format.cpp
+  src/options.cpp src/loss_min_opf.cpp src/multiphase_opf.cpp src/ipopt_solver.cpp src/records.cpp src/reference_format.cpp
   src/reference_solver.cpp src/reference_worker.cpp src/reference_cache.cpp)
 add_library(vvc_opf_objects OBJECT ${VVC_OPF_SOURCES})
 target_include_directories(vvc_opf_objects PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -171,11 +171,12 @@ struct MultiphasePowerFlow::Impl {
   Eigen::VectorXd vb;                        // base volts per node (line-to-neutral)
   double sb = 1e6;                           // VA
   // The linear part, in per unit: F_lin = Yp x + cp.
-  std::map<std::pair<int, int>, Complex> y;  // (row node, column node) -> per unit
-  Eigen::VectorXcd fixed;                    // per unit: the source's term
-  Eigen::VectorXcd source_volts;             // the source's internal voltages
-  Eigen::Matrix3cd source_y;                 // its admittance
-  std::vector<int> source_nodes;             // its terminal's nodes
+  std::map<std::pair<int, int>, Complex> y;          // (row node, column node) -> per unit
+  std::map<std::pair<int, int>, Complex> y_network;  // y without the source's admittance
+  Eigen::VectorXcd fixed;                            // per unit: the source's term
+  Eigen::VectorXcd source_volts;                     // the source's internal voltages
+  Eigen::Matrix3cd source_y;                         // its admittance
+  std::vector<int> source_nodes;                     // its terminal's nodes
   std::vector<Connection> connections;
   std::vector<MultiphasePowerFlow::ConnectionInfo> connection_info;
   // The regulators' transformer windings' taps are in `net`; the Y part of
@@ -417,6 +418,22 @@ struct MultiphasePowerFlow::Impl {
     }
   }
 
+  // The admittance of the lines (but those marked in `skip`), transformers
+  // and capacitors.
+  std::map<std::pair<int, int>, Complex> NetworkAdmittance(const std::vector<char>& skip) {
+    std::map<std::pair<int, int>, Complex> saved;
+    saved.swap(y);
+    for (size_t k = 0; k < net.lines.size(); ++k) {
+      if (net.lines[k].in_service && !skip[k]) AddLine(net.lines[k]);
+    }
+    for (const MpTransformer& t : net.transformers) AddTransformer(t);
+    for (const MpCapacitor& cap : net.capacitors) AddCapacitor(cap);
+    std::map<std::pair<int, int>, Complex> out;
+    out.swap(y);
+    y.swap(saved);
+    return out;
+  }
+
   void BuildLinear() {
     y.clear();
     for (const MpLine& l : net.lines) {
@@ -424,6 +441,7 @@ struct MultiphasePowerFlow::Impl {
     }
     for (const MpTransformer& t : net.transformers) AddTransformer(t);
     for (const MpCapacitor& cap : net.capacitors) AddCapacitor(cap);
+    y_network = y;
     // The source: internal voltages behind z_ohm.
     const MpSource& s = net.source;
     if (s.terminal.conductors.size() != 3) throw InputError("the source needs three conductors");
@@ -853,6 +871,76 @@ void MultiphasePowerFlow::SetWarmStart(const WarmStart& start) {
                      " values for " + std::to_string(a.n) + " nodes");
   a.x = start.x_pu;
   a.have_solution = true;
+}
+
+std::vector<double> MultiphasePowerFlow::DrivingPointImpedance() {
+  Impl& a = *impl_;
+  std::copy(a.linear_values.begin(), a.linear_values.end(), a.values.begin());
+  if (a.jacobian_lu->Factor(a.values.data()) != LuStatus::kOk)
+    throw InputError("multiphase power flow: the linear part of '" + a.net.name + "' is singular");
+  std::vector<double> out(static_cast<size_t>(a.n), 0.0);
+  std::vector<double> rhs(2 * static_cast<size_t>(a.n));
+  for (int k = 0; k < a.n; ++k) {
+    double worst = 0.0;
+    for (int part = 0; part < 2; ++part) {  // a real and an imaginary unit current
+      std::fill(rhs.begin(), rhs.end(), 0.0);
+      rhs[2 * k + part] = 1.0;
+      if (a.jacobian_lu->Solve(rhs.data()) != LuStatus::kOk)
+        throw InputError("multiphase power flow: the linear part of '" + a.net.name + "' is singular");
+      worst = std::max(worst, std::hypot(rhs[2 * k], rhs[2 * k + 1]));
+    }
+    out[k] = worst;
+  }
+  return out;
+}
+
+MultiphaseEquations MultiphasePowerFlow::Equations(double tie_impedance_pu) {
+  Impl& a = *impl_;
+  MultiphaseEquations e;
+  e.nodes = a.n;
+  e.base_va = a.sb;
+  e.base_volts = a.vb;
+  std::vector<char> tie(a.net.lines.size(), 0);
+  if (tie_impedance_pu > 0.0) {
+    for (size_t k = 0; k < a.net.lines.size(); ++k) {
+      const MpLine& l = a.net.lines[k];
+      if (!l.in_service || l.y_shunt.cwiseAbs().maxCoeff() != 0.0) continue;
+      const std::vector<int> from = a.Nodes(l.from, "line " + l.name), to = a.Nodes(l.to, "line " + l.name);
+      if (std::find(from.begin(), from.end(), -1) != from.end() ||
+          std::find(to.begin(), to.end(), -1) != to.end())
+        continue;
+      const double z_base = a.vb[from[0]] * a.vb[from[0]] / a.sb;
+      if (!(l.z_ohm.cwiseAbs().maxCoeff() / z_base < tie_impedance_pu)) continue;
+      tie[k] = 1;
+      for (size_t p = 0; p < from.size(); ++p) {
+        const Eigen::Index q = static_cast<Eigen::Index>(p);
+        e.ties.push_back({from[p], to[p], l.z_ohm(q, q).real() / z_base, l.name});
+      }
+    }
+  }
+  for (const auto& [ij, v] : e.ties.empty() ? a.y_network : a.NetworkAdmittance(tie))
+    e.y_network.push_back({ij.first, ij.second, v});
+  for (int i = 0; i < 3; ++i) {
+    const int r = a.source_nodes[static_cast<size_t>(i)];
+    for (int j = 0; j < 3; ++j) {
+      const int c = a.source_nodes[static_cast<size_t>(j)];
+      if (r >= 0 && c >= 0) e.y_source.push_back({r, c, a.source_y(i, j) * a.vb[c] * a.vb[r] / a.sb});
+    }
+  }
+  e.source_term = a.fixed;
+  for (const Connection& cn : a.connections) {
+    MultiphaseEquations::Connection c;
+    c.a = cn.a;
+    c.b = cn.b;
+    c.load = cn.load;
+    c.p0 = cn.p0 / a.sb;
+    c.q0 = cn.q0 / a.sb;
+    c.alpha = cn.alpha;
+    c.beta = cn.beta;
+    c.kappa = (a.vb[cn.a] / cn.u0) * (a.vb[cn.a] / cn.u0);
+    e.connections.push_back(c);
+  }
+  return e;
 }
 
 int MultiphasePowerFlow::NodeCount() const { return impl_->n; }

@@ -1,4 +1,4 @@
-// Thin Ipopt adapter: copies the numbers of LossMinOpf into Ipopt's TNLP
+// Thin Ipopt adapter: copies the numbers of an OpfProblem into Ipopt's TNLP
 // interface. Ipopt headers stay in this file.
 #include "vvc/opf/ipopt_solver.h"
 
@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "vvc/core/error.h"
+#include "vvc/opf/multiphase_opf.h"
 
 namespace vvc::opf {
 namespace {
@@ -95,9 +96,9 @@ bool AllFinite(const double* v, int n) {
 // The TNLP: only copies numbers between Ipopt and the formulation.
 class OpfTnlp : public Ipopt::TNLP {
  public:
-  explicit OpfTnlp(const LossMinOpf* opf) : opf_(opf) {}
+  explicit OpfTnlp(const OpfProblem* opf) : opf_(opf) {}
 
-  void SetProblem(const LossMinOpf* opf, const OpfWarmStart* start) {
+  void SetProblem(const OpfProblem* opf, const OpfWarmStart* start) {
     opf_ = opf;
     start_ = start;
     iterations_ = 0;
@@ -126,8 +127,7 @@ class OpfTnlp : public Ipopt::TNLP {
   }
 
   bool get_constraints_linearity(Index m, LinearityType* types) override {
-    const int balance_rows = 2 * opf_->network().BusCount();
-    for (Index j = 0; j < m; ++j) types[j] = j < balance_rows ? NON_LINEAR : LINEAR;
+    for (Index j = 0; j < m; ++j) types[j] = opf_->IsLinearConstraint(j) ? LINEAR : NON_LINEAR;
     return true;
   }
 
@@ -215,7 +215,7 @@ class OpfTnlp : public Ipopt::TNLP {
   }
 
  private:
-  const LossMinOpf* opf_ = nullptr;
+  const OpfProblem* opf_ = nullptr;
   const OpfWarmStart* start_ = nullptr;
   OpfWarmStart solution_;
   bool have_solution_ = false;
@@ -252,8 +252,8 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeApplication(const OpfOptions& optio
   o.SetStringValue("sb", "yes");
   o.SetNumericValue("tol", options.tolerance);
   o.SetIntegerValue("max_iter", options.max_iterations);
-  o.SetNumericValue("nlp_lower_bound_inf", -0.5 * LossMinOpf::kInfinity);
-  o.SetNumericValue("nlp_upper_bound_inf", 0.5 * LossMinOpf::kInfinity);
+  o.SetNumericValue("nlp_lower_bound_inf", -0.5 * OpfProblem::kInfinity);
+  o.SetNumericValue("nlp_upper_bound_inf", 0.5 * OpfProblem::kInfinity);
   if (options.mode == VoltageMode::kSoft) o.SetStringValue("jac_d_constant", "yes");
   // Speed on these small KKT systems, where MUMPS's fixed cost per call
   // dominates (see docs/BENCHMARKS.md): no MC64 permutation in the analysis
@@ -276,7 +276,7 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeApplication(const OpfOptions& optio
   return app;
 }
 
-bool Fits(const OpfWarmStart* start, const LossMinOpf& opf) {
+bool Fits(const OpfWarmStart* start, const OpfProblem& opf) {
   return start != nullptr && static_cast<int>(start->x.size()) == opf.NumVariables() &&
          static_cast<int>(start->lambda.size()) == opf.NumConstraints() &&
          static_cast<int>(start->z_lower.size()) == opf.NumVariables() &&
@@ -284,7 +284,7 @@ bool Fits(const OpfWarmStart* start, const LossMinOpf& opf) {
 }
 
 // One Ipopt run. Caller holds the lock.
-void RunIpopt(Ipopt::IpoptApplication& app, OpfTnlp& tnlp, const LossMinOpf& opf, const OpfWarmStart* start,
+void RunIpopt(Ipopt::IpoptApplication& app, OpfTnlp& tnlp, const OpfProblem& opf, const OpfWarmStart* start,
               Attempt attempt, bool reoptimize, OpfSummary& out) {
   if (!Fits(start, opf)) attempt = Attempt::kCold;
   Ipopt::OptionsList& o = *app.Options();
@@ -327,7 +327,7 @@ void RunIpopt(Ipopt::IpoptApplication& app, OpfTnlp& tnlp, const LossMinOpf& opf
 // A hot attempt (if `start` fits) and, if it does not end optimal, a second
 // attempt from the previous primal point; the returned summary adds up the
 // iterations and time of both.
-void SolveWithRetry(Ipopt::IpoptApplication& app, OpfTnlp& tnlp, const LossMinOpf& opf,
+void SolveWithRetry(Ipopt::IpoptApplication& app, OpfTnlp& tnlp, const OpfProblem& opf,
                     const OpfWarmStart* start, bool reoptimize, OpfSummary& out) {
   RunIpopt(app, tnlp, opf, start, Attempt::kHot, reoptimize, out);
   if (out.warm_started && !out.optimal()) {
@@ -343,7 +343,7 @@ void SolveWithRetry(Ipopt::IpoptApplication& app, OpfTnlp& tnlp, const LossMinOp
 
 struct OpfSolver::Impl {
   OpfOptions options;
-  std::unique_ptr<LossMinOpf> opf;
+  std::unique_ptr<OpfProblem> opf;
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
   Ipopt::SmartPtr<OpfTnlp> tnlp;
   bool solved_once = false;  // the application has seen this structure
@@ -375,7 +375,7 @@ const OpfSummary& OpfSolver::Solve(const grid::Network& network) {
   if (m.opf && m.opf->SameStructure(network)) {
     m.opf->UpdateInjections(network);
   } else {
-    m.opf = std::make_unique<LossMinOpf>(network, m.options);
+    m.opf = MakeOpfProblem(network, m.options);
     m.last = OpfWarmStart{};
     std::lock_guard<std::mutex> lock(IpoptMutex());
     m.tnlp = nullptr;
@@ -401,7 +401,8 @@ const OpfSummary& OpfSolver::Solve(const grid::Network& network) {
 }
 
 OpfSummary SolveOpf(const grid::Network& network, const OpfOptions& options, const OpfWarmStart* start) {
-  const LossMinOpf opf(network, options);
+  const std::unique_ptr<OpfProblem> problem = MakeOpfProblem(network, options);
+  const OpfProblem& opf = *problem;
   std::lock_guard<std::mutex> lock(IpoptMutex());
   OpfSummary summary;
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = MakeApplication(options);
@@ -417,16 +418,10 @@ OpfSummary SolveOpf(const grid::Network& network, const OpfOptions& options, con
 }
 
 int RunDerivativeCheck(const grid::Network& network, const OpfOptions& options, std::string* log) {
-  const LossMinOpf opf(network, options);
-  // A start away from the flat profile (where every sine vanishes), inside the bounds.
+  const std::unique_ptr<OpfProblem> problem = MakeOpfProblem(network, options);
+  const OpfProblem& opf = *problem;
   OpfWarmStart start;
-  start.x = opf.StartingPoint();
-  std::mt19937_64 rng(12345);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  for (int i = 0; i < network.BusCount(); ++i) {
-    if (opf.VaIndex(i) >= 0) start.x[opf.VaIndex(i)] += 0.05 * u(rng);
-    if (opf.VmIndex(i) >= 0) start.x[opf.VmIndex(i)] = 1.0 + 0.04 * u(rng);
-  }
+  start.x = opf.PerturbedPoint(/*seed=*/12345);
   std::lock_guard<std::mutex> lock(IpoptMutex());
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = MakeApplication(options);
   if (IsNull(app)) return -1;
@@ -453,6 +448,11 @@ int RunDerivativeCheck(const grid::Network& network, const OpfOptions& options, 
   const auto pos = text.find(marker);
   if (pos == std::string::npos) return -1;
   return std::atoi(text.c_str() + pos + marker.size());
+}
+
+std::unique_ptr<OpfProblem> MakeOpfProblem(const grid::Network& network, const OpfOptions& options) {
+  if (network.IsThreePhase()) return std::make_unique<MultiphaseOpf>(network, options);
+  return std::make_unique<LossMinOpf>(network, options);
 }
 
 std::string IpoptVersion() { return std::string("ipopt ") + IPOPT_VERSION + " (MUMPS)"; }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <random>
 #include <utility>
 
 #include "vvc/core/error.h"
@@ -280,6 +281,17 @@ std::vector<double> LossMinOpf::StartingPoint() const {
   for (double q : q_fixed_) q_fixed_sum += q;
   x[pg_index_] = -p_fixed_sum_;
   x[pg_index_ + 1] = -q_fixed_sum - q_sum;
+  return x;
+}
+
+std::vector<double> LossMinOpf::PerturbedPoint(std::uint64_t seed) const {
+  std::vector<double> x = StartingPoint();
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < n_; ++i) {
+    if (va_index_[i] >= 0) x[va_index_[i]] += 0.05 * u(rng);
+    if (vm_index_[i] >= 0) x[vm_index_[i]] = 1.0 + 0.04 * u(rng);
+  }
   return x;
 }
 

@@ -191,6 +191,57 @@ struct MultiphaseResult {
   bool converged() const { return status == PowerFlowStatus::kConverged; }
 };
 
+// The equations a MultiphasePowerFlow solves, for a model-based optimiser
+// over them (the three-phase OPF, opf/multiphase_opf.h). Unknowns x: every
+// node's voltage in per unit of its base (line-to-neutral volts
+// base_volts[k]); currents in per unit of each node's base current
+// base_va / base_volts[k]; powers in per unit of base_va. Node k's current
+// balance:
+//   sum_j (y_network + y_source)_kj x_j + source_term_k
+//     + sum over connections c with a = k of i_c - sum over c with b = k of i_c = 0,
+// i_c the current connection c draws from its node a to its node b (ground
+// when b = -1; both ends are on one bus, so of one base). The connection
+// draws s_c = (x_a - x_b) conj(i_c) = p0 (kappa |x_a - x_b|^2)^(alpha / 2)
+// + j q0 (kappa |x_a - x_b|^2)^(beta / 2), kappa = (base_volts[a] / u0)^2:
+// the load's law within its [vmin_pu, vmax_pu] (outside it the power flow
+// switches the load to a constant impedance; the law here does not).
+// y_network (lines, transformers at their present taps, capacitors) is
+// symmetric; at a solution Re(x^H y_network x) is the feeder's loss
+// (MultiphaseResult::loss_kw / base_va).
+//
+// Ties: asked with tie_impedance_pu > 0, every line without shunt admittance
+// whose series impedance entries are all below tie_impedance_pu (per unit of
+// its nodes' base, base_volts^2 / base_va) is left out of y_network and listed
+// as ties instead: one per conductor, an ideal connection (x_a = x_b, any
+// current). A switch (IEEE 13's 671-692 is 1e-7 ohm, 6e7 per unit of
+// admittance) then adds no rows of terms 1e8 times their sum to an optimiser.
+struct MultiphaseEquations {
+  struct Entry {
+    int row = 0, col = 0;
+    Complex y;
+  };
+  struct Connection {
+    int a = 0, b = -1;
+    int load = 0;                    // index into the network's loads
+    double p0 = 0.0, q0 = 0.0;       // per unit, at the rated voltage: the powers set for the next solve
+    double alpha = 0.0, beta = 0.0;  // 0 for devices and constant-power loads
+    double kappa = 1.0;
+  };
+  int nodes = 0;
+  double base_va = 1e6;
+  Eigen::VectorXd base_volts;
+  std::vector<Entry> y_network;  // row-major, no duplicates
+  std::vector<Entry> y_source;   // the source's admittance between its nodes
+  Eigen::VectorXcd source_term;
+  std::vector<Connection> connections;  // in the order of Connections()
+  struct Tie {
+    int a = 0, b = 0;  // the nodes it joins
+    double r = 0.0;    // its conductor's own series resistance, per unit (its loss r |i|^2)
+    std::string line;  // the line's name
+  };
+  std::vector<Tie> ties;
+};
+
 class MultiphasePowerFlow {
  public:
   // Throws core::InputError for an inconsistent network (terminal sizes,
@@ -233,6 +284,18 @@ class MultiphasePowerFlow {
   std::string NodeName(int k) const;  // "671.1"
   // The source's three nodes (phases a, b, c).
   const std::vector<int>& SourceNodes() const;
+  // Each node's driving-point impedance |Z_kk| (per unit of its base) of the
+  // linear part (lines, transformers, capacitors, the source): the voltage a
+  // unit current injected there alone gives it. About 1e-2 where the node
+  // has a ground path, 1e7 and more where only a transformer's anti-float
+  // reactance grounds it (a section behind a delta-delta transformer, IEEE
+  // 123's 610): its line-to-ground voltage is then all but undetermined.
+  // Throws core::InputError when the linear part is singular.
+  std::vector<double> DrivingPointImpedance();
+  // The equations of the next solve (the connections' powers as last set);
+  // with tie_impedance_pu > 0, near-zero-impedance lines as ties (see
+  // MultiphaseEquations).
+  MultiphaseEquations Equations(double tie_impedance_pu = 0.0);
 
   // The start of the next solve (with warm_start): the last converged
   // solution, per unit of each node's base. For clones and checkpoints.

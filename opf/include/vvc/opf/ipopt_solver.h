@@ -1,4 +1,5 @@
-// Solving the loss-minimising OPF (loss_min_opf.h) with Ipopt.
+// Solving the loss-minimising OPF (opf_problem.h: the balanced formulation of
+// loss_min_opf.h or the three-phase one of multiphase_opf.h) with Ipopt.
 //
 // THREAD-SAFETY: Debian's Ipopt is built on the sequential MUMPS, whose
 // global state is not thread-safe. Every Ipopt call of this library (solves,
@@ -17,6 +18,7 @@
 
 #include "vvc/grid/network.h"
 #include "vvc/opf/loss_min_opf.h"
+#include "vvc/opf/opf_problem.h"
 #include "vvc/opf/options.h"
 
 namespace vvc::opf {
@@ -57,14 +59,15 @@ class OpfSolver {
   std::unique_ptr<Impl> impl_;
 };
 
-// Runs Ipopt's derivative checker (derivative_test second-order) on the
-// formulation at a perturbed cold start and returns the number of entries it
-// flags ("Derivative checker detected N error(s)"; 0 for "No errors detected").
-// Returns -1 if the checker's verdict could not be found in Ipopt's output.
-// `log` (optional) receives Ipopt's output.
 // "ipopt 3.11.9 (MUMPS)": the solver of this build (a run's provenance).
 std::string IpoptVersion();
 
+// Runs Ipopt's derivative checker (derivative_test second-order) on the
+// network's formulation (MakeOpfProblem) at its PerturbedPoint(12345) and
+// returns the number of entries it flags ("Derivative checker detected N
+// error(s)"; 0 for "No errors detected"). Returns -1 if the checker's
+// verdict could not be found in Ipopt's output. `log` (optional) receives
+// Ipopt's output.
 int RunDerivativeCheck(const grid::Network& network, const OpfOptions& options, std::string* log = nullptr);
 
 }  // namespace vvc::opf

@@ -1,7 +1,7 @@
 // The loss-minimising AC optimal power flow of a distribution feeder, as a
-// plain nonlinear program (Ipopt's hs071 model): variables and their bounds,
-// objective, constraints, exact first and second derivatives and their
-// sparsity. It knows nothing of Ipopt; ipopt_solver.h hands it to Ipopt.
+// plain nonlinear program (Ipopt's hs071 model, opf_problem.h): variables and
+// their bounds, objective, constraints, exact first and second derivatives
+// and their sparsity. It knows nothing of Ipopt; ipopt_solver.h hands it to Ipopt.
 //
 // Formulation (all powers in per unit on base_mva, angles in radians):
 //   variables  x = [va (non-slack buses), vm (non-slack buses),
@@ -40,6 +40,7 @@
 #include <vector>
 
 #include "vvc/grid/network.h"
+#include "vvc/opf/opf_problem.h"
 #include "vvc/opf/options.h"
 
 namespace vvc::opf {
@@ -47,7 +48,7 @@ namespace vvc::opf {
 inline constexpr double kSoftVmMinPu = 0.5;
 inline constexpr double kSoftVmMaxPu = 1.5;
 
-class LossMinOpf {
+class LossMinOpf final : public OpfProblem {
  public:
   // Throws core::InputError if the network is invalid (grid::ValidateNetwork)
   // or the options are (OpfOptions::Validate).
@@ -56,19 +57,21 @@ class LossMinOpf {
   // Takes the loads, device active powers and generator injections of
   // `network`, which must have the same structure (buses, branches, devices)
   // as the one this object was built from (checked: InputError otherwise).
-  void UpdateInjections(const grid::Network& network);
+  void UpdateInjections(const grid::Network& network) override;
   // True when `network` differs from the built one only in loads, device
   // active/reactive set-points and generator outputs.
-  bool SameStructure(const grid::Network& network) const;
+  bool SameStructure(const grid::Network& network) const override;
 
-  const OpfOptions& options() const { return options_; }
+  const OpfOptions& options() const override { return options_; }
   const grid::Network& network() const { return network_; }
 
   // ---- dimensions and layout ----
-  int NumVariables() const { return num_vars_; }
-  int NumConstraints() const { return num_cons_; }
-  int NumJacobianNonzeros() const { return static_cast<int>(jac_row_.size()); }
-  int NumHessianNonzeros() const { return static_cast<int>(hess_row_.size()); }
+  int NumVariables() const override { return num_vars_; }
+  int NumConstraints() const override { return num_cons_; }
+  int NumJacobianNonzeros() const override { return static_cast<int>(jac_row_.size()); }
+  int NumHessianNonzeros() const override { return static_cast<int>(hess_row_.size()); }
+  // The balance rows are nonlinear, the soft-mode limit rows linear.
+  bool IsLinearConstraint(int row) const override { return row >= 2 * n_; }
   // Index into x, or -1 when the bus has no such variable (slack, isolated).
   int VaIndex(int bus) const { return va_index_[bus]; }
   int VmIndex(int bus) const { return vm_index_[bus]; }
@@ -83,29 +86,30 @@ class LossMinOpf {
   int QRow(int bus) const { return n_ + bus; }
 
   // ---- bounds and start ----
-  // Infinite bounds are +-kInfinity (Ipopt's default nlp_upper_bound_inf is 1e19).
-  static constexpr double kInfinity = 1e20;
-  const std::vector<double>& VariableLower() const { return x_lower_; }
-  const std::vector<double>& VariableUpper() const { return x_upper_; }
-  const std::vector<double>& ConstraintLower() const { return g_lower_; }
-  const std::vector<double>& ConstraintUpper() const { return g_upper_; }
+  const std::vector<double>& VariableLower() const override { return x_lower_; }
+  const std::vector<double>& VariableUpper() const override { return x_upper_; }
+  const std::vector<double>& ConstraintLower() const override { return g_lower_; }
+  const std::vector<double>& ConstraintUpper() const override { return g_upper_; }
   // A cold starting point: flat voltages (clamped into the bounds), device Q
   // at the network's set-points (clamped), slack covering the fixed balance.
-  std::vector<double> StartingPoint() const;
+  std::vector<double> StartingPoint() const override;
+  // The cold start with each angle moved by up to 0.05 rad and each magnitude
+  // set in 1 +- 0.04 (away from the flat profile, where every sine vanishes).
+  std::vector<double> PerturbedPoint(std::uint64_t seed) const override;
 
   // ---- functions and derivatives (x has NumVariables() entries) ----
-  double Objective(const double* x) const;
-  void Gradient(const double* x, double* grad) const;  // NumVariables() entries
-  void Constraints(const double* x, double* g) const;  // NumConstraints() entries
+  double Objective(const double* x) const override;
+  void Gradient(const double* x, double* grad) const override;  // NumVariables() entries
+  void Constraints(const double* x, double* g) const override;  // NumConstraints() entries
   // Jacobian in triplet form: (JacobianRows()[e], JacobianCols()[e]) holds values[e].
-  const std::vector<int>& JacobianRows() const { return jac_row_; }
-  const std::vector<int>& JacobianCols() const { return jac_col_; }
-  void JacobianValues(const double* x, double* values) const;
+  const std::vector<int>& JacobianRows() const override { return jac_row_; }
+  const std::vector<int>& JacobianCols() const override { return jac_col_; }
+  void JacobianValues(const double* x, double* values) const override;
   // Hessian of the Lagrangian obj_factor * f + sum_j lambda_j g_j, lower
   // triangle (row >= col) in triplet form without duplicates.
-  const std::vector<int>& HessianRows() const { return hess_row_; }
-  const std::vector<int>& HessianCols() const { return hess_col_; }
-  void HessianValues(const double* x, double obj_factor, const double* lambda, double* values) const;
+  const std::vector<int>& HessianRows() const override { return hess_row_; }
+  const std::vector<int>& HessianCols() const override { return hess_col_; }
+  void HessianValues(const double* x, double obj_factor, const double* lambda, double* values) const override;
 
   // ---- interpretation of a point ----
   // Voltages of every bus (fixed buses at their set-points).
@@ -117,7 +121,7 @@ class LossMinOpf {
   // sum over all buses of max(vm - vmax, 0) + max(vmin - vm, 0), pu.
   double ViolationPu(const double* x) const;
   // Fills the physical fields of a summary from x (not status, timing or point).
-  void Describe(const double* x, OpfSummary& summary) const;
+  void Describe(const double* x, OpfSummary& summary) const override;
 
  private:
   struct YEntry {
