@@ -20,7 +20,7 @@ scenario:
 env:
   cv: 50
 algorithm:
-  name: sac           # no OPF on three-phase feeders yet: no WM-SAC, no baselines
+  name: sac           # learns the set-points directly (configs/wm_sac_ieee123.yaml: the reference-model method)
 agent:
   hidden: [512, 512]
   batch_size: 128

@@ -267,12 +267,9 @@ BaselineTables BuildBaselines(const ExperimentOptions& o, const grid::Network& n
                               BuildObserver* observer) {
   BaselineTables b;
   if (!o.baselines) return b;
-  if (o.network.IsThreePhase()) {
-    if (observer) {
-      observer->OnWarning("baselines: none on the three-phase feeder '" + o.FeederLabel() +
-                          "' (vvc has no three-phase OPF or local controllers yet)");
-    }
-    return b;
+  if (o.network.IsThreePhase() && o.local_baselines && observer) {
+    observer->OnWarning("baselines: no volt-var or droop baseline on the three-phase feeder '" +
+                        o.FeederLabel() + "' (vvc has no three-phase local controllers yet)");
   }
   if (!o.HasReferenceModel() && observer) {
     observer->OnWarning("baselines: no algorithm.rx_scale for this network, so no WMBO baseline");
@@ -305,7 +302,7 @@ CachePlan PlanCaches(const ExperimentOptions& options) {
   if (!options.reference.disk_cache) return plan;  // solved in memory: no cache files
   if (agents::UsesReference(options.training.method) && !options.UsesLocalBase())
     models.push_back(options.OwnReferenceModel());
-  if (options.baselines && !options.network.IsThreePhase()) {
+  if (options.baselines) {
     models.push_back(grid::ModelError::Exact());
     if (options.HasReferenceModel()) models.push_back(options.ReferenceModelError());
   }

@@ -202,12 +202,13 @@ void ExperimentOptions::Validate() const {
   CheckLocalControl(local_control);
   topology.options.Validate();
   if (network.IsThreePhase()) {
-    // What vvc has on three-phase feeders: the multiphase power flow and the environment.
+    // What vvc has on three-phase feeders: the multiphase power flow, the
+    // environment and the three-phase OPF (opf/multiphase_opf.h).
     const std::string feeder = "on the three-phase feeder '" + FeederLabel() + "'";
-    if (agents::UsesReference(training.method))
-      Fail("algorithm.name", std::string(agents::ToString(training.method)) +
-                                 " needs the OPF, which vvc does not have " + feeder +
-                                 " yet: use sac or td3");
+    if (UsesLocalBase())
+      Fail("algorithm.base", std::string(ToString(base)) +
+                                 " needs the balanced local controllers, which vvc does not have " + feeder +
+                                 " yet: use wmbo");
     if (env.safety_projection)
       Fail("safety.mode",
            "projection needs the balanced safety layer, which vvc does not have " + feeder + " yet");
@@ -267,7 +268,6 @@ const char* ToString(TopologyTarget target) {
 }
 
 bool ExperimentOptions::HasReferenceModel() const {
-  if (network.IsThreePhase()) return false;  // no OPF to run on it
   return reference.error.rx_scale > 0.0 || !network.feeder.empty();
 }
 

@@ -6,6 +6,8 @@
 
 #include "vvc/core/error.h"
 #include "vvc/core/rng.h"
+#include "vvc/grid/multiphase.h"
+#include "vvc/grid/three_phase.h"
 
 namespace vvc::grid {
 namespace {
@@ -135,10 +137,15 @@ void ModelError::Validate() const {
   CheckBranches(switched_lines, "switched_lines", -1);
 }
 
+int ModelErrorLineCount(const Network& network) {
+  return network.IsThreePhase() ? static_cast<int>(network.three_phase->network.lines.size())
+                                : static_cast<int>(network.branches.size());
+}
+
 void ModelError::Validate(const Network& network) const {
   Validate();
-  CheckBranches(lines, "lines", static_cast<int>(network.branches.size()));
-  CheckBranches(switched_lines, "switched_lines", static_cast<int>(network.branches.size()));
+  CheckBranches(lines, "lines", ModelErrorLineCount(network));
+  CheckBranches(switched_lines, "switched_lines", ModelErrorLineCount(network));
 }
 
 bool ModelError::operator==(const ModelError& o) const {
@@ -167,8 +174,58 @@ std::vector<double> PerLineFactors(const ModelError& e, int branches) {
   return f;
 }
 
+namespace {
+
+// A three-phase view's model: its feeder's lines' impedance matrices scaled
+// (every entry), statuses switched; the view's loads scaled.
+Network ApplyToThreePhase(const Network& network, const ModelError& e) {
+  Network model = network;
+  auto feeder = std::make_shared<ThreePhaseFeeder>(*network.three_phase);
+  std::vector<MpLine>& lines = feeder->network.lines;
+  const int count = static_cast<int>(lines.size());
+  std::vector<double> factor(static_cast<size_t>(count), 1.0);
+  switch (e.kind) {
+    case ModelErrorKind::kUniform:
+      std::fill(factor.begin(), factor.end(), e.rx_scale);
+      break;
+    case ModelErrorKind::kPerLine: {
+      const std::vector<double> f = PerLineFactors(e, count);
+      for (int l = 0; l < count; ++l) factor[l] = e.rx_scale * f[l];
+      break;
+    }
+    case ModelErrorKind::kLines:
+      for (const int l : e.lines) factor[l] = e.rx_scale;
+      break;
+  }
+  for (int l = 0; l < count; ++l) {
+    if (factor[l] != 1.0) lines[l].z_ohm *= factor[l];
+  }
+  for (const int l : e.switched_lines) lines[l].in_service = !lines[l].in_service;
+  if (e.load_scale != 1.0) ScaleLoads(model, e.load_scale);
+  const std::string what = "the reference model of '" + network.name + "' (" + e.Label() + ")";
+  try {
+    // Every node still reaches the source, and the nodes are the view's
+    // (a line switched out that alone reached some would renumber them).
+    MultiphasePowerFlow check(feeder->network, feeder->power_flow);
+    const MultiphasePowerFlow original(network.three_phase->network, network.three_phase->power_flow);
+    bool same = check.NodeCount() == original.NodeCount();
+    for (size_t i = 0; i < feeder->position_node.size() && same; ++i) {
+      const int node = feeder->position_node[i];
+      same = node < check.NodeCount() && check.NodeName(node) == feeder->position_names[i];
+    }
+    if (!same) throw core::InputError("a switched line changes the feeder's nodes (one it alone reaches)");
+  } catch (const core::InputError& error) {
+    throw core::InputError(what + ": " + error.what());
+  }
+  model.three_phase = std::move(feeder);
+  return model;
+}
+
+}  // namespace
+
 Network ApplyModelError(const Network& network, const ModelError& e) {
   e.Validate(network);
+  if (network.IsThreePhase()) return ApplyToThreePhase(network, e);
   Network model = network;
   const int branches = static_cast<int>(model.branches.size());
   switch (e.kind) {

@@ -44,8 +44,8 @@ void ValidateNetwork(const Network& net, const std::string& source) {
   if (net.IsThreePhase()) {
     fail("'" + net.name +
          "' is a three-phase feeder; this needs a balanced one (on three-phase feeders vvc has the "
-         "multiphase power flow and the environment, not yet the OPF, the safety layer or the local "
-         "controllers)");
+         "multiphase power flow, the environment and the three-phase OPF, not yet the safety layer, the "
+         "local controllers or topology changes)");
   }
   const int n = net.BusCount();
   if (n == 0) fail("network has no buses");

@@ -301,7 +301,7 @@ Network ThreePhaseNetwork(const OpenDssCircuit& circuit, const ThreePhaseOptions
 void RequireBalanced(const Network& network, const std::string& what) {
   if (network.IsThreePhase()) {
     throw InputError(what + " needs a balanced feeder; '" + network.name +
-                     "' is a three-phase one (vvc has no three-phase OPF or local controllers yet)");
+                     "' is a three-phase one (vvc has no three-phase safety layer or local controllers yet)");
   }
 }
 

@@ -60,8 +60,11 @@ ReferenceSolverOptions SolverOptions(const ReferenceCacheOptions& o, std::uint64
 double DefaultRxScale(const std::string& name) {
   if (name == "ieee33" || name == "case33bw" || name == "ieee69" || name == "case69") return 1.5;
   if (name == "ieee118" || name == "case118zh") return 1.3;
+  // The three-phase built-ins (vvc's choice: the paper's factor for its smaller feeders).
+  if (name == "ieee13" || name == "ieee34" || name == "ieee37" || name == "ieee123") return 1.5;
   throw core::InputError("no default reference-model R/X factor for feeder '" + name +
-                         "' (known: ieee33, ieee69, ieee118); give rx_scale explicitly");
+                         "' (known: ieee33, ieee69, ieee118, ieee13, ieee34, ieee37, ieee123); give rx_scale "
+                         "explicitly");
 }
 
 std::string DefaultReferenceCacheDir() {
@@ -84,6 +87,10 @@ std::uint64_t ReferenceCacheKey(const grid::Network& net, const grid::Scenario& 
   w.U32(internal::kFormatVersion);
   w.Bytes(internal::kAlgorithmTag);
   WriteNetwork(w, net);
+  if (net.IsThreePhase()) {
+    w.Bytes(internal::kThreePhaseAlgorithmTag);
+    WriteThreePhaseFeeder(w, *net.three_phase);
+  }
   w.F64(options.model.rx_scale);
   WriteOpfOptions(w, options.opf);
   w.I64(options.block_steps);
@@ -94,7 +101,9 @@ std::uint64_t ReferenceCacheKey(const grid::Network& net, const grid::Scenario& 
   }
   if (!options.model.IsUniformOnly()) {
     w.Bytes("model error");
-    WriteNetwork(w, grid::ApplyModelError(net, options.model));
+    const grid::Network model = grid::ApplyModelError(net, options.model);
+    WriteNetwork(w, model);
+    if (model.IsThreePhase()) WriteThreePhaseFeeder(w, *model.three_phase);
   }
   return internal::Fnv1a(w.bytes());
 }
@@ -142,7 +151,9 @@ SolvedSteps ComputeReferencePart(const grid::Network& network, const grid::Scena
     throw core::InputError("reference actions: part " + std::to_string(part) + " of " +
                            std::to_string(parts));
   }
-  grid::ValidateNetwork(network, "reference actions network '" + network.name + "'");
+  // (a three-phase view is checked by its formulation, opf/multiphase_opf.h)
+  if (!network.IsThreePhase())
+    grid::ValidateNetwork(network, "reference actions network '" + network.name + "'");
   CheckScenario(network, scenario);
   const auto [first, end] = PartSteps(scenario.num_steps, options.block_steps, part, parts);
   SolvedSteps solved;

@@ -62,6 +62,8 @@ std::string SerializeReferenceJob(const ReferenceJob& job) {
   w.U64(job.tag);
   w.Bytes(job.model.name);
   WriteNetwork(w, job.model);
+  w.Bool(job.model.IsThreePhase());
+  if (job.model.IsThreePhase()) WriteThreePhaseFeeder(w, *job.model.three_phase);
   WriteOpfOptions(w, job.opf);
   w.I64(job.opf.print_level);
   w.I64(job.block_steps);
@@ -85,6 +87,7 @@ ReferenceJob ParseReferenceJob(std::string_view bytes, const std::string& what) 
   const std::string name = r.Bytes();
   job.model = ReadNetwork(r);
   job.model.name = name;
+  if (r.Bool()) job.model.three_phase = ReadThreePhaseFeeder(r);
   job.opf = ReadOpfOptions(r);
   job.opf.print_level = ReadInt(r, "print_level");
   job.block_steps = ReadInt(r, "block_steps");

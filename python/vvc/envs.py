@@ -604,17 +604,10 @@ def _progress_callable(progress, quiet):
 
 
 def _resolved_reference(reference, feeder, config):
-    """reference="auto": "reference" (WM-SAC's a_m) on a balanced feeder, None on a
-    three-phase one (vvc has no three-phase OPF yet)."""
-    if reference != "auto":
-        return reference
-    if config is not None:
-        from .training import load_config
-
-        three_phase = load_config(config).three_phase
-    else:
-        three_phase = isinstance(feeder, str) and feeder in _vvc.Network.builtin_three_phase_names()
-    return None if three_phase else "reference"
+    """reference="auto": "reference" (WM-SAC's a_m, the reference model's OPF), on a
+    balanced feeder as on a three-phase one (opf/multiphase_opf.h)."""
+    del feeder, config
+    return "reference" if reference == "auto" else reference
 
 
 def _make_setup(feeder=None, network=None, seed=0, days=None, reference="auto", scenario_seed=None,
@@ -738,9 +731,9 @@ def make_env(feeder=None, seed=0, days=None, reference="auto", lam=None, *, conf
     days: days of the scenario (300; the built-in daily profiles with U(1 - noise, 1 + noise)
         noise per load and IB-ER, or ``load_profile``/``gen_profile`` arrays, see
         grid/profiles.h); ``day_range=(first_day, num_days)``: the days episodes use.
-    reference: "auto" (the default: "reference" on a balanced feeder, None on a
-        three-phase one), "reference" (the reference model, R and X times ``rx_scale``, by
-        default the paper's 1.5 / 1.3: WM-SAC's a_m), "accurate" (MBO's), or None. The reference
+    reference: "auto" (the default: "reference"), "reference" (the reference model, R and X
+        times ``rx_scale``, by default the paper's 1.5 / 1.3, 1.5 on the three-phase built-ins:
+        WM-SAC's a_m; the three-phase OPF on a three-phase feeder), "accurate" (MBO's), or None. The reference
         OPF's actions come from the trainer's cache (``cache_dir``, default
         ~/.cache/vvc/refcache; "" keeps them in memory only), solved once per scenario by
         ``cache_jobs`` worker processes. "volt_var" or "droop": a local controller's

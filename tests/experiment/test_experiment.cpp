@@ -334,8 +334,10 @@ namespace {
 
 // A three-phase feeder is one more feeder source: a short SAC on IEEE 13
 // runs through the same Experiment, stops and resumes bit for bit, records
-// no baselines (a warning says why), and what needs the OPF is refused by
-// its key before anything is built.
+// the MBO and WMBO baselines of the three-phase OPF (the local controllers'
+// are not there: a warning says why), and what vvc does not have on it (a
+// local base, the safety layer) is refused by its key before anything is
+// built.
 struct Warnings : BuildObserver {
   std::vector<std::string> lines;
   void OnWarning(const std::string& line) override { lines.push_back(line); }
@@ -344,7 +346,7 @@ struct Warnings : BuildObserver {
 TEST(Experiment, SacOnAThreePhaseFeederRunsStopsAndResumesBitForBit) {
   ExperimentOptions o = Small();
   o.network.feeder = "ieee13";
-  o.baselines = true;  // nothing to show: warned, not refused
+  o.baselines = true;  // the OPF's; no local controllers: warned, not refused
   Warnings w;
   Experiment e(o, &w);
   ASSERT_TRUE(e.network().IsThreePhase());
@@ -356,18 +358,19 @@ TEST(Experiment, SacOnAThreePhaseFeederRunsStopsAndResumesBitForBit) {
   ASSERT_EQ(whole.status, ExperimentStatus::kDone) << whole.message;
   ASSERT_EQ(whole.days.size(), 2u);
   for (const Day& d : whole.days) EXPECT_TRUE(std::isfinite(d.test_reward));
-  EXPECT_TRUE(std::isnan(whole.final.gap_closed_percent));  // no baselines
+  // MBO's optimum of the accurate model is at least as good as WMBO's of the wrong one.
+  ASSERT_TRUE(std::isfinite(whole.final.mbo_test_reward) && std::isfinite(whole.final.wmbo_test_reward));
+  EXPECT_GE(whole.final.mbo_test_reward, whole.final.wmbo_test_reward - 1e-6);
   EXPECT_TRUE(SameDays(StoppedAndResumed(o), whole.days));
 
-  for (const agents::Method m : {agents::Method::kWmSac, agents::Method::kMbo}) {
-    ExperimentOptions bad = o;
-    bad.training.method = m;
-    try {
-      bad.Validate();
-      ADD_FAILURE() << "accepted " << agents::ToString(m) << " on ieee13";
-    } catch (const core::InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("algorithm.name"), std::string::npos) << e.what();
-    }
+  ExperimentOptions local = o;
+  local.training.method = agents::Method::kWmSac;
+  local.base = ResidualBase::kVoltVar;
+  try {
+    local.Validate();
+    ADD_FAILURE() << "accepted a volt-var base on ieee13";
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("algorithm.base"), std::string::npos) << e.what();
   }
   ExperimentOptions safe = o;
   safe.env.safety_projection = true;

@@ -21,7 +21,9 @@
 #include "test_util.h"
 #include "vvc/core/atomic_file.h"
 #include "vvc/core/error.h"
+#include "vvc/grid/opendss.h"
 #include "vvc/grid/scenario.h"
+#include "vvc/grid/three_phase.h"
 #include "vvc/opf/ipopt_solver.h"
 #include "vvc/opf/reference_cache.h"
 
@@ -662,6 +664,50 @@ TEST_F(ReferenceCache, ProcessesSharingACacheBuildItOnce) {
 }
 
 // Steps alternate between feasible and (hard-mode) infeasible operating points.
+// On a three-phase feeder: the actions are the three-phase OPF's on the
+// reference model (every line's impedance matrix x 1.5, built here by hand),
+// workers give them bit for bit (their job files carry the feeder), a disk
+// cache reads them back, and the key tells feeders of the same shape apart.
+TEST(ReferenceCacheThreePhase, ActionsAreTheOpfOnTheScaledFeederInAnyNumberOfProcesses) {
+  const vvc::grid::OpenDssCircuit circuit = vvc::grid::BuiltinOpenDss("ieee13");
+  const vvc::grid::Network net = vvc::grid::ThreePhaseNetwork(circuit, {}, "ieee13");
+  const vvc::grid::Scenario scenario = MakeScenario(net, /*steps=*/20, /*seed=*/3);
+  ReferenceCacheOptions options;
+  options.model = vvc::grid::ModelError::Uniform(1.5);
+  options.block_steps = 10;
+  const ReferenceActions single = vvc::opf::ComputeReferenceActions(net, scenario, options);
+  ASSERT_EQ(single.num_devices, net.DeviceCount());
+  EXPECT_EQ(single.failed_steps, 0);
+  auto scaled = std::make_shared<vvc::grid::ThreePhaseFeeder>(*net.three_phase);
+  for (vvc::grid::MpLine& l : scaled->network.lines) l.z_ohm *= 1.5;
+  vvc::grid::Network model = net;
+  model.three_phase = scaled;
+  for (int t : {0, 11, 19}) {
+    vvc::grid::Network step = model;
+    vvc::grid::ApplyScenarioStep(model, scenario, t, step);
+    const vvc::opf::OpfSummary s = vvc::opf::SolveOpf(step, vvc::opf::OpfOptions{});
+    ASSERT_TRUE(s.optimal()) << s.message;
+    for (int d = 0; d < single.num_devices; ++d)
+      EXPECT_NEAR(single.Q(t, d), s.q_mvar[d], 1e-4) << "step " << t;
+  }
+  options.jobs = 2;
+  ExpectIdenticalActions(single, vvc::opf::ComputeReferenceActions(net, scenario, options));
+  TempDir dir;
+  options.cache_dir = dir.path();
+  const ReferenceActions built = vvc::opf::LoadOrComputeReferenceActions(net, scenario, options);
+  ExpectIdenticalActions(single, built);
+  EXPECT_EQ(dir.FileCount(), 1);
+  ExpectIdenticalActions(single, vvc::opf::LoadOrComputeReferenceActions(net, scenario, options));
+  // Another feeder of the same positions and devices (one line's impedance
+  // changed): another key.
+  auto other = std::make_shared<vvc::grid::ThreePhaseFeeder>(*net.three_phase);
+  other->network.lines[0].z_ohm *= 1.01;
+  vvc::grid::Network changed = net;
+  changed.three_phase = other;
+  EXPECT_NE(vvc::opf::ReferenceCacheKey(changed, scenario, options), single.key);
+  EXPECT_TRUE(NoChildren());
+}
+
 TEST(ReferenceCacheFallback, FailedStepsTakeTheLastGoodActionOrZero) {
   const vvc::grid::Network net = vvc::grid::BuiltinFeeder("ieee69");
   vvc::grid::Scenario s;

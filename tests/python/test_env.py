@@ -347,8 +347,9 @@ def test_a_step_releases_the_gil(env_args):
 
 def test_a_three_phase_feeder_is_one_more_feeder():
     # make_env(feeder="ieee13"): the state has P, Q and V of every phase node
-    # (named "671.1": bus 671, phase a) and the devices' set-points; no OPF,
-    # so no reference (reference="auto" resolves to None). The reward is the
+    # (named "671.1": bus 671, phase a) and the devices' set-points; the
+    # reference (reference="auto") is the three-phase OPF's on the reference
+    # model, within the devices' bounds. The reward is the
     # loss plus c_v times the band violation over every phase node, checked
     # here from the info and the next state's voltages; the state's P sum to
     # the loss (energy balance: the source's phase powers are in it).
@@ -358,8 +359,11 @@ def test_a_three_phase_feeder_is_one_more_feeder():
     m = sum(1 for x in names if x.startswith("qc_mvar["))
     assert env.observation_space.shape == (3 * n + m,) and env.action_space.shape == (m,)
     assert "vm_pu[671.1]" in names and "vm_pu[611.3]" in names and "vm_pu[611.1]" not in names
-    assert env.setup.reference_kind == ""
-    obs, _ = env.reset(seed=0)
+    assert env.setup.reference_kind == "reference"
+    obs, info = env.reset(seed=0)
+    assert info["reference_mvar"].shape == (m,) and np.all(np.isfinite(info["reference_mvar"]))
+    assert np.all(info["reference_mvar"] >= env.action_space.low - 1e-9)
+    assert np.all(info["reference_mvar"] <= env.action_space.high + 1e-9)
     low, high = env.action_space.low, env.action_space.high
     for k in range(5):
         action = low + (0.3 + 0.1 * k) * (high - low)
@@ -372,5 +376,5 @@ def test_a_three_phase_feeder_is_one_more_feeder():
     _, same = env.evaluate(obs[3 * n:].astype(np.float64))
     assert float(np.sum(obs[:n].astype(np.float64))) == pytest.approx(same["loss_mw"], rel=1e-4, abs=1e-6)
     with pytest.raises(vvc.InputError, match="three-phase"):
-        vvc.make_env(feeder="ieee13", days=2, reference="reference")
+        vvc.make_env(feeder="ieee13", days=2, reference="volt_var")
     assert "ieee123" in vvc.THREE_PHASE_FEEDERS

@@ -747,8 +747,9 @@ namespace {
 // SAC on the three-phase IEEE 123 feeder end to end with the trainer, from
 // the shipped configs/sac_ieee123.yaml shortened: config.yaml records the
 // feeder sized devices, the run stops at max_steps and resumes to the bytes
-// of the uninterrupted run, the exported policy evaluates on the test days,
-// and what needs the OPF there is refused (exit 2) by its key.
+// of the uninterrupted run, the exported policy evaluates on the test days;
+// WM-SAC runs there on the three-phase OPF's reference actions, and a local
+// base, which vvc does not have there, is refused (exit 2) by its key.
 TEST(Trainer, SacOnIeee123RunsResumesAndEvaluates) {
   const std::string config = std::string(VVC_SOURCE_DIR) + "/configs/sac_ieee123.yaml";
   const std::string args = " --config " + config +
@@ -776,14 +777,30 @@ TEST(Trainer, SacOnIeee123RunsResumesAndEvaluates) {
   ASSERT_EQ(evaluated.exit_code, 0) << evaluated.output;
   ASSERT_EQ(DayColumn(eval, "test_reward").size(), 1u);
 
-  for (const std::string method : {"wm_sac", "mbo"}) {
-    const CommandRun refused =
-        RunCommand(kTrainer + args + " --set algorithm.name=" + method + " --out " + TempDir("ieee123_bad"));
-    EXPECT_EQ(refused.exit_code, 2) << refused.output;
-    EXPECT_NE(refused.output.find("algorithm.name: " + method + " needs the OPF"), std::string::npos)
-        << refused.output;
-  }
-  for (const std::string& d : {straight, split, eval}) fs::remove_all(d);
+  // The reference-model method there: WM-SAC's actions from the three-phase
+  // OPF's cache (built by two worker processes), MBO and WMBO baselines.
+  const std::string wm = TempDir("ieee123_wm_sac");
+  const CommandRun wm_sac = RunCommand(kTrainer + args +
+                                       " --set algorithm.name=wm_sac --set algorithm.cache_jobs=2"
+                                       " --set run.baselines=true --set scenario.train_days=1 --out " +
+                                       wm);
+  ASSERT_EQ(wm_sac.exit_code, 0) << wm_sac.output;
+  const std::vector<double> wm_test = DayColumn(wm, "test_reward"), mbo = DayColumn(wm, "mbo_reward"),
+                            wmbo = DayColumn(wm, "wmbo_reward");
+  ASSERT_EQ(wm_test.size(), 1u);
+  ASSERT_EQ(mbo.size(), 1u);
+  ASSERT_EQ(wmbo.size(), 1u);
+  EXPECT_TRUE(std::isfinite(wm_test[0]));
+  EXPECT_GE(mbo[0], wmbo[0] - 1e-6);  // the accurate model's optimum is no worse
+  // What vvc does not have there is refused by its key (exit 2).
+  const CommandRun refused =
+      RunCommand(kTrainer + args + " --set algorithm.name=wm_sac --set algorithm.base=volt_var --out " +
+                 TempDir("ieee123_bad"));
+  EXPECT_EQ(refused.exit_code, 2) << refused.output;
+  EXPECT_NE(refused.output.find("algorithm.base: volt_var needs the balanced local controllers"),
+            std::string::npos)
+      << refused.output;
+  for (const std::string& d : {straight, split, eval, wm}) fs::remove_all(d);
 }
 
 }  // namespace

@@ -17,7 +17,11 @@
 //  3. load level: every load's P and Q times load_scale in the model (a load
 //     forecast or a load model that is off by that much).
 // Branches are 0-based indices into Network::branches (the case file's
-// branch order, tie lines included).
+// branch order, tie lines included). On a three-phase view (grid/three_phase.h)
+// they are its feeder's lines (MultiphaseNetwork::lines, the script's order):
+// "R and X" is every entry of a line's series impedance matrix (its shunt
+// capacitance, the transformers, regulators and the source are kept), and
+// the load level scales the view's loads.
 #pragma once
 
 #include <cstdint>
@@ -69,6 +73,9 @@ struct ModelError {
   bool operator==(const ModelError& other) const;
   bool operator!=(const ModelError& other) const { return !(*this == other); }
 };
+
+// The lines a ModelError indexes: the branches, or a three-phase view's lines.
+int ModelErrorLineCount(const Network& network);
 
 // The model: `network` with `error` applied, validated (grid::ValidateNetwork:
 // a switched line that islands buses is an InputError naming it). Throws

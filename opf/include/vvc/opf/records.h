@@ -16,9 +16,12 @@
 // do not have num_steps x columns entries.
 #pragma once
 
+#include <memory>
+
 #include "vvc/core/binary_record.h"
 #include "vvc/grid/network.h"
 #include "vvc/grid/scenario.h"
+#include "vvc/grid/three_phase.h"
 #include "vvc/opf/options.h"
 
 namespace vvc::opf {
@@ -27,6 +30,15 @@ namespace vvc::opf {
 // the elements' fields in declaration order). The name is not written.
 void WriteNetwork(core::RecordWriter& w, const grid::Network& network);
 grid::Network ReadNetwork(core::RecordReader& r);  // name left empty
+
+// A three-phase view's feeder (grid/three_phase.h): its multiphase network
+// (every element and field, impedance matrices entry by entry), the power
+// flow options, first_device_load, position_node, position_names and taps.
+// Written beside WriteNetwork's record of the view (which leaves it out, so
+// that a balanced network's record stays the one vvc always used).
+// MultiphaseOpf checks a view against its feeder (positions, devices).
+void WriteThreePhaseFeeder(core::RecordWriter& w, const grid::ThreePhaseFeeder& feeder);
+std::shared_ptr<const grid::ThreePhaseFeeder> ReadThreePhaseFeeder(core::RecordReader& r);
 
 // num_steps, num_buses, num_ibers, load_multiplier, iber_p_mw.
 void WriteScenario(core::RecordWriter& w, const grid::Scenario& scenario);

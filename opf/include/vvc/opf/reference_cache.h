@@ -39,7 +39,9 @@ namespace vvc::opf {
 
 // The paper's reference-model impedance factor of a built-in feeder: 1.5 for
 // ieee33 and ieee69 (also MATPOWER names case33bw, case69), 1.3 for ieee118
-// (case118zh). Throws core::InputError for any other name.
+// (case118zh); vvc's 1.5 for the three-phase ieee13, ieee34, ieee37 and
+// ieee123 (the paper's factor for its smaller feeders). Throws
+// core::InputError for any other name.
 double DefaultRxScale(const std::string& feeder_name);
 
 // A user's default cache directory: $XDG_CACHE_HOME/vvc/refcache, else
