@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The long runs of docs/REPRODUCTION.md, one sweep after the other on this
 # machine's 2 cores (about 12 hours in all for the paper's, then the safety
-# sweeps of docs/SAFETY.md and the experiment axes of docs/EXPERIMENT_AXES.md), each resumable: run the script
+# sweeps of docs/SAFETY.md, the experiment axes of docs/EXPERIMENT_AXES.md and
+# the three-phase comparison of docs/THREE_PHASE.md), each resumable: run the script
 # again after a stop and finished trials are skipped, interrupted ones resume
 # from their last checkpoint. Finished trials' records are copied into
 # docs/reproduction/runs/<sweep>/ (scripts/collect_records.sh) every 10
@@ -41,7 +42,7 @@ done
 SWEEPS=(sweep_lambda_ieee33 sweep_compare_ieee33 sweep_compare_ieee69 sweep_compare_ieee118
         sweep_lambda_ieee69 sweep_lambda_ieee118 sweep_safety_ieee33 sweep_safety_ieee69 sweep_safety_ieee118
         sweep_per_line_ieee33 sweep_per_line_ieee69 sweep_tie_ieee33 sweep_volt_var_ieee33 sweep_volt_var_ieee69
-        sweep_topology_ieee33)
+        sweep_topology_ieee33 sweep_lambda_ieee123 sweep_compare_ieee123)
 child=0
 collector=0
 trap 'if [[ $collector -ne 0 ]]; then kill "$collector" 2>/dev/null; fi

@@ -13,6 +13,7 @@
 
 #include "bench_common.h"
 #include "vvc/grid/builtin.h"
+#include "vvc/grid/model_error.h"
 #include "vvc/grid/profiles.h"
 #include "vvc/grid/scenario.h"
 #include "vvc/opf/ipopt_solver.h"
@@ -63,7 +64,9 @@ void AddOpfBench(CLI::App& app) {
     cmd->callback([feeder, mode, days, rx]() {
       PrintMachine();
       const grid::Network accurate = feeder->Load();
-      const grid::Network model = grid::WithScaledImpedance(accurate, *rx);
+      // (on a three-phase feeder: every line's impedance matrix, grid/model_error.h)
+      const grid::Network model =
+          *rx == 1.0 ? accurate : grid::ApplyModelError(accurate, grid::ModelError::Uniform(*rx));
       const grid::Scenario scenario = DayScenario(accurate, *days + 1, /*seed=*/7);
       opf::OpfOptions options;
       options.mode = opf::ParseVoltageMode(*mode, "--mode");
@@ -92,7 +95,7 @@ void AddOpfBench(CLI::App& app) {
         cold_ms.push_back(1e3 * Seconds(t0));
       }
       std::printf(
-          "feeder=%s buses=%d mode=%s rx_scale=%g steps=%d mean_iterations=%.2f failures=%d cold_ms=%.3f "
+          "feeder=%s positions=%d mode=%s rx_scale=%g steps=%d mean_iterations=%.2f failures=%d cold_ms=%.3f "
           "opf_cpu_ms=%.3f\n",
           feeder->Name().c_str(), accurate.BusCount(), mode->c_str(), *rx, solves,
           static_cast<double>(iterations) / solves, failures, Median(cold_ms), Median(warm_cpu_ms));

@@ -10,7 +10,9 @@
 #include "vvc/core/error.h"
 #include "vvc/grid/builtin.h"
 #include "vvc/grid/model_error.h"
+#include "vvc/grid/opendss.h"
 #include "vvc/grid/powerflow.h"
+#include "vvc/grid/three_phase.h"
 
 namespace vvc::grid {
 namespace {
@@ -190,6 +192,65 @@ TEST(ModelError, EqualityIgnoresTheFieldsItsKindDoesNotUse) {
   b = a;
   b.load_scale = 1.1;
   EXPECT_NE(a, b);
+}
+
+}  // namespace
+}  // namespace vvc::grid
+
+namespace vvc::grid {
+namespace {
+
+// On a three-phase view the errors act on its feeder's lines: every entry of
+// a line's impedance matrix (shunts, transformers and the source kept), the
+// per-line factors in the script's line order, switched statuses; the view
+// itself (positions, devices) is the network's, its loads scaled; a switch
+// that alone reaches some nodes (IEEE 123's sw7 to 300_open) is refused.
+TEST(ModelError, OnAThreePhaseViewTheFeedersLinesCarryTheError) {
+  const Network view = ThreePhaseNetwork(BuiltinOpenDss("ieee123"), {}, "ieee123");
+  const MultiphaseNetwork& lines_of = view.three_phase->network;
+  const int count = ModelErrorLineCount(view);
+  ASSERT_EQ(count, static_cast<int>(lines_of.lines.size()));
+  ASSERT_GT(count, 100);
+
+  const Network uniform = ApplyModelError(view, ModelError::Uniform(1.5));
+  ASSERT_TRUE(uniform.IsThreePhase());
+  ASSERT_NE(uniform.three_phase, view.three_phase);
+  for (int l = 0; l < count; ++l) {
+    const MpLine &a = lines_of.lines[l], &b = uniform.three_phase->network.lines[l];
+    EXPECT_EQ((b.z_ohm - a.z_ohm * 1.5).cwiseAbs().maxCoeff(), 0.0) << a.name;
+    EXPECT_EQ((b.y_shunt - a.y_shunt).cwiseAbs().maxCoeff(), 0.0) << a.name;
+  }
+  for (size_t t = 0; t < lines_of.transformers.size(); ++t)
+    EXPECT_EQ(uniform.three_phase->network.transformers[t].xhl_percent, lines_of.transformers[t].xhl_percent);
+  EXPECT_EQ(uniform.BusCount(), view.BusCount());
+  EXPECT_EQ(uniform.DeviceCount(), view.DeviceCount());
+
+  ModelError per_line;
+  per_line.kind = ModelErrorKind::kPerLine;
+  per_line.per_line_spread = 0.3;
+  per_line.per_line_seed = 4;
+  const std::vector<double> f = PerLineFactors(per_line, count);
+  const Network scattered = ApplyModelError(view, per_line);
+  for (int l = 0; l < count; ++l) {
+    const MpLine &a = lines_of.lines[l], &b = scattered.three_phase->network.lines[l];
+    EXPECT_NEAR((b.z_ohm - a.z_ohm * f[l]).cwiseAbs().maxCoeff(), 0.0,
+                1e-15 * (1 + a.z_ohm.cwiseAbs().maxCoeff()));
+  }
+
+  ModelError loads;
+  loads.load_scale = 0.8;
+  const Network lighter = ApplyModelError(view, loads);
+  for (int i = 0; i < view.BusCount(); ++i)
+    EXPECT_DOUBLE_EQ(lighter.buses[i].pd_mw, 0.8 * view.buses[i].pd_mw);
+
+  int sw7 = -1;
+  for (int l = 0; l < count; ++l) sw7 = lines_of.lines[l].name == "sw7" ? l : sw7;
+  ASSERT_GE(sw7, 0);
+  ModelError open;
+  open.switched_lines = {sw7};
+  EXPECT_THROW(ApplyModelError(view, open), core::InputError);
+  open.switched_lines = {count};  // out of range: named by Validate
+  EXPECT_THROW(ApplyModelError(view, open), core::InputError);
 }
 
 }  // namespace
