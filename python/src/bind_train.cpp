@@ -251,7 +251,8 @@ void BindTrain(py::module_& m) {
                              [](const apps::TrainerConfig& c) { return c.experiment.network.feeder; })
       .def_property_readonly(
           "three_phase", [](const apps::TrainerConfig& c) { return c.experiment.network.IsThreePhase(); },
-          "A three-phase feeder (a built-in one or an OpenDSS case file): no OPF, sac and td3 only")
+          "A three-phase feeder (a built-in one or an OpenDSS case file): the multiphase power flow and the "
+          "three-phase OPF; no safety layer or local controllers")
       .def_property_readonly("case_file",
                              [](const apps::TrainerConfig& c) { return c.experiment.network.case_file; })
       .def_property_readonly("lambda_",
