@@ -666,8 +666,9 @@ TEST_F(ReferenceCache, ProcessesSharingACacheBuildItOnce) {
 // Steps alternate between feasible and (hard-mode) infeasible operating points.
 // On a three-phase feeder: the actions are the three-phase OPF's on the
 // reference model (every line's impedance matrix x 1.5, built here by hand),
-// workers give them bit for bit (their job files carry the feeder), a disk
-// cache reads them back, and the key tells feeders of the same shape apart.
+// workers and parts (MPI ranks) give them bit for bit (job files carry the
+// feeder), a disk cache reads them back, and the key tells feeders of the
+// same shape apart.
 TEST(ReferenceCacheThreePhase, ActionsAreTheOpfOnTheScaledFeederInAnyNumberOfProcesses) {
   const vvc::grid::OpenDssCircuit circuit = vvc::grid::BuiltinOpenDss("ieee13");
   const vvc::grid::Network net = vvc::grid::ThreePhaseNetwork(circuit, {}, "ieee13");
@@ -692,6 +693,12 @@ TEST(ReferenceCacheThreePhase, ActionsAreTheOpfOnTheScaledFeederInAnyNumberOfPro
   }
   options.jobs = 2;
   ExpectIdenticalActions(single, vvc::opf::ComputeReferenceActions(net, scenario, options));
+  // Split across ranks (trainer --build-cache under mpirun): two parts assembled.
+  options.jobs = 1;
+  const std::vector<vvc::opf::SolvedSteps> parts = {
+      vvc::opf::ComputeReferencePart(net, scenario, options, 0, 2),
+      vvc::opf::ComputeReferencePart(net, scenario, options, 1, 2)};
+  ExpectIdenticalActions(single, vvc::opf::AssembleReferenceActions(net, scenario, options, parts));
   TempDir dir;
   options.cache_dir = dir.path();
   const ReferenceActions built = vvc::opf::LoadOrComputeReferenceActions(net, scenario, options);
