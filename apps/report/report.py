@@ -235,6 +235,8 @@ class Run:
         self.safety = config.safety_mode  # none | projection | lagrangian (docs/SAFETY.md)
         # "running" that nobody holds was killed or crashed: the reader says interrupted.
         self.status = {"none": "unknown", "running": "running"}.get(record["state"], record["state"])
+        if record["state"] == "none" and is_evaluation(path):
+            self.status = "evaluation"  # trainer --evaluate writes no status.txt
         if record["state"] == "failed":
             self.status = record["status"]
         self.days = {k: [float(x) for x in v] for k, v in record["days"].items()}
@@ -397,6 +399,15 @@ def find_runs(inputs):
         if not found:
             raise InputError(f"{top}: no index.csv, days.csv or run directories below it")
     return runs
+
+
+def is_evaluation(path):
+    """A `trainer --evaluate` output: its summary.yaml names the run it evaluated."""
+    try:
+        with open(os.path.join(path, "summary.yaml"), encoding="utf-8") as f:
+            return any(line.startswith("evaluation_of:") for line in f)
+    except OSError:
+        return False
 
 
 def method_label(method):

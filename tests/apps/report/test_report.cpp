@@ -462,6 +462,20 @@ TEST(ReportBaselines, OneRunIsComparedWithTheBaselinesBesideIt) {
   EXPECT_FALSE(Row(md, "### Error against MBO", "WMBO").empty());
   // The runs table lists the run itself, not the baselines.
   EXPECT_EQ(md.find("[MBO baseline]"), std::string::npos) << md;
+
+  // trainer --evaluate's output (no status.txt; its summary.yaml names the
+  // run it evaluated) is reported as an evaluation, not an unknown state.
+  const std::string evaluated = dir / "evaluated";
+  fs::create_directories(evaluated);
+  WriteText(evaluated + "/config.yaml", ReadText(run + "/config.yaml"));
+  WriteText(evaluated + "/days.csv", csv);
+  WriteText(evaluated + "/summary.yaml", "status: done\nevaluation_of: " + run + "\n");
+  const std::string cmd2 =
+      kReport + " " + evaluated + " --out " + (dir / "out2") + " > " + (dir / "log2") + " 2>&1";
+  ASSERT_EQ(std::system(cmd2.c_str()), 0) << ReadText(dir / "log2");
+  const auto row = Row(ReadText(dir / "out2/summary.md"), "### Runs", "evaluated");
+  ASSERT_GE(row.size(), 5u);
+  EXPECT_EQ(row[4], "evaluation");
 }
 
 // The local controllers (docs/EXPERIMENT_AXES.md): their baseline columns
