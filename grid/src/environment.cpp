@@ -74,13 +74,7 @@ void ClipToBounds(const std::vector<double>& lo, const std::vector<double>& hi, 
   for (size_t i = 0; i < lo.size(); ++i) out[i] = std::clamp(in[i], lo[i], hi[i]);
 }
 
-PowerFlowOptions EnvironmentOptions::DefaultPowerFlowOptions() {
-  PowerFlowOptions o;
-  o.tolerance_pu = 1e-8;
-  o.warm_start = true;
-  o.compute_branch_flows = false;
-  return o;
-}
+PowerFlowOptions EnvironmentOptions::DefaultPowerFlowOptions() { return PowerFlowOptions::Stepping(); }
 
 void EnvironmentOptions::Validate() const {
   if (!(cv >= 0.0) || !std::isfinite(cv))

@@ -18,14 +18,9 @@ namespace {
 
 using core::InputError;
 using dss::Command;
+using dss::Lower;
 using dss::Property;
 constexpr double kPi = 3.14159265358979323846;
-
-std::string Lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return s;
-}
 
 [[noreturn]] void Fail(const Command& cmd, const std::string& what) {
   throw InputError(cmd.Where() + ": " + what);

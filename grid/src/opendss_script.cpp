@@ -41,11 +41,6 @@ constexpr const char* kCommands[] = {
 // clang-format on
 static_assert(sizeof(kCommands) / sizeof(kCommands[0]) == 104, "OpenDSS 2017 has 104 executive commands");
 
-std::string Lower(std::string text) {
-  for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return text;
-}
-
 bool IsBlank(char c) { return c == ' ' || c == '\t'; }
 
 bool IsDigit(char c) { return c >= '0' && c <= '9'; }
@@ -559,6 +554,11 @@ double ElementNumber(const std::string& element, const Command& cmd, const Prope
 }
 
 }  // namespace
+
+std::string Lower(std::string text) {
+  for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return text;
+}
 
 std::string Command::Where() const {
   std::string where = file + ":" + std::to_string(line);

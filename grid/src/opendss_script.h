@@ -118,4 +118,7 @@ std::vector<std::string> Strings(const Command& cmd, const Property& p);
 // value that does not start with y or t as false, so "1" would mean false there.
 bool Bool(const Command& cmd, const Property& p);
 
+// ASCII lower case (OpenDSS's names and keywords are case-insensitive).
+std::string Lower(std::string text);
+
 }  // namespace vvc::grid::dss

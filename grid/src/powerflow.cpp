@@ -25,6 +25,14 @@ const char* ToString(PowerFlowStatus status) {
   return "unknown";
 }
 
+PowerFlowOptions PowerFlowOptions::Stepping() {
+  PowerFlowOptions o;
+  o.tolerance_pu = 1e-8;
+  o.warm_start = true;
+  o.compute_branch_flows = false;
+  return o;
+}
+
 void PowerFlowOptions::Validate() const {
   using core::InputError;
   if (!(tolerance_pu > 0.0)) throw InputError("power flow tolerance_pu must be > 0");

@@ -23,13 +23,7 @@ constexpr int kMaxRowRounds = 50;
 
 }  // namespace
 
-PowerFlowOptions SafetyLayerOptions::DefaultPowerFlowOptions() {
-  PowerFlowOptions o;
-  o.tolerance_pu = 1e-8;
-  o.warm_start = true;
-  o.compute_branch_flows = false;
-  return o;
-}
+PowerFlowOptions SafetyLayerOptions::DefaultPowerFlowOptions() { return PowerFlowOptions::Stepping(); }
 
 void SafetyLayerOptions::Validate() const {
   if (!(v_min_pu > 0.0 && v_min_pu < v_max_pu) || !std::isfinite(v_max_pu)) {

@@ -42,6 +42,10 @@ struct PowerFlowOptions {
 
   // Throws core::InputError naming the bad field.
   void Validate() const;
+
+  // The options of a run's repeated solves (the environment's, the safety
+  // layer's): tolerance 1e-8 pu, warm start, no branch flows.
+  static PowerFlowOptions Stepping();
 };
 
 struct BranchFlow {
