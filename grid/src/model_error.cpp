@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "branch_list.h"
 #include "vvc/core/error.h"
 #include "vvc/core/rng.h"
 #include "vvc/grid/multiphase.h"
@@ -24,26 +25,10 @@ std::string Number(double v) {
   return text;
 }
 
-std::string List(const std::vector<int>& v) {
-  std::string s;
-  for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + std::to_string(v[i]);
-  return s;
-}
+std::string List(const std::vector<int>& v) { return detail::BranchList(v); }
 
 void CheckBranches(const std::vector<int>& list, const char* field, int branches) {
-  for (size_t i = 0; i < list.size(); ++i) {
-    if (list[i] < 0 || (branches >= 0 && list[i] >= branches)) {
-      throw InputError(std::string("model error: ") + field + " has branch " + std::to_string(list[i]) +
-                       (branches >= 0 ? ", the network has branches 0.." + std::to_string(branches - 1)
-                                      : ", branches are 0-based indices"));
-    }
-    for (size_t j = 0; j < i; ++j) {
-      if (list[j] == list[i]) {
-        throw InputError(std::string("model error: ") + field + " lists branch " + std::to_string(list[i]) +
-                         " twice");
-      }
-    }
-  }
+  detail::CheckBranchList(list, std::string("model error: ") + field, branches);
 }
 
 }  // namespace

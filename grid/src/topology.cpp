@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <map>
 
+#include "branch_list.h"
 #include "vvc/core/error.h"
 #include "vvc/core/rng.h"
 
@@ -16,24 +17,10 @@ using core::InputError;
 // Day d of kRandom draws from stream kTopologyStream + d of the seed.
 constexpr std::uint64_t kTopologyStream = 0x746f706f00000000ULL;  // "topo"
 
-std::string List(const std::vector<int>& v) {
-  std::string s;
-  for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + std::to_string(v[i]);
-  return s;
-}
+std::string List(const std::vector<int>& v) { return detail::BranchList(v); }
 
 void CheckBranches(const std::vector<int>& list, const std::string& field, int branches) {
-  for (size_t i = 0; i < list.size(); ++i) {
-    if (list[i] < 0 || (branches >= 0 && list[i] >= branches)) {
-      throw InputError(field + " has branch " + std::to_string(list[i]) +
-                       (branches >= 0 ? ", the network has branches 0.." + std::to_string(branches - 1)
-                                      : ", branches are 0-based indices"));
-    }
-    if (std::find(list.begin(), list.begin() + static_cast<std::ptrdiff_t>(i), list[i]) !=
-        list.begin() + static_cast<std::ptrdiff_t>(i)) {
-      throw InputError(field + " lists branch " + std::to_string(list[i]) + " twice");
-    }
-  }
+  detail::CheckBranchList(list, field, branches);
 }
 
 using Status = std::vector<std::uint8_t>;
