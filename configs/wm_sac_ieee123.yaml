@@ -23,7 +23,7 @@ env:
   cv: 50
 algorithm:
   name: wm_sac
-  lambda: 0.2         # from the short sweep configs/sweep_lambda_ieee123.yaml (docs/REPRODUCTION.md 6)
+  lambda: 0.1         # the best of the short sweep configs/sweep_lambda_ieee123.yaml (docs/REPRODUCTION.md 7)
   rx_scale: 1.5       # reference model: every line's R and X x 1.5 (the built-in default)
 agent:
   hidden: [512, 512]

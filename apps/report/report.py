@@ -62,8 +62,9 @@ DISPLAY = {"no_control": "no control (Q = 0)", "mbo": "MBO", "wmbo": "WMBO", "vo
            "wm_sac_w": "WM-SAC-W", "wm_sac": "WM-SAC", "td3": "TD3", "wm_td3": "WM-TD3"}
 COLORS = {"no_control": "tab:cyan", "mbo": "black", "wmbo": "tab:gray", "volt_var": "tab:brown", "droop": "tab:olive", "sac": "tab:blue",
           "wm_sac_w": "tab:orange", "wm_sac": "tab:red", "td3": "tab:green", "wm_td3": "tab:purple"}
-BASELINES = ("mbo", "wmbo", "volt_var", "droop")
-PAPER_MODELS = {"ieee33": "R, X x 1.5", "ieee69": "R, X x 1.5", "ieee118": "R, X x 1.3"}  # opf::DefaultRxScale  # evaluated beside a run (days.csv's <name>_* columns)
+BASELINES = ("mbo", "wmbo", "volt_var", "droop")  # evaluated beside a run (days.csv's <name>_* columns)
+PAPER_MODELS = {"ieee33": "R, X x 1.5", "ieee69": "R, X x 1.5", "ieee118": "R, X x 1.3",  # opf::DefaultRxScale
+                "ieee13": "R, X x 1.5", "ieee34": "R, X x 1.5", "ieee37": "R, X x 1.5", "ieee123": "R, X x 1.5"}
 LAMBDA_METHODS = ("wm_sac", "wm_td3")  # methods whose residual space scales with lambda
 SAFETY_ORDER = ["none", "projection", "lagrangian"]  # safety.mode (docs/SAFETY.md)
 SAFETY_STYLES = {"none": "-", "projection": "--", "lagrangian": ":"}
