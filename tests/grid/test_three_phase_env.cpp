@@ -216,7 +216,9 @@ TEST(ThreePhase, RewardAndStateAreTheHandBuiltFeedersPowerFlow) {
     for (int i = 0; i < n; ++i) {
       const std::string& name = view.three_phase->position_names[i];
       for (size_t k = 0; k < rn.node_names.size(); ++k) {
-        if (rn.node_names[k] == name) EXPECT_NEAR(s[2 * n + i], rn.node_vm_pu[k], 1e-9) << name;
+        if (rn.node_names[k] == name) {
+          EXPECT_NEAR(s[2 * n + i], rn.node_vm_pu[k], 1e-9) << name;
+        }
       }
     }
     for (int d = 0; d < m; ++d) EXPECT_EQ(s[3 * n + d], env.applied_action()[d]);

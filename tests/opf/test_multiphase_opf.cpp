@@ -383,6 +383,10 @@ struct OptimumCase {
   int samples;
 };
 
+std::string OptimumName(const testing::TestParamInfo<OptimumCase>& info) {
+  return info.param.feeder + (info.param.mode == VoltageMode::kHard ? "_hard" : "_soft");
+}
+
 class MultiphaseOptimum : public testing::TestWithParam<OptimumCase> {};
 
 TEST_P(MultiphaseOptimum, MatchesThePowerFlowSatisfiesKktAndNoRandomActionBeatsIt) {
@@ -458,10 +462,8 @@ INSTANTIATE_TEST_SUITE_P(Feeders, MultiphaseOptimum,
                          testing::Values(OptimumCase{"ieee13", VoltageMode::kSoft, 400},
                                          OptimumCase{"ieee13", VoltageMode::kHard, 400},
                                          OptimumCase{"ieee123", VoltageMode::kSoft, 100}),
-                         [](const testing::TestParamInfo<OptimumCase>& info) {
-                           return info.param.feeder +
-                                  (info.param.mode == VoltageMode::kHard ? "_hard" : "_soft");
-                         });
+                         OptimumName);
+});
 
 // case33bw as three identical decoupled phases (each branch's R and X on
 // every phase, each load split over three wye phases, the devices balanced)
