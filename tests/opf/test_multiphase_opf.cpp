@@ -146,8 +146,9 @@ TEST_P(MultiphaseFormulation, JacobianMatchesFiniteDifferencesAndPattern) {
       // up to 1e8 (a switch's admittance), its value O(1).
       const double rounding = 1e-15 * row_scale[r] / kStep;
       EXPECT_NEAR(jac[r][j], fd, 1e-6 * (1 + std::abs(fd)) + rounding) << "row " << r << " col " << j;
-      if (std::abs(fd) > 1e-9 + rounding)
+      if (std::abs(fd) > 1e-9 + rounding) {
         EXPECT_TRUE(pattern.count({r, j})) << "FD nonzero outside pattern " << r << "," << j;
+      }
     }
   }
   // The rows said to be linear have the same Jacobian at another point.
@@ -203,9 +204,10 @@ TEST_P(MultiphaseFormulation, HessianMatchesFiniteDifferencesOfLagrangianGradien
     for (int r = 0; r < n; ++r) {
       const double fd = (gp[r] - gm[r]) / (2 * kStep);
       EXPECT_NEAR(hess[r][j], fd, 1e-5 * (1 + std::abs(fd))) << "entry " << r << "," << j;
-      if (std::abs(fd) > 1e-7)
+      if (std::abs(fd) > 1e-7) {
         EXPECT_TRUE(pattern.count({std::max(r, j), std::min(r, j)}))
             << "FD nonzero outside pattern " << r << "," << j;
+      }
     }
   }
 }
@@ -463,7 +465,6 @@ INSTANTIATE_TEST_SUITE_P(Feeders, MultiphaseOptimum,
                                          OptimumCase{"ieee13", VoltageMode::kHard, 400},
                                          OptimumCase{"ieee123", VoltageMode::kSoft, 100}),
                          OptimumName);
-});
 
 // case33bw as three identical decoupled phases (each branch's R and X on
 // every phase, each load split over three wye phases, the devices balanced)
