@@ -333,6 +333,20 @@ void MultiphaseOpf::Build() {
   hess_objective_ = objective_hessian;
 }
 
+MultiphaseOpf::ConnectionAt MultiphaseOpf::At(const Link& l, const double* x) const {
+  ConnectionAt at;
+  at.ur = x[VoltageIndex(l.a)];
+  at.ui = x[VoltageIndex(l.a) + 1];
+  if (l.b >= 0) {
+    at.ur -= x[VoltageIndex(l.b)];
+    at.ui -= x[VoltageIndex(l.b) + 1];
+  }
+  at.w = at.ur * at.ur + at.ui * at.ui;
+  Law(l.p, l.alpha, l.kappa, at.w, &at.p, &at.dp, &at.ddp);
+  Law(l.q, l.beta, l.kappa, at.w, &at.q, &at.dq, &at.ddq);
+  return at;
+}
+
 bool MultiphaseOpf::SameStructure(const grid::Network& net) const {
   if (net.three_phase != network_.three_phase || net.BusCount() != positions_ ||
       net.DeviceCount() != devices_)
@@ -512,17 +526,13 @@ void MultiphaseOpf::Constraints(const double* x, double* g) const {
     const double ir = x[CurrentIndex(c)], ii = x[CurrentIndex(c) + 1];
     g[BalanceRow(l.a)] += ir;
     g[BalanceRow(l.a) + 1] += ii;
-    double ur = x[VoltageIndex(l.a)], ui = x[VoltageIndex(l.a) + 1];
     if (l.b >= 0) {
       g[BalanceRow(l.b)] -= ir;
       g[BalanceRow(l.b) + 1] -= ii;
-      ur -= x[VoltageIndex(l.b)];
-      ui -= x[VoltageIndex(l.b) + 1];
     }
-    const double w = ur * ur + ui * ui;
-    double p, q, d1, d2;
-    Law(l.p, l.alpha, l.kappa, w, &p, &d1, &d2);
-    Law(l.q, l.beta, l.kappa, w, &q, &d1, &d2);
+    const ConnectionAt at = At(l, x);
+    const double ur = at.ur, ui = at.ui, p = at.p;
+    double q = at.q;
     if (l.device >= 0) q = -l.share * q_scale_ * x[DeviceQIndex(l.device)];
     g[ConnectionRow(c)] = ur * ir + ui * ii - p;
     g[ConnectionRow(c) + 1] = ui * ir - ur * ii - q;
@@ -551,15 +561,8 @@ void MultiphaseOpf::JacobianValues(const double* x, double* values) const {
   for (int c = 0; c < conns_; ++c) {
     const Link& l = links_[c];
     const double ir = x[CurrentIndex(c)], ii = x[CurrentIndex(c) + 1];
-    double ur = x[VoltageIndex(l.a)], ui = x[VoltageIndex(l.a) + 1];
-    if (l.b >= 0) {
-      ur -= x[VoltageIndex(l.b)];
-      ui -= x[VoltageIndex(l.b) + 1];
-    }
-    const double w = ur * ur + ui * ui;
-    double p, dp, ddp, q, dq, ddq;
-    Law(l.p, l.alpha, l.kappa, w, &p, &dp, &ddp);
-    Law(l.q, l.beta, l.kappa, w, &q, &dq, &ddq);
+    const ConnectionAt at = At(l, x);
+    const double ur = at.ur, ui = at.ui, dp = at.dp, dq = at.dq;
     // d/d(ur, ui, ir, ii) of the P row and the Q row.
     const double p_row[4] = {ir - 2.0 * dp * ur, ii - 2.0 * dp * ui, ur, ui};
     const double q_row[4] = {-ii - 2.0 * dq * ur, ir - 2.0 * dq * ui, ui, -ur};
@@ -596,15 +599,8 @@ void MultiphaseOpf::HessianValues(const double* x, double obj_factor, const doub
       if (l.hess_cross[k] >= 0) values[l.hess_cross[k]] += cross[k];
     }
     if (l.alpha == 0.0 && l.beta == 0.0) continue;
-    double ur = x[VoltageIndex(l.a)], ui = x[VoltageIndex(l.a) + 1];
-    if (l.b >= 0) {
-      ur -= x[VoltageIndex(l.b)];
-      ui -= x[VoltageIndex(l.b) + 1];
-    }
-    const double w = ur * ur + ui * ui;
-    double p, dp, ddp, q, dq, ddq;
-    Law(l.p, l.alpha, l.kappa, w, &p, &dp, &ddp);
-    Law(l.q, l.beta, l.kappa, w, &q, &dq, &ddq);
+    const ConnectionAt at = At(l, x);
+    const double ur = at.ur, ui = at.ui, dp = at.dp, ddp = at.ddp, dq = at.dq, ddq = at.ddq;
     // -lp p(w) - lq q(w): second derivatives in (ur, ui).
     const double d1 = lp * dp + lq * dq, d2 = lp * ddp + lq * ddq;
     const double h[2][2] = {{-(4.0 * d2 * ur * ur + 2.0 * d1), -4.0 * d2 * ur * ui},

@@ -186,6 +186,13 @@ class MultiphaseOpf final : public OpfProblem {
   void ComputeStart();
   // P (or Q) of a load's law at w = |u|^2 and its first and second derivatives in w.
   static void Law(double s0, double exponent, double kappa, double w, double* s, double* ds, double* dds);
+  // A connection at x: u = x_a - x_b, w = |u|^2, its law's P and Q with
+  // their first and second derivatives in w.
+  struct ConnectionAt {
+    double ur = 0.0, ui = 0.0, w = 0.0;
+    double p = 0.0, dp = 0.0, ddp = 0.0, q = 0.0, dq = 0.0, ddq = 0.0;
+  };
+  ConnectionAt At(const Link& l, const double* x) const;
 
   grid::Network network_;
   OpfOptions options_;
