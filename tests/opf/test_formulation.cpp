@@ -66,14 +66,6 @@ std::vector<double> RandomPoint(const LossMinOpf& opf, std::mt19937_64& rng) {
   return x;
 }
 
-// Dense matrix of triplets (duplicates summed).
-std::vector<std::vector<double>> Dense(int rows, int cols, const std::vector<int>& r,
-                                       const std::vector<int>& c, const std::vector<double>& v) {
-  std::vector<std::vector<double>> m(rows, std::vector<double>(cols, 0.0));
-  for (size_t e = 0; e < v.size(); ++e) m[r[e]][c[e]] += v[e];
-  return m;
-}
-
 class Formulation : public testing::TestWithParam<Case> {
  protected:
   void SetUp() override {
@@ -123,7 +115,7 @@ TEST_P(Formulation, JacobianMatchesFiniteDifferencesAndPattern) {
     std::vector<double> x = RandomPoint(opf, rng);
     std::vector<double> values(opf.NumJacobianNonzeros());
     opf.JacobianValues(x.data(), values.data());
-    const auto jac = Dense(m, n, opf.JacobianRows(), opf.JacobianCols(), values);
+    const auto jac = vvc::test::Dense(m, n, opf.JacobianRows(), opf.JacobianCols(), values);
     std::vector<double> gp(m), gm(m);
     for (int j = 0; j < n; ++j) {
       const double x0 = x[j];
@@ -173,7 +165,7 @@ TEST_P(Formulation, HessianMatchesFiniteDifferencesOfLagrangianGradient) {
     const double sigma = 0.7;
     std::vector<double> values(opf.NumHessianNonzeros());
     opf.HessianValues(x.data(), sigma, lambda.data(), values.data());
-    auto hess = Dense(n, n, opf.HessianRows(), opf.HessianCols(), values);
+    auto hess = vvc::test::Dense(n, n, opf.HessianRows(), opf.HessianCols(), values);
     for (int r = 0; r < n; ++r) {
       for (int c = 0; c < r; ++c) hess[c][r] = hess[r][c];
     }

@@ -14,6 +14,7 @@
 #include <set>
 #include <sstream>
 
+#include "test_util.h"
 #include "vvc/grid/builtin.h"
 #include "vvc/grid/multiphase.h"
 #include "vvc/grid/opendss.h"
@@ -68,13 +69,6 @@ grid::Network View(const Case& c) {
   return view;
 }
 
-std::vector<std::vector<double>> Dense(int rows, int cols, const std::vector<int>& r,
-                                       const std::vector<int>& c, const std::vector<double>& v) {
-  std::vector<std::vector<double>> m(rows, std::vector<double>(cols, 0.0));
-  for (size_t e = 0; e < v.size(); ++e) m[r[e]][c[e]] += v[e];
-  return m;
-}
-
 class MultiphaseFormulation : public testing::TestWithParam<Case> {
  protected:
   void SetUp() override {
@@ -126,7 +120,7 @@ TEST_P(MultiphaseFormulation, JacobianMatchesFiniteDifferencesAndPattern) {
   std::vector<double> x = opf.PerturbedPoint(3);
   std::vector<double> values(opf.NumJacobianNonzeros());
   opf.JacobianValues(x.data(), values.data());
-  const auto jac = Dense(m, n, opf.JacobianRows(), opf.JacobianCols(), values);
+  const auto jac = test::Dense(m, n, opf.JacobianRows(), opf.JacobianCols(), values);
   std::vector<double> gp(m), gm(m);
   std::vector<double> row_scale(m, 1.0);
   for (int e = 0; e < opf.NumJacobianNonzeros(); ++e)
@@ -190,7 +184,7 @@ TEST_P(MultiphaseFormulation, HessianMatchesFiniteDifferencesOfLagrangianGradien
   const double sigma = 0.7;
   std::vector<double> values(opf.NumHessianNonzeros());
   opf.HessianValues(x.data(), sigma, lambda.data(), values.data());
-  auto hess = Dense(n, n, opf.HessianRows(), opf.HessianCols(), values);
+  auto hess = test::Dense(n, n, opf.HessianRows(), opf.HessianCols(), values);
   for (int r = 0; r < n; ++r) {
     for (int c = 0; c < r; ++c) hess[c][r] = hess[r][c];
   }

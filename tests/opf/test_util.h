@@ -68,4 +68,13 @@ inline grid::Network OperatingPoint(const std::string& feeder, double load_scale
   return net;
 }
 
+// Dense matrix of triplets (duplicates summed): a Jacobian or Hessian to
+// compare with finite differences.
+inline std::vector<std::vector<double>> Dense(int rows, int cols, const std::vector<int>& r,
+                                              const std::vector<int>& c, const std::vector<double>& v) {
+  std::vector<std::vector<double>> m(rows, std::vector<double>(cols, 0.0));
+  for (size_t e = 0; e < v.size(); ++e) m[r[e]][c[e]] += v[e];
+  return m;
+}
+
 }  // namespace vvc::test
