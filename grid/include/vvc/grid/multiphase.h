@@ -286,8 +286,8 @@ class MultiphasePowerFlow {
   const std::vector<int>& SourceNodes() const;
   // Each node's driving-point impedance |Z_kk| (per unit of its base) of the
   // linear part (lines, transformers, capacitors, the source): the voltage a
-  // unit current injected there alone gives it. About 1e-2 where the node
-  // has a ground path, 1e7 and more where only a transformer's anti-float
+  // unit current injected there alone gives it. On IEEE 123, 1.7e-5 to 0.29
+  // where the node has a ground path, 2e7 where only a transformer's anti-float
   // reactance grounds it (a section behind a delta-delta transformer, IEEE
   // 123's 610): its line-to-ground voltage is then all but undetermined.
   // Throws core::InputError when the linear part is singular.
