@@ -374,7 +374,15 @@ void MultiphaseOpf::UpdateInjections(const grid::Network& net) {
     network_.devices[d].q_mvar = net.devices[d].q_mvar;
   }
   StepValues(network_);
-  ComputeStart();
+  start_stale_ = true;
+}
+
+const std::vector<double>& MultiphaseOpf::Start() const {
+  if (start_stale_) {
+    ComputeStart();
+    start_stale_ = false;
+  }
+  return start_;
 }
 
 void MultiphaseOpf::StepValues(const grid::Network& net) {
@@ -402,7 +410,7 @@ void MultiphaseOpf::StepValues(const grid::Network& net) {
   }
 }
 
-void MultiphaseOpf::ComputeStart() {
+void MultiphaseOpf::ComputeStart() const {
   // The power flow at the set-points (clamped), else with the devices at 0
   // MVAr, else with no load at all (linear: always solvable).
   std::vector<double> kw(static_cast<size_t>(conns_)), kvar(static_cast<size_t>(conns_));
@@ -464,7 +472,7 @@ void MultiphaseOpf::ComputeStart() {
 }
 
 std::vector<double> MultiphaseOpf::PerturbedPoint(std::uint64_t seed) const {
-  std::vector<double> x = start_;
+  std::vector<double> x = Start();
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int k = 0; k < 2 * nodes_; ++k) x[k] += 0.02 * u(rng);

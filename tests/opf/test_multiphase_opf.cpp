@@ -554,6 +554,32 @@ TEST(MultiphaseOpfBalanced, ABalancedFeederInThreePhasesHasTheBalancedOptimum) {
   }
 }
 
+// The cold start is computed when first asked for after a step's values
+// change (UpdateInjections): it is the start a formulation built at that
+// step has, not the previous step's.
+TEST(MultiphaseOpfStart, TheColdStartFollowsTheStepValues) {
+  const Case c{"ieee13", VoltageMode::kSoft, false, false};
+  grid::Network view = View(c);
+  MultiphaseOpf opf(view, OpfOptions{});
+  const std::vector<double> before = opf.StartingPoint();
+  for (grid::Bus& b : view.buses) {
+    b.pd_mw *= 1.2;
+    b.qd_mvar *= 1.2;
+  }
+  for (grid::Device& d : view.devices) d.q_mvar = 0.5 * d.q_max_mvar;
+  opf.UpdateInjections(view);
+  const std::vector<double> after = opf.StartingPoint();
+  const std::vector<double> fresh = MultiphaseOpf(view, OpfOptions{}).StartingPoint();
+  ASSERT_EQ(after.size(), fresh.size());
+  double moved = 0.0;
+  for (size_t k = 0; k < after.size(); ++k) {
+    EXPECT_EQ(after[k], fresh[k]) << "variable " << k;
+    moved = std::max(moved, std::abs(after[k] - before[k]));
+  }
+  EXPECT_GT(moved, 1e-3);  // the step changed the start
+  EXPECT_EQ(opf.PerturbedPoint(7), MultiphaseOpf(view, OpfOptions{}).PerturbedPoint(7));
+}
+
 TEST(MultiphaseOpfSolver, WarmStartsAcrossStepsOfOneFeeder) {
   grid::Network view = View(Case{"ieee13", VoltageMode::kSoft, false, false});
   OpfSolver solver;

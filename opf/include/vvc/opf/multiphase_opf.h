@@ -132,7 +132,9 @@ class MultiphaseOpf final : public OpfProblem {
   const std::vector<double>& VariableUpper() const override { return x_upper_; }
   const std::vector<double>& ConstraintLower() const override { return g_lower_; }
   const std::vector<double>& ConstraintUpper() const override { return g_upper_; }
-  std::vector<double> StartingPoint() const override { return start_; }
+  // The power flow at the step's set-points, solved when first asked for
+  // after UpdateInjections (warm-started solves never ask).
+  std::vector<double> StartingPoint() const override { return Start(); }
   // The cold start with every voltage moved by up to 0.02 pu in each part,
   // every current by up to 5 %, magnitudes in 1 +- 0.04 and set-points
   // anywhere within their bounds.
@@ -183,7 +185,9 @@ class MultiphaseOpf final : public OpfProblem {
   bool soft() const { return options_.mode == VoltageMode::kSoft; }
   void Build();
   void StepValues(const grid::Network& network);
-  void ComputeStart();
+  // The cold start for the current step values, computed once per step.
+  const std::vector<double>& Start() const;
+  void ComputeStart() const;
   // P (or Q) of a load's law at w = |u|^2 and its first and second derivatives in w.
   static void Law(double s0, double exponent, double kappa, double w, double* s, double* ds, double* dds);
   // A connection at x: u = x_a - x_b, w = |u|^2, its law's P and Q with
@@ -196,7 +200,7 @@ class MultiphaseOpf final : public OpfProblem {
 
   grid::Network network_;
   OpfOptions options_;
-  std::unique_ptr<grid::MultiphasePowerFlow> pf_;  // the cold start's
+  std::unique_ptr<grid::MultiphasePowerFlow> pf_;  // the cold start's (Start() const uses it)
   grid::MultiphaseEquations eq_;
   int nodes_ = 0, conns_ = 0, ties_ = 0, devices_ = 0, positions_ = 0;
   int tie_index0_ = 0, q_index0_ = 0, vm_index0_ = 0, slack_index0_ = 0;
@@ -218,7 +222,10 @@ class MultiphaseOpf final : public OpfProblem {
   std::vector<int> hess_row_, hess_col_;
   std::vector<double> hess_objective_;  // the objective's constant Hessian (obj_factor 1)
   std::vector<int> mag_hess_;           // 3 per position: (e, e), (f, f), (vm, vm)
-  std::vector<double> start_;
+  // Computed lazily by Start(): a formulation belongs to one solver (one
+  // thread), as Ipopt's MUMPS allows one solve at a time.
+  mutable std::vector<double> start_;
+  mutable bool start_stale_ = true;
 };
 
 }  // namespace vvc::opf
