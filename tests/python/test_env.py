@@ -353,7 +353,7 @@ def test_a_three_phase_feeder_is_one_more_feeder():
     # loss plus c_v times the band violation over every phase node, checked
     # here from the info and the next state's voltages; the state's P sum to
     # the loss (energy balance: the source's phase powers are in it).
-    env = vvc.make_env(feeder="ieee13", days=2, normalize_state=False)
+    env = vvc.make_env(feeder="ieee13", days=2, normalize_state=False, cache_dir="", baselines=True, quiet=True)
     names = env.state_names
     n = sum(1 for x in names if x.startswith("vm_pu["))
     m = sum(1 for x in names if x.startswith("qc_mvar["))
@@ -377,4 +377,20 @@ def test_a_three_phase_feeder_is_one_more_feeder():
     assert float(np.sum(obs[:n].astype(np.float64))) == pytest.approx(same["loss_mw"], rel=1e-4, abs=1e-6)
     with pytest.raises(vvc.InputError, match="three-phase"):
         vvc.make_env(feeder="ieee13", days=2, reference="volt_var")
+    # The baselines are the OPF's on the accurate feeder (MBO) and on the
+    # reference model (WMBO, the reference table): MBO's reward is the
+    # environment's for its action, to the multiphase power flow's precision
+    # (a solve stops at its tolerance, a backward-error test: two solves of one
+    # point warm-started from different points differ by about 1e-6 MW here).
+    _, info = env.reset(seed=0)
+    for _ in range(3):
+        mbo, wmbo = env.baseline_action("mbo"), env.baseline_action("wmbo")
+        np.testing.assert_array_equal(wmbo, env.reference_table[info["step"]])
+        assert np.max(np.abs(mbo - wmbo)) > 1e-4  # two models, two actions
+        _, reward, _, _, info = env.step(mbo)
+        assert set(info["baselines"]) == {"mbo", "wmbo"}
+        assert info["baselines"]["mbo"]["reward"] == pytest.approx(reward, abs=2e-5)
+        info["step"] = info["state_step"]
+    with pytest.raises(vvc.InputError, match="no three-phase local controllers"):
+        env.baseline_action("volt_var")
     assert "ieee123" in vvc.THREE_PHASE_FEEDERS
