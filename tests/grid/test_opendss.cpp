@@ -7,10 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <fstream>
 #include <map>
-#include <sstream>
 
+#include "test_util.h"
 #include "vvc/core/error.h"
 #include "vvc/grid/multiphase.h"
 #include "vvc/grid/opendss.h"
@@ -26,26 +25,16 @@ struct Reference {
 
 // bus.node -> (vm, va) from a ref_*.csv (bus,node,vm_pu,va_deg,...). With
 // `from_volts`, the magnitude is the file's vm_volts over its basekv_ll's
-// line-to-neutral volts (columns 5 and 6): IEEE 123's export rounds vm_pu
-// to 4 decimals but its volts to 0.01 V, 4e-6 pu.
+// line-to-neutral volts: IEEE 123's export rounds vm_pu to 4 decimals but
+// its volts to 0.01 V, 4e-6 pu.
 std::map<std::string, Reference> ReadReference(const std::string& path, bool from_volts = false) {
-  std::ifstream in(path);
-  EXPECT_TRUE(in) << path;
-  std::string line;
-  std::getline(in, line);  // header
+  const test::CsvTable csv(path);
   std::map<std::string, Reference> out;
-  while (std::getline(in, line)) {
-    std::stringstream row(line);
-    std::string bus, node, vm, va, volts, kv;
-    std::getline(row, bus, ',');
-    std::getline(row, node, ',');
-    std::getline(row, vm, ',');
-    std::getline(row, va, ',');
-    std::getline(row, volts, ',');
-    std::getline(row, kv, ',');
+  for (size_t r = 0; r < csv.size(); ++r) {
     const double magnitude =
-        from_volts ? std::stod(volts) / (std::stod(kv) * 1e3 / std::sqrt(3.0)) : std::stod(vm);
-    out[bus + "." + node] = {magnitude, std::stod(va)};
+        from_volts ? csv.Number(r, "vm_volts") / (csv.Number(r, "basekv_ll") * 1e3 / std::sqrt(3.0))
+                   : csv.Number(r, "vm_pu");
+    out[csv.At(r, "bus") + "." + csv.At(r, "node")] = {magnitude, csv.Number(r, "va_deg")};
   }
   return out;
 }
@@ -224,22 +213,16 @@ TEST(OpenDss, TheIeee34RunScriptSolvesAsOpenDssAtTheIeeeTaps) {
   ASSERT_TRUE(r.converged()) << ToString(r.status);
   EXPECT_EQ(r.control_iterations, 0);
   EXPECT_NEAR(r.taps[0], 1.075, 1e-12);  // reg1a: tap 12
-  std::ifstream in(kData + "ieee34/ref_opendss_thirdparty_ieee_taps_vm_only.csv");
-  std::string line;
-  std::getline(in, line);
+  const test::CsvTable csv(kData + "ieee34/ref_opendss_thirdparty_ieee_taps_vm_only.csv");
   double worst = 0.0;
   std::string worst_node;
   int compared = 0;
-  while (std::getline(in, line)) {
-    std::stringstream row(line);
-    std::string bus, node, vm;
-    std::getline(row, bus, ',');
-    std::getline(row, node, ',');
-    std::getline(row, vm, ',');
-    const auto it = std::find(r.node_names.begin(), r.node_names.end(), bus + "." + node);
-    ASSERT_NE(it, r.node_names.end()) << bus << "." << node;
-    const double d = std::fabs(r.node_vm_pu[it - r.node_names.begin()] - std::stod(vm));
-    if (d > worst) worst = d, worst_node = bus + "." + node;
+  for (size_t row = 0; row < csv.size(); ++row) {
+    const std::string node = csv.At(row, "bus") + "." + csv.At(row, "node");
+    const auto it = std::find(r.node_names.begin(), r.node_names.end(), node);
+    ASSERT_NE(it, r.node_names.end()) << node;
+    const double d = std::fabs(r.node_vm_pu[it - r.node_names.begin()] - csv.Number(row, "vm_pu"));
+    if (d > worst) worst = d, worst_node = node;
     ++compared;
   }
   RecordProperty("worst_vm_pu", std::to_string(worst));
@@ -280,9 +263,7 @@ TEST(OpenDss, TheIeee37LineToLineVoltagesAreTheIeeeTables) {
   MultiphasePowerFlow pf(c.network, o);
   const MultiphaseResult& r = pf.Solve();
   ASSERT_TRUE(r.converged()) << ToString(r.status);
-  std::ifstream in(kData + "ieee37/ref_ieee_published_ll.csv");
-  std::string line;
-  std::getline(in, line);
+  const test::CsvTable csv(kData + "ieee37/ref_ieee_published_ll.csv");
   double worst = 0.0;
   std::string worst_pair;
   int compared = 0;
@@ -293,19 +274,14 @@ TEST(OpenDss, TheIeee37LineToLineVoltagesAreTheIeeeTables) {
     const size_t k = static_cast<size_t>(it - r.node_names.begin());
     return std::polar(r.node_vm_pu[k], r.node_va_deg[k] * M_PI / 180.0);
   };
-  while (std::getline(in, line)) {
-    std::stringstream row(line);
-    std::string bus, pair, vll, vdeg, opendss_bus;
-    std::getline(row, bus, ',');
-    std::getline(row, pair, ',');
-    std::getline(row, vll, ',');
-    std::getline(row, vdeg, ',');
-    std::getline(row, opendss_bus, ',');
+  for (size_t row = 0; row < csv.size(); ++row) {
+    const std::string& opendss_bus = csv.At(row, "opendss_bus");
+    const std::string& pair = csv.At(row, "node_pair");
     if (opendss_bus.empty()) continue;  // Kersting's internal transformer node
     const std::string a = opendss_bus + "." + pair.substr(0, 1), b = opendss_bus + "." + pair.substr(2, 1);
     // Line-to-line in per unit of the line-to-line base: |Va - Vb| / sqrt 3.
     const double ours = std::abs(phasor(a) - phasor(b)) / std::sqrt(3.0);
-    const double d = std::fabs(ours - std::stod(vll));
+    const double d = std::fabs(ours - csv.Number(row, "vll_pu"));
     if (d > worst) worst = d, worst_pair = opendss_bus + " " + pair;
     ++compared;
   }
