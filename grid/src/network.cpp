@@ -148,6 +148,28 @@ void ScaleLoads(Network& network, double factor) {
   }
 }
 
+void CopyOperatingPoint(const Network& from, Network& to) {
+  if (from.BusCount() != to.BusCount() || from.DeviceCount() != to.DeviceCount() ||
+      from.generators.size() != to.generators.size()) {
+    throw InputError(
+        "network '" + from.name + "' (" + std::to_string(from.BusCount()) + " buses, " +
+        std::to_string(from.DeviceCount()) + " devices) cannot give its loads and set-points to '" + to.name +
+        "' (" + std::to_string(to.BusCount()) + " buses, " + std::to_string(to.DeviceCount()) + " devices)");
+  }
+  for (int i = 0; i < from.BusCount(); ++i) {
+    to.buses[i].pd_mw = from.buses[i].pd_mw;
+    to.buses[i].qd_mvar = from.buses[i].qd_mvar;
+  }
+  for (int d = 0; d < from.DeviceCount(); ++d) {
+    to.devices[d].p_mw = from.devices[d].p_mw;
+    to.devices[d].q_mvar = from.devices[d].q_mvar;
+  }
+  for (size_t g = 0; g < from.generators.size(); ++g) {
+    to.generators[g].pg_mw = from.generators[g].pg_mw;
+    to.generators[g].qg_mvar = from.generators[g].qg_mvar;
+  }
+}
+
 double IberQLimit(const DeviceOptions& options) {
   double iber_q = options.iber_q_max_mvar;
   if (options.q_limit == QLimitMode::kCapability) {

@@ -66,18 +66,7 @@ void LossMinOpf::UpdateInjections(const grid::Network& network) {
                            "' does not have the structure the formulation was built for ('" + network_.name +
                            "')");
   }
-  for (int i = 0; i < n_; ++i) {
-    network_.buses[i].pd_mw = network.buses[i].pd_mw;
-    network_.buses[i].qd_mvar = network.buses[i].qd_mvar;
-  }
-  for (int d = 0; d < num_devices_; ++d) {
-    network_.devices[d].p_mw = network.devices[d].p_mw;
-    network_.devices[d].q_mvar = network.devices[d].q_mvar;
-  }
-  for (size_t g = 0; g < network_.generators.size(); ++g) {
-    network_.generators[g].pg_mw = network.generators[g].pg_mw;
-    network_.generators[g].qg_mvar = network.generators[g].qg_mvar;
-  }
+  grid::CopyOperatingPoint(network, network_);
   FillInjections(network_);
 }
 

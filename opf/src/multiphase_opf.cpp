@@ -365,14 +365,7 @@ void MultiphaseOpf::UpdateInjections(const grid::Network& net) {
     throw InputError("three-phase OPF: network '" + net.name +
                      "' does not have the structure the formulation was built for ('" + network_.name + "')");
   }
-  for (int i = 0; i < positions_; ++i) {
-    network_.buses[i].pd_mw = net.buses[i].pd_mw;
-    network_.buses[i].qd_mvar = net.buses[i].qd_mvar;
-  }
-  for (int d = 0; d < devices_; ++d) {
-    network_.devices[d].p_mw = net.devices[d].p_mw;
-    network_.devices[d].q_mvar = net.devices[d].q_mvar;
-  }
+  grid::CopyOperatingPoint(net, network_);
   StepValues(network_);
   start_stale_ = true;
 }

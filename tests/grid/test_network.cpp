@@ -93,6 +93,39 @@ TEST(Network, ScaledImpedanceIsTheReferenceModel) {
   EXPECT_THROW(WithScaledImpedance(net, -1.0), core::InputError);
 }
 
+// What a step changes goes across; nothing else does (the structure, the
+// limits), and networks of other sizes are refused.
+TEST(Network, CopyOperatingPointCopiesLoadsAndSetPointsOnly) {
+  const Network base = BuiltinFeeder("ieee33");
+  Network from = base;
+  for (int i = 0; i < from.BusCount(); ++i) {
+    from.buses[i].pd_mw = 0.01 * (i + 1);
+    from.buses[i].qd_mvar = -0.02 * i;
+  }
+  for (int d = 0; d < from.DeviceCount(); ++d) {
+    from.devices[d].p_mw = 0.1 * d;
+    from.devices[d].q_mvar = -0.3 + 0.1 * d;
+    from.devices[d].q_max_mvar += 1.0;  // not a step value
+  }
+  from.generators[0].pg_mw = 3.7;
+  from.branches[3].r_pu *= 2.0;  // nor this
+  Network to = base;
+  CopyOperatingPoint(from, to);
+  for (int i = 0; i < to.BusCount(); ++i) {
+    EXPECT_EQ(to.buses[i].pd_mw, from.buses[i].pd_mw);
+    EXPECT_EQ(to.buses[i].qd_mvar, from.buses[i].qd_mvar);
+  }
+  for (int d = 0; d < to.DeviceCount(); ++d) {
+    EXPECT_EQ(to.devices[d].p_mw, from.devices[d].p_mw);
+    EXPECT_EQ(to.devices[d].q_mvar, from.devices[d].q_mvar);
+    EXPECT_EQ(to.devices[d].q_max_mvar, base.devices[d].q_max_mvar);
+  }
+  EXPECT_EQ(to.generators[0].pg_mw, 3.7);
+  EXPECT_EQ(to.branches[3].r_pu, base.branches[3].r_pu);
+  Network other = BuiltinFeeder("ieee69");
+  EXPECT_THROW(CopyOperatingPoint(from, other), core::InputError);
+}
+
 TEST(Network, PlaceDevicesRejectsBadBuses) {
   Network net = BuiltinNetwork("ieee33");
   EXPECT_THROW(PlaceDevices(net, {40}, {}, {}), core::InputError);

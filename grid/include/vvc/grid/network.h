@@ -104,6 +104,12 @@ Network WithScaledImpedance(const Network& network, double factor);
 // Multiplies every load (P and Q) by `factor`.
 void ScaleLoads(Network& network, double factor);
 
+// Copies what a step changes (grid::ApplyScenarioStep, an environment's
+// set-points) from `from` into `to`: every bus's load, every device's P and
+// Q, every generator's P and Q. Throws InputError unless the two have the
+// same numbers of buses, devices and generators.
+void CopyOperatingPoint(const Network& from, Network& to);
+
 // Options for placing controllable devices.
 struct DeviceOptions {
   double iber_p_max_mw = 1.5;    // active capacity of each IB-ER
