@@ -88,7 +88,7 @@ void AddMultiphasePowerFlowBench(CLI::App& app) {
 
     const grid::OpenDssCircuit circuit = grid::ReadOpenDss(*script);
     grid::MultiphasePowerFlowOptions mo;
-    mo.tolerance_amps = 1e-8;
+    mo.tolerance_amps = 1e-8;  // the figures of docs/BENCHMARKS.md (the default was 1e-8 until 2026-12-18)
     grid::MultiphasePowerFlow mpf(circuit.network, mo);
     std::vector<std::vector<double>> multipliers(kVariants,
                                                  std::vector<double>(circuit.network.loads.size()));

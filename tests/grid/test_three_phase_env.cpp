@@ -7,6 +7,7 @@
 // and saved states bit for bit, and what a three-phase feeder refuses.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <vector>
@@ -223,6 +224,43 @@ TEST(ThreePhase, RewardAndStateAreTheHandBuiltFeedersPowerFlow) {
     }
     for (int d = 0; d < m; ++d) EXPECT_EQ(s[3 * n + d], env.applied_action()[d]);
   }
+}
+
+// A step's physics does not depend on where its power flow started: the same
+// action solved after different actions (each solve warm-starts from the
+// last) gives the same loss and voltages, to the loss's rounding. The
+// regulators' and switches' large admittances make the convergence test a
+// relative one; with 1e-8 (the default until 2026-12-18) this test measured
+// 1.9e-5 MW and 9.2e-7 pu, which counted MBO's actions, at the band's edge,
+// as violating it by 1.1e-6 to 1.9e-6 pu (REPRODUCTION 7.2); 1e-10: 9.7e-9 MW
+// and 6.6e-10 pu.
+TEST(ThreePhase, AnActionsOutcomeDoesNotDependOnTheWarmStart) {
+  const OpenDssCircuit circuit = BuiltinOpenDss("ieee123");
+  ThreePhaseOptions devices;
+  devices.ratings = DefaultThreePhaseRatings(circuit, 4);
+  const Network view = ThreePhaseNetwork(circuit, devices, "ieee123");
+  Environment env(view, NoisyDays(view, 1), Raw());
+  env.Reset(40);
+  const int m = env.ActionDim();
+  std::vector<double> a(m), other(m);
+  double worst_loss = 0.0, worst_v = 0.0;
+  for (int k = 0; k < 20; ++k) {
+    for (int d = 0; d < m; ++d) {
+      const double lo = env.action_low_mvar()[d], hi = env.action_high_mvar()[d];
+      a[d] = lo + (0.5 + 0.5 * std::sin(1.7 * k + 2.3 * d)) * (hi - lo);
+      other[d] = k % 2 == 0 ? 0.0 : lo + hi - a[d];
+    }
+    const StepInfo first = env.Evaluate(a.data());
+    env.Evaluate(other.data());
+    const StepInfo second = env.Evaluate(a.data());
+    ASSERT_TRUE(first.pf_ok() && second.pf_ok());
+    worst_loss = std::max(worst_loss, std::fabs(first.loss_mw - second.loss_mw));
+    worst_v = std::max(
+        {worst_v, std::fabs(first.vmax_pu - second.vmax_pu), std::fabs(first.vmin_pu - second.vmin_pu)});
+  }
+  RecordProperty("worst_loss_mw", std::to_string(worst_loss));
+  EXPECT_LT(worst_loss, 1e-7);
+  EXPECT_LT(worst_v, 1e-8);
 }
 
 TEST(ThreePhase, ClonesAndSavedStatesContinueBitForBit) {

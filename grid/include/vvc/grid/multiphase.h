@@ -158,8 +158,14 @@ struct MultiphasePowerFlowOptions {
   // On the largest node current mismatch, per unit of the node's base
   // current and relative to 1 + the magnitudes of the currents that meet at
   // the node (sum_j |Y_ij V_j|: a backward-error test, so that a switch of
-  // negligible impedance, whose huge currents cancel, converges).
-  double tolerance_amps = 1e-8;
+  // negligible impedance, whose huge currents cancel, converges). Where
+  // those currents are large (switches, regulators) a relative 1e-8 still
+  // let IEEE 123's solution depend on the warm start by up to 1.9e-5 MW of
+  // loss and 9e-7 pu of voltage; 1e-10 leaves 1e-8 MW and 7e-10 pu, the
+  // loss's rounding (2026-12-18: 20 actions, each solved again after another
+  // one, the test AnActionsOutcomeDoesNotDependOnTheWarmStart; 9 % more
+  // Newton iterations per environment step).
+  double tolerance_amps = 1e-10;
   int max_iterations = 30;
   double base_mva = 1.0;  // the per-unit scaling of the Newton system
   bool warm_start = true;
