@@ -14,6 +14,12 @@ using core::InputError;
 
 bool IsFinite(double v) { return std::isfinite(v); }
 
+// "33 buses, 4 devices, 1 generators": what CopyOperatingPoint compares.
+std::string Counts(const Network& n) {
+  return std::to_string(n.BusCount()) + " buses, " + std::to_string(n.DeviceCount()) + " devices, " +
+         std::to_string(n.generators.size()) + " generators";
+}
+
 }  // namespace
 
 int Network::SlackBus() const {
@@ -151,10 +157,8 @@ void ScaleLoads(Network& network, double factor) {
 void CopyOperatingPoint(const Network& from, Network& to) {
   if (from.BusCount() != to.BusCount() || from.DeviceCount() != to.DeviceCount() ||
       from.generators.size() != to.generators.size()) {
-    throw InputError(
-        "network '" + from.name + "' (" + std::to_string(from.BusCount()) + " buses, " +
-        std::to_string(from.DeviceCount()) + " devices) cannot give its loads and set-points to '" + to.name +
-        "' (" + std::to_string(to.BusCount()) + " buses, " + std::to_string(to.DeviceCount()) + " devices)");
+    throw InputError("network '" + from.name + "' (" + Counts(from) +
+                     ") cannot give its loads and set-points to '" + to.name + "' (" + Counts(to) + ")");
   }
   for (int i = 0; i < from.BusCount(); ++i) {
     to.buses[i].pd_mw = from.buses[i].pd_mw;

@@ -44,9 +44,9 @@ constexpr double kPi = 3.14159265358979323846;
 // is 1e-3.
 constexpr double kTieImpedancePu = 1e-5;
 // Nodes of higher driving-point impedance (per unit) are floating
-// (grid::MultiphasePowerFlow::DrivingPointImpedance): 1e-2 to 1 where a
-// ground path exists, 2e7 behind a delta-delta transformer (IEEE 123:
-// 1.7e-5 to 0.29, and 2e7 at 610.1-3).
+// (grid::MultiphasePowerFlow::DrivingPointImpedance). Measured on IEEE 123:
+// 1.7e-5 to 0.29 where a ground path exists, 2e7 behind its delta-delta
+// transformer (610.1-3).
 constexpr double kFloatingPu = 1e3;
 
 double Clamp(double v, double lo, double hi) { return std::min(std::max(v, lo), hi); }

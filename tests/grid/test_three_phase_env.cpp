@@ -230,7 +230,8 @@ TEST(ThreePhase, RewardAndStateAreTheHandBuiltFeedersPowerFlow) {
 // action solved after different actions (each solve warm-starts from the
 // last) gives the same loss and voltages, to the loss's rounding. The
 // regulators' and switches' large admittances make the convergence test a
-// relative one; with 1e-8 (the default until 2026-12-18) this test measured
+// relative one; with 1e-8 (the default until 2026-12-18) this test's
+// procedure (a copy of it with the feeder's tolerance set) measured
 // 1.9e-5 MW and 9.2e-7 pu, which counted MBO's actions, at the band's edge,
 // as violating it by 1.1e-6 to 1.9e-6 pu (REPRODUCTION 7.2); 1e-10: 9.7e-9 MW
 // and 6.6e-10 pu.
