@@ -253,6 +253,21 @@ void AddSacBench(CLI::App& app) {
         if (timed) onednn_samples.push_back(ms_since(t0));
       }
     }
+    // Acting as a training step does between its updates: one state, the
+    // exploration action and the deterministic (test) action.
+    std::vector<double> act_samples;
+    {
+      std::vector<double> state(static_cast<size_t>(a.state_dim)), sampled(a.action_dim),
+          greedy(a.action_dim);
+      for (int j = 0; j < a.state_dim; ++j) state[j] = s[0][j];
+      for (int rep = 0; rep < 20 + a.updates; ++rep) {
+        const auto t0 = Clock::now();
+        sac->Act(1, state.data(), /*deterministic=*/false, sampled.data());
+        sac->Act(1, state.data(), /*deterministic=*/true, greedy.data());
+        if (rep >= 20) act_samples.push_back(ms_since(t0));
+      }
+    }
+    const double act_ms = MedianOf(act_samples);
     const double update_ms = MedianOf(update_samples);
     const double blas_ms = MedianOf(blas_samples);
     const double onednn_ms = onednn ? MedianOf(onednn_samples) : 0.0;
@@ -275,6 +290,7 @@ void AddSacBench(CLI::App& app) {
         "onednn_gflops=%.2f\n",
         gemms.size(), flops / 1e9, blas_ms, gflops(blas_ms), onednn_ms, gflops(onednn_ms));
     std::printf("gemm_gflops=%.2f ratio=%.3f\n", gflops(floor_ms), update_ms / floor_ms);
+    std::printf("act_pair_ms=%.4f\n", act_ms);
     std::printf("sac_update_ms=%.3f\n", update_ms);
     std::printf("flop_floor_ms=%.3f\n", floor_ms);
   });

@@ -2,6 +2,7 @@
 // the multiphase power flow, every phase node a position of the state.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "environment_physics.h"
@@ -26,6 +27,23 @@ class MultiphasePhysics final : public EnvironmentPhysics {
     if (options.safety_projection) {
       throw InputError("environment: the safety layer (safety.mode projection) needs a balanced feeder; '" +
                        net_->name + "' is a three-phase one");
+    }
+    // The balanced power flow's settings mean a P/Q mismatch and its
+    // iteration limit; the multiphase one tests a relative current mismatch
+    // with its own limits (grid/multiphase.h). Silently ignoring a setting a
+    // user changed would be worse than refusing it.
+    const grid::PowerFlowOptions balanced = EnvironmentOptions::DefaultPowerFlowOptions();
+    if (options.power_flow.tolerance_pu != balanced.tolerance_pu ||
+        options.power_flow.max_iterations != balanced.max_iterations) {
+      char tolerance[32];
+      std::snprintf(tolerance, sizeof tolerance, "%g", pf_options_.tolerance_amps);
+      throw InputError(
+          "environment: env.pf_tolerance_pu and env.pf_max_iterations set the balanced power flow; '" +
+          net_->name +
+          "' is a three-phase feeder, whose power flow keeps its own (a relative "
+          "current mismatch of " +
+          std::string(tolerance) + ", " + std::to_string(pf_options_.max_iterations) +
+          " iterations): leave them at their defaults");
     }
     if (scenario_->HasTopology()) {
       throw InputError("environment: topology changes need a balanced feeder; '" + net_->name +

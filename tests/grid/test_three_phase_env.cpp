@@ -308,6 +308,20 @@ TEST(ThreePhase, WhatNeedsABalancedFeederSaysSo) {
   EnvironmentOptions o;
   o.safety_projection = true;
   EXPECT_THROW(Environment(view, NoisyDays(view, 1), o), core::InputError);
+  // The balanced power flow's settings are refused, not silently ignored.
+  for (int which = 0; which < 2; ++which) {
+    EnvironmentOptions pf;
+    if (which == 0) pf.power_flow.tolerance_pu = 1e-9;
+    if (which == 1) pf.power_flow.max_iterations = 50;
+    try {
+      Environment env(view, NoisyDays(view, 1), pf);
+      FAIL() << "a balanced power flow setting accepted on a three-phase feeder";
+    } catch (const core::InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("env.pf_tolerance_pu"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("1e-10"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_NO_THROW(Environment(view, NoisyDays(view, 1), EnvironmentOptions{}));
   ThreePhaseOptions bad;
   bad.iber_buses = {"675", "675"};
   EXPECT_THROW(ThreePhaseNetwork(BuiltinOpenDss("ieee13"), bad, "ieee13"), core::InputError);
