@@ -30,6 +30,9 @@ Options WithDims(Options o, const grid::Environment& env) {
   return o;
 }
 
+// Whether the learner's updates read next states and dones (gamma > 0).
+bool NeedsNextStates(const TrainingOptions& o) { return (IsTd3(o.method) ? o.td3.gamma : o.sac.gamma) > 0.0; }
+
 }  // namespace
 
 const char* ToString(TrainingStatus status) {
@@ -144,10 +147,12 @@ struct Training::Impl {
     deterministic.resize(actions);
     eval.resize(actions);
     obs.resize(static_cast<size_t>(batch) * state_dim);
-    next_obs.resize(obs.size());
     act.resize(static_cast<size_t>(batch) * action_dim);
     rew.resize(batch);
-    done.resize(batch);
+    if (learner && NeedsNextStates(options)) {  // gamma = 0 (the paper's): the next states are never read
+      next_obs.resize(obs.size());
+      done.resize(batch);
+    }
     if (options.lagrangian.enabled) cost.resize(batch);
   }
 
@@ -192,14 +197,18 @@ struct Training::Impl {
   bool Update(TrainingRound& round, std::string* failure) {
     if (!learner || counters.steps < options.initial_random_steps || buffer->size() < batch) return true;
     for (int u = 0; u < options.updates_per_step * num_envs; ++u) {
-      core::BatchOut out{obs.data(), act.data(), rew.data(), next_obs.data(), done.data(), nullptr};
+      core::BatchOut out{obs.data(), act.data(), rew.data(), nullptr, nullptr, nullptr};
+      if (!next_obs.empty()) {  // a multi-period learner's (gamma > 0)
+        out.next_obs = next_obs.data();
+        out.done = done.data();
+      }
       out.cost = cost.empty() ? nullptr : cost.data();
       buffer->Sample(batch, sample_rng, out);
       if (options.lagrangian.enabled) Reweigh();
       if (options.test_nan_at_update > 0 && counters.updates + 1 == options.test_nan_at_update) {
         std::fill(rew.begin(), rew.end(), std::numeric_limits<float>::quiet_NaN());
       }
-      const TransitionBatch<float> b{batch, obs.data(), act.data(), rew.data(), next_obs.data(), done.data()};
+      const TransitionBatch<float> b{batch, obs.data(), act.data(), rew.data(), out.next_obs, out.done};
       const UpdateStats stats = learner->Update(b);
       ++counters.updates;
       round.update_ms += stats.seconds * 1000.0;

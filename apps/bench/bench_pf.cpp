@@ -81,14 +81,19 @@ void AddMultiphasePowerFlowBench(CLI::App& app) {
       ->required();
   cmd->add_option("--balanced", *balanced, "the built-in feeder timed beside it");
   cmd->add_option("--repetitions", *reps, "timed repetitions (median reported)");
-  cmd->callback([script, balanced, reps]() {
+  auto tolerance = std::make_shared<double>(grid::MultiphasePowerFlowOptions{}.tolerance_amps);
+  cmd->add_option(
+         "--tolerance", *tolerance,
+         "the multiphase power flow's tolerance (default: the library's, 1e-10; 1e-8 until 2026-12-18)")
+      ->check(CLI::Range(1e-14, 1e-2));
+  cmd->callback([script, balanced, reps, tolerance]() {
     PrintMachine();
     std::mt19937_64 rng(7);
     std::uniform_real_distribution<double> noise(0.8, 1.2);
 
     const grid::OpenDssCircuit circuit = grid::ReadOpenDss(*script);
     grid::MultiphasePowerFlowOptions mo;
-    mo.tolerance_amps = 1e-8;  // the figures of docs/BENCHMARKS.md (the default was 1e-8 until 2026-12-18)
+    mo.tolerance_amps = *tolerance;
     grid::MultiphasePowerFlow mpf(circuit.network, mo);
     std::vector<std::vector<double>> multipliers(kVariants,
                                                  std::vector<double>(circuit.network.loads.size()));
@@ -123,6 +128,7 @@ void AddMultiphasePowerFlowBench(CLI::App& app) {
         },
         /*warmup=*/200, *reps);
     const double per_node = mp_us / nodes, per_bus = bal_us / net.BusCount();
+    std::printf("tolerance=%g\n", mo.tolerance_amps);
     std::printf("script=%s nodes=%d mean_iterations=%.2f failures=%d multiphase_us=%.3f per_node_us=%.5f\n",
                 script->c_str(), nodes, static_cast<double>(iterations) / calls, failures, mp_us, per_node);
     std::printf("balanced=%s buses=%d balanced_us=%.3f per_bus_us=%.5f\n", balanced->c_str(), net.BusCount(),

@@ -193,6 +193,15 @@ std::string ExitDescription(int code) {
   return "exit code " + std::to_string(code);
 }
 
+// Days in <run_dir>/days.csv (0 while it cannot be read).
+int DaysDone(const fs::path& run_dir) {
+  try {
+    return static_cast<int>(experiment::ReadRun(run_dir.string()).days.size());
+  } catch (const std::exception&) {
+    return 0;
+  }
+}
+
 class SweepRunner {
  public:
   SweepRunner(const SweepArgs& args, Cluster& cluster) : args_(args), cluster_(cluster) {}
@@ -208,6 +217,7 @@ class SweepRunner {
     int trial;
     bool resumed;
     ChildProcess child;
+    double steps_at_start = 0;  // a resumed attempt's: the steps its days.csv held when it started
   };
 
   void CheckArgs() const;
@@ -360,7 +370,8 @@ void SweepRunner::Start(int i) {
     if (!s.resume && !core::DirectoryLock::Holder(dir.string())) experiment::ClearRunDirectory(dir.string());
     AppendToLog(p.log_path, "=== " + Timestamp() + " sweep: " + (s.resume ? "resume" : "start") + " (rank " +
                                 std::to_string(cluster_.rank()) + ")\n" + CommandLine(p) + "\n");
-    running_.push_back({i, s.resume, ChildProcess::Launch(p)});
+    const double steps_at_start = s.resume ? 96.0 * DaysDone(dir) : 0.0;
+    running_.push_back({i, s.resume, ChildProcess::Launch(p), steps_at_start});
   } catch (const std::exception& e) {
     s.status = TrialStatus::kFailed;
     s.attempts += 1;
@@ -432,15 +443,6 @@ void SweepRunner::WriteIndex() {
   dirty_ = false;
 }
 
-// Days in <run_dir>/days.csv (0 while it cannot be read).
-int DaysDone(const fs::path& run_dir) {
-  try {
-    return static_cast<int>(experiment::ReadRun(run_dir.string()).days.size());
-  } catch (const std::exception&) {
-    return 0;
-  }
-}
-
 void SweepRunner::EstimateTrialSteps() {
   trial_steps_.assign(trials_.size(), 0.0);
   trial_free_steps_.assign(trials_.size(), 0.0);
@@ -475,7 +477,9 @@ std::string SweepRunner::Eta() const {
     } else if (s.status == TrialStatus::kRunning) {
       p.steps_done = std::min(p.steps, 96.0 * DaysDone(trials_dir_ / trials_[i].name));
       for (const Running& r : running_) {
-        if (r.trial == static_cast<int>(i) && !r.resumed) p.seconds = r.child.ElapsedSeconds();
+        if (r.trial != static_cast<int>(i)) continue;
+        p.seconds = r.child.ElapsedSeconds();
+        p.steps_before = r.steps_at_start;  // a resumed attempt is timed from its checkpoint on
       }
     }
     progress.push_back(p);

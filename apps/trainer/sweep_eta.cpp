@@ -11,7 +11,7 @@ double EstimateSecondsLeft(const std::vector<TrialProgress>& trials, double slot
   };
   std::map<std::string, Rate> rates;
   for (const TrialProgress& t : trials) {
-    const double paid_steps = t.steps_done - t.free_steps;
+    const double paid_steps = t.steps_done - std::max(t.free_steps, t.steps_before);
     if (t.seconds > 0 && paid_steps > 0) {
       rates[t.kind].seconds += t.seconds;
       rates[t.kind].steps += paid_steps;

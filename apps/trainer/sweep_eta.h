@@ -12,6 +12,8 @@ struct TrialProgress {
   double steps_done = 0;  // steps finished (all of them for a trial that is done)
   double seconds = -1;    // wall time steps_done took, or -1 when not known (a resumed attempt)
   double free_steps = 0;  // the first steps, taken as costing nothing (a learner's random-action steps)
+  // Steps done before `seconds` started (a resumed attempt's checkpoint): not in its time.
+  double steps_before = 0;
 };
 
 // Seconds until every trial has run its steps: each algorithm's seconds per

@@ -78,7 +78,7 @@ std::uint64_t ReplayBuffer::ReadSlot(std::int64_t slot, int row, const BatchOut&
   const std::atomic<float>* no = &next_obs_[slot * od];
   const std::atomic<float>* a = &action_[slot * ad];
   float* oo = out.obs + static_cast<std::int64_t>(row) * od;
-  float* ono = out.next_obs + static_cast<std::int64_t>(row) * od;
+  float* ono = out.next_obs != nullptr ? out.next_obs + static_cast<std::int64_t>(row) * od : nullptr;
   float* oa = out.action + static_cast<std::int64_t>(row) * ad;
   const std::atomic<std::uint64_t>& seq = sequence_[slot];
   for (;;) {
@@ -90,11 +90,33 @@ std::uint64_t ReplayBuffer::ReadSlot(std::int64_t slot, int row, const BatchOut&
     for (int j = 0; j < od; ++j) oo[j] = o[j].load(kRelaxed);
     for (int j = 0; j < ad; ++j) oa[j] = a[j].load(kRelaxed);
     out.reward[row] = reward_[slot].load(kRelaxed);
-    for (int j = 0; j < od; ++j) ono[j] = no[j].load(kRelaxed);
-    out.done[row] = done_[slot].load(kRelaxed);
+    if (out.next_obs != nullptr) {
+      for (int j = 0; j < od; ++j) ono[j] = no[j].load(kRelaxed);
+      out.done[row] = done_[slot].load(kRelaxed);
+    }
     if (cost_ && out.cost != nullptr) out.cost[row] = cost_[slot].load(kRelaxed);
     std::atomic_thread_fence(std::memory_order_acquire);
     if (seq.load(kRelaxed) == before) return before;
+  }
+}
+
+void ReplayBuffer::Prefetch(std::int64_t slot, bool next) const {
+  // Every cache line of the slot's fields: its rows are scattered over
+  // arrays far larger than the caches, and a batch's slots are random.
+  auto lines = [](const void* from, std::size_t bytes) {
+    const char* p = static_cast<const char*>(from);
+    for (std::size_t b = 0; b < bytes; b += 64) __builtin_prefetch(p + b);
+    __builtin_prefetch(p + bytes - 1);
+  };
+  const std::size_t od = static_cast<std::size_t>(options_.obs_dim);
+  const std::size_t ad = static_cast<std::size_t>(options_.action_dim);
+  lines(&sequence_[slot], sizeof(std::uint64_t));
+  lines(&obs_[slot * options_.obs_dim], od * sizeof(float));
+  lines(&action_[slot * options_.action_dim], ad * sizeof(float));
+  lines(&reward_[slot], sizeof(float));
+  if (next) {
+    lines(&next_obs_[slot * options_.obs_dim], od * sizeof(float));
+    lines(&done_[slot], sizeof(float));
   }
 }
 
@@ -102,8 +124,20 @@ bool ReplayBuffer::Sample(int batch, Rng& rng, const BatchOut& out) const {
   const std::int64_t n = size();
   if (n == 0) return false;
   const std::uint64_t cap = static_cast<std::uint64_t>(options_.capacity);
-  for (int row = 0; row < batch; ++row) {
+  // The slots are drawn in row order, kAhead rows before they are read, and
+  // their lines prefetched meanwhile: the same rows, read with the memory
+  // latency of kAhead rows overlapped.
+  constexpr int kAhead = 4;
+  std::int64_t ahead[kAhead];
+  auto draw = [&](int row) {
     const std::int64_t slot = static_cast<std::int64_t>(rng.UniformInt(static_cast<std::uint64_t>(n)));
+    ahead[row % kAhead] = slot;
+    Prefetch(slot, out.next_obs != nullptr);
+  };
+  for (int row = 0; row < std::min(batch, kAhead); ++row) draw(row);
+  for (int row = 0; row < batch; ++row) {
+    const std::int64_t slot = ahead[row % kAhead];
+    if (row + kAhead < batch) draw(row + kAhead);
     const std::uint64_t seq = ReadSlot(slot, row, out);
     if (out.tickets != nullptr) out.tickets[row] = (seq / 2 - 1) * cap + static_cast<std::uint64_t>(slot);
   }

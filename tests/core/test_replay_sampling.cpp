@@ -2,6 +2,7 @@
 // statistical uniformity of Sample.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <functional>
 #include <vector>
 
@@ -80,6 +81,39 @@ TEST(ReplayBuffer, RingOverwritesTheOldestAndReadByTicket) {
     ASSERT_GE(batch.tickets[r], 3u);
     ASSERT_LE(batch.tickets[r], 7u);
     EXPECT_EQ(batch.obs[r * 2], 10.0f * batch.tickets[r]);
+  }
+}
+
+// Without next_obs and done (a single-period learner's batch) Sample draws
+// the same slots and copies the same rows, and writes nothing where those
+// fields would go; every row is the transition of its ticket (the oracle:
+// InsertX's fields of that ticket), for batches shorter and longer than the
+// rows Sample draws ahead.
+TEST(ReplayBuffer, SamplingWithoutNextStatesGivesTheSameRows) {
+  ReplayBuffer b(Small(50, 3, 2));
+  for (int k = 0; k < 70; ++k) InsertX(b, k);
+  for (const int n : {1, 3, 4, 5, 128}) {
+    Rng r1(9), r2(9);
+    Batch full(b, n), part(b, n);
+    ASSERT_TRUE(b.Sample(n, r1, full.Out()));
+    BatchOut out = part.Out();
+    out.next_obs = nullptr;
+    out.done = nullptr;
+    std::fill(part.next_obs.begin(), part.next_obs.end(), -7.0f);
+    ASSERT_TRUE(b.Sample(n, r2, out));
+    EXPECT_EQ(part.tickets, full.tickets) << n;
+    EXPECT_EQ(part.obs, full.obs) << n;
+    EXPECT_EQ(part.action, full.action) << n;
+    EXPECT_EQ(part.reward, full.reward) << n;
+    EXPECT_EQ(r1.NextU64(), r2.NextU64()) << "both drew as many numbers";
+    for (const float x : part.next_obs) EXPECT_EQ(x, -7.0f);
+    for (int r = 0; r < n; ++r) {
+      const float x = static_cast<float>(full.tickets[r]);
+      EXPECT_EQ(full.obs[r * 3 + 2], x + 2) << n;
+      EXPECT_EQ(full.next_obs[r * 3 + 1], x + 1001) << n;
+      EXPECT_EQ(full.action[r * 2 + 1], -x - 1) << n;
+      EXPECT_EQ(full.done[r], static_cast<long>(x) % 3 == 0 ? 1.0f : 0.0f) << n;
+    }
   }
 }
 

@@ -37,6 +37,15 @@ TEST(SweepEta, RandomActionStepsAreFree) {
   EXPECT_LT(EstimateSecondsLeft({{"sac", 300, 50, 1, 100}}, 1), 0);
 }
 
+TEST(SweepEta, AResumedTrialIsTimedFromItsCheckpoint) {
+  // Resumed at step 200 of 300 (100 random steps), 10 s for the 50 steps
+  // since: 0.2 s a step, so 10 s for its last 50 and 40 s for a pending one.
+  const std::vector<TrialProgress> trials = {{"sac", 300, 250, 10, 100, 200}, {"sac", 300, 0, -1, 100}};
+  EXPECT_NEAR(EstimateSecondsLeft(trials, 1), 50.0, 1e-9);
+  // Not past its checkpoint yet (its days.csv rows beyond it are redone): nothing measured.
+  EXPECT_LT(EstimateSecondsLeft({{"sac", 300, 190, 10, 100, 200}}, 1), 0);
+}
+
 TEST(SweepEta, UnknownStepsAndFinishedTrialsAddNothing) {
   const std::vector<TrialProgress> trials = {{"sac", 100, 100, 20}, {"sac", 0, 0, -1}};
   EXPECT_EQ(EstimateSecondsLeft(trials, 2), 0.0);

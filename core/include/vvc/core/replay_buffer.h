@@ -79,13 +79,15 @@ struct TransitionIn {
 };
 
 // Caller-owned output arrays for a batch of B rows, row-major ([row * dim + j]).
-// obs, action, reward, next_obs and done are required; tickets is optional.
+// obs, action and reward are required; next_obs and done may be null
+// together (not read: a single-period learner needs neither, and they are
+// half of a row's bytes); tickets is optional.
 struct BatchOut {
   float* obs = nullptr;              // B * obs_dim
   float* action = nullptr;           // B * action_dim
   float* reward = nullptr;           // B
-  float* next_obs = nullptr;         // B * obs_dim
-  float* done = nullptr;             // B, 1.0f or 0.0f
+  float* next_obs = nullptr;         // B * obs_dim, or null (with done)
+  float* done = nullptr;             // B, 1.0f or 0.0f, or null (with next_obs)
   std::uint64_t* tickets = nullptr;  // B, the insert number of each row
   float* cost = nullptr;             // B; with options.cost, optional (ignored without)
 };
@@ -143,6 +145,8 @@ class ReplayBuffer {
   // Copies slot `slot` into row `row` of `out` once its sequence is stable and
   // even; returns that sequence number.
   std::uint64_t ReadSlot(std::int64_t slot, int row, const BatchOut& out) const;
+  // Asks the CPU for the cache lines ReadSlot will read (next: next_obs and done too).
+  void Prefetch(std::int64_t slot, bool next) const;
 
   ReplayBufferOptions options_;
   std::atomic<std::uint64_t> next_ticket_{0};
