@@ -27,6 +27,8 @@
 #include "vvc/agents/learner.h"
 #include "vvc/agents/linear.h"
 #include "vvc/core/blas_threads.h"
+#include "vvc/core/replay_buffer.h"
+#include "vvc/core/rng.h"
 #include "vvc/grid/environment.h"
 #include "vvc/grid/profiles.h"
 
@@ -214,6 +216,29 @@ void AddSacBench(CLI::App& app) {
       }
     };
 
+    // Sampling as a training step does before each update: `batch` rows of
+    // a full buffer of the paper's size (30,000 transitions), the learner's
+    // single-period rows (no next states) and, beside, whole rows.
+    core::ReplayBufferOptions bo;
+    bo.capacity = 30000;
+    bo.obs_dim = a.state_dim;
+    bo.action_dim = a.action_dim;
+    core::ReplayBuffer buffer(bo);
+    {
+      std::vector<double> obs(a.state_dim), act(a.action_dim);
+      for (std::int64_t i = 0; i < bo.capacity; ++i) {
+        for (double& x : obs) x = normal(rng);
+        for (double& x : act) x = uniform(rng);
+        core::TransitionIn t{obs.data(), act.data(), -0.1, obs.data(), false};
+        buffer.Insert(t);
+      }
+    }
+    std::vector<float> so(static_cast<size_t>(a.batch) * a.state_dim), sa(static_cast<size_t>(a.batch) * a.action_dim),
+        sr(a.batch), sn(so.size()), sd(a.batch);
+    core::Rng sample_rng(11);
+    const core::BatchOut single{so.data(), sa.data(), sr.data(), nullptr, nullptr, nullptr};
+    const core::BatchOut whole{so.data(), sa.data(), sr.data(), sn.data(), sd.data(), nullptr};
+
     // Blocks of updates and of GEMM lists alternate, so all see the same
     // machine (the other core may be busy); each median is over its own
     // samples. A block is kBlock of a kind in a row, as a training step runs
@@ -222,7 +247,7 @@ void AddSacBench(CLI::App& app) {
     constexpr int kBlock = 4;
     int k = 0, failures = 0;
     double critic_loss = 0.0;
-    std::vector<double> update_samples, blas_samples, onednn_samples;
+    std::vector<double> update_samples, blas_samples, onednn_samples, sample_samples, whole_samples;
     using Clock = std::chrono::steady_clock;
     auto ms_since = [](Clock::time_point t0) {
       return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
@@ -241,6 +266,11 @@ void AddSacBench(CLI::App& app) {
         failures += st.ok() ? 0 : 1;
         critic_loss = st.critic_loss;
         k = (k + 1) % kBatches;
+      }
+      for (int i = 0; i < kBlock; ++i) {  // after the updates, as in a training step
+        const auto t0 = Clock::now();
+        buffer.Sample(a.batch, sample_rng, i % 2 == 0 ? single : whole);
+        if (timed) (i % 2 == 0 ? sample_samples : whole_samples).push_back(ms_since(t0));
       }
       for (int i = 0; i < kBlock; ++i) {
         const auto t0 = Clock::now();
@@ -291,6 +321,7 @@ void AddSacBench(CLI::App& app) {
         gemms.size(), flops / 1e9, blas_ms, gflops(blas_ms), onednn_ms, gflops(onednn_ms));
     std::printf("gemm_gflops=%.2f ratio=%.3f\n", gflops(floor_ms), update_ms / floor_ms);
     std::printf("act_pair_ms=%.4f\n", act_ms);
+    std::printf("sample_ms=%.4f sample_whole_rows_ms=%.4f\n", MedianOf(sample_samples), MedianOf(whole_samples));
     std::printf("sac_update_ms=%.3f\n", update_ms);
     std::printf("flop_floor_ms=%.3f\n", floor_ms);
   });
