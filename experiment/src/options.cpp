@@ -213,6 +213,13 @@ void ExperimentOptions::Validate() const {
       Fail("safety.mode",
            "projection needs the balanced safety layer, which vvc does not have " + feeder + " yet");
     if (topology.options.Changes()) Fail("topology.mode", "topology changes are not modelled " + feeder);
+    const grid::PowerFlowOptions balanced = grid::EnvironmentOptions::DefaultPowerFlowOptions();
+    if (env.power_flow.tolerance_pu != balanced.tolerance_pu)
+      Fail("env.pf_tolerance_pu", "sets the balanced power flow; the multiphase one " + feeder +
+                                      " keeps its own tolerance (a relative current mismatch of 1e-10)");
+    if (env.power_flow.max_iterations != balanced.max_iterations)
+      Fail("env.pf_max_iterations",
+           "sets the balanced power flow; the multiphase one " + feeder + " keeps its own (30 iterations)");
   }
   const bool residual = agents::UsesReference(training.method) && training.method != agents::Method::kMbo &&
                         training.method != agents::Method::kWmbo;

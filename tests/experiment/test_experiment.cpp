@@ -375,6 +375,18 @@ TEST(Experiment, SacOnAThreePhaseFeederRunsStopsAndResumesBitForBit) {
   ExperimentOptions safe = o;
   safe.env.safety_projection = true;
   EXPECT_THROW(safe.Validate(), core::InputError);
+  // The balanced power flow's settings are refused by their keys, not ignored.
+  for (const std::string key : {"env.pf_tolerance_pu", "env.pf_max_iterations"}) {
+    ExperimentOptions pf = o;
+    if (key == "env.pf_tolerance_pu") pf.env.power_flow.tolerance_pu = 1e-9;
+    if (key == "env.pf_max_iterations") pf.env.power_flow.max_iterations = 50;
+    try {
+      pf.Validate();
+      ADD_FAILURE() << "accepted " << key << " on ieee13";
+    } catch (const core::InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  }
 }
 
 // Any OpenDSS script is a case file: IEEE 13's published script (the file
