@@ -15,6 +15,7 @@ if(VVC_WITH_TORCH)
     SOURCES src/learner.cpp src/nets.cpp src/learner_common.cpp src/linear.cpp src/sac.cpp src/td3.cpp
             src/export.cpp src/residual_policy.cpp src/training.cpp
             src/baselines.cpp src/evaluation.cpp src/scripted_policy.cpp src/provenance.cpp
+            src/tensor_allocator.cpp
     DEPS vvc::agents_options vvc::core vvc::grid vvc::opf
     # No public header includes LibTorch's: programs that link vvc::agents
     # need neither its headers nor find_package(Torch).

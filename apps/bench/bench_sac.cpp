@@ -122,6 +122,7 @@ void AddSacBench(CLI::App& app) {
     int batch = 128;
     std::string gemm = "auto";
     int processes = 1;
+    std::string allocator = "caching";
     BenchFeeder feeder;  // with --case or --builtin: the dimensions of that feeder's environment
   };
   auto args = std::make_shared<Args>();
@@ -136,6 +137,9 @@ void AddSacBench(CLI::App& app) {
   cmd->add_option("--batch", args->batch, "batch size");
   cmd->add_option("--gemm", args->gemm, "the learner's GEMM library: auto, blas or onednn")
       ->check(CLI::IsMember({"auto", "blas", "onednn"}));
+  cmd->add_option("--allocator", args->allocator,
+                  "LibTorch's CPU allocator: caching (the trainer's) or torch (LibTorch's own)")
+      ->check(CLI::IsMember({"caching", "torch"}));
   cmd->add_option(
          "--processes", args->processes,
          "run this many copies at once and report each one's update time (a sweep's parallel trials)")
@@ -153,11 +157,15 @@ void AddSacBench(CLI::App& app) {
     }
     const Args& a = *args;
     if (a.processes > 1) {
-      const std::vector<std::string> child = {
-          "--threads",    std::to_string(a.threads),    "--updates",   std::to_string(a.updates),
-          "--warmup",     std::to_string(a.warmup),     "--state-dim", std::to_string(a.state_dim),
-          "--action-dim", std::to_string(a.action_dim), "--hidden",    std::to_string(a.hidden),
-          "--batch",      std::to_string(a.batch),      "--gemm",      a.gemm};
+      const std::vector<std::string> child = {"--threads",    std::to_string(a.threads),
+                                              "--updates",    std::to_string(a.updates),
+                                              "--warmup",     std::to_string(a.warmup),
+                                              "--state-dim",  std::to_string(a.state_dim),
+                                              "--action-dim", std::to_string(a.action_dim),
+                                              "--hidden",     std::to_string(a.hidden),
+                                              "--batch",      std::to_string(a.batch),
+                                              "--gemm",       a.gemm,
+                                              "--allocator",  a.allocator};
       const std::vector<double> ms = RunCopies(a.processes, child);
       for (size_t i = 0; i < ms.size(); ++i) std::printf("copy%zu_sac_update_ms=%.3f\n", i, ms[i]);
       std::printf("processes=%d\n", a.processes);
@@ -171,6 +179,7 @@ void AddSacBench(CLI::App& app) {
     options.critic_hidden = {a.hidden, a.hidden};
     options.batch_size = a.batch;
     agents::SetComputeThreads(a.threads);  // process-wide: this program's choice
+    if (a.allocator == "caching") agents::UseCachingTensorAllocator();
     options.seed = 1;
     options.gemm = agents::ParseGemmBackend(a.gemm);
     std::unique_ptr<agents::Learner> sac = agents::MakeSac(options);
@@ -233,8 +242,8 @@ void AddSacBench(CLI::App& app) {
         buffer.Insert(t);
       }
     }
-    std::vector<float> so(static_cast<size_t>(a.batch) * a.state_dim), sa(static_cast<size_t>(a.batch) * a.action_dim),
-        sr(a.batch), sn(so.size()), sd(a.batch);
+    std::vector<float> so(static_cast<size_t>(a.batch) * a.state_dim),
+        sa(static_cast<size_t>(a.batch) * a.action_dim), sr(a.batch), sn(so.size()), sd(a.batch);
     core::Rng sample_rng(11);
     const core::BatchOut single{so.data(), sa.data(), sr.data(), nullptr, nullptr, nullptr};
     const core::BatchOut whole{so.data(), sa.data(), sr.data(), sn.data(), sd.data(), nullptr};
@@ -252,8 +261,12 @@ void AddSacBench(CLI::App& app) {
     auto ms_since = [](Clock::time_point t0) {
       return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
     };
+    agents::TensorAllocatorStats at_timed_start;
+    bool timing = false;
     for (int rep = 0; rep < a.warmup + a.updates; rep += kBlock) {
       const bool timed = rep >= a.warmup;
+      if (timed && !timing) at_timed_start = agents::TensorAllocator();
+      timing = timed;
       for (int i = 0; i < kBlock; ++i) {
         agents::TransitionBatch<float> b;
         b.size = a.batch;
@@ -298,6 +311,7 @@ void AddSacBench(CLI::App& app) {
       }
     }
     const double act_ms = MedianOf(act_samples);
+    const agents::TensorAllocatorStats at_end = agents::TensorAllocator();
     const double update_ms = MedianOf(update_samples);
     const double blas_ms = MedianOf(blas_samples);
     const double onednn_ms = onednn ? MedianOf(onednn_samples) : 0.0;
@@ -321,7 +335,17 @@ void AddSacBench(CLI::App& app) {
         gemms.size(), flops / 1e9, blas_ms, gflops(blas_ms), onednn_ms, gflops(onednn_ms));
     std::printf("gemm_gflops=%.2f ratio=%.3f\n", gflops(floor_ms), update_ms / floor_ms);
     std::printf("act_pair_ms=%.4f\n", act_ms);
-    std::printf("sample_ms=%.4f sample_whole_rows_ms=%.4f\n", MedianOf(sample_samples), MedianOf(whole_samples));
+    if (agents::CachingTensorAllocatorInUse()) {  // over the timed blocks (updates, samples and acting after
+                                                  // them)
+      std::printf("allocator=caching tensor_allocations=%lld system_allocations=%lld cached_mb=%.1f\n",
+                  static_cast<long long>(at_end.allocations - at_timed_start.allocations),
+                  static_cast<long long>(at_end.system_allocations - at_timed_start.system_allocations),
+                  at_end.cached_bytes / 1048576.0);
+    } else {
+      std::printf("allocator=torch\n");
+    }
+    std::printf("sample_ms=%.4f sample_whole_rows_ms=%.4f\n", MedianOf(sample_samples),
+                MedianOf(whole_samples));
     std::printf("sac_update_ms=%.3f\n", update_ms);
     std::printf("flop_floor_ms=%.3f\n", floor_ms);
   });

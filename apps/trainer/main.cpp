@@ -138,8 +138,10 @@ int main(int argc, char** argv) {
     command.config.experiment.training.test_nan_at_update = vvc::apps::TestNanAtUpdateFromEnvironment();
     if (command.config.experiment.portable) vvc::apps::MakeArithmeticPortable(argv);
     // The process-wide compute settings the run's learner uses (one OpenBLAS
-    // thread, agent.threads for LibTorch, the allocator's thresholds).
+    // thread, agent.threads for LibTorch, the allocator's thresholds, the
+    // tensors' caching allocator).
     vvc::agents::SetComputeThreads(command.config.experiment.compute_threads);
+    vvc::agents::UseCachingTensorAllocator();
     return vvc::apps::Train(command);
   } catch (const vvc::core::InputError& e) {
     std::cerr << "error: " << e.what() << "\n";

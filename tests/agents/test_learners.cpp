@@ -362,6 +362,43 @@ TEST(Update, DoubleAndFloatBatchesAgree) {
   EXPECT_EQ(a->SaveState(), b->SaveState());
 }
 
+// The caching tensor allocator (learner.h): once warm, updates and acting
+// take every tensor's memory from blocks freed before (none from the
+// system), and a learner's results are those of LibTorch's own allocator,
+// bit for bit (the same run before and after it is installed).
+TEST(Allocator, WarmUpdatesTakeNoMemoryFromTheSystemAndChangeNothing) {
+  const Batches batches(5, 2, 8, 6);
+  const std::vector<double> gammas = {0.0, 0.9};
+  // LibTorch's own allocator's runs first (unless a test before installed it).
+  const bool compare = !CachingTensorAllocatorInUse();
+  std::vector<std::vector<double>> own(gammas.size());
+  std::vector<std::string> own_state(gammas.size());
+  for (size_t g = 0; compare && g < gammas.size(); ++g) {
+    auto before = MakeSac(RoundTripSac(3, gammas[g]));
+    own[g] = agents::Run(*before, batches, 0, 30);
+    own_state[g] = before->SaveState();
+  }
+  UseCachingTensorAllocator();
+  ASSERT_TRUE(CachingTensorAllocatorInUse());
+  for (size_t g = 0; g < gammas.size(); ++g) {
+    auto sac = MakeSac(RoundTripSac(3, gammas[g]));
+    const std::vector<double> warm = agents::Run(*sac, batches, 0, 10);
+    const TensorAllocatorStats start = TensorAllocator();
+    const std::vector<double> rest = agents::Run(*sac, batches, 10, 20);
+    const TensorAllocatorStats end = TensorAllocator();
+    EXPECT_GT(end.allocations - start.allocations, 20 * 10) << "updates allocate tensors";
+    EXPECT_EQ(end.system_allocations, start.system_allocations) << "gamma " << gammas[g];
+    if (compare) {
+      // Run ends with 4 deterministic actions (which draw nothing): the
+      // two parts without the first part's are the one run of 30.
+      std::vector<double> cached(warm.begin(), warm.end() - 4 * 2);
+      cached.insert(cached.end(), rest.begin(), rest.end());
+      ExpectBitIdentical(cached, own[g]);
+      EXPECT_EQ(sac->SaveState(), own_state[g]);
+    }
+  }
+}
+
 TEST(Update, WrongBatchesAreInputErrors) {
   auto sac = MakeSac(RoundTripSac(1, 0.9));
   const Batches batches(5, 2, 8, 1);

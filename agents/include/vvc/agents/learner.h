@@ -79,6 +79,22 @@ bool PortableArithmetic();
 // agent.threads).
 void SetComputeThreads(int threads);
 
+// Process-wide, once: LibTorch's CPU tensors get a caching allocator (freed
+// blocks kept by size, up to 512 MiB, and handed to the next request of that
+// size), so that a learner's updates, which allocate the same sizes every
+// time, reach glibc's malloc only while warming up. The trainer and `bench
+// sac` install it before any learner is built; without it tensors use
+// LibTorch's own allocator. TensorAllocator() counts the caching allocator's
+// requests and those that went to the system.
+struct TensorAllocatorStats {
+  std::int64_t allocations = 0;         // requests of a non-empty block
+  std::int64_t system_allocations = 0;  // of those, the ones no kept block served
+  std::size_t cached_bytes = 0;         // freed bytes kept for reuse
+};
+void UseCachingTensorAllocator();
+bool CachingTensorAllocatorInUse();
+TensorAllocatorStats TensorAllocator();
+
 // What SAC and TD3 share: sizes, optimiser, discount, seed and compute
 // settings. Defaults are the paper's Table (Adam, ReLU, 2 x 512 hidden, batch
 // 128, learning rates) and its single-period form (gamma = 0: each critic
