@@ -1,0 +1,47 @@
+status: done
+algorithm: wm_sac
+feeder: ieee33
+lambda: 0.3
+seed: 1
+steps: 28800
+days: 300
+updates: 111364
+pf_failures: 0
+ref_fallbacks: 0
+wall_seconds: 1288.145439
+final_days: 50
+final_train_reward: -4.58167943
+final_test_reward: -4.55306969
+final_critic_loss: 0.00032593776
+final_loss_mw: 4.49603044
+final_test_loss_mw: 4.46345439
+final_violation_rate: 0.00645833333
+final_test_violation_rate: 0.005625
+mbo_test_reward: -4.24275586
+mbo_test_loss_mw: 4.24275551
+mbo_test_violation_rate: 0
+wmbo_test_reward: -4.57003349
+wmbo_test_loss_mw: 4.57003349
+wmbo_test_violation_rate: 0
+gap_closed_percent: 5.18330628
+volt_var_test_reward: -35.147269
+volt_var_test_loss_mw: 5.71188804
+volt_var_test_violation_rate: 0.0889583333
+droop_test_reward: -5.93073638
+droop_test_loss_mw: 5.86770301
+droop_test_violation_rate: 0.00333333333
+vvc_version: 0.1.0
+vvc_commit: ff1c9ca2619f-dirty
+build_type: Release
+compiler: GNU 12.2.0
+cpu: AMD EPYC (family 26 model 2)
+isa: avx512
+gemm: onednn
+gemm_isa: avx512_core_bf16
+aten_isa: avx512
+blas: openblas OpenBLAS 0.3.21 NO_LAPACKE DYNAMIC_ARCH NO_AFFINITY Haswell MAX_THREADS=64 core=Haswell
+torch: 1.13.0
+onednn: 2.6.3
+portable: false
+opf: ipopt 3.11.9 (MUMPS)
+linear_algebra: klu 1.3.9, eigen 3.4.0
