@@ -92,13 +92,9 @@ class CachingCpuAllocator final : public c10::Allocator {
 
 }  // namespace
 
-void UseCachingTensorAllocator() {
-  static const bool installed = [] {
-    c10::SetCPUAllocator(&CachingCpuAllocator::Instance(), /*priority=*/1);
-    return true;
-  }();
-  (void)installed;
-}
+void UseCachingTensorAllocator() { c10::SetCPUAllocator(&CachingCpuAllocator::Instance(), /*priority=*/1); }
+
+void UseTorchTensorAllocator() { c10::SetCPUAllocator(c10::GetDefaultCPUAllocator(), /*priority=*/1); }
 
 bool CachingTensorAllocatorInUse() { return c10::GetCPUAllocator() == &CachingCpuAllocator::Instance(); }
 

@@ -138,8 +138,9 @@ void AddSacBench(CLI::App& app) {
   cmd->add_option("--gemm", args->gemm, "the learner's GEMM library: auto, blas or onednn")
       ->check(CLI::IsMember({"auto", "blas", "onednn"}));
   cmd->add_option("--allocator", args->allocator,
-                  "LibTorch's CPU allocator: caching (the trainer's) or torch (LibTorch's own)")
-      ->check(CLI::IsMember({"caching", "torch"}));
+                  "LibTorch's CPU allocator: caching (the trainer's), torch (LibTorch's own), or ab: "
+                  "blocks of updates with each in turn (sac_update_torch_allocator_ms beside)")
+      ->check(CLI::IsMember({"caching", "torch", "ab"}));
   cmd->add_option(
          "--processes", args->processes,
          "run this many copies at once and report each one's update time (a sweep's parallel trials)")
@@ -179,7 +180,7 @@ void AddSacBench(CLI::App& app) {
     options.critic_hidden = {a.hidden, a.hidden};
     options.batch_size = a.batch;
     agents::SetComputeThreads(a.threads);  // process-wide: this program's choice
-    if (a.allocator == "caching") agents::UseCachingTensorAllocator();
+    if (a.allocator != "torch") agents::UseCachingTensorAllocator();
     options.seed = 1;
     options.gemm = agents::ParseGemmBackend(a.gemm);
     std::unique_ptr<agents::Learner> sac = agents::MakeSac(options);
@@ -256,6 +257,7 @@ void AddSacBench(CLI::App& app) {
     constexpr int kBlock = 4;
     int k = 0, failures = 0;
     double critic_loss = 0.0;
+    std::vector<double> torch_alloc_samples;  // --allocator ab: the updates with LibTorch's allocator
     std::vector<double> update_samples, blas_samples, onednn_samples, sample_samples, whole_samples;
     using Clock = std::chrono::steady_clock;
     auto ms_since = [](Clock::time_point t0) {
@@ -267,19 +269,26 @@ void AddSacBench(CLI::App& app) {
       const bool timed = rep >= a.warmup;
       if (timed && !timing) at_timed_start = agents::TensorAllocator();
       timing = timed;
-      for (int i = 0; i < kBlock; ++i) {
-        agents::TransitionBatch<float> b;
-        b.size = a.batch;
-        b.states = s[k].data();
-        b.pre_actions = ap[k].data();
-        b.rewards = r[k].data();
-        const auto t0 = Clock::now();
-        const agents::UpdateStats st = sac->Update(b);
-        if (timed) update_samples.push_back(ms_since(t0));
-        failures += st.ok() ? 0 : 1;
-        critic_loss = st.critic_loss;
-        k = (k + 1) % kBatches;
+      for (int alloc = 0; alloc < (a.allocator == "ab" ? 2 : 1); ++alloc) {
+        if (a.allocator == "ab") {
+          if (alloc == 0) agents::UseCachingTensorAllocator();
+          if (alloc == 1) agents::UseTorchTensorAllocator();
+        }
+        for (int i = 0; i < kBlock; ++i) {
+          agents::TransitionBatch<float> b;
+          b.size = a.batch;
+          b.states = s[k].data();
+          b.pre_actions = ap[k].data();
+          b.rewards = r[k].data();
+          const auto t0 = Clock::now();
+          const agents::UpdateStats st = sac->Update(b);
+          if (timed) (alloc == 0 ? update_samples : torch_alloc_samples).push_back(ms_since(t0));
+          failures += st.ok() ? 0 : 1;
+          critic_loss = st.critic_loss;
+          k = (k + 1) % kBatches;
+        }
       }
+      if (a.allocator == "ab") agents::UseCachingTensorAllocator();
       for (int i = 0; i < kBlock; ++i) {  // after the updates, as in a training step
         const auto t0 = Clock::now();
         buffer.Sample(a.batch, sample_rng, i % 2 == 0 ? single : whole);
@@ -346,6 +355,10 @@ void AddSacBench(CLI::App& app) {
     }
     std::printf("sample_ms=%.4f sample_whole_rows_ms=%.4f\n", MedianOf(sample_samples),
                 MedianOf(whole_samples));
+    if (!torch_alloc_samples.empty()) {
+      std::printf("sac_update_torch_allocator_ms=%.3f ratio_torch_allocator=%.3f\n", MedianOf(torch_alloc_samples),
+                  MedianOf(torch_alloc_samples) / floor_ms);
+    }
     std::printf("sac_update_ms=%.3f\n", update_ms);
     std::printf("flop_floor_ms=%.3f\n", floor_ms);
   });

@@ -79,7 +79,7 @@ bool PortableArithmetic();
 // agent.threads).
 void SetComputeThreads(int threads);
 
-// Process-wide, once: LibTorch's CPU tensors get a caching allocator (freed
+// Process-wide: LibTorch's CPU tensors get a caching allocator (freed
 // blocks kept by size, up to 512 MiB, and handed to the next request of that
 // size), so that a learner's updates, which allocate the same sizes every
 // time, reach glibc's malloc only while warming up. The trainer and `bench
@@ -92,6 +92,9 @@ struct TensorAllocatorStats {
   std::size_t cached_bytes = 0;         // freed bytes kept for reuse
 };
 void UseCachingTensorAllocator();
+// Back to LibTorch's own (blocks freed by the caching one are kept by it):
+// for measurements that alternate the two (bench sac --allocator ab).
+void UseTorchTensorAllocator();
 bool CachingTensorAllocatorInUse();
 TensorAllocatorStats TensorAllocator();
 
