@@ -356,8 +356,8 @@ void AddSacBench(CLI::App& app) {
     std::printf("sample_ms=%.4f sample_whole_rows_ms=%.4f\n", MedianOf(sample_samples),
                 MedianOf(whole_samples));
     if (!torch_alloc_samples.empty()) {
-      std::printf("sac_update_torch_allocator_ms=%.3f ratio_torch_allocator=%.3f\n", MedianOf(torch_alloc_samples),
-                  MedianOf(torch_alloc_samples) / floor_ms);
+      std::printf("sac_update_torch_allocator_ms=%.3f ratio_torch_allocator=%.3f\n",
+                  MedianOf(torch_alloc_samples), MedianOf(torch_alloc_samples) / floor_ms);
     }
     std::printf("sac_update_ms=%.3f\n", update_ms);
     std::printf("flop_floor_ms=%.3f\n", floor_ms);
