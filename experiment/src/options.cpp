@@ -8,6 +8,7 @@
 
 #include "vvc/core/error.h"
 #include "vvc/grid/builtin.h"
+#include "vvc/grid/multiphase.h"
 #include "vvc/grid/opendss.h"
 
 namespace vvc::experiment {
@@ -214,12 +215,17 @@ void ExperimentOptions::Validate() const {
            "projection needs the balanced safety layer, which vvc does not have " + feeder + " yet");
     if (topology.options.Changes()) Fail("topology.mode", "topology changes are not modelled " + feeder);
     const grid::PowerFlowOptions balanced = grid::EnvironmentOptions::DefaultPowerFlowOptions();
+    const grid::MultiphasePowerFlowOptions multiphase;
+    char tolerance[32];
+    std::snprintf(tolerance, sizeof tolerance, "%g", multiphase.tolerance_amps);
     if (env.power_flow.tolerance_pu != balanced.tolerance_pu)
       Fail("env.pf_tolerance_pu", "sets the balanced power flow; the multiphase one " + feeder +
-                                      " keeps its own tolerance (a relative current mismatch of 1e-10)");
+                                      " keeps its own tolerance (a relative current mismatch of " +
+                                      tolerance + ")");
     if (env.power_flow.max_iterations != balanced.max_iterations)
-      Fail("env.pf_max_iterations",
-           "sets the balanced power flow; the multiphase one " + feeder + " keeps its own (30 iterations)");
+      Fail("env.pf_max_iterations", "sets the balanced power flow; the multiphase one " + feeder +
+                                        " keeps its own (" + std::to_string(multiphase.max_iterations) +
+                                        " iterations)");
   }
   const bool residual = agents::UsesReference(training.method) && training.method != agents::Method::kMbo &&
                         training.method != agents::Method::kWmbo;
