@@ -21,5 +21,8 @@ if(VVC_WITH_TORCH)
     # need neither its headers nor find_package(Torch).
     PRIVATE_DEPS ${TORCH_LIBRARIES} ${CMAKE_DL_LIBS} oneDNN::dnnl)
   # Lets the Adam loop's sqrt vectorise (no errno to set); results are unchanged.
-  set_source_files_properties(src/nets.cpp PROPERTIES COMPILE_OPTIONS -fno-math-errno)
+  # No contraction into FMA: the element-wise kernels' AVX-512 clones (which
+  # bring FMA with them) must round as their AVX2 and baseline clones do.
+  set_source_files_properties(src/nets.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-ffp-contract=off")
+  set_source_files_properties(src/linear.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 endif()

@@ -49,21 +49,23 @@ void CheckFloat32(const at::Tensor& t, const char* what) {
 // The element-wise loops around the GEMMs, branch-free and vectorised (one
 // clone per ISA; each result is the same in every clone: selects and, for
 // the column sum, the same order of additions per column).
-__attribute__((target_clones("avx2", "default"))) void ReluInPlace(float* __restrict y, int64_t n) {
+__attribute__((target_clones("avx512f", "avx2", "default"))) void ReluInPlace(float* __restrict y,
+                                                                              int64_t n) {
   // NaN stays NaN (as at::relu), so the learners' finiteness checks see it.
   for (int64_t i = 0; i < n; ++i) y[i] = y[i] < 0.0f ? 0.0f : y[i];
 }
 
 // out = g where the unit was on (y > 0), else 0: ReLU's backward.
-__attribute__((target_clones("avx2", "default"))) void ReluMask(const float* __restrict g,
-                                                                const float* __restrict y,
-                                                                float* __restrict out, int64_t n) {
+__attribute__((target_clones("avx512f", "avx2", "default"))) void ReluMask(const float* __restrict g,
+                                                                           const float* __restrict y,
+                                                                           float* __restrict out, int64_t n) {
   for (int64_t i = 0; i < n; ++i) out[i] = y[i] > 0.0f ? g[i] : 0.0f;
 }
 
 // sum[j] = sum over rows r of g[r][j], rows in order.
-__attribute__((target_clones("avx2", "default"))) void ColumnSum(const float* __restrict g, int64_t rows,
-                                                                 int64_t cols, float* __restrict sum) {
+__attribute__((target_clones("avx512f", "avx2", "default"))) void ColumnSum(const float* __restrict g,
+                                                                            int64_t rows, int64_t cols,
+                                                                            float* __restrict sum) {
   for (int64_t j = 0; j < cols; ++j) sum[j] = 0.0f;
   for (int64_t r = 0; r < rows; ++r) {
     const float* __restrict row = g + r * cols;

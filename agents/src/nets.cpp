@@ -248,12 +248,12 @@ at::Tensor Td3ActorLoss(const Mlp& actor, const Mlp& q1, const at::Tensor& state
 
 namespace {
 
-#define VVC_FINITE_KERNEL(NAME, T)                                                    \
-  __attribute__((target_clones("avx2", "default"))) int NAME(const T* x, int64_t n) { \
-    const T max = std::numeric_limits<T>::max();                                      \
-    int bad = 0;                                                                      \
-    for (int64_t i = 0; i < n; ++i) bad |= !(std::fabs(x[i]) <= max);                 \
-    return bad;                                                                       \
+#define VVC_FINITE_KERNEL(NAME, T)                                                               \
+  __attribute__((target_clones("avx512f", "avx2", "default"))) int NAME(const T* x, int64_t n) { \
+    const T max = std::numeric_limits<T>::max();                                                 \
+    int bad = 0;                                                                                 \
+    for (int64_t i = 0; i < n; ++i) bad |= !(std::fabs(x[i]) <= max);                            \
+    return bad;                                                                                  \
   }
 VVC_FINITE_KERNEL(NonFiniteF32, float)
 VVC_FINITE_KERNEL(NonFiniteF64, double)
@@ -270,10 +270,13 @@ bool FiniteTensor(const at::Tensor& t) {
 }
 
 // One Adam step on contiguous arrays; returns false when a new value is not
-// finite. The per-element operations (IEEE mul, add, sqrt, div; no FMA) are
-// the same in every clone, so the AVX2 and baseline builds give identical bits.
+// finite. The per-element operations (IEEE mul, add, sqrt, div; no FMA: the
+// file is built with -ffp-contract=off, as AVX-512 brings FMA with it) are
+// the same in every clone, so the AVX-512, AVX2 and baseline builds give
+// identical bits. The loop is bound by its divider (two divisions and a
+// square root per element): 16 lanes at a time take a third less time than 8.
 #define VVC_ADAM_KERNEL(NAME, T)                                                                         \
-  __attribute__((target_clones("avx2", "default"))) int NAME(                                            \
+  __attribute__((target_clones("avx512f", "avx2", "default"))) int NAME(                                 \
       T* p, const T* g, T* m, T* v, int64_t n, T b1, T b2, T c1, T c2, T step_size, T sqrt_bc2, T eps) { \
     const T max = std::numeric_limits<T>::max();                                                         \
     int bad = 0;                                                                                         \

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <functional>
 #include <random>
+#include <vector>
 
 #include "vvc/agents/torch_nets.h"
 #include "vvc/core/error.h"
@@ -285,6 +286,39 @@ TEST(Adam, FirstTwoStepsMatchTheClosedForm) {
   }
   // Step 1 is lr * sign(g) (the eps aside).
   EXPECT_EQ(adam.steps(), 2);
+}
+
+// The float32 kernel runs as whichever clone the CPU takes (AVX-512, AVX2 or
+// the baseline); each must give the scalar IEEE formula's bits exactly (no
+// FMA, no reassociation), or runs would differ between machine kinds. The
+// reference below is compiled for the baseline ISA, which has no FMA.
+TEST(Adam, Float32StepsGiveTheScalarFormulasBitsOnThisCpu) {
+  const int64_t n = 1000 + 13;  // whole vectors of every width and a tail
+  std::mt19937 rng(11);
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  std::vector<float> p(n), m(n, 0.0f), v(n, 0.0f);
+  for (float& x : p) x = normal(rng) * 1e-3f;  // about the size of a step: a step's last bit shows
+  const at::Tensor pt = at::from_blob(p.data(), {n}, at::kFloat).clone();
+  const AdamOptions o{/*lr=*/1e-2, /*beta1=*/0.9, /*beta2=*/0.999, /*eps=*/1e-8};
+  Adam adam({pt}, o);
+  for (int t = 1; t <= 3; ++t) {
+    std::vector<float> g(n);
+    for (float& x : g) x = normal(rng) * 1e-2f;
+    ASSERT_EQ(adam.Step({at::from_blob(g.data(), {n}, at::kFloat).clone()}), StepResult::kOk);
+    const float b1 = static_cast<float>(o.beta1), b2 = static_cast<float>(o.beta2);
+    const float c1 = static_cast<float>(1.0 - o.beta1), c2 = static_cast<float>(1.0 - o.beta2);
+    const float step_size = static_cast<float>(o.lr / (1.0 - std::pow(o.beta1, t)));
+    const float sqrt_bc2 = static_cast<float>(std::sqrt(1.0 - std::pow(o.beta2, t)));
+    const float eps = static_cast<float>(o.eps);
+    for (int64_t i = 0; i < n; ++i) {
+      m[i] = b1 * m[i] + c1 * g[i];
+      v[i] = b2 * v[i] + c2 * (g[i] * g[i]);
+      p[i] = p[i] - step_size * (m[i] / (std::sqrt(v[i]) / sqrt_bc2 + eps));
+    }
+    const at::Tensor expect = at::from_blob(p.data(), {n}, at::kFloat);
+    ASSERT_TRUE(at::equal(pt, expect))
+        << "step " << t << ": largest difference " << (pt - expect).abs().max().item<float>();
+  }
 }
 
 TEST(Adam, NonFiniteGradientChangesNothing) {
