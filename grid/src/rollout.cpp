@@ -210,9 +210,16 @@ struct RolloutPool::Impl {
     s.record.ticket = buffer->Insert(t);
   }
 
-  // Thread `thread`'s share of a round (0: the calling thread's).
+  // Thread `thread`'s share of a round (0: the calling thread's): a
+  // contiguous block of environments. Split in turns (e % num_threads), the
+  // two-thread pool ran 6-7 % slower (bench env --efficiency, alternated:
+  // 1.63-1.66 against 1.76-1.77 times one thread). A 4 KiB gap between
+  // neighbouring environments' memory did not recover it, so their shared
+  // cache-line edges are not the whole cause; the cause is not pinned down.
   void RoundTask(int thread) {
-    for (int e = thread; e < options.num_envs; e += num_threads) {
+    const int first = thread * options.num_envs / num_threads;
+    const int last = (thread + 1) * options.num_envs / num_threads;
+    for (int e = first; e < last; ++e) {
       if (failed.load(std::memory_order_relaxed) || !StepEnv(e)) return;
     }
   }
