@@ -15,9 +15,10 @@
 // With num_envs = 1 a round is exactly one step of the paper's sequential
 // algorithm (observe, act, step, store).
 //
-// Environments and threads: environment e (ids 0..num_envs-1) always runs on
-// thread e % num_threads (thread 0: the calling thread) and draws its episode schedule from
-// Rng(base_seed + e, /*stream=*/1) (core/rng.h).
+// Environments and threads: thread t (thread 0: the calling thread) always
+// steps the contiguous block of environments [t * num_envs / num_threads,
+// (t + 1) * num_envs / num_threads); environment e (ids 0..num_envs-1) draws
+// its episode schedule from Rng(base_seed + e, /*stream=*/1) (core/rng.h).
 //
 // Episodes start at the first step of a day of `days`. DayOrder::kStrided:
 // environment e's j-th episode starts on day days.first_day + (e + j *
