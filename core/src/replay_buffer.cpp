@@ -49,7 +49,20 @@ std::int64_t ReplayBuffer::size() const {
 }
 
 std::uint64_t ReplayBuffer::Insert(const TransitionIn& t) {
-  const std::uint64_t ticket = next_ticket_.fetch_add(1, std::memory_order_acq_rel);
+  const std::uint64_t ticket = Claim(1);
+  InsertClaimed(ticket, t);
+  return ticket;
+}
+
+std::uint64_t ReplayBuffer::Claim(int n) {
+  if (n < 1) throw InputError("replay buffer: Claim needs n >= 1, got " + std::to_string(n));
+  return next_ticket_.fetch_add(static_cast<std::uint64_t>(n), std::memory_order_acq_rel);
+}
+
+void ReplayBuffer::InsertClaimed(std::uint64_t ticket, const TransitionIn& t) {
+  if (ticket >= next_ticket_.load(std::memory_order_relaxed)) {
+    throw InputError("replay buffer: ticket " + std::to_string(ticket) + " was not claimed");
+  }
   const std::uint64_t cap = static_cast<std::uint64_t>(options_.capacity);
   const std::int64_t slot = static_cast<std::int64_t>(ticket % cap);
   const std::uint64_t generation = ticket / cap;
@@ -69,7 +82,6 @@ std::uint64_t ReplayBuffer::Insert(const TransitionIn& t) {
   done_[slot].store(t.done ? 1.0f : 0.0f, kRelaxed);
   if (cost_) cost_[slot].store(static_cast<float>(t.cost), kRelaxed);
   seq.store(2 * generation + 2, std::memory_order_release);
-  return ticket;
 }
 
 std::uint64_t ReplayBuffer::ReadSlot(std::int64_t slot, int row, const BatchOut& out) const {

@@ -71,8 +71,12 @@ struct RolloutPool::Impl {
   // none at all). A hand-off (wake a worker, wait for it) cost about 27 us
   // per round on this project's VMs, a fifth of an 8-environment round.
   std::unique_ptr<core::ThreadPool> workers;
-  core::ThreadPool::Task round_task;
-  ActionBatch actions;  // of the round in progress
+  core::ThreadPool::Task round_task, finish_task;  // the two phases of a round
+  // Of the round in progress: the caller's actions and records, and the
+  // first of the tickets claimed for its transitions.
+  ActionBatch actions;
+  std::vector<StepRecord>* records = nullptr;
+  std::uint64_t first_ticket = 0;
   std::vector<double> states;
   std::vector<int> state_steps;
 
@@ -123,7 +127,8 @@ struct RolloutPool::Impl {
     states.assign(static_cast<size_t>(options.num_envs) * state_dim, 0.0);
     state_steps.assign(options.num_envs, 0);
     GatherStates();
-    round_task = [this](int worker) { RoundTask(worker + 1); };
+    round_task = [this](int worker) { StepBlock(worker + 1); };
+    finish_task = [this](int worker) { FinishBlock(worker + 1); };
   }
 
   // First step of slot's next episode (advances its episode counter).
@@ -178,6 +183,8 @@ struct RolloutPool::Impl {
         // `next` with the last action applied); otherwise start afresh.
         if (!ContinuesInto(env, s.record.info, next)) env.Reset(next);
       }
+      std::copy(env.state().begin(), env.state().end(), states.begin() + static_cast<size_t>(e) * state_dim);
+      state_steps[e] = env.step();
       const StepInfo& info = s.record.info;
       s.steps.store(s.steps.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
       if (!info.pf_ok())
@@ -196,10 +203,20 @@ struct RolloutPool::Impl {
     return false;
   }
 
-  void InsertSlot(int e) {
+  // Environment e's transition into its claimed ticket, its record into
+  // `records` (when asked for).
+  void FinishEnv(int e) {
     EnvSlot& s = *slots[e];
     s.record.ticket = 0;
-    if (buffer == nullptr) return;
+    if (buffer != nullptr) {
+      s.record.ticket = first_ticket + static_cast<std::uint64_t>(e);
+      buffer->InsertClaimed(s.record.ticket, Transition(e));
+    }
+    if (records != nullptr) (*records)[e] = s.record;
+  }
+
+  core::TransitionIn Transition(int e) const {
+    const EnvSlot& s = *slots[e];
     core::TransitionIn t;
     t.obs = s.obs.data();
     t.action = actions.stored + static_cast<size_t>(e) * action_dim;
@@ -207,7 +224,7 @@ struct RolloutPool::Impl {
     t.next_obs = s.next_obs.data();
     t.done = s.record.info.done;
     t.cost = s.record.info.violation_pu;  // kept by a buffer with a cost field
-    s.record.ticket = buffer->Insert(t);
+    return t;
   }
 
   // Thread `thread`'s share of a round (0: the calling thread's): a
@@ -216,12 +233,43 @@ struct RolloutPool::Impl {
   // 1.63-1.66 against 1.76-1.77 times one thread). A 4 KiB gap between
   // neighbouring environments' memory did not recover it, so their shared
   // cache-line edges are not the whole cause; the cause is not pinned down.
-  void RoundTask(int thread) {
-    const int first = thread * options.num_envs / num_threads;
-    const int last = (thread + 1) * options.num_envs / num_threads;
-    for (int e = first; e < last; ++e) {
+  void StepBlock(int thread) {
+    for (int e = BlockFirst(thread); e < BlockFirst(thread + 1); ++e) {
       if (failed.load(std::memory_order_relaxed) || !StepEnv(e)) return;
     }
+  }
+
+  // The second phase of a round, once every environment has stepped: each
+  // thread stores its own block's transitions, in claimed tickets, so the
+  // buffer's order is the environments' ids whatever the threads' timing.
+  // The calling thread stored all of them alone before: that serial part
+  // (about 4 % of a two-thread round, mostly the other thread's cache lines
+  // coming over) now runs in parallel, at the cost of one hand-off.
+  void FinishBlock(int thread) {
+    for (int e = BlockFirst(thread); e < BlockFirst(thread + 1); ++e) FinishEnv(e);
+  }
+
+  int BlockFirst(int thread) const { return thread * options.num_envs / num_threads; }
+
+  // Runs `task` on the workers and `share` (thread 0's) on this thread;
+  // false (the pool then failed) on an error or the timeout.
+  template <class Share>
+  bool RunPhase(const core::ThreadPool::Task& task, Share share,
+                std::chrono::steady_clock::time_point deadline, RolloutResult& r) {
+    using Clock = std::chrono::steady_clock;
+    auto left = [&]() { return std::max(deadline - Clock::now(), Clock::duration::zero()); };
+    core::JobResult job;
+    WaitStatus w = workers ? workers->Launch(task, left()) : WaitStatus::kOk;
+    if (w == WaitStatus::kOk) {
+      share();
+      if (workers) w = workers->Wait(left(), &job);
+      if (w == WaitStatus::kOk && Clock::now() > deadline) w = WaitStatus::kTimeout;
+    }
+    if (w == WaitStatus::kTimeout) Fail("a round did not finish within its timeout");
+    if (!job.ok()) Fail(job.error);
+    r.wait = w;
+    r.error = Error();
+    return r.ok();
   }
 };
 
@@ -266,28 +314,21 @@ RolloutResult RolloutPool::RunRound(const ActionBatch& actions, std::chrono::nan
     throw InputError("rollout: RunRound needs the stored and the applied actions");
   }
   p.actions = actions;
-  // The timeout is the whole round's, the calling thread's share included.
+  // The timeout is the stepping's, the calling thread's share included, and
+  // then again the storing's (microseconds; a guard only).
   using Clock = std::chrono::steady_clock;
-  const auto start = Clock::now();
-  core::JobResult job;
-  WaitStatus w = p.workers ? p.workers->Launch(p.round_task, timeout) : WaitStatus::kOk;
-  if (w == WaitStatus::kOk) {
-    p.RoundTask(0);
-    const auto spent = std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - start);
-    if (p.workers) w = p.workers->Wait(std::max(timeout - spent, std::chrono::nanoseconds(0)), &job);
-    if (w == WaitStatus::kOk && Clock::now() - start > timeout) w = WaitStatus::kTimeout;
+  if (p.RunPhase(
+          p.round_task, [&]() { p.StepBlock(0); }, Clock::now() + timeout, r)) {
+    // Every environment stepped: now their transitions may be stored.
+    if (records != nullptr) records->resize(p.options.num_envs);
+    p.records = records;
+    if (p.buffer != nullptr) p.first_ticket = p.buffer->Claim(p.options.num_envs);
+    if (p.buffer != nullptr || records != nullptr) {
+      p.RunPhase(
+          p.finish_task, [&]() { p.FinishBlock(0); }, Clock::now() + timeout, r);
+    }
   }
-  if (w == WaitStatus::kTimeout) p.Fail("a round did not finish within its timeout");
-  if (!job.ok()) p.Fail(job.error);
-  r.wait = w;
-  r.error = p.Error();
-  if (!r.ok()) return r;
-  if (records != nullptr) records->resize(p.options.num_envs);
-  for (int e = 0; e < p.options.num_envs; ++e) {
-    p.InsertSlot(e);
-    if (records != nullptr) (*records)[e] = p.slots[e]->record;
-  }
-  p.GatherStates();
+  p.records = nullptr;
   p.actions = ActionBatch{};
   return r;
 }

@@ -21,8 +21,9 @@ ReplayBufferOptions Small(std::int64_t capacity, int obs_dim = 2, int action_dim
   return o;
 }
 
-// Inserts a transition whose fields all derive from x.
-std::uint64_t InsertX(ReplayBuffer& b, double x) {
+// Inserts a transition whose fields all derive from x, into `ticket` when
+// given (claimed), else a new one.
+std::uint64_t InsertX(ReplayBuffer& b, double x, const std::uint64_t* ticket = nullptr) {
   std::vector<double> obs(b.obs_dim()), act(b.action_dim()), next(b.obs_dim());
   for (int j = 0; j < b.obs_dim(); ++j) {
     obs[j] = x + j;
@@ -35,7 +36,9 @@ std::uint64_t InsertX(ReplayBuffer& b, double x) {
   t.reward = 0.5 * x;
   t.next_obs = next.data();
   t.done = static_cast<long>(x) % 3 == 0;
-  return b.Insert(t);
+  if (ticket == nullptr) return b.Insert(t);
+  b.InsertClaimed(*ticket, t);
+  return *ticket;
 }
 
 struct Batch {
@@ -215,6 +218,34 @@ TEST(ReplayBuffer, TheCostFieldTravelsWithItsTransition) {
   ReplayBuffer plain(Small(6, 2, 1));
   EXPECT_THROW(plain.LoadState(state), InputError);
   EXPECT_THROW(b.LoadState(plain.SaveState()), InputError);
+}
+
+TEST(ReplayBuffer, ClaimedTicketsStoredOutOfOrderGiveTheSequentialBuffer) {
+  // The oracle: the same transitions inserted one by one. The claimed
+  // batches (5 tickets, stored last first) lap the 12-slot ring twice.
+  ReplayBuffer sequential(Small(12)), claimed(Small(12));
+  for (int x = 0; x < 30; ++x) InsertX(sequential, x);
+  for (int first = 0; first < 30; first += 5) {
+    const std::uint64_t base = claimed.Claim(5);
+    ASSERT_EQ(base, static_cast<std::uint64_t>(first));
+    for (int k = 4; k >= 0; --k) {
+      const std::uint64_t ticket = base + k;
+      InsertX(claimed, first + k, &ticket);
+    }
+  }
+  const ReplayBuffer::Snapshot a = sequential.Export(), b = claimed.Export();
+  EXPECT_EQ(a.next_ticket, b.next_ticket);
+  EXPECT_EQ(a.sequence, b.sequence);
+  EXPECT_EQ(a.obs, b.obs);
+  EXPECT_EQ(a.action, b.action);
+  EXPECT_EQ(a.reward, b.reward);
+  EXPECT_EQ(a.next_obs, b.next_obs);
+  EXPECT_EQ(a.done, b.done);
+
+  EXPECT_THROW(claimed.Claim(0), InputError);
+  const std::uint64_t unclaimed = claimed.inserted();
+  EXPECT_THROW(InsertX(claimed, 1, &unclaimed), InputError);
+  EXPECT_EQ(claimed.inserted(), unclaimed);
 }
 
 TEST(ReplayBuffer, RejectsBadOptions) {

@@ -80,6 +80,75 @@ TEST(ReplayBufferStress, NoTornReadsWithSeveralWritersAndAReader) {
   EXPECT_EQ(present, 32);
 }
 
+TEST(ReplayBufferStress, ClaimedBatchesStoredByTwoThreadsAreNeverTorn) {
+  // The rollout pool's way: one thread claims a batch, two store its halves
+  // (each last first) while a reader samples; the ring is tiny, so batches
+  // lap each other's slots. Every sampled row is one whole transition, and
+  // afterwards every ticket holds the transition it was claimed for.
+  ReplayBufferOptions o;
+  o.capacity = 32;
+  o.obs_dim = kObs;
+  o.action_dim = kAct;
+  ReplayBuffer buffer(o);
+  constexpr int kBatch = 8, kBatches = 4000;
+  std::atomic<std::uint64_t> claimed{0};  // the base of the batch on offer, + 1 (0: none yet)
+  std::atomic<int> stored_halves{0};
+  std::atomic<bool> stop{false};
+  auto store_half = [&](int half, std::uint64_t base) {
+    std::vector<double> obs(kObs), act(kAct), next(kObs);
+    for (int k = kBatch / 2 - 1; k >= 0; --k) {
+      const std::uint64_t ticket = base + half * (kBatch / 2) + k;
+      const double x = 1.0 + static_cast<double>(ticket);
+      Fill(x, obs, act, next);
+      buffer.InsertClaimed(ticket, TransitionIn{obs.data(), act.data(), x, next.data(), ticket % 2 == 1});
+    }
+    stored_halves.fetch_add(1);
+  };
+  std::thread helper([&]() {
+    for (int b = 0; b < kBatches; ++b) {
+      std::uint64_t base;
+      while ((base = claimed.load()) != static_cast<std::uint64_t>(b) * kBatch + 1) {
+        std::this_thread::yield();
+      }
+      store_half(1, base - 1);
+    }
+  });
+  std::atomic<long> checked{0}, torn{0};
+  std::thread reader([&]() {
+    Rng rng(5);
+    std::vector<float> obs(kObs), act(kAct), rew(1), next(kObs), done(1);
+    std::uint64_t ticket;
+    BatchOut out{obs.data(), act.data(), rew.data(), next.data(), done.data(), &ticket};
+    while (!stop.load()) {
+      if (!buffer.Sample(1, rng, out)) continue;
+      const float x = rew[0];
+      bool ok = x == 1.0f + static_cast<float>(ticket) && done[0] == (ticket % 2 == 1 ? 1.0f : 0.0f);
+      for (int j = 0; j < kObs; ++j) ok = ok && obs[j] == x + j && next[j] == -x - 2 * j;
+      for (int j = 0; j < kAct; ++j) ok = ok && act[j] == x + 100 + j;
+      if (!ok) torn.fetch_add(1);
+      checked.fetch_add(1);
+    }
+  });
+  for (int b = 0; b < kBatches; ++b) {
+    while (stored_halves.load() < 2 * b) std::this_thread::yield();  // the previous batch is stored
+    const std::uint64_t base = buffer.Claim(kBatch);
+    claimed.store(base + 1);
+    store_half(0, base);
+  }
+  helper.join();
+  while (checked.load() < 1000) std::this_thread::yield();
+  stop.store(true);
+  reader.join();
+  EXPECT_EQ(torn.load(), 0) << "of " << checked.load() << " sampled transitions";
+  EXPECT_EQ(buffer.inserted(), static_cast<std::uint64_t>(kBatch) * kBatches);
+  std::vector<float> o1(kObs), a1(kAct), r1(1), n1(kObs), d1(1);
+  BatchOut one{o1.data(), a1.data(), r1.data(), n1.data(), d1.data(), nullptr};
+  for (std::uint64_t t = buffer.inserted() - 32; t < buffer.inserted(); ++t) {
+    ASSERT_TRUE(buffer.Read(t, one)) << t;
+    EXPECT_EQ(r1[0], 1.0f + static_cast<float>(t));
+  }
+}
+
 TEST(ReplayBufferStress, ConcurrentSamplersSeeOnlyPublishedTransitions) {
   // Two readers start on an empty buffer while one writer fills it: a sample
   // never returns a slot that was not yet written (all-zero fields would fail).

@@ -101,6 +101,14 @@ class ReplayBuffer {
   // Inserts one transition; returns its ticket.
   std::uint64_t Insert(const TransitionIn& t);
 
+  // Inserting a batch in an order fixed in advance, from several threads:
+  // Claim(n) returns the first of n consecutive tickets, and InsertClaimed
+  // writes one of them. Every claimed ticket must be inserted exactly once,
+  // and soon: a sampler that draws a claimed slot waits for it. Insert(t) is
+  // InsertClaimed(Claim(1), t).
+  std::uint64_t Claim(int n);
+  void InsertClaimed(std::uint64_t ticket, const TransitionIn& t);
+
   // Fills `batch` rows sampled uniformly (see above). Returns false (and
   // writes nothing) when the buffer is empty.
   bool Sample(int batch, Rng& rng, const BatchOut& out) const;

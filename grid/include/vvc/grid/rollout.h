@@ -6,8 +6,9 @@
 // actions on its own thread (e.g. one batched forward pass of a policy), and
 // hands them over; the calling thread and num_threads - 1 worker threads
 // step each environment once with its row (and first Evaluate another action
-// on the same state when asked), then the calling thread inserts the
-// transitions into the replay buffer (if any) in environment-id order. The
+// on the same state when asked); once all have stepped, the same threads
+// store the transitions into the replay buffer (if any) in tickets claimed
+// for the round, so their order is the environments' ids. The
 // threads run Environment code only in a round: no policy, learner or other
 // caller state. So, given the prototype, the options and the caller's
 // actions, the environments' trajectories, the buffer's content and the step
@@ -16,7 +17,7 @@
 // algorithm (observe, act, step, store).
 //
 // Environments and threads: thread t (thread 0: the calling thread) always
-// steps the contiguous block of environments [t * num_envs / num_threads,
+// steps and stores the contiguous block of environments [t * num_envs / num_threads,
 // (t + 1) * num_envs / num_threads); environment e (ids 0..num_envs-1) draws
 // its episode schedule from Rng(base_seed + e, /*stream=*/1) (core/rng.h).
 //
@@ -34,10 +35,10 @@
 // Errors: an exception inside a worker (a non-finite action, the
 // environment) never escapes the thread. It stops the pool: RunRound reports
 // it (RolloutResult::error), nothing of that round is inserted, and every
-// later RunRound fails with the same error. A round that exceeds its timeout
-// fails the pool the same way (its environments may have stepped without
-// their transitions stored). Power-flow failures are not errors: they are
-// flagged in StepInfo.
+// later RunRound fails with the same error. A round whose stepping exceeds
+// its timeout fails the pool the same way (its environments may have stepped
+// without their transitions stored; states() is then unspecified). Power-flow
+// failures are not errors: they are flagged in StepInfo.
 //
 // Thread-safety: the pool's methods are for one controlling thread.
 // counters() may be read from any thread at any time.
