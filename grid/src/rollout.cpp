@@ -251,17 +251,17 @@ struct RolloutPool::Impl {
 
   int BlockFirst(int thread) const { return thread * options.num_envs / num_threads; }
 
-  // Runs `task` on the workers and `share` (thread 0's) on this thread;
-  // false (the pool then failed) on an error or the timeout.
-  template <class Share>
-  bool RunPhase(const core::ThreadPool::Task& task, Share share,
-                std::chrono::steady_clock::time_point deadline, RolloutResult& r) {
+  // One phase of a round: `task` on the workers and thread 0's `share` on
+  // this thread. False (the pool then failed) on an error or the timeout.
+  bool RunPhase(const core::ThreadPool::Task& task, void (Impl::*share)(int),
+                std::chrono::nanoseconds timeout, RolloutResult& r) {
     using Clock = std::chrono::steady_clock;
+    const auto deadline = Clock::now() + timeout;
     auto left = [&]() { return std::max(deadline - Clock::now(), Clock::duration::zero()); };
     core::JobResult job;
     WaitStatus w = workers ? workers->Launch(task, left()) : WaitStatus::kOk;
     if (w == WaitStatus::kOk) {
-      share();
+      (this->*share)(0);
       if (workers) w = workers->Wait(left(), &job);
       if (w == WaitStatus::kOk && Clock::now() > deadline) w = WaitStatus::kTimeout;
     }
@@ -316,16 +316,13 @@ RolloutResult RolloutPool::RunRound(const ActionBatch& actions, std::chrono::nan
   p.actions = actions;
   // The timeout is the stepping's, the calling thread's share included, and
   // then again the storing's (microseconds; a guard only).
-  using Clock = std::chrono::steady_clock;
-  if (p.RunPhase(
-          p.round_task, [&]() { p.StepBlock(0); }, Clock::now() + timeout, r)) {
+  if (p.RunPhase(p.round_task, &Impl::StepBlock, timeout, r)) {
     // Every environment stepped: now their transitions may be stored.
     if (records != nullptr) records->resize(p.options.num_envs);
     p.records = records;
     if (p.buffer != nullptr) p.first_ticket = p.buffer->Claim(p.options.num_envs);
     if (p.buffer != nullptr || records != nullptr) {
-      p.RunPhase(
-          p.finish_task, [&]() { p.FinishBlock(0); }, Clock::now() + timeout, r);
+      p.RunPhase(p.finish_task, &Impl::FinishBlock, timeout, r);
     }
   }
   p.records = nullptr;
