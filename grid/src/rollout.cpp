@@ -316,15 +316,16 @@ RolloutResult RolloutPool::RunRound(const ActionBatch& actions, std::chrono::nan
   p.actions = actions;
   // The timeout is the stepping's, the calling thread's share included, and
   // then again the storing's (microseconds; a guard only).
-  if (p.RunPhase(p.round_task, &Impl::StepBlock, timeout, r)) {
-    // Every environment stepped: now their transitions may be stored.
-    if (records != nullptr) records->resize(p.options.num_envs);
-    p.records = records;
-    if (p.buffer != nullptr) p.first_ticket = p.buffer->Claim(p.options.num_envs);
-    if (p.buffer != nullptr || records != nullptr) {
-      p.RunPhase(p.finish_task, &Impl::FinishBlock, timeout, r);
-    }
-  }
+  // After a failed phase a late worker may still read the round's actions
+  // and records: they stay as they are (the pool is stopped).
+  if (!p.RunPhase(p.round_task, &Impl::StepBlock, timeout, r)) return r;
+  // Every environment stepped: now their transitions may be stored.
+  if (records != nullptr) records->resize(p.options.num_envs);
+  p.records = records;
+  if (p.buffer != nullptr) p.first_ticket = p.buffer->Claim(p.options.num_envs);
+  if ((p.buffer != nullptr || records != nullptr) &&
+      !p.RunPhase(p.finish_task, &Impl::FinishBlock, timeout, r))
+    return r;
   p.records = nullptr;
   p.actions = ActionBatch{};
   return r;
