@@ -267,10 +267,6 @@ BaselineTables BuildBaselines(const ExperimentOptions& o, const grid::Network& n
                               BuildObserver* observer) {
   BaselineTables b;
   if (!o.baselines) return b;
-  if (o.network.IsThreePhase() && o.local_baselines && observer) {
-    observer->OnWarning("baselines: no volt-var or droop baseline on the three-phase feeder '" +
-                        o.FeederLabel() + "' (vvc has no three-phase local controllers yet)");
-  }
   if (!o.HasReferenceModel() && observer) {
     observer->OnWarning("baselines: no algorithm.rx_scale for this network, so no WMBO baseline");
   }

@@ -204,12 +204,9 @@ void ExperimentOptions::Validate() const {
   topology.options.Validate();
   if (network.IsThreePhase()) {
     // What vvc has on three-phase feeders: the multiphase power flow, the
-    // environment and the three-phase OPF (opf/multiphase_opf.h).
+    // environment, the three-phase OPF (opf/multiphase_opf.h) and the local
+    // controllers (grid/local_control.h).
     const std::string feeder = "on the three-phase feeder '" + FeederLabel() + "'";
-    if (UsesLocalBase())
-      Fail("algorithm.base", std::string(ToString(base)) +
-                                 " needs the balanced local controllers, which vvc does not have " + feeder +
-                                 " yet: use wmbo");
     if (env.safety_projection)
       Fail("safety.mode",
            "projection needs the balanced safety layer, which vvc does not have " + feeder + " yet");

@@ -3,10 +3,15 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <utility>
 
+#include "environment_physics.h"
 #include "q_sensitivity.h"
 #include "vvc/core/error.h"
+#include "vvc/grid/multiphase.h"
 #include "vvc/grid/sparse_lu.h"
+#include "vvc/grid/three_phase.h"
 
 namespace vvc::grid {
 namespace {
@@ -224,7 +229,164 @@ struct LocalController::Impl {
   }
 };
 
+// The equilibria on a three-phase feeder (Network::IsThreePhase), on the
+// environment's own multiphase power flow (its evaluation solve, taps
+// fixed). A device's voltage is the mean of its conductors' phase-to-ground
+// magnitudes (pu), the positions the environment's voltage limits watch.
+// dv/dq comes from finite differences (one power flow per device) and is
+// kept from solve to solve while a full Newton step still cuts the residual
+// tenfold (a chord method: the sensitivity changes little from one
+// 15-minute step to the next); otherwise it is taken afresh.
+class MultiphaseLocalControl {
+ public:
+  MultiphaseLocalControl(const Network& network, const Scenario& scenario, const LocalControlOptions& options)
+      : net_(network), options_(options) {
+    // The physics shares the network and the scenario for this object's
+    // lifetime only (no copies: a scenario holds every step's loads).
+    physics_ =
+        detail::MakeMultiphasePhysics(std::shared_ptr<const Network>(&net_, [](const Network*) {}),
+                                      std::shared_ptr<const Scenario>(&scenario, [](const Scenario*) {}),
+                                      EnvironmentOptions{}, std::vector<double>(net_.DeviceCount(), 0.0));
+    const ThreePhaseFeeder& f = *net_.three_phase;
+    const MultiphasePowerFlow pf(f.network, f.power_flow);
+    std::map<std::pair<int, int>, int> position_of;  // (bus, conductor) -> position
+    for (size_t i = 0; i < f.position_node.size(); ++i) {
+      const int k = f.position_node[i];
+      position_of[{pf.NodeBus(k), pf.NodeConductor(k)}] = static_cast<int>(i);
+    }
+    const int m = net_.DeviceCount();
+    positions_.resize(m);
+    for (int d = 0; d < m; ++d) {
+      const Terminal& t = f.network.loads[static_cast<size_t>(f.first_device_load + d)].terminal;
+      for (const int c : t.conductors) {
+        const auto it = position_of.find({t.bus, c});
+        if (it != position_of.end()) positions_[d].push_back(it->second);
+      }
+      if (positions_[d].empty()) {
+        throw InputError("local control: device " + std::to_string(d) + " has no phase node on feeder '" +
+                         net_.name + "'");
+      }
+    }
+    v_.assign(m, 0.0);
+    slope_.assign(m, 0.0);
+  }
+
+  LocalControlResult Solve(int step) {
+    const int m = net_.DeviceCount();
+    LocalControlResult result;
+    result.v_pu.assign(m, 0.0);
+    std::vector<double> q = start_.empty() ? std::vector<double>(m, 0.0) : start_;
+    Clamp(q);
+    Eigen::VectorXd h(m), last_h(m), step_mvar = Eigen::VectorXd::Zero(m);
+    std::vector<double> last_q = q;
+    double shrink = 1.0;
+    bool have_last = false;
+    for (int evaluations = 0; evaluations < 4 * options_.max_iterations; ++evaluations) {
+      if (!Voltages(step, q, v_, result)) return Failed(result, q);
+      for (int d = 0; d < m; ++d)
+        h[d] = q[d] - LocalControlTarget(options_, net_.devices[d], v_[d], &slope_[d]);
+      result.v_pu = v_;
+      const double residual = h.cwiseAbs().maxCoeff();
+      if (residual <= options_.tolerance_mvar) {
+        result.status = LocalControlStatus::kConverged;
+        result.residual_mvar = residual;
+        result.q_mvar = q;
+        start_ = q;
+        return result;
+      }
+      if (have_last && h.norm() >= last_h.norm() && shrink > 1e-6) {
+        // A step that did not reduce |h| is halved, and the sensitivity
+        // taken afresh for the next.
+        shrink *= 0.5;
+        fresh_ = false;
+        for (int d = 0; d < m; ++d) q[d] = last_q[d] + shrink * step_mvar[d];
+        Clamp(q);
+        continue;
+      }
+      if (have_last && shrink == 1.0 && h.norm() > 0.1 * last_h.norm()) fresh_ = false;
+      if (result.iterations >= options_.max_iterations) break;
+      if (!fresh_ && !Sensitivity(step, q, result)) return Failed(result, q);
+      Eigen::MatrixXd jac = Eigen::MatrixXd::Identity(m, m);
+      for (int d = 0; d < m; ++d) jac.row(d) -= slope_[d] * dv_dq_.row(d);
+      step_mvar = jac.partialPivLu().solve(-h);
+      last_q = q;
+      last_h = h;
+      have_last = true;
+      shrink = 1.0;
+      ++result.iterations;
+      for (int d = 0; d < m; ++d) q[d] += step_mvar[d];
+      Clamp(q);
+    }
+    result.status = LocalControlStatus::kNotConverged;
+    result.residual_mvar = h.cwiseAbs().maxCoeff();
+    result.q_mvar = q;
+    return result;
+  }
+
+ private:
+  void Clamp(std::vector<double>& q) const {
+    for (size_t d = 0; d < q.size(); ++d)
+      q[d] = std::clamp(q[d], net_.devices[d].q_min_mvar, net_.devices[d].q_max_mvar);
+  }
+
+  // The devices' voltages at `step`'s loads with set-points q; false when
+  // the power flow fails.
+  bool Voltages(int step, const std::vector<double>& q, std::vector<double>& v, LocalControlResult& result) {
+    const detail::SolveOutcome o = physics_->SolveEvaluation(step, q.data());
+    ++result.power_flows;
+    if (o.status != PowerFlowStatus::kConverged || o.vm_pu == nullptr) return false;
+    for (size_t d = 0; d < positions_.size(); ++d) {
+      double sum = 0.0;
+      for (const int i : positions_[d]) sum += o.vm_pu[i];
+      v[d] = sum / static_cast<double>(positions_[d].size());
+    }
+    return true;
+  }
+
+  // dv/dq at q by forward differences (v_ holds v(q)), each device moved by
+  // a thousandth of its range, inwards at its bounds.
+  bool Sensitivity(int step, const std::vector<double>& q, LocalControlResult& result) {
+    const int m = net_.DeviceCount();
+    dv_dq_.resize(m, m);
+    std::vector<double> moved = q, v(m);
+    for (int e = 0; e < m; ++e) {
+      const Device& dev = net_.devices[e];
+      double delta = 1e-3 * std::max(dev.q_max_mvar - dev.q_min_mvar, 1e-3);
+      if (q[e] + delta > dev.q_max_mvar) delta = -delta;
+      moved[e] = q[e] + delta;
+      const bool ok = Voltages(step, moved, v, result);
+      moved[e] = q[e];
+      if (!ok) return false;
+      for (int d = 0; d < m; ++d) dv_dq_(d, e) = (v[d] - v_[d]) / delta;
+    }
+    fresh_ = true;
+    return true;
+  }
+
+  LocalControlResult& Failed(LocalControlResult& result, const std::vector<double>& q) {
+    result.status = LocalControlStatus::kPowerFlowFailed;
+    result.q_mvar = q;
+    fresh_ = false;
+    return result;
+  }
+
+  const Network& net_;
+  LocalControlOptions options_;
+  std::unique_ptr<detail::EnvironmentPhysics> physics_;
+  std::vector<std::vector<int>> positions_;  // each device's phase nodes' positions
+  std::vector<double> start_;                // the last equilibrium (empty: none)
+  std::vector<double> v_, slope_;            // at the current iterate
+  Eigen::MatrixXd dv_dq_;                    // pu per MVAr
+  bool fresh_ = false;                       // dv_dq_ may serve the next Newton step
+};
+
 LocalController::LocalController(const Network& network, const LocalControlOptions& options) {
+  if (network.IsThreePhase()) {
+    throw InputError(
+        "local control: a LocalController solves a balanced network's operating points; on the "
+        "three-phase feeder '" +
+        network.name + "' use SolveLocalControl");
+  }
   options.Validate();
   ValidateNetwork(network, "local control network '" + network.name + "'");
   impl_ = std::make_unique<Impl>(network, options);
@@ -237,6 +399,23 @@ const LocalControlResult& LocalController::Solve(const Network& step) { return i
 
 LocalControlActions SolveLocalControl(const Network& network, const Scenario& scenario,
                                       const LocalControlOptions& options) {
+  if (network.IsThreePhase()) {
+    options.Validate();
+    MultiphaseLocalControl controller(network, scenario, options);
+    LocalControlActions a;
+    a.num_steps = scenario.num_steps;
+    a.num_devices = network.DeviceCount();
+    a.q_mvar.reserve(static_cast<size_t>(a.num_steps) * a.num_devices);
+    a.status.reserve(a.num_steps);
+    for (int t = 0; t < scenario.num_steps; ++t) {
+      const LocalControlResult r = controller.Solve(t);
+      a.q_mvar.insert(a.q_mvar.end(), r.q_mvar.begin(), r.q_mvar.end());
+      a.status.push_back(r.status);
+      a.failed_steps += r.converged() ? 0 : 1;
+      a.power_flows += r.power_flows;
+    }
+    return a;
+  }
   int topology = scenario.TopologyOf(0);
   LocalController controller(WithTopology(network, scenario, topology), options);
   LocalControlActions a;

@@ -121,14 +121,9 @@ struct EnvSetup {
   const agents::ReferenceTable& Baseline(const std::string& kind) const {
     const int b = BaselineIndex(kind);
     if (!tables[b]) {
-      const bool local = b >= 2;  // volt_var, droop
       throw InputError(!baselines ? "baselines: make the environment with baselines=True"
                        : b == 1   ? "baseline 'wmbo': this network has no reference model (give rx_scale)"
-                       : local && network.IsThreePhase()
-                           ? "baseline '" + kind +
-                                 "': vvc has no three-phase local controllers yet (feeder '" + network.name +
-                                 "')"
-                           : "baseline '" + kind + "': not evaluated (run.local_baselines is false)");
+                                  : "baseline '" + kind + "': not evaluated (run.local_baselines is false)");
     }
     return *tables[b];
   }

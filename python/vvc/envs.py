@@ -720,7 +720,7 @@ def make_env(feeder=None, seed=0, days=None, reference="auto", lam=None, *, conf
     feeder: "ieee33" (the default), "ieee69" or "ieee118" (the paper's devices placed), or
         a three-phase feeder "ieee13", "ieee34", "ieee37" or "ieee123" (vvc's default
         devices, grid/three_phase.h: the state has every phase node; the reference is
-        the three-phase OPF's, the baselines MBO and WMBO only: no local controllers);
+        the three-phase OPF's; every baseline, the local controllers' included);
         ``network``: a vvc.Network instead (then ``rx_scale`` is needed for
         reference="reference": only a built-in feeder has a default reference model);
         ``config``: a trainer configuration instead (a YAML file such as a run's

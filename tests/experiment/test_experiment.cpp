@@ -334,10 +334,9 @@ namespace {
 
 // A three-phase feeder is one more feeder source: a short SAC on IEEE 13
 // runs through the same Experiment, stops and resumes bit for bit, records
-// the MBO and WMBO baselines of the three-phase OPF (the local controllers'
-// are not there: a warning says why), and what vvc does not have on it (a
-// local base, the safety layer) is refused by its key before anything is
-// built.
+// every baseline (the three-phase OPF's MBO and WMBO, the local
+// controllers'), runs WM-SAC on a local base, and what vvc does not have on
+// it (the safety layer) is refused by its key before anything is built.
 struct Warnings : BuildObserver {
   std::vector<std::string> lines;
   void OnWarning(const std::string& line) override { lines.push_back(line); }
@@ -346,32 +345,35 @@ struct Warnings : BuildObserver {
 TEST(Experiment, SacOnAThreePhaseFeederRunsStopsAndResumesBitForBit) {
   ExperimentOptions o = Small();
   o.network.feeder = "ieee13";
-  o.baselines = true;  // the OPF's; no local controllers: warned, not refused
+  o.baselines = true;  // the OPF's and the local controllers'
   Warnings w;
   Experiment e(o, &w);
   ASSERT_TRUE(e.network().IsThreePhase());
   EXPECT_EQ(e.training().environment().StateDim(), 3 * e.network().BusCount() + e.network().DeviceCount());
-  bool warned = false;
-  for (const std::string& l : w.lines) warned = warned || l.find("three-phase") != std::string::npos;
-  EXPECT_TRUE(warned);
+  for (const std::string& l : w.lines) EXPECT_EQ(l.find("local control"), std::string::npos) << l;
   const ExperimentSummary whole = e.Run();
   ASSERT_EQ(whole.status, ExperimentStatus::kDone) << whole.message;
   ASSERT_EQ(whole.days.size(), 2u);
-  for (const Day& d : whole.days) EXPECT_TRUE(std::isfinite(d.test_reward));
-  // MBO's optimum of the accurate model is at least as good as WMBO's of the wrong one.
+  for (const Day& d : whole.days) {
+    EXPECT_TRUE(std::isfinite(d.test_reward));
+    EXPECT_TRUE(std::isfinite(d.volt_var_reward));
+    EXPECT_TRUE(std::isfinite(d.droop_reward));
+  }
+  // MBO's optimum of the accurate model is at least as good as WMBO's of
+  // the wrong one, and as either local law.
   ASSERT_TRUE(std::isfinite(whole.final.mbo_test_reward) && std::isfinite(whole.final.wmbo_test_reward));
   EXPECT_GE(whole.final.mbo_test_reward, whole.final.wmbo_test_reward - 1e-6);
+  EXPECT_GE(whole.final.mbo_test_reward, whole.final.volt_var_test_reward - 1e-6);
+  EXPECT_GE(whole.final.mbo_test_reward, whole.final.droop_test_reward - 1e-6);
   EXPECT_TRUE(SameDays(StoppedAndResumed(o), whole.days));
 
   ExperimentOptions local = o;
   local.training.method = agents::Method::kWmSac;
   local.base = ResidualBase::kVoltVar;
-  try {
-    local.Validate();
-    ADD_FAILURE() << "accepted a volt-var base on ieee13";
-  } catch (const core::InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("algorithm.base"), std::string::npos) << e.what();
-  }
+  local.baselines = false;
+  const ExperimentSummary on_local = Experiment(local).Run();
+  ASSERT_EQ(on_local.status, ExperimentStatus::kDone) << on_local.message;
+  for (const Day& d : on_local.days) EXPECT_TRUE(std::isfinite(d.test_reward));
   ExperimentOptions safe = o;
   safe.env.safety_projection = true;
   EXPECT_THROW(safe.Validate(), core::InputError);

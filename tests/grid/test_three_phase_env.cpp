@@ -15,6 +15,7 @@
 #include "alloc_counter.h"
 #include "vvc/core/error.h"
 #include "vvc/grid/environment.h"
+#include "vvc/grid/local_control.h"
 #include "vvc/grid/opendss.h"
 #include "vvc/grid/powerflow.h"
 #include "vvc/grid/profiles.h"
@@ -224,6 +225,72 @@ TEST(ThreePhase, RewardAndStateAreTheHandBuiltFeedersPowerFlow) {
     }
     for (int d = 0; d < m; ++d) EXPECT_EQ(s[3 * n + d], env.applied_action()[d]);
   }
+}
+
+// The local controllers on a three-phase feeder: at each step the solved
+// set-points are the law at the voltages they give, in the hand-built
+// feeder's own power flow (a device's voltage: the mean of its conductors'
+// phase-to-ground magnitudes), within the devices' limits.
+TEST(ThreePhase, LocalControlEquilibriaHoldInTheHandBuiltFeeder) {
+  const OpenDssCircuit circuit = BuiltinOpenDss("ieee13");
+  for (const bool per_phase : {false, true}) {
+    ThreePhaseOptions devices;
+    devices.iber_buses = {"675", "652"};
+    devices.svc_buses = {"634"};
+    devices.per_phase = per_phase;
+    devices.ratings.iber_p_max_mw = 0.6;
+    devices.ratings.iber_q_max_mvar = 0.5;
+    devices.ratings.svc_q_max_mvar = 0.3;
+    const Network view = ThreePhaseNetwork(circuit, devices, "ieee13");
+    const auto scenario = NoisyDays(view, 1);
+    const ThreePhaseFeeder& f = *view.three_phase;
+    for (const LocalControlKind kind : {LocalControlKind::kVoltVar, LocalControlKind::kDroop}) {
+      SCOPED_TRACE(std::string(ToString(kind)) + (per_phase ? ", per phase" : ""));
+      LocalControlOptions o;
+      o.kind = kind;
+      o.volt_var_v_pu = {0.94, 0.99, 1.0, 1.05};  // a narrow dead band: this feeder sits near 1 pu
+      const LocalControlActions a = SolveLocalControl(view, *scenario, o);
+      ASSERT_EQ(a.num_steps, scenario->num_steps);
+      EXPECT_EQ(a.failed_steps, 0);
+      const int m = view.DeviceCount();
+      double largest = 0.0;
+      for (const int t : {0, 37, 95}) {
+        const std::vector<double> q(a.q_mvar.begin() + t * m, a.q_mvar.begin() + (t + 1) * m);
+        const HandFeeder h = HandBuild(circuit, view, *scenario, t, q);
+        MultiphasePowerFlowOptions po;
+        po.tolerance_amps = 1e-10;
+        MultiphasePowerFlow pf(h.net, po);
+        const MultiphaseResult& r = pf.Solve();
+        ASSERT_TRUE(r.converged());
+        for (int d = 0; d < m; ++d) {
+          const Device& dev = view.devices[d];
+          const Terminal& term = f.network.loads[f.first_device_load + d].terminal;
+          double sum = 0.0;
+          int count = 0;
+          for (const int c : term.conductors) {
+            const std::string name = h.net.bus_names[term.bus] + "." + std::to_string(c);
+            for (size_t k = 0; k < r.node_names.size(); ++k) {
+              if (r.node_names[k] == name) {
+                sum += r.node_vm_pu[k];
+                ++count;
+              }
+            }
+          }
+          ASSERT_GT(count, 0);
+          const double v = sum / count;
+          EXPECT_NEAR(q[d], LocalControlTarget(o, dev, v), 1e-5) << "step " << t << ", device " << d;
+          EXPECT_GE(q[d], dev.q_min_mvar);
+          EXPECT_LE(q[d], dev.q_max_mvar);
+          largest = std::max(largest, std::abs(q[d]));
+        }
+      }
+      EXPECT_GT(largest, 1e-3);  // the law acts on this feeder
+      const LocalControlActions again = SolveLocalControl(view, *scenario, o);
+      EXPECT_EQ(again.q_mvar, a.q_mvar);
+    }
+  }
+  EXPECT_THROW(LocalController(ThreePhaseNetwork(circuit, {}, "ieee13"), LocalControlOptions{}),
+               core::InputError);
 }
 
 // A step's physics does not depend on where its power flow started: the same

@@ -375,8 +375,12 @@ def test_a_three_phase_feeder_is_one_more_feeder():
     # and set-points evaluated give the same loss.
     _, same = env.evaluate(obs[3 * n:].astype(np.float64))
     assert float(np.sum(obs[:n].astype(np.float64))) == pytest.approx(same["loss_mw"], rel=1e-4, abs=1e-6)
-    with pytest.raises(vvc.InputError, match="three-phase"):
-        vvc.make_env(feeder="ieee13", days=2, reference="volt_var")
+    # A local controller's actions as the reference (the volt-var curve's
+    # equilibria on the multiphase power flow), within the devices' bounds.
+    local = vvc.make_env(feeder="ieee13", days=2, reference="volt_var", cache_dir="", quiet=True)
+    _, local_info = local.reset(seed=0)
+    assert np.all(local_info["reference_mvar"] >= local.action_space.low - 1e-9)
+    assert np.all(local_info["reference_mvar"] <= local.action_space.high + 1e-9)
     # The baselines are the OPF's on the accurate feeder (MBO) and on the
     # reference model (WMBO, the reference table): MBO's reward is the
     # environment's for its action, to the multiphase power flow's precision
@@ -388,9 +392,9 @@ def test_a_three_phase_feeder_is_one_more_feeder():
         np.testing.assert_array_equal(wmbo, env.reference_table[info["step"]])
         assert np.max(np.abs(mbo - wmbo)) > 1e-4  # two models, two actions
         _, reward, _, _, info = env.step(mbo)
-        assert set(info["baselines"]) == {"mbo", "wmbo"}
+        assert set(info["baselines"]) == {"mbo", "wmbo", "volt_var", "droop"}
         assert info["baselines"]["mbo"]["reward"] == pytest.approx(reward, abs=2e-5)
+        for local_law in ("volt_var", "droop"):  # no local law beats the accurate OPF
+            assert info["baselines"][local_law]["reward"] <= info["baselines"]["mbo"]["reward"] + 1e-6
         info["step"] = info["state_step"]
-    with pytest.raises(vvc.InputError, match="no three-phase local controllers"):
-        env.baseline_action("volt_var")
     assert "ieee123" in vvc.THREE_PHASE_FEEDERS

@@ -748,8 +748,10 @@ namespace {
 // the shipped configs/sac_ieee123.yaml shortened: config.yaml records the
 // feeder sized devices, the run stops at max_steps and resumes to the bytes
 // of the uninterrupted run, the exported policy evaluates on the test days;
-// WM-SAC runs there on the three-phase OPF's reference actions, and a local
-// base, which vvc does not have there, is refused (exit 2) by its key.
+// WM-SAC runs there on the three-phase OPF's reference actions with every
+// baseline (the local controllers' too), and on the volt-var controller's
+// actions; the safety layer, which vvc does not have there, is refused
+// (exit 2) by its key.
 TEST(Trainer, SacOnIeee123RunsResumesAndEvaluates) {
   const std::string config = std::string(VVC_SOURCE_DIR) + "/configs/sac_ieee123.yaml";
   const std::string args = " --config " + config +
@@ -792,15 +794,26 @@ TEST(Trainer, SacOnIeee123RunsResumesAndEvaluates) {
   ASSERT_EQ(wmbo.size(), 1u);
   EXPECT_TRUE(std::isfinite(wm_test[0]));
   EXPECT_GE(mbo[0], wmbo[0] - 1e-6);  // the accurate model's optimum is no worse
+  for (const char* local : {"volt_var_reward", "droop_reward"}) {
+    const std::vector<double> r = DayColumn(wm, local);
+    ASSERT_EQ(r.size(), 1u) << local;
+    EXPECT_TRUE(std::isfinite(r[0])) << local;
+    EXPECT_GE(mbo[0], r[0] - 1e-6) << local;  // no local law beats the accurate OPF
+  }
+  const std::string on_volt_var = TempDir("ieee123_volt_var");
+  const CommandRun residual = RunCommand(kTrainer + args +
+                                         " --set algorithm.name=wm_sac --set algorithm.base=volt_var"
+                                         " --set scenario.train_days=1 --out " +
+                                         on_volt_var);
+  ASSERT_EQ(residual.exit_code, 0) << residual.output;
+  ASSERT_EQ(DayColumn(on_volt_var, "test_reward").size(), 1u);
   // What vvc does not have there is refused by its key (exit 2).
   const CommandRun refused =
-      RunCommand(kTrainer + args + " --set algorithm.name=wm_sac --set algorithm.base=volt_var --out " +
-                 TempDir("ieee123_bad"));
+      RunCommand(kTrainer + args + " --set safety.mode=projection --out " + TempDir("ieee123_bad"));
   EXPECT_EQ(refused.exit_code, 2) << refused.output;
-  EXPECT_NE(refused.output.find("algorithm.base: volt_var needs the balanced local controllers"),
-            std::string::npos)
+  EXPECT_NE(refused.output.find("safety.mode: projection needs the balanced safety layer"), std::string::npos)
       << refused.output;
-  for (const std::string& d : {straight, split, eval, wm}) fs::remove_all(d);
+  for (const std::string& d : {straight, split, eval, wm, on_volt_var}) fs::remove_all(d);
 }
 
 }  // namespace

@@ -169,9 +169,8 @@ struct ExperimentOptions {
   // safety.mode is projection or lagrangian: days.csv and summary.yaml carry
   // the cost and the safety columns (summary.h).
   bool RecordsSafety() const { return env.safety_projection || training.lagrangian.enabled; }
-  // The volt-var and droop baselines are evaluated (days.csv, summary.yaml;
-  // never on a three-phase feeder, which has no local controllers yet).
-  bool RecordsLocalBaselines() const { return baselines && local_baselines && !network.IsThreePhase(); }
+  // The volt-var and droop baselines are evaluated (days.csv, summary.yaml).
+  bool RecordsLocalBaselines() const { return baselines && local_baselines; }
   // A residual method on a local controller's actions (algorithm.base).
   bool UsesLocalBase() const;
   // The local controller of `base` (kVoltVar or kDroop) with local_control's options.

@@ -23,6 +23,15 @@
 // factorisation per iteration), halving a step that does not reduce |h|.
 // The equilibrium is unique where dv/dq is positive definite, as on a radial
 // feeder (docs/EXPERIMENT_AXES.md), since f does not increase with v.
+//
+// On a three-phase feeder (Network::IsThreePhase, grid/three_phase.h) a
+// device's voltage is the mean of its conductors' phase-to-ground magnitudes
+// (pu; for a per-phase device, its phase's), and v(q) is the environment's
+// multiphase power flow with the feeder's fixed taps. There dv/dq comes from
+// finite differences (a power flow per device), kept from step to step
+// while a full Newton step still cuts the residual tenfold and taken afresh
+// otherwise; options.power_flow does not apply (the feeder keeps its own).
+// Only SolveLocalControl solves three-phase feeders.
 #pragma once
 
 #include <array>
@@ -81,7 +90,8 @@ struct LocalControlResult {
 // converged one. Thread-safety: one thread per LocalController.
 class LocalController {
  public:
-  // Throws core::InputError for invalid options or network.
+  // Throws core::InputError for invalid options or network (a three-phase
+  // one included: SolveLocalControl solves those).
   LocalController(const Network& network, const LocalControlOptions& options);
   ~LocalController();
   LocalController(LocalController&&) noexcept;
@@ -99,7 +109,8 @@ class LocalController {
 };
 
 // The law's equilibrium at every step of `scenario` (grid::ApplyScenarioStep),
-// in step order, each from the one before. Bit-identical for equal inputs.
+// in step order, each from the one before, on a balanced or a three-phase
+// feeder. Bit-identical for equal inputs.
 struct LocalControlActions {
   int num_steps = 0, num_devices = 0;
   std::vector<double> q_mvar;              // [t * num_devices + d]
