@@ -108,6 +108,73 @@ double LocalControlTarget(const LocalControlOptions& o, const Device& d, double 
   return q;
 }
 
+namespace {
+
+// The law's equilibrium from `q` by Newton's method on h(q) = q - f(v(q)),
+// within the devices' limits, both controllers' loop:
+//  - evaluate(q, h, slope): one power flow at q, h and the law's slopes
+//    there; false when the power flow fails;
+//  - jacobian(q, slope, jac): I - diag(slope) dv/dq at the last evaluation;
+//    false when it fails.
+// A step that does not reduce |h| is halved (down to 1e-6 of it); `stale`
+// is set when one was, or when a full step cut |h| less than tenfold (a
+// jacobian that keeps dv/dq from step to step takes it afresh then). Sets
+// result's status, q_mvar, residual_mvar and iterations.
+template <class Evaluate, class Jacobian>
+void NewtonEquilibrium(const std::vector<Device>& devices, const LocalControlOptions& options,
+                       std::vector<double> q, Evaluate evaluate, Jacobian jacobian, bool& stale,
+                       LocalControlResult& result) {
+  const int m = static_cast<int>(devices.size());
+  const auto clamp = [&](int d, double x) {
+    return std::clamp(x, devices[d].q_min_mvar, devices[d].q_max_mvar);
+  };
+  for (int d = 0; d < m; ++d) q[d] = clamp(d, q[d]);
+  Eigen::VectorXd h(m), slope(m), last_h(m);
+  std::vector<double> last_q = q;
+  Eigen::VectorXd step_mvar = Eigen::VectorXd::Zero(m);
+  Eigen::MatrixXd jac;
+  double shrink = 1.0;
+  bool have_last = false;
+  result.q_mvar = q;
+  for (int evaluations = 0; evaluations < 4 * options.max_iterations; ++evaluations) {
+    result.q_mvar = q;
+    if (!evaluate(q, h, slope)) {
+      result.status = LocalControlStatus::kPowerFlowFailed;
+      return;
+    }
+    const double residual = h.cwiseAbs().maxCoeff();
+    if (residual <= options.tolerance_mvar) {
+      result.status = LocalControlStatus::kConverged;
+      result.residual_mvar = residual;
+      return;
+    }
+    if (have_last && h.norm() >= last_h.norm() && shrink > 1e-6) {
+      shrink *= 0.5;
+      stale = true;
+      for (int d = 0; d < m; ++d) q[d] = clamp(d, last_q[d] + shrink * step_mvar[d]);
+      continue;
+    }
+    if (have_last && shrink == 1.0 && h.norm() > 0.1 * last_h.norm()) stale = true;
+    if (result.iterations >= options.max_iterations) break;
+    if (!jacobian(q, slope, jac)) {
+      result.status = LocalControlStatus::kPowerFlowFailed;
+      return;
+    }
+    step_mvar = jac.partialPivLu().solve(-h);
+    last_q = q;
+    last_h = h;
+    have_last = true;
+    shrink = 1.0;
+    ++result.iterations;
+    for (int d = 0; d < m; ++d) q[d] = clamp(d, q[d] + step_mvar[d]);
+  }
+  result.status = LocalControlStatus::kNotConverged;
+  result.residual_mvar = h.cwiseAbs().maxCoeff();
+  result.q_mvar = q;
+}
+
+}  // namespace
+
 struct LocalController::Impl {
   LocalControlOptions options;
   PowerFlow pf;
@@ -161,64 +228,28 @@ struct LocalController::Impl {
     Network no_q = step;
     for (Device& d : no_q.devices) d.q_mvar = 0.0;
     const BusInjections inj = SpecifiedInjections(no_q);
-    std::vector<double> q = start.size() == static_cast<size_t>(m) ? start : std::vector<double>(m, 0.0);
-    for (int d = 0; d < m; ++d) q[d] = std::clamp(q[d], n.devices[d].q_min_mvar, n.devices[d].q_max_mvar);
-    Eigen::VectorXd h(m), slope(m), last_h(m);
-    std::vector<double> last_q = q;
-    Eigen::VectorXd step_mvar = Eigen::VectorXd::Zero(m);
-    double shrink = 1.0;
-    bool have_last = false;
     const PowerFlowResult* solved = nullptr;
-    for (int evaluations = 0; evaluations < 4 * options.max_iterations; ++evaluations) {
-      if (!Evaluate(inj.p_pu, inj.q_pu, q, h, slope, &solved)) {
-        result.status = LocalControlStatus::kPowerFlowFailed;
-        pf.ResetToFlatStart();
-        result.q_mvar = q;
-        return result;
-      }
-      const double residual = h.cwiseAbs().maxCoeff();
-      if (residual <= options.tolerance_mvar) {
-        result.status = LocalControlStatus::kConverged;
-        result.residual_mvar = residual;
-        result.q_mvar = q;
-        start = q;
-        return result;
-      }
-      // A step that did not reduce |h| is halved (down to 1e-6 of it).
-      if (have_last && h.norm() >= last_h.norm() && shrink > 1e-6) {
-        shrink *= 0.5;
-        for (int d = 0; d < m; ++d)
-          q[d] =
-              std::clamp(last_q[d] + shrink * step_mvar[d], n.devices[d].q_min_mvar, n.devices[d].q_max_mvar);
-        continue;
-      }
-      if (result.iterations >= options.max_iterations) break;
-      // Newton: (I - diag(slope) dv/dq) dq = -h, dv/dq from the Jacobian at
-      // the power flow just solved.
-      if (!detail::SolveQSensitivity(pf, lu, index, solved->vm_pu, solved->va_rad, dx_dq)) {
-        result.status = LocalControlStatus::kPowerFlowFailed;
-        pf.ResetToFlatStart();
-        result.q_mvar = q;
-        return result;
-      }
-      Eigen::MatrixXd jac = Eigen::MatrixXd::Identity(m, m);
+    const auto evaluate = [&](const std::vector<double>& q, Eigen::VectorXd& h, Eigen::VectorXd& slope) {
+      return Evaluate(inj.p_pu, inj.q_pu, q, h, slope, &solved);
+    };
+    // dv/dq from the Jacobian at the power flow just solved.
+    const auto jacobian = [&](const std::vector<double>&, const Eigen::VectorXd& slope,
+                              Eigen::MatrixXd& jac) {
+      if (!detail::SolveQSensitivity(pf, lu, index, solved->vm_pu, solved->va_rad, dx_dq)) return false;
+      jac = Eigen::MatrixXd::Identity(m, m);
       for (int d = 0; d < m; ++d) {
         const int row = index.mag_pos[n.devices[d].bus];
         if (row < 0) continue;
         for (int e = 0; e < m; ++e) jac(d, e) -= slope[d] * dx_dq(row, e) / n.base_mva;
       }
-      step_mvar = jac.partialPivLu().solve(-h);
-      last_q = q;
-      last_h = h;
-      have_last = true;
-      shrink = 1.0;
-      ++result.iterations;
-      for (int d = 0; d < m; ++d)
-        q[d] = std::clamp(q[d] + step_mvar[d], n.devices[d].q_min_mvar, n.devices[d].q_max_mvar);
-    }
-    result.status = LocalControlStatus::kNotConverged;
-    result.residual_mvar = h.cwiseAbs().maxCoeff();
-    result.q_mvar = q;
+      return true;
+    };
+    bool stale = false;  // dv/dq is taken afresh at every step here
+    NewtonEquilibrium(n.devices, options,
+                      start.size() == static_cast<size_t>(m) ? start : std::vector<double>(m, 0.0), evaluate,
+                      jacobian, stale, result);
+    if (result.status == LocalControlStatus::kConverged) start = result.q_mvar;
+    if (result.status == LocalControlStatus::kPowerFlowFailed) pf.ResetToFlatStart();
     return result;
   }
 
@@ -268,67 +299,34 @@ class MultiphaseLocalControl {
       }
     }
     v_.assign(m, 0.0);
-    slope_.assign(m, 0.0);
   }
 
   LocalControlResult Solve(int step) {
     const int m = net_.DeviceCount();
     LocalControlResult result;
     result.v_pu.assign(m, 0.0);
-    std::vector<double> q = start_.empty() ? std::vector<double>(m, 0.0) : start_;
-    Clamp(q);
-    Eigen::VectorXd h(m), last_h(m), step_mvar = Eigen::VectorXd::Zero(m);
-    std::vector<double> last_q = q;
-    double shrink = 1.0;
-    bool have_last = false;
-    for (int evaluations = 0; evaluations < 4 * options_.max_iterations; ++evaluations) {
-      if (!Voltages(step, q, v_, result)) return Failed(result, q);
+    const auto evaluate = [&](const std::vector<double>& q, Eigen::VectorXd& h, Eigen::VectorXd& slope) {
+      if (!Voltages(step, q, v_, result)) return false;
       for (int d = 0; d < m; ++d)
-        h[d] = q[d] - LocalControlTarget(options_, net_.devices[d], v_[d], &slope_[d]);
+        h[d] = q[d] - LocalControlTarget(options_, net_.devices[d], v_[d], &slope[d]);
       result.v_pu = v_;
-      const double residual = h.cwiseAbs().maxCoeff();
-      if (residual <= options_.tolerance_mvar) {
-        result.status = LocalControlStatus::kConverged;
-        result.residual_mvar = residual;
-        result.q_mvar = q;
-        start_ = q;
-        return result;
-      }
-      if (have_last && h.norm() >= last_h.norm() && shrink > 1e-6) {
-        // A step that did not reduce |h| is halved, and the sensitivity
-        // taken afresh for the next.
-        shrink *= 0.5;
-        fresh_ = false;
-        for (int d = 0; d < m; ++d) q[d] = last_q[d] + shrink * step_mvar[d];
-        Clamp(q);
-        continue;
-      }
-      if (have_last && shrink == 1.0 && h.norm() > 0.1 * last_h.norm()) fresh_ = false;
-      if (result.iterations >= options_.max_iterations) break;
-      if (!fresh_ && !Sensitivity(step, q, result)) return Failed(result, q);
-      Eigen::MatrixXd jac = Eigen::MatrixXd::Identity(m, m);
-      for (int d = 0; d < m; ++d) jac.row(d) -= slope_[d] * dv_dq_.row(d);
-      step_mvar = jac.partialPivLu().solve(-h);
-      last_q = q;
-      last_h = h;
-      have_last = true;
-      shrink = 1.0;
-      ++result.iterations;
-      for (int d = 0; d < m; ++d) q[d] += step_mvar[d];
-      Clamp(q);
-    }
-    result.status = LocalControlStatus::kNotConverged;
-    result.residual_mvar = h.cwiseAbs().maxCoeff();
-    result.q_mvar = q;
+      return true;
+    };
+    const auto jacobian = [&](const std::vector<double>& q, const Eigen::VectorXd& slope,
+                              Eigen::MatrixXd& jac) {
+      if (stale_ && !Sensitivity(step, q, result)) return false;
+      jac = Eigen::MatrixXd::Identity(m, m);
+      for (int d = 0; d < m; ++d) jac.row(d) -= slope[d] * dv_dq_.row(d);
+      return true;
+    };
+    NewtonEquilibrium(net_.devices, options_, start_.empty() ? std::vector<double>(m, 0.0) : start_, evaluate,
+                      jacobian, stale_, result);
+    if (result.status == LocalControlStatus::kConverged) start_ = result.q_mvar;
+    if (result.status == LocalControlStatus::kPowerFlowFailed) stale_ = true;
     return result;
   }
 
  private:
-  void Clamp(std::vector<double>& q) const {
-    for (size_t d = 0; d < q.size(); ++d)
-      q[d] = std::clamp(q[d], net_.devices[d].q_min_mvar, net_.devices[d].q_max_mvar);
-  }
-
   // The devices' voltages at `step`'s loads with set-points q; false when
   // the power flow fails.
   bool Voltages(int step, const std::vector<double>& q, std::vector<double>& v, LocalControlResult& result) {
@@ -359,15 +357,8 @@ class MultiphaseLocalControl {
       if (!ok) return false;
       for (int d = 0; d < m; ++d) dv_dq_(d, e) = (v[d] - v_[d]) / delta;
     }
-    fresh_ = true;
+    stale_ = false;
     return true;
-  }
-
-  LocalControlResult& Failed(LocalControlResult& result, const std::vector<double>& q) {
-    result.status = LocalControlStatus::kPowerFlowFailed;
-    result.q_mvar = q;
-    fresh_ = false;
-    return result;
   }
 
   const Network& net_;
@@ -375,9 +366,9 @@ class MultiphaseLocalControl {
   std::unique_ptr<detail::EnvironmentPhysics> physics_;
   std::vector<std::vector<int>> positions_;  // each device's phase nodes' positions
   std::vector<double> start_;                // the last equilibrium (empty: none)
-  std::vector<double> v_, slope_;            // at the current iterate
+  std::vector<double> v_;                    // at the current iterate
   Eigen::MatrixXd dv_dq_;                    // pu per MVAr
-  bool fresh_ = false;                       // dv_dq_ may serve the next Newton step
+  bool stale_ = true;                        // dv_dq_ must be taken afresh for the next Newton step
 };
 
 LocalController::LocalController(const Network& network, const LocalControlOptions& options) {

@@ -140,11 +140,15 @@ struct RolloutPool::Impl {
   }
 
   void GatherStates() {
-    for (int e = 0; e < options.num_envs; ++e) {
-      const Environment& env = slots[e]->env;
-      std::copy(env.state().begin(), env.state().end(), states.begin() + static_cast<size_t>(e) * state_dim);
-      state_steps[e] = env.step();
-    }
+    for (int e = 0; e < options.num_envs; ++e) GatherState(e);
+  }
+
+  // Environment e's state into row e of `states` (its thread does this at
+  // the end of its step).
+  void GatherState(int e) {
+    const Environment& env = slots[e]->env;
+    std::copy(env.state().begin(), env.state().end(), states.begin() + static_cast<size_t>(e) * state_dim);
+    state_steps[e] = env.step();
   }
 
   void Fail(const std::string& message) {
@@ -183,8 +187,7 @@ struct RolloutPool::Impl {
         // `next` with the last action applied); otherwise start afresh.
         if (!ContinuesInto(env, s.record.info, next)) env.Reset(next);
       }
-      std::copy(env.state().begin(), env.state().end(), states.begin() + static_cast<size_t>(e) * state_dim);
-      state_steps[e] = env.step();
+      GatherState(e);
       const StepInfo& info = s.record.info;
       s.steps.store(s.steps.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
       if (!info.pf_ok())
@@ -228,11 +231,10 @@ struct RolloutPool::Impl {
   }
 
   // Thread `thread`'s share of a round (0: the calling thread's): a
-  // contiguous block of environments. Split in turns (e % num_threads), the
-  // two-thread pool ran 6-7 % slower (bench env --efficiency, alternated:
-  // 1.63-1.66 against 1.76-1.77 times one thread). A 4 KiB gap between
-  // neighbouring environments' memory did not recover it, so their shared
-  // cache-line edges are not the whole cause; the cause is not pinned down.
+  // contiguous block of environments, whose memory then stays in its
+  // thread's cache from round to round. Split in turns (e % num_threads),
+  // the two-thread pool ran 6-7 % slower (bench env --efficiency,
+  // alternated: 1.63-1.66 against 1.76-1.77 times one thread).
   void StepBlock(int thread) {
     for (int e = BlockFirst(thread); e < BlockFirst(thread + 1); ++e) {
       if (failed.load(std::memory_order_relaxed) || !StepEnv(e)) return;
